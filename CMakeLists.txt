@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.25)
+project(tribors VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the hot path is only meaningful optimized.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(TRIBORS_WERROR "Treat warnings as errors" ON)
+option(TRIBORS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TRIBORS_BUILD_TESTS "Build unit tests and benchmarks" ON)
+
+add_compile_options(-Wall -Wextra)
+if(TRIBORS_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(TRIBORS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Eigen in the hot path: fixed-size types only, no alignment surprises across TUs.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs ximgproc)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Includes name the path from the repository root: #include "core/lines/segment_detector.hpp".
+set(TRIBORS_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+include(cmake/TriborsLibrary.cmake)
+
+add_subdirectory(core)
+add_subdirectory(drivers)
+add_subdirectory(firmware)
+add_subdirectory(tools)
+
+if(TRIBORS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(tests)
+endif()

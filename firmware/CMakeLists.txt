@@ -1,0 +1,1 @@
+# firmware: tribors-cell, the fixed-memory recognition loop (added by the cell-service issue).

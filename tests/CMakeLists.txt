@@ -1,0 +1,64 @@
+# One test executable per *_test.cpp file. The CTest label is the area: the first folder under
+# tests/ (core, tools, integration, ...), the second one under tests/drivers (aravis, v4l2,
+# replay, modbus, gpio, ...), and `cell` for tests/firmware.
+# A test links the library of the folder it mirrors: tests/core/lines/x_test.cpp -> tribors_lines,
+# tests/tools/cad/y_test.cpp -> tribors_cad; tests elsewhere (integration, tools/cli) link all of
+# them and may run the `tribors` binary (TRIBORS_CLI).
+# Files named *_alloc_test.cpp replace the global allocator (tests/support/alloc_counter.cpp).
+set(TRIBORS_VISP_DIR "/usr/share/visp-images-data/ViSP-images" CACHE PATH
+    "Root of the visp-images-data package (Debian: /usr/share/visp-images-data/ViSP-images)")
+
+add_library(tribors_test_support STATIC support/test_paths.cpp)
+target_include_directories(tribors_test_support PUBLIC ${TRIBORS_ROOT})
+target_compile_definitions(tribors_test_support PUBLIC
+  TRIBORS_SOURCE_DIR="${TRIBORS_ROOT}" TRIBORS_VISP_DIR="${TRIBORS_VISP_DIR}"
+  TRIBORS_BINARY_DIR="${CMAKE_BINARY_DIR}")
+target_link_libraries(tribors_test_support PUBLIC tribors_common GTest::gtest GTest::gmock)
+
+add_library(tribors_alloc_counter OBJECT support/alloc_counter.cpp)
+target_include_directories(tribors_alloc_counter PUBLIC ${TRIBORS_ROOT})
+
+file(GLOB_RECURSE TRIBORS_TEST_FILES CONFIGURE_DEPENDS
+     RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(test_file IN LISTS TRIBORS_TEST_FILES)
+  get_filename_component(test_name ${test_file} NAME_WE)
+  string(REPLACE "/" ";" parts ${test_file})
+  list(GET parts 0 area)
+  if(area STREQUAL "drivers")
+    list(LENGTH parts n)
+    if(n GREATER 2)
+      list(GET parts 1 area)
+    endif()
+  elseif(area STREQUAL "firmware")
+    set(area cell)
+  endif()
+  set(sources ${test_file})
+  if(test_name MATCHES "_alloc_test$")
+    list(APPEND sources $<TARGET_OBJECTS:tribors_alloc_counter>)
+  endif()
+  list(LENGTH parts nparts)
+  set(lib tribors_tools)
+  if(nparts GREATER 2)
+    list(GET parts 0 top)
+    list(GET parts 1 sub)
+    if((top STREQUAL "core" OR top STREQUAL "tools") AND TARGET tribors_${sub} AND NOT sub STREQUAL "cli")
+      set(lib tribors_${sub})
+    endif()
+  endif()
+  add_executable(${test_name} ${sources})
+  target_link_libraries(${test_name} PRIVATE ${lib} tribors_test_support GTest::gtest_main)
+  if(lib STREQUAL "tribors_tools")
+    add_dependencies(${test_name} tribors)
+    target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="$<TARGET_FILE:tribors>")
+  endif()
+  add_test(NAME ${test_name} COMMAND ${test_name})
+  set_tests_properties(${test_name} PROPERTIES LABELS ${area} TIMEOUT 600)
+endforeach()
+
+# Benchmarks: built, not run by ctest (they print ratios; see README).
+file(GLOB TRIBORS_BENCH_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
+foreach(bench_file IN LISTS TRIBORS_BENCH_FILES)
+  get_filename_component(bench_name ${bench_file} NAME_WE)
+  add_executable(${bench_name} ${bench_file})
+  target_link_libraries(${bench_name} PRIVATE tribors_tools tribors_test_support benchmark::benchmark)
+endforeach()

@@ -1,0 +1,44 @@
+#include "tools/common/image_io.hpp"
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "tools/common/error.hpp"
+
+namespace tribors::tools {
+
+cv::Mat ReadGrey(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(Where(path, 0, "no such image file"));
+  cv::Mat img;
+  try {
+    img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+  } catch (const cv::Exception& e) {
+    throw InputError(Where(path, 0, "cannot decode image"));
+  }
+  if (img.empty()) throw InputError(Where(path, 0, "not a readable image (expected PGM/PNG/JPEG...)"));
+  if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
+  if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
+  if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
+  if (img.type() != CV_8UC1)
+    throw InputError(Where(path, 0, "unsupported pixel format (expected 8/16-bit grey or colour)"));
+  return img;
+}
+
+void WriteImage(const std::string& path, const cv::Mat& image) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, image);
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok) throw InputError(Where(path, 0, "cannot write image (check the directory and extension)"));
+}
+
+ImageView View(const cv::Mat& grey) {
+  return {grey.data, grey.cols, grey.rows, static_cast<std::ptrdiff_t>(grey.step[0])};
+}
+
+}  // namespace tribors::tools
