@@ -1,13 +1,13 @@
 #include "core/geometry/camera.hpp"
 
+#include <Eigen/LU>
 #include <cmath>
 
 namespace tribors {
 
 Camera::Camera(int width, int height, double fx, double fy, double cx, double cy,
                Distortion distortion)
-    : width_(width), height_(height), fx_(fx), fy_(fy), cx_(cx), cy_(cy),
-      distortion_(distortion) {}
+    : width_(width), height_(height), fx_(fx), fy_(fy), cx_(cx), cy_(cy), distortion_(distortion) {}
 
 bool Camera::IsValid(std::string* error) const {
   auto fail = [error](const char* what) {
@@ -84,8 +84,9 @@ Eigen::Vector2d Camera::DistortPixel(const Eigen::Vector2d& ideal) const {
 
 Camera Camera::Scaled(double f) const {
   // Pixel centres: u' + 0.5 = f (u + 0.5).
-  return Camera(static_cast<int>(std::lround(width_ * f)), static_cast<int>(std::lround(height_ * f)),
-                fx_ * f, fy_ * f, (cx_ + 0.5) * f - 0.5, (cy_ + 0.5) * f - 0.5, distortion_);
+  return Camera(static_cast<int>(std::lround(width_ * f)),
+                static_cast<int>(std::lround(height_ * f)), fx_ * f, fy_ * f, (cx_ + 0.5) * f - 0.5,
+                (cy_ + 0.5) * f - 0.5, distortion_);
 }
 
 }  // namespace tribors

@@ -16,9 +16,7 @@ namespace tribors {
 
 struct Distortion {
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
-  [[nodiscard]] bool is_zero() const {
-    return k1 == 0 && k2 == 0 && p1 == 0 && p2 == 0 && k3 == 0;
-  }
+  [[nodiscard]] bool is_zero() const { return k1 == 0 && k2 == 0 && p1 == 0 && p2 == 0 && k3 == 0; }
 };
 
 class Camera {

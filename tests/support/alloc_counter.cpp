@@ -63,7 +63,9 @@ void* realloc(void* p, std::size_t n) {
   Count(n);
   return __libc_realloc(p, n);
 }
-void free(void* p) { __libc_free(p); }
+void free(void* p) {
+  __libc_free(p);
+}
 }
 #endif
 
@@ -99,8 +101,12 @@ void Release(void* p) {
 }
 }  // namespace
 
-void* operator new(std::size_t n) { return AllocOrThrow(n); }
-void* operator new[](std::size_t n) { return AllocOrThrow(n); }
+void* operator new(std::size_t n) {
+  return AllocOrThrow(n);
+}
+void* operator new[](std::size_t n) {
+  return AllocOrThrow(n);
+}
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
   try {
     return AllocOrThrow(n);
@@ -121,11 +127,27 @@ void* operator new(std::size_t n, std::align_val_t a) {
 void* operator new[](std::size_t n, std::align_val_t a) {
   return AlignedAllocOrThrow(n, static_cast<std::size_t>(a));
 }
-void operator delete(void* p) noexcept { Release(p); }
-void operator delete[](void* p) noexcept { Release(p); }
-void operator delete(void* p, std::size_t) noexcept { Release(p); }
-void operator delete[](void* p, std::size_t) noexcept { Release(p); }
-void operator delete(void* p, std::align_val_t) noexcept { Release(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { Release(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { Release(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { Release(p); }
+void operator delete(void* p) noexcept {
+  Release(p);
+}
+void operator delete[](void* p) noexcept {
+  Release(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  Release(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  Release(p);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  Release(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  Release(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  Release(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  Release(p);
+}

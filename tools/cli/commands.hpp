@@ -9,7 +9,6 @@ namespace tribors::tools {
 void AddCadCommand(CLI::App& app);     // tools/cad/cad_command.cpp
 void AddRenderCommand(CLI::App& app);  // tools/render/render_command.cpp
 void AddLinesCommand(CLI::App& app);   // tools/cli/lines_command.cpp
-void AddDemoCommand(CLI::App& app);    // tools/cli/demo_command.cpp
 
 /// Set by a command whose job ran but failed (exit kExitFailure).
 void SetExitCode(int code);

@@ -16,7 +16,6 @@ int main(int argc, char** argv) {
   AddCadCommand(app);
   AddRenderCommand(app);
   AddLinesCommand(app);
-  AddDemoCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

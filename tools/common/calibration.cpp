@@ -10,14 +10,16 @@ namespace {
 
 int ReadInt(const cv::FileStorage& fs, const std::string& path, const char* key) {
   const cv::FileNode n = fs[key];
-  if (n.empty()) throw InputError(Where(path, 0, std::string(key) + ": missing (expected an integer)"));
+  if (n.empty())
+    throw InputError(Where(path, 0, std::string(key) + ": missing (expected an integer)"));
   if (!n.isInt()) throw InputError(Where(path, 0, std::string(key) + ": expected an integer"));
   return static_cast<int>(n);
 }
 
 cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char* key) {
   const cv::FileNode n = fs[key];
-  if (n.empty()) throw InputError(Where(path, 0, std::string(key) + ": missing (expected an opencv-matrix)"));
+  if (n.empty())
+    throw InputError(Where(path, 0, std::string(key) + ": missing (expected an opencv-matrix)"));
   cv::Mat m;
   try {
     n >> m;
@@ -47,8 +49,9 @@ Camera LoadCalibration(const std::string& path) {
   const int height = ReadInt(fs, path, "image_height");
   const cv::Mat K = ReadMatrix(fs, path, "camera_matrix");
   if (K.rows != 3 || K.cols != 3)
-    throw InputError(Where(path, 0, "camera_matrix: expected 3x3, got " + std::to_string(K.rows) +
-                                        "x" + std::to_string(K.cols)));
+    throw InputError(Where(path, 0,
+                           "camera_matrix: expected 3x3, got " + std::to_string(K.rows) + "x" +
+                               std::to_string(K.cols)));
   if (K.at<double>(0, 1) != 0.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 ||
       K.at<double>(2, 1) != 0.0 || K.at<double>(2, 2) != 1.0)
     throw InputError(Where(path, 0, "camera_matrix: expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)"));
@@ -57,7 +60,8 @@ Camera LoadCalibration(const std::string& path) {
     const cv::Mat D = ReadMatrix(fs, path, "distortion_coefficients");
     const int n = static_cast<int>(D.total());
     if (!(D.rows == 1 || D.cols == 1) || n < 4)
-      throw InputError(Where(path, 0, "distortion_coefficients: expected a vector of 4, 5 or more values"));
+      throw InputError(
+          Where(path, 0, "distortion_coefficients: expected a vector of 4, 5 or more values"));
     const double* v = D.ptr<double>();
     d.k1 = v[0];
     d.k2 = v[1];
@@ -66,8 +70,9 @@ Camera LoadCalibration(const std::string& path) {
     if (n > 4) d.k3 = v[4];
     for (int i = 5; i < n; ++i)
       if (v[i] != 0.0)
-        throw InputError(Where(path, 0, "distortion_coefficients: value " + std::to_string(i + 1) +
-                                            " is not zero (only k1 k2 p1 p2 k3 are supported)"));
+        throw InputError(Where(path, 0,
+                               "distortion_coefficients: value " + std::to_string(i + 1) +
+                                   " is not zero (only k1 k2 p1 p2 k3 are supported)"));
   }
   Camera cam(width, height, K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2),
              K.at<double>(1, 2), d);
@@ -84,8 +89,8 @@ void SaveCalibration(const std::string& path, const Camera& camera) {
   }
   if (!fs.isOpened()) throw InputError(Where(path, 0, "cannot write calibration file"));
   fs << "image_width" << camera.width() << "image_height" << camera.height();
-  cv::Mat K = (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0,
-               0, 1);
+  cv::Mat K =
+      (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0, 1);
   const Distortion& d = camera.distortion();
   cv::Mat D = (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
   fs << "camera_matrix" << K << "distortion_coefficients" << D;

@@ -18,7 +18,8 @@ cv::Mat ReadGrey(const std::string& path) {
   } catch (const cv::Exception& e) {
     throw InputError(Where(path, 0, "cannot decode image"));
   }
-  if (img.empty()) throw InputError(Where(path, 0, "not a readable image (expected PGM/PNG/JPEG...)"));
+  if (img.empty())
+    throw InputError(Where(path, 0, "not a readable image (expected PGM/PNG/JPEG...)"));
   if (img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
   if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2GRAY);
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
@@ -34,7 +35,8 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
   } catch (const cv::Exception&) {
     ok = false;
   }
-  if (!ok) throw InputError(Where(path, 0, "cannot write image (check the directory and extension)"));
+  if (!ok)
+    throw InputError(Where(path, 0, "cannot write image (check the directory and extension)"));
 }
 
 ImageView View(const cv::Mat& grey) {
