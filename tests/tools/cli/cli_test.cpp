@@ -1,0 +1,131 @@
+// The `tribors` command line contract: every kind of bad input gives a one-line message naming
+// the file/option/value and a non-zero exit; good input gives the documented output.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "tests/support/test_paths.hpp"
+
+namespace {
+
+struct Run {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+Run Tribors(const std::string& args) {
+  const std::string err_file = tribors::test::TempDir() + "/stderr.txt";
+  const std::string cmd = std::string(TRIBORS_CLI) + " " + args + " 2>" + err_file;
+  Run r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream f(err_file);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  r.err = ss.str();
+  return r;
+}
+
+int Lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += (c == '\n');
+  return n;
+}
+
+void ExpectOneLineError(const Run& r, const std::string& must_name) {
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(must_name), std::string::npos) << "stderr: " << r.err;
+}
+
+TEST(Cli, HelpListsTheSubcommands) {
+  const Run r = Tribors("--help");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* cmd : {"cad", "render", "lines"})
+    EXPECT_NE(r.out.find(cmd), std::string::npos) << cmd;
+}
+
+TEST(Cli, UnknownSubcommandAndOptionAreUsageErrors) {
+  ExpectOneLineError(Tribors("frobnicate"), "frobnicate");
+  ExpectOneLineError(Tribors("lines --no-such-option x.pgm"), "--no-such-option");
+}
+
+TEST(Cli, MissingAndUndecodableImages) {
+  ExpectOneLineError(Tribors("lines --json /nonexistent/frame.pgm"), "/nonexistent/frame.pgm");
+  const std::string junk = tribors::test::TempDir() + "/junk.pgm";
+  std::ofstream(junk) << "P5\n640 480\n255\nshort";
+  ExpectOneLineError(Tribors("lines --json " + junk), junk);
+}
+
+TEST(Cli, LinesJsonContract) {
+  const std::string a = tribors::test::VispPath("mbt/cube/image0000.pgm");
+  const std::string b = tribors::test::VispPath("mbt/cube/image0001.pgm");
+  const Run r = Tribors("lines --json " + a + " " + b);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::istringstream in(r.out);
+  std::string line;
+  std::vector<nlohmann::json> objs;
+  while (std::getline(in, line)) objs.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(objs.size(), 2u);
+  EXPECT_EQ(objs[0]["image"], a);
+  EXPECT_EQ(objs[1]["image"], b);
+  for (const auto& o : objs) {
+    ASSERT_TRUE(o["segments"].is_array());
+    EXPECT_GT(o["segments"].size(), 20u);
+    for (const auto& s : o["segments"]) {
+      ASSERT_EQ(s.size(), 4u);
+      for (int i = 0; i < 4; ++i) {
+        EXPECT_GE(s[i].get<double>(), -0.5);
+        EXPECT_LE(s[i].get<double>(), (i % 2 == 0 ? 639.5 : 479.5));
+      }
+    }
+    EXPECT_GE(o["time_ms"].get<double>(), 0.0);
+  }
+}
+
+TEST(Cli, CadErrorsNameFileAndLine) {
+  const std::string bad = tribors::test::TempDir() + "/bad.cao";
+  std::ofstream(bad) << "V1\n3\n0 0 0\n1 0 0\n";  // three points announced, two given
+  const Run r = Tribors("cad info " + bad);
+  ExpectOneLineError(r, bad + ":");
+  ExpectOneLineError(Tribors("cad info /nonexistent/part.stl"), "/nonexistent/part.stl");
+  ExpectOneLineError(Tribors("cad info " + tribors::test::SourceDir() + "/README.md"), "README.md");
+}
+
+TEST(Cli, RenderValidatesOptions) {
+  const std::string part = tribors::test::SourceDir() + "/config/parts/bracket.cao";
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string out = tribors::test::TempDir() + "/render";
+  ExpectOneLineError(Tribors("render " + part + " --camera " + cam + " -o " + out +
+                             " --views 2 --distance 0.5:0.2"),
+                     "0.5:0.2");
+  ExpectOneLineError(Tribors("render " + part + " --camera /nonexistent.yaml -o " + out), "/nonexistent.yaml");
+}
+
+TEST(Cli, RenderThenLinesOnTheSamplePart) {
+  const std::string part = tribors::test::SourceDir() + "/config/parts/bracket.cao";
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string out = tribors::test::TempDir() + "/render_ok";
+  const Run r = Tribors("render " + part + " --camera " + cam + " -o " + out +
+                        " --views 2 --seed 3 --format png");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Run l = Tribors("lines --json " + out + "/render_00000.png --overlay " + out + "/ov.png");
+  ASSERT_EQ(l.exit_code, 0) << l.err;
+  const auto o = nlohmann::json::parse(l.out.substr(0, l.out.find('\n')));
+  EXPECT_GE(o["segments"].size(), 6u);  // the bracket shows at least 6 straight edges
+  EXPECT_TRUE(std::ifstream(out + "/ov.png").good());
+}
+
+}  // namespace
