@@ -91,8 +91,7 @@ bool ComputeTriplet(const Line2& s1, const Line2& s2, const Line2& s3, TripletFe
 
 double ParamDifference(int i, double observed, double expected) {
   switch (i) {
-    case kTheta2:
-      return observed - expected;  // [0, pi) by construction; the flip is handled by the cost
+    case kTheta2:  // [0, pi) canonically; the flipped base puts it in [pi, 2 pi)
     case kTheta3:
       return WrapAngle(observed - expected, kTwoPi);
     case kGamma2:
@@ -133,17 +132,12 @@ double TripletCost(const TripletFeatures& f, const TripletStats& m, const CostOp
   if (scale) *scale = s;
   if (!(s >= o.min_scale && s <= o.max_scale)) return std::numeric_limits<double>::infinity();
 
-  double cost = CostOf(f.p, m, o);
-  // Near the ordering rule's seam (m2 almost on the base line) the base direction flips: the
-  // same lines observed a hair to the other side give theta2' = theta2 -/+ pi and theta3 + pi.
-  const double seam = 3.0 * m.sigma[kTheta2];
-  if (f.p[kTheta2] < seam || f.p[kTheta2] > kPi - seam) {
-    std::array<double, kNumTripletParams> flipped = f.p;
-    flipped[kTheta2] = f.p[kTheta2] < 0.5 * kPi ? f.p[kTheta2] + kPi : f.p[kTheta2] - kPi;
-    flipped[kTheta3] = PositiveMod(f.p[kTheta3] + kPi, kTwoPi);
-    cost = std::min(cost, CostOf(flipped, m, o));
-  }
-  return cost;
+  // The flipped base direction: the same lines observed a hair to the other side of the base
+  // line give theta2 + pi and theta3 + pi (lengths and orientations modulo pi are unchanged).
+  std::array<double, kNumTripletParams> flipped = f.p;
+  flipped[kTheta2] = f.p[kTheta2] + kPi;
+  flipped[kTheta3] = PositiveMod(f.p[kTheta3] + kPi, kTwoPi);
+  return std::min(CostOf(f.p, m, o), CostOf(flipped, m, o));
 }
 
 }  // namespace tribors

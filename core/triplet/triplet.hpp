@@ -83,9 +83,11 @@ struct CostOptions {
 double ParamDifference(int i, double observed, double expected);
 
 /// Eq. 1-3: cost of observed features against a model triplet; `scale` receives s of Eq. 3.
-/// Returns +infinity when s is outside [min_scale, max_scale]. A base whose direction is nearly
-/// ambiguous (theta2 near 0 or pi) is also compared with the flipped base, and the lower cost
-/// is taken, so that the ordering rule's discontinuity cannot hide a correct match.
+/// Returns +infinity when s is outside [min_scale, max_scale]. The observation is compared with
+/// both choices of the base direction (the canonical one, theta2 in [0, pi), and the flipped one,
+/// theta2 + pi and theta3 + pi) and the lower cost is taken, so that the ordering rule's seam
+/// (m2 nearly on the base line) cannot hide a correct match. TripletSearch decomposes exactly
+/// this cost.
 double TripletCost(const TripletFeatures& observed, const TripletStats& model,
                    const CostOptions& options, double* scale = nullptr);
 

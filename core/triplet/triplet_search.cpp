@@ -1,0 +1,180 @@
+#include "core/triplet/triplet_search.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace tribors {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double PositiveMod(double x, double m) {
+  double r = std::fmod(x, m);
+  if (r < 0) r += m;
+  return r >= m ? r - m : r;
+}
+
+}  // namespace
+
+TripletSearch::TripletSearch(int max_segments)
+    : max_(std::clamp(max_segments, 0, 65535)),
+      segs_(static_cast<std::size_t>(max_)),
+      pairs_(static_cast<std::size_t>(max_) * static_cast<std::size_t>(max_)) {
+  for (int d = 0; d < 2; ++d) {
+    sorted_[d].resize(static_cast<std::size_t>(max_));
+    p3_[d].resize(static_cast<std::size_t>(max_));
+  }
+}
+
+bool TripletSearch::SetSegments(std::span<const Line2> segments) {
+  n_ = static_cast<int>(std::min<std::size_t>(segments.size(), static_cast<std::size_t>(max_)));
+  for (int i = 0; i < n_; ++i) {
+    const Line2& l = segments[i];
+    Seg& s = segs_[i];
+    s.mx = 0.5 * (l.x1 + l.x2);
+    s.my = 0.5 * (l.y1 + l.y2);
+    s.len = std::hypot(l.x2 - l.x1, l.y2 - l.y1);
+    s.phi = PositiveMod(std::atan2(l.y2 - l.y1, l.x2 - l.x1), kPi);
+  }
+  for (int a = 0; a < n_; ++a) {
+    for (int b = 0; b < n_; ++b) {
+      Pair& p = pairs_[a * max_ + b];
+      const double vx = segs_[b].mx - segs_[a].mx, vy = segs_[b].my - segs_[a].my;
+      p.dist = static_cast<float>(std::hypot(vx, vy));
+      p.alpha = static_cast<float>(std::atan2(vy, vx));
+      const double g = PositiveMod(segs_[b].phi - segs_[a].phi, kPi);
+      p.gamma = static_cast<float>(g > 0.0 ? g - kPi : 0.0);
+    }
+  }
+  return segments.size() <= static_cast<std::size_t>(max_);
+}
+
+double TripletSearch::Term(int a, int x, int dir, int slot, const TripletStats& m,
+                           const CostOptions& o) const {
+  const Seg& sa = segs_[a];
+  const Pair& p = pair(a, x);
+  if (!(sa.len > 0.0) || !(p.dist > 0.0f)) return kInf;
+  const int ir = slot == 0 ? kR2 : kR3, iq = slot == 0 ? kQ2 : kQ3;
+  const int it = slot == 0 ? kTheta2 : kTheta3, ig = slot == 0 ? kGamma2 : kGamma3;
+  const double r = segs_[x].len / sa.len;
+  const double q = p.dist / sa.len;
+  const double theta = PositiveMod(p.alpha - sa.phi - dir * kPi, kTwoPi);
+  return o.distance_weight *
+             (std::abs(r - m.mu[ir]) / m.sigma[ir] + std::abs(q - m.mu[iq]) / m.sigma[iq]) +
+         o.orientation_weight * (std::abs(WrapAngle(theta - m.mu[it], kTwoPi)) / m.sigma[it] +
+                                 std::abs(WrapAngle(p.gamma - m.mu[ig], kPi)) / m.sigma[ig]);
+}
+
+double TripletSearch::Cost(int a, int b, int c, const TripletStats& m, const CostOptions& o,
+                           double* scale) const {
+  if (a == b || a == c || b == c) return kInf;
+  const std::array<double, 5> obs{segs_[a].len, segs_[b].len, segs_[c].len, pair(a, b).dist,
+                                  pair(a, c).dist};
+  double s = 0;
+  int k = 0;
+  for (int i = 0; i < 5; ++i)
+    if (m.mu_abs[i] > 0) {
+      s += obs[i] / m.mu_abs[i];
+      ++k;
+    }
+  s = k > 0 ? s / k : 1.0;
+  if (scale) *scale = s;
+  if (!(s >= o.min_scale && s <= o.max_scale)) return kInf;
+  double best = kInf;
+  for (int dir = 0; dir < 2; ++dir)
+    best = std::min(best, Term(a, b, dir, 0, m, o) + Term(a, c, dir, 1, m, o));
+  return best;
+}
+
+int TripletSearch::SortThirds(int a, int dir, const TripletStats& m, const CostOptions& o) {
+  std::vector<Sorted>& out = sorted_[dir];
+  std::vector<float>& p3 = p3_[dir];
+  int k = 0;
+  for (int c = 0; c < n_; ++c) {
+    const double t = c == a ? kInf : Term(a, c, dir, 1, m, o);
+    p3[c] = static_cast<float>(t);
+    if (c != a && std::isfinite(t))
+      out[k++] = {static_cast<float>(t), static_cast<std::uint16_t>(c)};
+  }
+  std::sort(out.begin(), out.begin() + k,
+            [](const Sorted& x, const Sorted& y) { return x.cost < y.cost; });
+  return k;
+}
+
+std::int64_t TripletSearch::CountCheaper(const TripletStats& m, const CostOptions& o,
+                                         double bound) {
+  std::int64_t count = 0;
+  for (int a = 0; a < n_; ++a) {
+    const int valid[2] = {SortThirds(a, 0, m, o), SortThirds(a, 1, m, o)};
+    for (int b = 0; b < n_; ++b) {
+      if (b == a) continue;
+      double rem[2];
+      for (int dir = 0; dir < 2; ++dir)
+        rem[dir] = bound - Term(a, b, dir, 0, m, o);
+      if (rem[0] > 0 && rem[1] > 0) {
+        // Both base directions can qualify (only near the seam): count the union exactly.
+        for (int c = 0; c < n_; ++c)
+          if (c != a && c != b && (p3_[0][c] < rem[0] || p3_[1][c] < rem[1])) ++count;
+        continue;
+      }
+      for (int dir = 0; dir < 2; ++dir) {
+        if (!(rem[dir] > 0)) continue;
+        const auto& s = sorted_[dir];
+        const auto end = s.begin() + valid[dir];
+        const auto it = std::lower_bound(s.begin(), end, static_cast<float>(rem[dir]),
+                                         [](const Sorted& e, float v) { return e.cost < v; });
+        std::int64_t k = it - s.begin();
+        if (p3_[dir][b] < static_cast<float>(rem[dir])) --k;  // c == b is not a triplet
+        count += k;
+      }
+    }
+  }
+  return count;
+}
+
+int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
+                            std::span<TripletMatch> out) {
+  const int k = static_cast<int>(out.size());
+  if (k == 0) return 0;
+  int found = 0;  // out[0..found) kept sorted by cost
+  auto worst = [&]() { return found < k ? kInf : static_cast<double>(out[found - 1].cost); };
+  for (int a = 0; a < n_; ++a) {
+    const int valid[2] = {SortThirds(a, 0, m, o), SortThirds(a, 1, m, o)};
+    for (int b = 0; b < n_; ++b) {
+      if (b == a) continue;
+      for (int dir = 0; dir < 2; ++dir) {
+        const double p2 = Term(a, b, dir, 0, m, o);
+        if (!std::isfinite(p2)) continue;
+        const auto& s = sorted_[dir];
+        for (int j = 0; j < valid[dir]; ++j) {
+          const double total = p2 + s[j].cost;
+          if (!(total < worst())) break;  // sorted: nothing cheaper follows
+          const int c = s[j].index;
+          if (c == b) continue;
+          double scale = 1;
+          const double cost = Cost(a, b, c, m, o, &scale);
+          if (!(cost < worst())) continue;
+          bool duplicate = false;  // the other base direction may have inserted it already
+          for (int i = 0; i < found; ++i)
+            if (out[i].a == a && out[i].b == b && out[i].c == c) duplicate = true;
+          if (duplicate) continue;
+          int pos = found < k ? found++ : k - 1;
+          while (pos > 0 && out[pos - 1].cost > cost) {
+            out[pos] = out[pos - 1];
+            --pos;
+          }
+          out[pos] = {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b),
+                      static_cast<std::uint16_t>(c), static_cast<float>(cost),
+                      static_cast<float>(scale)};
+        }
+      }
+    }
+  }
+  return found;
+}
+
+}  // namespace tribors

@@ -1,0 +1,80 @@
+#pragma once
+/// Search of an image's segments for the triplets that fit a model triplet (Eq. 1-3), without
+/// enumerating all N^3 ordered triplets.
+///
+/// The cost of TripletCost() splits into a part that depends only on the base and the second
+/// line and a part that depends only on the base and the third line, once the base direction
+/// (phi1 or phi1 + pi) is fixed:
+///   cost(a, b, c) = min over dir of [ P2(a, b, dir) + P3(a, c, dir) ]
+/// Per frame, SetSegments() precomputes the pair geometry (midpoint distances, directions,
+/// relative orientations) of all ordered segment pairs once. Per model triplet, the P3 terms of
+/// each base are sorted, so that counting the triplets cheaper than a bound or finding the k
+/// cheapest costs O(N^2 log N) instead of O(N^3). All memory is sized at construction; nothing
+/// allocates afterwards.
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/triplet/triplet.hpp"
+
+namespace tribors {
+
+struct TripletMatch {
+  std::uint16_t a = 0, b = 0, c = 0;  ///< segment indices: base, second, third
+  float cost = 0;
+  float scale = 1;  ///< s of Eq. 3
+};
+
+class TripletSearch {
+ public:
+  /// `max_segments` <= 65535 bounds SetSegments(); memory is O(max_segments^2).
+  explicit TripletSearch(int max_segments);
+
+  /// Precomputes the pair geometry. Segments beyond max_segments are ignored (returns false).
+  bool SetSegments(std::span<const Line2> segments);
+  [[nodiscard]] int size() const { return n_; }
+
+  /// Exact cost of (a, b, c) against `model` (equal to TripletCost of ComputeTriplet(a, b, c)
+  /// up to rounding); +infinity outside the scale range or for degenerate pairs.
+  [[nodiscard]] double Cost(int a, int b, int c, const TripletStats& model,
+                            const CostOptions& options, double* scale = nullptr) const;
+
+  /// Number of ordered triplets of distinct segments whose cost is below `bound`. The scale
+  /// gate of Eq. 3 is not applied here (this counts resemblance, as the paper's
+  /// distinctiveness does).
+  std::int64_t CountCheaper(const TripletStats& model, const CostOptions& options, double bound);
+
+  /// The `out.size()` cheapest triplets (within the scale range), best first. Returns how many
+  /// were found (fewer when the image has fewer valid triplets).
+  int FindBest(const TripletStats& model, const CostOptions& options, std::span<TripletMatch> out);
+
+ private:
+  struct Seg {
+    double mx, my, len, phi;  // phi in [0, pi)
+  };
+  struct Pair {
+    float dist;   // |m_b - m_a| [px]
+    float alpha;  // direction of m_b - m_a, atan2, (-pi, pi]
+    float gamma;  // orientation of b relative to a, (-pi, 0]
+  };
+  struct Sorted {
+    float cost;
+    std::uint16_t index;
+  };
+  [[nodiscard]] const Pair& pair(int a, int b) const { return pairs_[a * max_ + b]; }
+  /// Distance + orientation terms of the second (slot 0) or third (slot 1) line.
+  [[nodiscard]] double Term(int a, int x, int dir, int slot, const TripletStats& m,
+                            const CostOptions& o) const;
+  /// Fills sorted_[dir] with the finite P3 terms of base a, cheapest first; returns their count.
+  int SortThirds(int a, int dir, const TripletStats& m, const CostOptions& o);
+
+  int max_ = 0;
+  int n_ = 0;
+  std::vector<Seg> segs_;
+  std::vector<Pair> pairs_;
+  std::vector<Sorted> sorted_[2];  // per base direction, the P3 terms of the current base
+  std::vector<float> p3_[2];       // P3 by segment index, for the current base
+};
+
+}  // namespace tribors

@@ -1,0 +1,126 @@
+#include "core/triplet/triplet_search.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace tribors {
+namespace {
+
+std::vector<Line2> RandomSegments(int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> pos(0, 640), len(10, 120), ang(0, 6.283185307179586);
+  std::vector<Line2> out;
+  for (int i = 0; i < n; ++i) {
+    const double cx = pos(rng), cy = pos(rng) * 0.75, l = len(rng), a = ang(rng);
+    out.push_back({cx - 0.5 * l * std::cos(a), cy - 0.5 * l * std::sin(a),
+                   cx + 0.5 * l * std::cos(a), cy + 0.5 * l * std::sin(a)});
+  }
+  return out;
+}
+
+TripletStats StatsOf(const Line2& a, const Line2& b, const Line2& c) {
+  TripletFeatures f;
+  EXPECT_TRUE(ComputeTriplet(a, b, c, &f));
+  TripletStats m;
+  m.mu = f.p;
+  m.sigma = {0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05, 0.05};
+  m.mu_l1 = f.l1;
+  m.mu_abs = {f.l1, f.l2, f.l3, f.d2, f.d3};
+  return m;
+}
+
+TEST(TripletSearch, CostEqualsTripletCost) {
+  const auto segs = RandomSegments(30, 1);
+  TripletSearch search(64);
+  ASSERT_TRUE(search.SetSegments(segs));
+  const TripletStats m = StatsOf(segs[3], segs[7], segs[11]);
+  const CostOptions opt{.min_scale = 0.01, .max_scale = 100};
+  int compared = 0;
+  for (int a = 0; a < 30; a += 3)
+    for (int b = 0; b < 30; b += 2)
+      for (int c = 0; c < 30; ++c) {
+        TripletFeatures f;
+        if (a == b || a == c || b == c || !ComputeTriplet(segs[a], segs[b], segs[c], &f)) continue;
+        const double expected = TripletCost(f, m, opt);
+        EXPECT_NEAR(search.Cost(a, b, c, m, opt), expected, 1e-4 * (1 + expected));
+        ++compared;
+      }
+  EXPECT_GT(compared, 1000);
+  EXPECT_NEAR(search.Cost(3, 7, 11, m, opt), 0.0, 1e-4);
+}
+
+TEST(TripletSearch, CountCheaperMatchesBruteForce) {
+  const auto segs = RandomSegments(40, 2);
+  TripletSearch search(64);
+  ASSERT_TRUE(search.SetSegments(segs));
+  const CostOptions opt{.min_scale = 0.01, .max_scale = 100};
+  for (int trial = 0; trial < 4; ++trial) {
+    const TripletStats m = StatsOf(segs[trial], segs[trial + 10], segs[trial + 20]);
+    for (double bound : {5.0, 20.0, 60.0}) {
+      std::int64_t brute = 0;
+      for (int a = 0; a < 40; ++a)
+        for (int b = 0; b < 40; ++b)
+          for (int c = 0; c < 40; ++c)
+            if (a != b && a != c && b != c) {
+              // Count without the scale gate, as CountCheaper does.
+              const CostOptions wide{.min_scale = 0, .max_scale = 1e300};
+              if (search.Cost(a, b, c, m, wide) < bound) ++brute;
+            }
+      EXPECT_NEAR(static_cast<double>(search.CountCheaper(m, opt, bound)),
+                  static_cast<double>(brute), 0.002 * brute + 1)
+          << "trial " << trial << " bound " << bound;
+    }
+  }
+}
+
+TEST(TripletSearch, FindBestReturnsTheCheapestInOrder) {
+  auto segs = RandomSegments(60, 3);
+  // Plant a scaled, rotated, shifted copy of a known triplet among the distractors.
+  const Line2 a{100, 100, 180, 100}, b{200, 120, 200, 180}, c{90, 150, 140, 200};
+  const TripletStats m = StatsOf(a, b, c);
+  auto xf = [](const Line2& l) {
+    const double cs = std::cos(0.4) * 1.3, sn = std::sin(0.4) * 1.3;
+    return Line2{cs * l.x1 - sn * l.y1 + 50, sn * l.x1 + cs * l.y1 + 20, cs * l.x2 - sn * l.y2 + 50,
+                 sn * l.x2 + cs * l.y2 + 20};
+  };
+  segs[17] = xf(a);
+  segs[41] = xf(b);
+  segs[5] = xf(c);
+  TripletSearch search(64);
+  ASSERT_TRUE(search.SetSegments(segs));
+  const CostOptions opt{};
+  std::vector<TripletMatch> best(8);
+  ASSERT_EQ(search.FindBest(m, opt, best), 8);
+  EXPECT_EQ(best[0].a, 17);
+  EXPECT_EQ(best[0].b, 41);
+  EXPECT_EQ(best[0].c, 5);
+  EXPECT_NEAR(best[0].cost, 0.0, 1e-3);
+  EXPECT_NEAR(best[0].scale, 1.3, 1e-6);
+  for (int i = 1; i < 8; ++i)
+    EXPECT_LE(best[i - 1].cost, best[i].cost);
+  // Brute force agrees on the 8 cheapest costs.
+  std::vector<double> all;
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j)
+      for (int k = 0; k < 60; ++k) {
+        const double cst = search.Cost(i, j, k, m, opt);
+        if (std::isfinite(cst)) all.push_back(cst);
+      }
+  std::sort(all.begin(), all.end());
+  for (int i = 0; i < 8; ++i)
+    EXPECT_NEAR(best[i].cost, all[i], 1e-4 * (1 + all[i])) << i;
+}
+
+TEST(TripletSearch, OverflowIsReportedAndBounded) {
+  const auto segs = RandomSegments(20, 4);
+  TripletSearch search(10);
+  EXPECT_FALSE(search.SetSegments(segs));
+  EXPECT_EQ(search.size(), 10);
+}
+
+}  // namespace
+}  // namespace tribors
