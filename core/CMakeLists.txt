@@ -3,7 +3,7 @@ tribors_library(tribors_util DIR ${CMAKE_CURRENT_SOURCE_DIR}/util)
 tribors_library(tribors_geometry DIR ${CMAKE_CURRENT_SOURCE_DIR}/geometry DEPS Eigen3::Eigen)
 tribors_library(tribors_wireframe DIR ${CMAKE_CURRENT_SOURCE_DIR}/wireframe DEPS tribors_geometry)
 tribors_library(tribors_lines DIR ${CMAKE_CURRENT_SOURCE_DIR}/lines DEPS Eigen3::Eigen)
-tribors_library(tribors_triplet DIR ${CMAKE_CURRENT_SOURCE_DIR}/triplet DEPS tribors_lines)
+tribors_library(tribors_triplet DIR ${CMAKE_CURRENT_SOURCE_DIR}/triplet)
 tribors_library(tribors_model DIR ${CMAKE_CURRENT_SOURCE_DIR}/model
                 DEPS tribors_util tribors_wireframe tribors_triplet tribors_geometry)
 tribors_library(tribors_pose DIR ${CMAKE_CURRENT_SOURCE_DIR}/pose DEPS tribors_geometry)
