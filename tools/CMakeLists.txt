@@ -10,7 +10,8 @@ tribors_library(tribors_render DIR ${CMAKE_CURRENT_SOURCE_DIR}/render
 tribors_library(tribors_eval DIR ${CMAKE_CURRENT_SOURCE_DIR}/eval
                 DEPS tribors_lines tribors_wireframe tribors_cad tribors_common)
 tribors_library(tribors_train DIR ${CMAKE_CURRENT_SOURCE_DIR}/train
-                DEPS tribors_triplet tribors_model tribors_wireframe tribors_common)
+                DEPS tribors_triplet tribors_model tribors_wireframe tribors_render
+                     tribors_cad tribors_common)
 tribors_library(tribors_cli DIR ${CMAKE_CURRENT_SOURCE_DIR}/cli
                 DEPS tribors_core tribors_common tribors_cad tribors_render tribors_eval tribors_train
                      CLI11::CLI11)
