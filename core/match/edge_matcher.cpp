@@ -1,0 +1,71 @@
+#include "core/match/edge_matcher.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace tribors {
+
+EdgeMatcher::EdgeMatcher(int max_edges, int max_segments, int max_candidates)
+    : candidates_(static_cast<std::size_t>(std::max(max_candidates, 1))),
+      edge_used_(static_cast<std::size_t>(std::max(max_edges, 1))),
+      segment_used_(static_cast<std::size_t>(std::max(max_segments, 1))) {}
+
+int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, std::span<const Line2> segments,
+                       const EdgeMatchOptions& o, std::span<EdgeMatch> out) {
+  const double cos_max = std::cos(o.max_angle_deg * std::numbers::pi / 180.0);
+  std::size_t n = 0;
+  dropped_ = 0;
+  const std::size_t nseg = std::min(segments.size(), segment_used_.size());
+  for (const VisiblePiece& p : pieces) {
+    if (o.skip_flat && p.kind == EdgeKind::kFlat) continue;
+    if (p.edge >= edge_used_.size()) continue;
+    const double px = p.p0.x(), py = p.p0.y();
+    const double dx = p.p1.x() - px, dy = p.p1.y() - py;
+    const double len = std::hypot(dx, dy);
+    if (len < o.min_piece_px) continue;
+    const double ux = dx / len, uy = dy / len;
+    for (std::size_t s = 0; s < nseg; ++s) {
+      const Line2& l = segments[s];
+      const double sx = l.x2 - l.x1, sy = l.y2 - l.y1;
+      const double slen = std::hypot(sx, sy);
+      if (slen <= 0) continue;
+      const double cosang = std::abs(sx * ux + sy * uy) / slen;
+      if (cosang < cos_max) continue;
+      // Perpendicular distances of both end points to the piece's line.
+      const double d1 = std::abs((l.x1 - px) * uy - (l.y1 - py) * ux);
+      const double d2 = std::abs((l.x2 - px) * uy - (l.y2 - py) * ux);
+      if (d1 > o.max_distance_px || d2 > o.max_distance_px) continue;
+      // Overlap of the segment's projection with [0, len].
+      const double t1 = (l.x1 - px) * ux + (l.y1 - py) * uy;
+      const double t2 = (l.x2 - px) * ux + (l.y2 - py) * uy;
+      const double overlap = std::min(std::max(t1, t2), len) - std::max(std::min(t1, t2), 0.0);
+      if (overlap < o.min_overlap * slen) continue;
+      if (n == candidates_.size()) {
+        ++dropped_;
+        continue;
+      }
+      candidates_[n++] = {p.edge, static_cast<std::uint32_t>(s), static_cast<float>(overlap),
+                          static_cast<float>(0.5 * (d1 + d2)),
+                          static_cast<float>(std::acos(std::min(1.0, cosang)))};
+    }
+  }
+  std::sort(candidates_.begin(), candidates_.begin() + static_cast<std::ptrdiff_t>(n),
+            [](const EdgeMatch& a, const EdgeMatch& b) {
+              if (a.overlap_px != b.overlap_px) return a.overlap_px > b.overlap_px;
+              if (a.edge != b.edge) return a.edge < b.edge;
+              return a.segment < b.segment;
+            });
+  std::fill(edge_used_.begin(), edge_used_.end(), 0);
+  std::fill(segment_used_.begin(), segment_used_.end(), 0);
+  int written = 0;
+  for (std::size_t i = 0; i < n && static_cast<std::size_t>(written) < out.size(); ++i) {
+    const EdgeMatch& c = candidates_[i];
+    if (edge_used_[c.edge] || segment_used_[c.segment]) continue;
+    edge_used_[c.edge] = segment_used_[c.segment] = 1;
+    out[written++] = c;
+  }
+  return written;
+}
+
+}  // namespace tribors

@@ -1,0 +1,56 @@
+#pragma once
+/// One-to-one matching of projected visible model edges to image segments: the correspondence
+/// step of training (renders with known pose) and of verification (hypothesized pose).
+///
+/// A segment is a candidate for a visible edge piece when its direction is within
+/// `max_angle_deg` of the piece's, both its end points lie within `max_distance_px` of the
+/// piece's infinite line, and at least `min_overlap` of its length projects onto the piece.
+/// Candidates are then assigned greedily by overlap length (longest first): every edge gets at
+/// most one segment and every segment at most one edge. Memory is sized at construction;
+/// Match() allocates nothing.
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "core/triplet/triplet.hpp"
+#include "core/wireframe/visibility.hpp"
+
+namespace tribors {
+
+struct EdgeMatchOptions {
+  double max_angle_deg = 4.0;
+  double max_distance_px = 2.5;
+  double min_overlap = 0.5;    ///< share of the segment's length that must lie on the piece
+  double min_piece_px = 10.0;  ///< [px] shorter visible pieces are not matched
+  bool skip_flat = true;       ///< coplanar-face edges are invisible in real images
+};
+
+struct EdgeMatch {
+  std::uint32_t edge = 0;     ///< model edge id
+  std::uint32_t segment = 0;  ///< segment index
+  float overlap_px = 0;       ///< [px] length of the segment lying on the piece
+  float distance_px = 0;      ///< [px] mean distance of the segment's end points to the edge line
+  float angle_rad = 0;        ///< direction difference
+};
+
+class EdgeMatcher {
+ public:
+  EdgeMatcher(int max_edges, int max_segments, int max_candidates = 8192);
+
+  /// Matches `pieces` (edges may appear in several pieces) against `segments`; writes at most
+  /// out.size() matches, returns how many. Candidates beyond capacity are dropped (counted in
+  /// dropped_candidates()).
+  int Match(std::span<const VisiblePiece> pieces, std::span<const Line2> segments,
+            const EdgeMatchOptions& options, std::span<EdgeMatch> out);
+
+  [[nodiscard]] int dropped_candidates() const { return dropped_; }
+
+ private:
+  std::vector<EdgeMatch> candidates_;
+  std::vector<std::uint8_t> edge_used_;
+  std::vector<std::uint8_t> segment_used_;
+  int dropped_ = 0;
+};
+
+}  // namespace tribors
