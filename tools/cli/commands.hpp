@@ -3,15 +3,23 @@
 /// InputError for bad input; main() turns it into `tribors: <message>` and a non-zero exit.
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace tribors::tools {
 
-void AddCadCommand(CLI::App& app);     // tools/cad/cad_command.cpp
-void AddRenderCommand(CLI::App& app);  // tools/render/render_command.cpp
-void AddLinesCommand(CLI::App& app);   // tools/cli/lines_command.cpp
+void AddCadCommand(CLI::App& app);        // tools/cad/cad_command.cpp
+void AddRenderCommand(CLI::App& app);     // tools/render/render_command.cpp
+void AddLinesCommand(CLI::App& app);      // tools/cli/lines_command.cpp
+void AddTrainCommand(CLI::App& app);      // tools/cli/train_command.cpp (train, model info)
+void AddCaptureCommand(CLI::App& app);    // tools/capture/capture_command.cpp
+void AddRecordingCommand(CLI::App& app);  // tools/capture/recording_command.cpp (info, export)
 
 /// Set by a command whose job ran but failed (exit kExitFailure).
 void SetExitCode(int code);
 int ExitCode();
+
+/// The command line as invoked (for provenance in written files).
+void SetCommandLine(int argc, char** argv);
+const std::string& CommandLine();
 
 }  // namespace tribors::tools

@@ -1,0 +1,85 @@
+// A small end-to-end training run on the real cube model: view classes, renders, segments,
+// correspondences, statistics, and a model file that loads.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstring>
+
+#include "core/model/model_view.hpp"
+#include "tests/support/test_paths.hpp"
+#include "tools/cad/load_cad.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/train/model_builder.hpp"
+#include "tools/train/trainer.hpp"
+
+namespace tribors::tools {
+namespace {
+
+TrainOptions SmallOptions(const Wireframe& model, int threads) {
+  TrainOptions o;
+  o.range.centre = 0.5 * (model.BoundsMin() + model.BoundsMax());
+  o.range.distance_min_m = 0.4;
+  o.range.distance_max_m = 0.6;
+  o.classes.views = 60;
+  o.renders_per_class = 8;
+  o.seed = 7;
+  o.threads = threads;
+  return o;
+}
+
+TEST(Train, CubeEndToEnd) {
+  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
+  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  const TrainOptions o = SmallOptions(cube, 2);
+  const auto start = std::chrono::steady_clock::now();
+  const TrainResult r = Train(cube, cam, o);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("cube: %zu classes, %d renders in %.2f s\n", r.classes.size(), r.renders, s);
+  ASSERT_GE(r.classes.size(), 4u);
+  std::size_t triplets = 0;
+  double matched = 0;
+  for (const auto& c : r.classes) {
+    triplets += c.statistics.triplets.size();
+    matched += c.mean_matched_edges;
+    for (const auto& t : c.statistics.triplets) {
+      EXPECT_GE(t.p_t, 0.5);
+      for (int p = 0; p < kNumTripletParams; ++p)
+        EXPECT_GT(t.stats.sigma[p], 0.0);
+    }
+  }
+  matched /= static_cast<double>(r.classes.size());
+  std::printf("cube: %zu triplets, %.1f edges matched per render\n", triplets, matched);
+  // A cube shows 7 or 9 edges; the extractor must find most of them in the renders.
+  EXPECT_GE(matched, 5.0);
+  EXPECT_GE(triplets, 4 * r.classes.size());
+
+  ModelProvenance prov;
+  prov.source_path = "cube.cao";
+  const model::ModelData data = BuildModelData(cube, cam, o, r, prov, 1);
+  const model::SerializedModel bytes = model::Serialize(data);
+  model::ModelView v;
+  std::string error;
+  ASSERT_TRUE(v.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
+  EXPECT_EQ(v.view_classes().size(), r.classes.size());
+  EXPECT_EQ(v.triplets().size(), triplets);
+  EXPECT_EQ(v.ObjectName(0), "cube");
+  EXPECT_EQ(v.objects()[0].symmetry, 1u);
+}
+
+TEST(Train, DeterministicForASeedWhateverTheThreadCount) {
+  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
+  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  TrainOptions o1 = SmallOptions(cube, 1), o2 = SmallOptions(cube, 2);
+  o1.classes.views = o2.classes.views = 30;
+  o1.renders_per_class = o2.renders_per_class = 4;
+  const TrainResult a = Train(cube, cam, o1), b = Train(cube, cam, o2);
+  ModelProvenance prov;
+  o2.threads = o1.threads;  // the metadata records the option; compare everything else
+  const auto da = model::Serialize(BuildModelData(cube, cam, o1, a, prov));
+  const auto db = model::Serialize(BuildModelData(cube, cam, o2, b, prov));
+  ASSERT_EQ(da.size_bytes, db.size_bytes);
+  EXPECT_EQ(std::memcmp(da.data(), db.data(), da.size_bytes), 0);
+}
+
+}  // namespace
+}  // namespace tribors::tools
