@@ -56,7 +56,9 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
     target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="$<TARGET_FILE:tribors>")
   endif()
   add_test(NAME ${test_name} COMMAND ${test_name})
-  set_tests_properties(${test_name} PROPERTIES LABELS ${area} TIMEOUT 600)
+  # GTEST_SKIP (a stand-in device is absent) shows as "skipped" in ctest, not as a pass.
+  set_tests_properties(${test_name} PROPERTIES LABELS ${area} TIMEOUT 600
+                       SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endforeach()
 
 # Benchmarks: built, not run by ctest (they print ratios; see README).

@@ -9,6 +9,10 @@ PACKAGES=(
   # libraries
   libeigen3-dev libopencv-dev libopencv-contrib-dev nlohmann-json3-dev libcli11-dev
   libtomlplusplus-dev
+  # camera drivers: GigE Vision (Aravis); V4L2 headers come with linux-libc-dev
+  libaravis-dev linux-libc-dev
+  # optional: V4L2 device inspection (v4l2-ctl) when testing against vivid or real cameras
+  v4l-utils
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # real camera sequences (GPL-2 data, read in place from /usr/share/visp-images-data)

@@ -1,0 +1,88 @@
+#pragma once
+/// GigeSource: a GigE Vision camera through Aravis (`gige:<serial | IP | device id>`).
+///
+/// open(): arv_camera_new() by Aravis device id, serial number or IP address (Aravis matches
+/// all three). configure(): pixel format (Mono8 preferred; else Mono16, Mono12, Mono10
+/// unpacked, scaled to 8 bits unless Grey16 is asked), region (clamped to the bounds and
+/// reported), frame rate, exposure [us] and gain [dB] (clamped and reported), trigger mode
+/// (free run; software: FrameSource::trigger() fires; hardware: LineN rising edge), GigE packet
+/// size (given, or negotiated with the camera when 0). start(): creates the stream with the
+/// resend policy, allocates `buffer_count` payload buffers once (one contiguous block) and pushes
+/// them to the stream, starts acquisition. grab(): pops a buffer with the timeout; buffers that
+/// are not complete (missing packets, size mismatch, timeouts, aborted) or whose geometry
+/// differs from the configuration are pushed back, counted in stats().dropped and never handed
+/// out; a complete one is converted into the slot and pushed back.
+///
+/// Device loss: Aravis' `control-lost` signal (heartbeat failed) puts the source in the Error
+/// state (grab() returns -ENODEV with the reason). The next grab() calls reconnect by
+/// themselves: at most one attempt per backoff period (reconnect_initial_ms, doubling up to
+/// reconnect_max_ms), each re-opening the camera by the same id and re-applying the last
+/// configuration; on success the state is Running again and stats().reconnects counts it.
+/// Timestamps: the camera's timestamp [ns] (camera clock); frame_id: the GVSP block id.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "drivers/camera/frame_source.hpp"
+
+namespace tribors::camera {
+
+enum class GigeFormat { kAuto, kMono8, kMono10, kMono12, kMono16 };
+
+struct GigeOptions {
+  GigeFormat camera_format = GigeFormat::kAuto;  ///< kAuto: Mono8, else the deepest Mono offered
+  int packet_size = 0;             ///< [bytes] GVSP packet size; 0: negotiate (largest that passes)
+  bool packet_resend = true;       ///< ask the camera to resend missing packets
+  int packet_timeout_ms = 20;      ///< [ms] before a missing packet is requested again
+  int frame_retention_ms = 200;    ///< [ms] before an incomplete frame is given up
+  int reconnect_initial_ms = 200;  ///< [ms] first reconnect backoff
+  int reconnect_max_ms = 5000;     ///< [ms] backoff cap
+};
+
+class GigeSource final : public FrameSource {
+ public:
+  GigeSource(std::string camera_id, GigeOptions options, std::string uri = {});
+  ~GigeSource() override;
+
+  int open() override;
+  int configure(StreamConfig& config, std::vector<std::string>* adjustments) override;
+  int start() override;
+  int grab(FrameSlot& slot, int timeout_ms) override;
+  int trigger() override;
+  int stop() override;
+  void close() override;
+
+  /// [bytes] GVSP packet size in effect (after configure()).
+  [[nodiscard]] int packet_size() const { return packet_size_; }
+  /// Aravis' pixel format code in effect (after configure()).
+  [[nodiscard]] std::uint32_t arv_pixel_format() const { return arv_format_; }
+  /// Aravis stream statistics: resent and missing packets (after start()).
+  void stream_statistics(std::uint64_t* completed, std::uint64_t* failures,
+                         std::uint64_t* underruns, std::uint64_t* resent_packets,
+                         std::uint64_t* missing_packets) const;
+
+ private:
+  struct Impl;
+  int OpenCamera();
+  int ApplyConfig(StreamConfig& config, std::vector<std::string>* adjustments);
+  int StartStream();
+  void StopStream();
+  void CloseCamera();
+  int TryReconnect(int timeout_ms);
+
+  std::string id_;
+  GigeOptions options_;
+  std::unique_ptr<Impl> impl_;
+  int packet_size_ = 0;
+  std::uint32_t arv_format_ = 0;
+  int significant_bits_ = 8;
+  std::uint64_t sequence_ = 0;
+  bool want_running_ = false;  // a reconnect restarts streaming
+  std::int64_t next_attempt_ns_ = 0;
+  int backoff_ms_ = 0;
+  std::uint64_t attempts_ = 0;
+};
+
+}  // namespace tribors::camera

@@ -1,0 +1,251 @@
+// ImagesSource and the strict PGM reader: a printf pattern over the ViSP cube sequence, a
+// directory, 16-bit files, malformed files as frame-level errors.
+#include "drivers/camera/images_source.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include "drivers/camera/pgm.hpp"
+#include "drivers/camera/uri.hpp"
+#include "tests/support/test_paths.hpp"
+
+namespace tribors::camera {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::uint8_t> ReadFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(f)),
+                                   std::istreambuf_iterator<char>());
+}
+
+void WriteFile(const std::string& path, const std::string& bytes) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << bytes;
+}
+
+TEST(Pgm, ParsesStrictP5AndRejectsTheRest) {
+  char why[128];
+  PgmInfo info;
+  const std::string ok = std::string("P5\n# comment\n3 2\n255\n") + std::string(6, '\x07');
+  ASSERT_EQ(ParsePgm(reinterpret_cast<const std::uint8_t*>(ok.data()), ok.size(), &info, why,
+                     sizeof(why)),
+            0)
+      << why;
+  EXPECT_EQ(info.width, 3);
+  EXPECT_EQ(info.height, 2);
+  EXPECT_EQ(info.maxval, 255);
+  EXPECT_EQ(info.data_offset, ok.size() - 6);
+  const std::string wide = std::string("P5 2 1 65535\n") + std::string(4, '\x01');
+  ASSERT_EQ(ParsePgm(reinterpret_cast<const std::uint8_t*>(wide.data()), wide.size(), &info, why,
+                     sizeof(why)),
+            0);
+  EXPECT_EQ(info.bytes_per_sample(), 2);
+
+  struct Bad {
+    std::string bytes;
+    const char* part;
+  };
+  const std::vector<Bad> bad = {
+      {"P2\n3 2\n255\n", "magic P5"},
+      {"P6\n3 2\n255\n" + std::string(18, 'x'), "magic P5"},
+      {"P5\n0 2\n255\n", "width"},
+      {"P5\n3\n", "height"},
+      {"P5\n3 2\n70000\n", "maxval"},
+      {"P5\n3 2\n255", "one whitespace"},
+      {"P5\n3 2\n255\n" + std::string(5, 'x'), "truncated: 5 of 6"},
+      {"P5\n3 2\n255\n" + std::string(7, 'x'), "1 trailing bytes"},
+  };
+  for (const Bad& b : bad) {
+    EXPECT_EQ(ParsePgm(reinterpret_cast<const std::uint8_t*>(b.bytes.data()), b.bytes.size(), &info,
+                       why, sizeof(why)),
+              -EINVAL)
+        << b.bytes;
+    EXPECT_NE(std::string(why).find(b.part), std::string::npos) << why;
+  }
+}
+
+TEST(Pgm, WriteThenReadIsExact) {
+  const std::string path = tribors::test::TempDir() + "/w8.pgm";
+  std::uint8_t px[2][5] = {{1, 2, 3, 99, 99}, {4, 5, 6, 99, 99}};
+  ASSERT_EQ(WritePgm(path.c_str(), &px[0][0], 3, 2, 5, 1), 0);
+  std::uint8_t buffer[256];
+  PgmInfo info;
+  std::size_t size = 0;
+  char why[128];
+  ASSERT_EQ(ReadPgmFile(path.c_str(), buffer, sizeof(buffer), &size, &info, why, sizeof(why)), 0)
+      << why;
+  EXPECT_EQ(info.width, 3);
+  const std::uint8_t expected[6] = {1, 2, 3, 4, 5, 6};
+  EXPECT_EQ(std::memcmp(buffer + info.data_offset, expected, 6), 0);
+  EXPECT_EQ(ReadPgmFile(path.c_str(), buffer, 8, &size, &info, why, sizeof(why)), -EFBIG);
+}
+
+TEST(Images, PrintfPatternOverTheVispCubeSequence) {
+  ASSERT_TRUE(tribors::test::HaveVisp())
+      << "visp-images-data is not installed (tools/setup-debian.sh)";
+  const std::string pattern = tribors::test::VispPath("mbt/cube/image%04d.pgm");
+  std::string error;
+  auto source = CreateFrameSource("images:" + pattern + "?start=0", &error);
+  ASSERT_NE(source, nullptr) << error;
+  ASSERT_EQ(source->open(), 0) << source->reason();
+  EXPECT_EQ(source->info().native_width, 640);
+  EXPECT_EQ(source->info().native_height, 480);
+  EXPECT_GT(static_cast<ImagesSource*>(source.get())->size(), 100u);
+  StreamConfig config;
+  ASSERT_EQ(source->configure(config, nullptr), 0);
+  ASSERT_EQ(source->start(), 0);
+  OwnedFrame frame(source->frame_bytes());
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
+    EXPECT_EQ(frame.slot().frame_id, static_cast<std::uint64_t>(i));
+    char name[64];
+    std::snprintf(name, sizeof(name), "mbt/cube/image%04d.pgm", i);
+    const auto file = ReadFile(tribors::test::VispPath(name));
+    ASSERT_EQ(file.size(), 15u + 640u * 480u);
+    EXPECT_EQ(std::memcmp(frame.slot().data, file.data() + 15, 640 * 480), 0) << name;
+  }
+}
+
+TEST(Images, PatternStartsAtOneWhenZeroIsMissing) {
+  const std::string dir = tribors::test::TempDir() + "/from_one";
+  fs::create_directories(dir);
+  std::uint8_t px[4] = {1, 2, 3, 4};
+  for (int i = 1; i <= 3; ++i) {
+    px[0] = static_cast<std::uint8_t>(i);
+    const std::string p = dir + "/f" + std::to_string(i) + ".pgm";
+    ASSERT_EQ(WritePgm(p.c_str(), px, 2, 2, 2, 1), 0);
+  }
+  ImagesSource source(dir + "/f%d.pgm", {});
+  ASSERT_EQ(source.open(), 0) << source.reason();
+  EXPECT_EQ(source.size(), 3u);
+  ASSERT_EQ(source.start(), 0);
+  OwnedFrame frame(4);
+  for (int i = 1; i <= 3; ++i) {
+    ASSERT_EQ(source.grab(frame.slot(), 100), 0);
+    EXPECT_EQ(frame.slot().frame_id, static_cast<std::uint64_t>(i));
+    EXPECT_EQ(frame.slot().data[0], i);
+  }
+  EXPECT_EQ(source.grab(frame.slot(), 100), -ENODATA);
+}
+
+TEST(Images, DirectoryIsSortedSkipsOtherFilesAndReportsBadImages) {
+  const std::string dir = tribors::test::TempDir() + "/seqdir";
+  fs::create_directories(dir);
+  std::uint8_t px[6];
+  for (int i = 0; i < 4; ++i) {
+    std::memset(px, 10 * i, sizeof(px));
+    const std::string p = dir + "/img_" + std::to_string(i) + ".pgm";
+    ASSERT_EQ(WritePgm(p.c_str(), px, 3, 2, 3, 1), 0);
+  }
+  WriteFile(dir + "/notes.txt", "not an image");
+  WriteFile(dir + "/img_1.pgm", "P5\n3 2\n255\n\x01\x02");  // truncated
+  std::memset(px, 7, sizeof(px));
+  ASSERT_EQ(WritePgm((dir + "/img_2.pgm").c_str(), px, 2, 3, 2, 1), 0);  // wrong size
+
+  std::string error;
+  auto source = CreateFrameSource("images:" + dir + "?loop=1", &error);
+  ASSERT_NE(source, nullptr) << error;
+  ASSERT_EQ(source->open(), 0) << source->reason();
+  ASSERT_EQ(source->start(), 0);
+  OwnedFrame frame(6);
+  std::vector<int> codes;
+  for (int i = 0; i < 8; ++i) {
+    codes.push_back(source->grab(frame.slot(), 100));
+    if (codes.back() == 0) {
+      EXPECT_EQ(frame.slot().data[0], 10 * (i % 4)) << i;
+    }
+    if (i == 1) {
+      EXPECT_NE(std::string(source->reason()).find("img_1.pgm: PGM data truncated"),
+                std::string::npos)
+          << source->reason();
+    }
+    if (i == 2) {
+      EXPECT_NE(std::string(source->reason()).find("image is 2x3, the sequence is 3x2"),
+                std::string::npos)
+          << source->reason();
+    }
+  }
+  EXPECT_EQ(codes, (std::vector<int>{0, -EBADMSG, -EBADMSG, 0, 0, -EBADMSG, -EBADMSG, 0}));
+  EXPECT_EQ(source->stats().bad, 4u);
+}
+
+TEST(Images, SixteenBitFilesAreScaledOrDeliveredAsGrey16) {
+  const std::string path = tribors::test::TempDir() + "/deep.pgm";
+  // maxval 4095 (12 bits), big-endian samples 0, 16, 4095.
+  WriteFile(path, std::string("P5\n3 1\n4095\n") + std::string("\x00\x00\x00\x10\x0f\xff", 6));
+  {
+    ImagesSource source(path, {});
+    ASSERT_EQ(source.open(), 0) << source.reason();
+    ASSERT_EQ(source.start(), 0);
+    OwnedFrame frame(3);
+    ASSERT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
+    EXPECT_EQ(frame.slot().data[0], 0);
+    EXPECT_EQ(frame.slot().data[1], 1);  // 16 >> 4
+    EXPECT_EQ(frame.slot().data[2], 255);
+  }
+  {
+    ImagesSource source(path, {});
+    ASSERT_EQ(source.open(), 0);
+    StreamConfig config;
+    config.pixel_format = PixelFormat::kGrey16;
+    ASSERT_EQ(source.configure(config, nullptr), 0);
+    ASSERT_EQ(source.start(), 0);
+    OwnedFrame frame(6);
+    ASSERT_EQ(source.grab(frame.slot(), 100), 0);
+    EXPECT_EQ(frame.slot().format, PixelFormat::kGrey16);
+    std::uint16_t v[3];
+    std::memcpy(v, frame.slot().data, 6);
+    EXPECT_EQ(v[0], 0);
+    EXPECT_EQ(v[1], 16 << 4);
+    EXPECT_EQ(v[2], 0xFFF0);
+  }
+}
+
+TEST(Images, RatePacesTheSequence) {
+  const std::string dir = tribors::test::TempDir() + "/rate";
+  fs::create_directories(dir);
+  std::uint8_t px[1] = {0};
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(WritePgm((dir + "/" + std::to_string(i) + ".pgm").c_str(), px, 1, 1, 1, 1), 0);
+  ImagesSource source(dir, {50.0, false, -1});  // 20 ms per frame
+  ASSERT_EQ(source.open(), 0);
+  ASSERT_EQ(source.start(), 0);
+  OwnedFrame frame(1);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(source.grab(frame.slot(), 1000), 0);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(s, 0.080 - 0.002);
+  EXPECT_LT(s, 0.080 + 0.5);
+}
+
+TEST(Images, OpenErrorsNameTheTarget) {
+  ImagesSource missing("/nonexistent/dir", {});
+  EXPECT_EQ(missing.open(), -ENOENT);
+  EXPECT_NE(std::string(missing.reason()).find("/nonexistent/dir"), std::string::npos);
+  ImagesSource two("/tmp/a%d_%d.pgm", {});
+  EXPECT_EQ(two.open(), -EINVAL);
+  EXPECT_NE(std::string(two.reason()).find("exactly one integer conversion"), std::string::npos);
+  ImagesSource none("/nonexistent/img%04d.pgm", {});
+  EXPECT_EQ(none.open(), -ENOENT);
+  EXPECT_NE(std::string(none.reason()).find("/nonexistent/img0000.pgm"), std::string::npos)
+      << none.reason();
+  const std::string empty = tribors::test::TempDir() + "/empty_dir";
+  fs::create_directories(empty);
+  ImagesSource nothing(empty, {});
+  EXPECT_EQ(nothing.open(), -ENOENT);
+  EXPECT_NE(std::string(nothing.reason()).find("no .pgm files"), std::string::npos);
+  EXPECT_TRUE(IsIndexPattern("a%04d.pgm"));
+  EXPECT_TRUE(IsIndexPattern("100%%_%d.pgm"));
+  EXPECT_FALSE(IsIndexPattern("a%s.pgm"));
+  EXPECT_FALSE(IsIndexPattern("plain.pgm"));
+}
+
+}  // namespace
+}  // namespace tribors::camera

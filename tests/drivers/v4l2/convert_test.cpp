@@ -1,0 +1,78 @@
+// Pixel conversions to 8-bit grey (V4L2 GREY/Y16/YUYV, GigE Mono8/10/12/16): always run.
+#include "drivers/camera/convert.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <vector>
+
+namespace tribors::camera {
+namespace {
+
+TEST(Convert, CopyGrey8HonoursBothStrides) {
+  const std::uint8_t src[2][5] = {{1, 2, 3, 0, 0}, {4, 5, 6, 0, 0}};
+  std::uint8_t dst[2][4] = {{9, 9, 9, 9}, {9, 9, 9, 9}};
+  CopyGrey8(&src[0][0], 5, 3, 2, &dst[0][0], 4);
+  EXPECT_EQ(std::vector<int>(dst[0], dst[0] + 4), (std::vector<int>{1, 2, 3, 9}));
+  EXPECT_EQ(std::vector<int>(dst[1], dst[1] + 4), (std::vector<int>{4, 5, 6, 9}));
+  std::uint8_t packed[6];
+  CopyGrey8(&src[0][0], 5, 3, 2, packed, 3);
+  EXPECT_EQ(std::vector<int>(packed, packed + 6), (std::vector<int>{1, 2, 3, 4, 5, 6}));
+}
+
+std::vector<std::uint8_t> Le16(const std::vector<unsigned>& values) {
+  std::vector<std::uint8_t> out;
+  for (unsigned v : values) {
+    out.push_back(static_cast<std::uint8_t>(v & 0xFF));
+    out.push_back(static_cast<std::uint8_t>(v >> 8));
+  }
+  return out;
+}
+
+TEST(Convert, Y16AndMono16KeepTheHighByte) {
+  const auto src = Le16({0x0000, 0x00FF, 0x0100, 0x7F80, 0xFFFF});
+  std::uint8_t dst[5];
+  Grey16ToGrey8(src.data(), 10, 5, 1, 16, dst, 5);
+  EXPECT_EQ(std::vector<int>(dst, dst + 5), (std::vector<int>{0x00, 0x00, 0x01, 0x7F, 0xFF}));
+}
+
+TEST(Convert, Mono10And12AreScaledByTheirDepthAndSaturate) {
+  const auto ten = Le16({0, 3, 4, 512, 1023, 4000});
+  std::uint8_t dst[6];
+  Grey16ToGrey8(ten.data(), 12, 6, 1, 10, dst, 6);
+  EXPECT_EQ(std::vector<int>(dst, dst + 6), (std::vector<int>{0, 0, 1, 128, 255, 255}));
+  const auto twelve = Le16({0, 15, 16, 2048, 4095});
+  Grey16ToGrey8(twelve.data(), 10, 5, 1, 12, dst, 5);
+  EXPECT_EQ(std::vector<int>(dst, dst + 5), (std::vector<int>{0, 0, 1, 128, 255}));
+}
+
+TEST(Convert, Grey16WithRowPadding) {
+  // Two rows of 2 pixels, source stride 6 bytes (one padding pixel), destination stride 3.
+  const auto src = Le16({0x1000, 0x2000, 0xDEAD, 0x3000, 0x4000, 0xBEEF});
+  std::uint8_t dst[6] = {0, 0, 77, 0, 0, 77};
+  Grey16ToGrey8(src.data(), 6, 2, 2, 16, dst, 3);
+  EXPECT_EQ(std::vector<int>(dst, dst + 6), (std::vector<int>{0x10, 0x20, 77, 0x30, 0x40, 77}));
+}
+
+TEST(Convert, YuyvTakesTheLuma) {
+  // Y0 U Y1 V  Y2 U Y3 V  per row; 4 pixels x 2 rows, stride 10 (2 bytes padding).
+  const std::uint8_t src[2][10] = {{10, 128, 20, 128, 30, 64, 40, 192, 0, 0},
+                                   {50, 1, 60, 2, 70, 3, 80, 4, 0, 0}};
+  std::uint8_t dst[8];
+  YuyvToGrey8(&src[0][0], 10, 4, 2, dst, 4);
+  EXPECT_EQ(std::vector<int>(dst, dst + 8), (std::vector<int>{10, 20, 30, 40, 50, 60, 70, 80}));
+}
+
+TEST(Convert, Grey8ToGrey16SpansTheFullRange) {
+  const std::uint8_t src[3] = {0, 128, 255};
+  std::uint8_t dst[6];
+  Grey8ToGrey16(src, 3, 3, 1, dst, 6);
+  std::uint16_t v[3];
+  std::memcpy(v, dst, 6);
+  EXPECT_EQ(v[0], 0);
+  EXPECT_EQ(v[1], 128 * 257);
+  EXPECT_EQ(v[2], 65535);
+}
+
+}  // namespace
+}  // namespace tribors::camera

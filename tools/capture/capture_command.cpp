@@ -1,0 +1,202 @@
+// `tribors capture`: records frames from any frame source URI into a .trrec recording, with a
+// progress line (frame rate, drops) on stderr.
+#include <CLI/CLI.hpp>
+
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "drivers/camera/frame_source.hpp"
+#include "drivers/camera/recording.hpp"
+#include "drivers/camera/uri.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/common/error.hpp"
+
+namespace tribors::tools {
+namespace {
+
+using camera::FrameSource;
+using camera::StreamConfig;
+
+volatile std::sig_atomic_t g_interrupted = 0;
+void OnInterrupt(int) {
+  g_interrupted = 1;
+}
+
+struct CaptureOptions {
+  std::string camera;
+  std::string output;
+  long frames = 0;
+  int timeout_ms = 2000;
+  int width = 0;
+  int height = 0;
+  double fps = 0.0;
+  double exposure_us = -1.0;
+  double gain_db = -1.0;
+  std::string trigger = "free";
+  int buffers = 4;
+  int max_errors = 20;
+  bool quiet = false;
+};
+
+void Copy(char* dst, std::size_t size, const std::string& src) {
+  std::snprintf(dst, size, "%s", src.c_str());
+}
+
+void RunCapture(const CaptureOptions& o) {
+  if (o.frames <= 0) throw InputError(Where("--frames", 0, "expected a frame count > 0"));
+  std::string error;
+  std::unique_ptr<FrameSource> source = camera::CreateFrameSource(o.camera, &error);
+  if (!source) throw InputError(Where("--camera", 0, error));
+
+  StreamConfig config;
+  config.width = o.width;
+  config.height = o.height;
+  config.frame_rate_hz = o.fps;
+  config.exposure_us = o.exposure_us;
+  config.gain_db = o.gain_db;
+  config.buffer_count = o.buffers;
+  if (o.trigger == "free") {
+    config.trigger = camera::TriggerMode::kFreeRun;
+  } else if (o.trigger == "software") {
+    config.trigger = camera::TriggerMode::kSoftware;
+  } else if (o.trigger.rfind("line", 0) == 0 && o.trigger.size() > 4 &&
+             o.trigger.find_first_not_of("0123456789", 4) == std::string::npos) {
+    config.trigger = camera::TriggerMode::kHardware;
+    config.trigger_line = std::stoi(o.trigger.substr(4));
+  } else {
+    throw InputError(Where("--trigger", 0,
+                           "'" + o.trigger + "': expected free, software or lineN (e.g. line0)"));
+  }
+  std::string invalid;
+  if (!config.IsValid(&invalid)) throw InputError(Where("capture options", 0, invalid));
+
+  if (source->open() != 0) throw InputError(Where(o.camera, 0, source->reason()));
+  std::vector<std::string> adjustments;
+  if (source->configure(config, &adjustments) != 0)
+    throw InputError(Where(o.camera, 0, source->reason()));
+  for (const std::string& a : adjustments)
+    std::fprintf(stderr, "capture: adjusted %s\n", a.c_str());
+
+  camera::RecordingMetadata meta;
+  Copy(meta.source_uri, sizeof(meta.source_uri), o.camera);
+  Copy(meta.camera_model, sizeof(meta.camera_model), source->info().model);
+  Copy(meta.camera_serial, sizeof(meta.camera_serial), source->info().serial);
+  meta.exposure_us = config.exposure_us;
+  meta.gain_db = config.gain_db;
+  meta.frame_rate_hz = config.frame_rate_hz;
+  meta.created_unix_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                             std::chrono::system_clock::now().time_since_epoch())
+                             .count();
+  camera::RecordingWriter writer;
+  if (writer.open(o.output, config.width, config.height, config.pixel_format, meta) != 0)
+    throw InputError(writer.reason());
+
+  if (source->start() != 0) throw InputError(Where(o.camera, 0, source->reason()));
+  camera::OwnedFrame frame(source->frame_bytes());
+
+  g_interrupted = 0;
+  auto previous = std::signal(SIGINT, OnInterrupt);
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  auto last_print = t0;
+  long written = 0;
+  int consecutive_errors = 0;
+  std::string stop_reason;
+  bool failed = false;
+  auto progress = [&](bool final_line) {
+    if (o.quiet && !final_line) return;
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const auto& st = source->stats();
+    std::fprintf(
+        stderr, "\rcapture: %ld/%ld frames  %.1f fps  dropped %llu  bad %llu  timeouts %llu%s",
+        written, o.frames, s > 0 ? static_cast<double>(written) / s : 0.0,
+        static_cast<unsigned long long>(st.dropped), static_cast<unsigned long long>(st.bad),
+        static_cast<unsigned long long>(st.timeouts), final_line ? "\n" : "   ");
+    std::fflush(stderr);
+  };
+  while (written < o.frames && !g_interrupted) {
+    if (config.trigger == camera::TriggerMode::kSoftware) source->trigger();
+    const int rc = source->grab(frame.slot(), o.timeout_ms);
+    if (rc == 0) {
+      if (writer.write(frame.slot()) != 0) {
+        stop_reason = writer.reason();
+        failed = true;
+        break;
+      }
+      ++written;
+      consecutive_errors = 0;
+    } else if (rc == -ENODATA) {
+      stop_reason = "the source ended after " + std::to_string(written) + " frames";
+      break;
+    } else if (rc == -EBADMSG || rc == -ETIMEDOUT ||
+               (rc == -ENODEV && o.camera.rfind("gige:", 0) == 0)) {
+      // Frame-level problems and (GigE) reconnects in progress: keep going, within limits.
+      if (rc != -EBADMSG && ++consecutive_errors >= o.max_errors) {
+        stop_reason = std::string(source->reason()) + " (" + std::to_string(consecutive_errors) +
+                      " consecutive failures)";
+        failed = true;
+        break;
+      }
+      if (rc == -EBADMSG && !o.quiet) std::fprintf(stderr, "\ncapture: %s\n", source->reason());
+    } else {
+      stop_reason = source->reason();
+      failed = true;
+      break;
+    }
+    const auto now = Clock::now();
+    if (now - last_print > std::chrono::milliseconds(500)) {
+      progress(false);
+      last_print = now;
+    }
+  }
+  std::signal(SIGINT, previous);
+  progress(true);
+  source->stop();
+  source->close();
+  if (writer.close() != 0 && !failed) {
+    stop_reason = writer.reason();
+    failed = true;
+  }
+  if (g_interrupted) stop_reason = "interrupted";
+  const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::printf("wrote %ld frames (%dx%d %s) to %s in %.2f s", written, config.width, config.height,
+              camera::PixelFormatName(config.pixel_format), o.output.c_str(), s);
+  if (!stop_reason.empty()) std::printf(" (stopped: %s)", stop_reason.c_str());
+  std::printf("\n");
+  if (failed) SetExitCode(kExitFailure);
+}
+
+}  // namespace
+
+void AddCaptureCommand(CLI::App& app) {
+  auto o = std::make_shared<CaptureOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "capture", "Record frames from a camera URI (replay:, images:, v4l2:, gige:) into a .trrec");
+  cmd->add_option("--camera", o->camera,
+                  "Frame source URI, e.g. gige:192.168.1.20, v4l2:/dev/video0, "
+                  "images:/data/img%04d.pgm, replay:run.trrec?pace=fast")
+      ->required();
+  cmd->add_option("--frames", o->frames, "Number of frames to record")->required();
+  cmd->add_option("-o,--output", o->output, "Recording to write (.trrec)")->required();
+  cmd->add_option("--timeout-ms", o->timeout_ms, "[ms] grab timeout")->capture_default_str();
+  cmd->add_option("--width", o->width, "[px] 0: the device's");
+  cmd->add_option("--height", o->height, "[px] 0: the device's");
+  cmd->add_option("--fps", o->fps, "[Hz] frame rate, 0: the device's");
+  cmd->add_option("--exposure-us", o->exposure_us, "[us] exposure (unchanged if not given)");
+  cmd->add_option("--gain-db", o->gain_db, "[dB] gain (unchanged if not given)");
+  cmd->add_option("--trigger", o->trigger, "free, software or lineN")->capture_default_str();
+  cmd->add_option("--buffers", o->buffers, "Buffers in the source's pool (2..64)")
+      ->capture_default_str();
+  cmd->add_option("--max-errors", o->max_errors, "Consecutive timeouts/losses before giving up")
+      ->capture_default_str();
+  cmd->add_flag("-q,--quiet", o->quiet, "No progress line");
+  cmd->callback([o] { RunCapture(*o); });
+}
+
+}  // namespace tribors::tools
