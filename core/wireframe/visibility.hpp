@@ -7,8 +7,17 @@
 /// silhouette when its adjacent faces project to the same side of it (or it has only one), an
 /// interior crease when they project to opposite sides, and `flat` when its two faces are
 /// coplanar (no visible edge in a real image).
+///
+/// Method (exact for straight edges): in the camera frame, the part of edge P(s) = A + s (B - A)
+/// hidden by one triangle is where P(s) lies inside the three planes through the camera centre
+/// and the triangle's sides and beyond the triangle's plane by more than the depth tolerance --
+/// all linear in s, so one interval per triangle. The union of these intervals is removed from
+/// the part of the edge in front of the near plane. A face seen exactly edge-on hides nothing
+/// and leaves its edges outlines (kSilhouette); faces seen edge-on or from behind still hide
+/// what lies behind them. Triangles are culled by their 2D bounds and nearest depth.
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -22,16 +31,19 @@ namespace tribors {
 enum class EdgeKind : std::uint8_t { kSilhouette, kCrease, kFlat, kWire /* no faces */ };
 
 struct VisiblePiece {
-  std::uint32_t edge = 0;        ///< index into Wireframe::edges
-  double s0 = 0, s1 = 1;         ///< visible range along the edge, 0 = vertex a, 1 = vertex b
-  Eigen::Vector2d p0, p1;        ///< [px] Camera::Project of the piece's 3D end points
+  std::uint32_t edge = 0;  ///< index into Wireframe::edges
+  double s0 = 0, s1 = 1;   ///< visible range along the edge, 0 = vertex a, 1 = vertex b
+  Eigen::Vector2d p0, p1;  ///< [px] Camera::Project of the piece's 3D end points
   EdgeKind kind = EdgeKind::kWire;
 };
 
 class Visibility {
  public:
-  /// Copies what it needs from `model` into flat arrays; all memory is allocated here.
-  explicit Visibility(const Wireframe& model);
+  /// Copies what it needs from `model` (a Finalize()d wireframe) into flat arrays; all memory is
+  /// allocated here. `depth_tolerance_m` [m]: how far behind a triangle's plane a point must lie
+  /// to be hidden by it, so that edges lying on (or touching) a face are not hidden by it;
+  /// negative selects kDepthToleranceRel x the model diameter.
+  explicit Visibility(const Wireframe& model, double depth_tolerance_m = -1.0);
 
   /// Visible pieces of all edges for `camera_from_model`. Edge parts behind the camera's near
   /// plane (z < near_m) are clipped. Pieces shorter than `min_length_px` are dropped. Writes at
@@ -43,19 +55,50 @@ class Visibility {
   /// Upper bound on the number of pieces Compute() can produce (size `out` with it).
   [[nodiscard]] std::size_t MaxPieces() const;
 
+  /// The depth tolerance in use [m].
+  [[nodiscard]] double depth_tolerance() const { return depth_tol_m_; }
+
+  /// Default depth tolerance relative to the model diameter.
+  static constexpr double kDepthToleranceRel = 1e-4;
+  /// Two faces whose half-planes meet within this angle of 180 degrees are coplanar (kFlat).
+  static constexpr double kFlatAngleDeg = 1.0;
+
  private:
-  // Implementation-defined flat storage; sized in the constructor.
-  struct Impl;
+  struct EdgeData {
+    std::uint32_t a = 0, b = 0;
+    std::int32_t face0 = kNoFace, face1 = kNoFace;
+    int num_faces = 0;                 ///< 0, 1 or 2 recorded faces
+    bool flat = false;                 ///< two coplanar faces on opposite sides
+    Eigen::Vector3d inward0{0, 0, 0};  ///< unit direction from the edge into face0 (model frame)
+    Eigen::Vector3d inward1{0, 0, 0};
+  };
+  struct TriData {
+    std::array<std::uint32_t, 3> v{};
+    std::int32_t face = 0;
+  };
+  /// Per-pose data of one triangle in the camera frame.
+  struct TriScratch {
+    std::array<Eigen::Vector3d, 3> cone;  ///< unit normals of the planes through the camera
+                                          ///< centre and each side; inside >= 0
+    Eigen::Vector3d normal;               ///< unit, pointing away from the camera
+    double offset = 0;                    ///< normal . x = offset on the plane, > 0
+    double zmin = 0;                      ///< [m] nearest vertex depth
+    double box[4] = {0, 0, 0, 0};         ///< normalized-coordinate bounds x0, y0, x1, y1
+    bool valid = false;                   ///< false when seen exactly edge-on
+    bool boxed = false;                   ///< all vertices in front of the near plane
+  };
+  EdgeKind Classify(const EdgeData& e, const Eigen::Matrix3d& R, const Eigen::Vector3d& A,
+                    const Eigen::Vector3d& B) const;
+
   std::vector<Eigen::Vector3d> vertices_;
-  std::vector<WireEdge> edges_;
-  std::vector<std::array<std::uint32_t, 3>> tri_vertices_;
-  std::vector<std::uint32_t> tri_face_;
-  std::vector<Eigen::Vector3d> face_normals_;
-  std::vector<double> face_offsets_;
+  std::vector<EdgeData> edges_;
+  std::vector<TriData> tris_;
+  double depth_tol_m_ = 0;
+  std::size_t max_pieces_ = 0;
   // Scratch, sized once.
   std::vector<Eigen::Vector3d> cam_vertices_;
+  std::vector<TriScratch> tri_scratch_;
   std::vector<std::array<double, 2>> intervals_;
-  std::size_t max_pieces_ = 0;
 };
 
 }  // namespace tribors
