@@ -8,7 +8,7 @@ tribors_library(tribors_model DIR ${CMAKE_CURRENT_SOURCE_DIR}/model
                 DEPS tribors_util tribors_wireframe tribors_triplet tribors_geometry)
 tribors_library(tribors_pose DIR ${CMAKE_CURRENT_SOURCE_DIR}/pose DEPS tribors_geometry)
 tribors_library(tribors_match DIR ${CMAKE_CURRENT_SOURCE_DIR}/match
-                DEPS tribors_model tribors_pose tribors_triplet tribors_wireframe)
+                DEPS tribors_model tribors_pose tribors_triplet tribors_wireframe tribors_lines)
 add_library(tribors_core INTERFACE)
 target_link_libraries(tribors_core INTERFACE tribors_util tribors_geometry tribors_wireframe tribors_lines
                       tribors_triplet tribors_model tribors_pose tribors_match)

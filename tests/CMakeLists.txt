@@ -3,7 +3,7 @@
 # replay, modbus, gpio, ...), and `cell` for tests/firmware.
 # A test links the library of the folder it mirrors: tests/core/lines/x_test.cpp -> tribors_lines,
 # tests/tools/cad/y_test.cpp -> tribors_cad; tests elsewhere (integration, tools/cli) link all of
-# them and may run the `tribors` binary (TRIBORS_CLI).
+# them; tests under tests/tools/cli run the `tribors` binary (TRIBORS_CLI).
 # Files named *_alloc_test.cpp replace the global allocator (tests/support/alloc_counter.cpp).
 set(TRIBORS_VISP_DIR "/usr/share/visp-images-data/ViSP-images" CACHE PATH
     "Root of the visp-images-data package (Debian: /usr/share/visp-images-data/ViSP-images)")
@@ -51,7 +51,7 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
   endif()
   add_executable(${test_name} ${sources})
   target_link_libraries(${test_name} PRIVATE ${lib} tribors_test_support GTest::gtest_main)
-  if(lib STREQUAL "tribors_tools")
+  if(test_file MATCHES "^tools/cli/")
     add_dependencies(${test_name} tribors)
     target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="$<TARGET_FILE:tribors>")
   endif()

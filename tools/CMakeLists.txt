@@ -8,7 +8,7 @@ tribors_library(tribors_cad DIR ${CMAKE_CURRENT_SOURCE_DIR}/cad DEPS tribors_wir
 tribors_library(tribors_render DIR ${CMAKE_CURRENT_SOURCE_DIR}/render
                 DEPS tribors_wireframe tribors_cad tribors_common CLI11::CLI11 Threads::Threads)
 tribors_library(tribors_eval DIR ${CMAKE_CURRENT_SOURCE_DIR}/eval
-                DEPS tribors_lines tribors_wireframe tribors_cad tribors_common)
+                DEPS tribors_lines tribors_wireframe tribors_cad tribors_render tribors_common CLI11::CLI11)
 tribors_library(tribors_train DIR ${CMAKE_CURRENT_SOURCE_DIR}/train
                 DEPS tribors_triplet tribors_model tribors_wireframe tribors_lines tribors_match tribors_render
                      tribors_cad tribors_common)

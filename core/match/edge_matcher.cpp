@@ -17,7 +17,8 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, std::span<const Lin
   std::size_t n = 0;
   dropped_ = 0;
   const std::size_t nseg = std::min(segments.size(), segment_used_.size());
-  for (const VisiblePiece& p : pieces) {
+  for (std::size_t pi = 0; pi < pieces.size(); ++pi) {
+    const VisiblePiece& p = pieces[pi];
     if (o.skip_flat && p.kind == EdgeKind::kFlat) continue;
     if (p.edge >= edge_used_.size()) continue;
     const double px = p.p0.x(), py = p.p0.y();
@@ -45,7 +46,10 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, std::span<const Lin
         ++dropped_;
         continue;
       }
-      candidates_[n++] = {p.edge, static_cast<std::uint32_t>(s), static_cast<float>(overlap),
+      candidates_[n++] = {p.edge,
+                          static_cast<std::uint32_t>(s),
+                          static_cast<std::uint32_t>(pi),
+                          static_cast<float>(overlap),
                           static_cast<float>(0.5 * (d1 + d2)),
                           static_cast<float>(std::acos(std::min(1.0, cosang)))};
     }

@@ -29,6 +29,7 @@ struct EdgeMatchOptions {
 struct EdgeMatch {
   std::uint32_t edge = 0;     ///< model edge id
   std::uint32_t segment = 0;  ///< segment index
+  std::uint32_t piece = 0;    ///< index of the visible piece it lies on
   float overlap_px = 0;       ///< [px] length of the segment lying on the piece
   float distance_px = 0;      ///< [px] mean distance of the segment's end points to the edge line
   float angle_rad = 0;        ///< direction difference

@@ -1,0 +1,483 @@
+#include "core/recognizer.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <vector>
+
+#include "core/fixed_vector.hpp"
+#include "core/model/model_wireframe.hpp"
+#include "core/triplet/triplet_search.hpp"
+#include "core/wireframe/visibility.hpp"
+
+namespace tribors {
+
+const char* ToString(Status s) {
+  switch (s) {
+    case Status::kMatch:
+      return "match";
+    case Status::kReject:
+      return "reject";
+    case Status::kFault:
+      return "fault";
+  }
+  return "?";
+}
+
+const char* ToString(RejectReason r) {
+  switch (r) {
+    case RejectReason::kNone:
+      return "none";
+    case RejectReason::kNoSegments:
+      return "no_segments";
+    case RejectReason::kNoHypothesis:
+      return "no_hypothesis";
+    case RejectReason::kNotVerified:
+      return "not_verified";
+    case RejectReason::kTimeout:
+      return "timeout";
+    case RejectReason::kImageSize:
+      return "image_size";
+    case RejectReason::kTooManySegments:
+      return "too_many_segments";
+    case RejectReason::kBadImage:
+      return "bad_image";
+  }
+  return "?";
+}
+
+bool RecognizerLimits::IsValid(std::string* error) const {
+  auto fail = [error](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (max_segments < 3 || max_segments > 65535) return fail("max_segments: expected 3..65535");
+  if (search_segments < 3 || search_segments > 1024 || search_segments > max_segments)
+    return fail("search_segments: expected 3..min(1024, max_segments)");
+  if (max_hypotheses < 1 || max_hypotheses > 100000)
+    return fail("max_hypotheses: expected 1..100000");
+  if (batch_triplets < 1 || batch_triplets > 1000) return fail("batch_triplets: expected 1..1000");
+  if (matches_per_triplet < 1 || matches_per_triplet > 64)
+    return fail("matches_per_triplet: expected 1..64");
+  if (!(time_budget_ms >= 0) || !std::isfinite(time_budget_ms))
+    return fail("time_budget_ms: expected >= 0");
+  return true;
+}
+
+namespace {
+
+struct ClassData {
+  std::uint32_t object = 0;
+  std::uint32_t index = 0;  ///< global view class index in the model
+  Pose centre;              ///< camera_from_model of the class centre view
+  double prior = 0;
+  double min_matched = 3, min_explained = 0.3, max_residual_px = 3;
+};
+
+struct Hypothesis {
+  std::uint32_t cls = 0;      ///< index into classes
+  std::uint32_t triplet = 0;  ///< global triplet index
+  TripletMatch match;
+};
+
+TripletStats StatsOf(const model::TripletRecord& t) {
+  TripletStats s;
+  for (int p = 0; p < kNumTripletParams; ++p) {
+    s.mu[p] = t.mu[p];
+    s.sigma[p] = t.sigma[p];
+  }
+  for (int p = 0; p < 5; ++p)
+    s.mu_abs[p] = t.mu_abs[p];
+  s.mu_l1 = t.mu_abs[0];
+  return s;
+}
+
+}  // namespace
+
+struct Recognizer::Impl {
+  const model::ModelView& model;
+  Camera camera;
+  RecognizerLimits limits;
+  RecognizerOptions options;
+  Clock& clock;
+  std::string error;
+  bool ok = false;
+
+  SegmentDetector detector;
+  FixedVector<Segment> segments;
+  std::vector<Line2> all_lines;      // every segment, as Line2
+  std::vector<std::uint32_t> order;  // segment indices, longest first
+  std::vector<Line2> search_lines;
+  TripletSearch search;
+
+  std::vector<Wireframe> wireframes;
+  std::vector<Visibility> visibility;
+  std::vector<Eigen::Vector3d> object_centre;
+  std::vector<ClassData> classes;                            // ordered by prior, largest first
+  std::vector<std::array<Eigen::Vector2d, 3>> expected_mid;  // per triplet, at its class centre
+  std::vector<VisiblePiece> pieces;
+  int num_pieces = 0;
+  EdgeMatcher matcher;
+  std::vector<EdgeMatch> matches;
+  std::vector<LineCorrespondence> correspondences;
+  std::vector<Hypothesis> batch;
+  std::vector<TripletMatch> best;
+  CostOptions cost;
+
+  Impl(const model::ModelView& m, const Camera& cam, const RecognizerLimits& l,
+       const RecognizerOptions& o, Clock& c)
+      : model(m),
+        camera(cam),
+        limits(l),
+        options(o),
+        clock(c),
+        detector(DetectorOptions(o.lines, cam, l)),
+        segments(static_cast<std::size_t>(l.max_segments)),
+        all_lines(static_cast<std::size_t>(l.max_segments)),
+        order(static_cast<std::size_t>(l.max_segments)),
+        search_lines(static_cast<std::size_t>(l.search_segments)),
+        search(l.search_segments),
+        matcher(MaxEdges(m), l.max_segments) {}
+
+  static SegmentDetectorOptions DetectorOptions(SegmentDetectorOptions o, const Camera& cam,
+                                                const RecognizerLimits& l) {
+    o.max_width = std::max(cam.width(), 1);
+    o.max_height = std::max(cam.height(), 1);
+    o.max_segments = l.max_segments;
+    return o;
+  }
+  static int MaxEdges(const model::ModelView& m) {
+    int e = 1;
+    for (const auto& o : m.objects())
+      e = std::max(e, static_cast<int>(o.edge_count));
+    return e;
+  }
+
+  void Build() {
+    if (!limits.IsValid(&error)) return;
+    const model::CameraRecord& c = model.camera();
+    if (static_cast<int>(c.width) != camera.width() ||
+        static_cast<int>(c.height) != camera.height()) {
+      error = "camera: image size " + std::to_string(camera.width()) + "x" +
+              std::to_string(camera.height()) + " differs from the model's " +
+              std::to_string(c.width) + "x" + std::to_string(c.height);
+      return;
+    }
+    std::size_t max_pieces = 1, max_edges = 1;
+    for (std::size_t oi = 0; oi < model.objects().size(); ++oi) {
+      wireframes.push_back(model::ToWireframe(model, oi));
+      const Wireframe& w = wireframes.back();
+      object_centre.push_back(0.5 * (w.BoundsMin() + w.BoundsMax()));
+      max_edges = std::max(max_edges, w.edges.size());
+    }
+    for (const Wireframe& w : wireframes) {
+      visibility.emplace_back(w);
+      max_pieces = std::max(max_pieces, visibility.back().MaxPieces());
+    }
+    pieces.resize(max_pieces);
+    matches.resize(max_edges);
+    correspondences.resize(max_edges);
+    best.resize(static_cast<std::size_t>(limits.matches_per_triplet));
+
+    // Scale range of Eq. 3 from the trained distance range (sizes vary as 1/distance).
+    cost = options.cost;
+    const double mid = 0.5 * (c.min_distance + c.max_distance);
+    cost.min_scale = 0.85 * mid / c.max_distance;
+    cost.max_scale = 1.15 * mid / c.min_distance;
+
+    // Classes by prior; the expected triplet midpoints at each class centre.
+    expected_mid.resize(model.triplets().size());
+    for (std::size_t ci = 0; ci < model.view_classes().size(); ++ci) {
+      const model::ViewClassRecord& vc = model.view_classes()[ci];
+      ClassData d;
+      d.object = vc.object;
+      d.index = static_cast<std::uint32_t>(ci);
+      d.centre = Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
+      d.prior = vc.prior;
+      d.min_matched = options.min_matched >= 0 ? options.min_matched : vc.accept_min_matched;
+      d.min_explained =
+          options.min_explained >= 0 ? options.min_explained : vc.accept_min_explained;
+      d.max_residual_px =
+          options.max_residual_px >= 0 ? options.max_residual_px : vc.accept_max_residual_px;
+      classes.push_back(d);
+      const Wireframe& w = wireframes[vc.object];
+      for (std::uint32_t j = 0; j < vc.triplet_count; ++j) {
+        const model::TripletRecord& t = model.triplets()[vc.triplet_begin + j];
+        for (int k = 0; k < 3; ++k) {
+          const WireEdge& e = w.edges[t.edge[k]];
+          const Eigen::Vector3d mid3 = 0.5 * (w.vertices[e.a] + w.vertices[e.b]);
+          const Eigen::Vector3d p = d.centre.apply(mid3);
+          expected_mid[vc.triplet_begin + j][k] =
+              p.z() > 1e-6 ? camera.ProjectIdeal(p) : Eigen::Vector2d(camera.cx(), camera.cy());
+        }
+      }
+    }
+    std::stable_sort(classes.begin(), classes.end(),
+                     [](const ClassData& a, const ClassData& b) { return a.prior > b.prior; });
+    std::size_t max_batch = 0;
+    for (const auto& vc : model.view_classes())
+      max_batch +=
+          std::min<std::size_t>(vc.triplet_count, static_cast<std::size_t>(limits.batch_triplets));
+    batch.resize(
+        std::max<std::size_t>(1, max_batch * static_cast<std::size_t>(limits.matches_per_triplet)));
+    ok = true;
+  }
+
+  /// Initial pose: the class centre pose moved so that the expected triplet lands on the
+  /// observed one (a 2D similarity: in-plane rotation, scale = inverse depth change, shift).
+  Pose InitialPose(const ClassData& cd, const Hypothesis& h) const {
+    const auto& e = expected_mid[h.triplet];
+    const std::array<std::uint16_t, 3> idx{h.match.a, h.match.b, h.match.c};
+    std::array<std::complex<double>, 3> ec, oc;
+    std::complex<double> em(0, 0), om(0, 0);
+    for (int k = 0; k < 3; ++k) {
+      const Line2& l = search_lines[idx[k]];
+      const Eigen::Vector2d o = camera.UndistortPixel({0.5 * (l.x1 + l.x2), 0.5 * (l.y1 + l.y2)});
+      ec[k] = {e[k].x(), e[k].y()};
+      oc[k] = {o.x(), o.y()};
+      em += ec[k] / 3.0;
+      om += oc[k] / 3.0;
+    }
+    std::complex<double> num(0, 0);
+    double den = 0;
+    for (int k = 0; k < 3; ++k) {
+      num += std::conj(ec[k] - em) * (oc[k] - om);
+      den += std::norm(ec[k] - em);
+    }
+    std::complex<double> z = den > 0 ? num / den : std::complex<double>(1, 0);
+    if (!(std::abs(z) > 1e-3)) z = 1;
+    const double theta = std::arg(z), s = std::abs(z);
+    const Eigen::Vector3d P = cd.centre.apply(object_centre[cd.object]);
+    const Eigen::Vector2d q = camera.ProjectIdeal(P);
+    const std::complex<double> q2 = om + z * (std::complex<double>(q.x(), q.y()) - em);
+    const double depth = P.z() / s;
+    const Eigen::Vector3d P2((q2.real() - camera.cx()) / camera.fx() * depth,
+                             (q2.imag() - camera.cy()) / camera.fy() * depth, depth);
+    Pose pose;
+    pose.R = Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix() * cd.centre.R;
+    pose.t = P2 - pose.R * object_centre[cd.object];
+    return pose;
+  }
+
+  struct Verified {
+    Pose pose;
+    Mat6 covariance = Mat6::Zero();
+    int matched = 0;
+    double explained = 0, residual = 0;
+    bool valid = false;
+  };
+
+  /// Matches the visible edges at `pose` with the given tolerances; fills correspondences.
+  int MatchAt(std::uint32_t object, const Pose& pose, double tol_px, double tol_deg,
+              double* explained) {
+    num_pieces = std::max(0, visibility[object].Compute(pose, camera, pieces));
+    EdgeMatchOptions mo;
+    mo.max_distance_px = tol_px;
+    mo.max_angle_deg = tol_deg;
+    const std::span<const Line2> lines(all_lines.data(), segments.size());
+    const int n = matcher.Match(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)),
+                                lines, mo, matches);
+    double visible = 0, covered = 0;
+    for (int i = 0; i < num_pieces; ++i) {
+      const VisiblePiece& p = pieces[i];
+      const double len = (p.p1 - p.p0).norm();
+      if (p.kind != EdgeKind::kFlat && len >= mo.min_piece_px) visible += len;
+    }
+    const Wireframe& w = wireframes[object];
+    for (int i = 0; i < n; ++i) {
+      const EdgeMatch& m = matches[i];
+      const VisiblePiece& p = pieces[m.piece];
+      const WireEdge& e = w.edges[m.edge];
+      const Eigen::Vector3d A = w.vertices[e.a], B = w.vertices[e.b];
+      const Line2& l = all_lines[m.segment];
+      correspondences[i] = {A + p.s0 * (B - A),
+                            A + p.s1 * (B - A),
+                            {l.x1, l.y1},
+                            {l.x2, l.y2},
+                            p.kind == EdgeKind::kSilhouette ? 1.0 : 0.8};
+      covered += m.overlap_px;
+    }
+    *explained = visible > 0 ? std::min(1.0, covered / visible) : 0.0;
+    return n;
+  }
+
+  Verified Verify(const ClassData& cd, const Pose& start) {
+    Verified v;
+    Pose pose = start;
+    int previous = 0;
+    LinePoseResult refined;
+    for (int round = 0; round < 4; ++round) {
+      double explained = 0;
+      const int n = MatchAt(cd.object, pose, options.round_tolerance_px[round],
+                            options.round_angle_deg[round], &explained);
+      if (n < 3) return v;
+      refined = RefineLinePose(pose, std::span(correspondences.data(), static_cast<std::size_t>(n)),
+                               camera, options.pose);
+      if (!refined.converged) return v;
+      pose = refined.camera_from_model;
+      if (round >= 2 && n <= previous) break;
+      previous = n;
+    }
+    double explained = 0;
+    const int n = MatchAt(cd.object, pose, options.round_tolerance_px[3],
+                          options.round_angle_deg[3], &explained);
+    v.pose = pose;
+    v.matched = n;
+    v.explained = explained;
+    v.residual =
+        n >= 3 ? LineResidualRms(
+                     pose, std::span(correspondences.data(), static_cast<std::size_t>(n)), camera)
+               : 1e9;
+    v.covariance = refined.covariance;
+    v.valid = true;
+    return v;
+  }
+
+  Result Run(const ImageView& frame) {
+    Result r;
+    const std::int64_t t0 = clock.NowNs();
+    auto finish = [&](Result res) {
+      res.time_ns = clock.NowNs() - t0;
+      return res;
+    };
+    if (!ok) {
+      r.status = Status::kFault;
+      r.reason = RejectReason::kBadImage;
+      return finish(r);
+    }
+    if (frame.empty()) {
+      r.reason = RejectReason::kBadImage;
+      return finish(r);
+    }
+    if (frame.width != camera.width() || frame.height != camera.height()) {
+      r.reason = RejectReason::kImageSize;
+      return finish(r);
+    }
+    const DetectStatus ds = detector.Detect(frame, segments);
+    r.segments_ns = clock.NowNs() - t0;
+    r.segments = static_cast<int>(segments.size());
+    if (ds == DetectStatus::kEmptyImage || ds == DetectStatus::kImageTooLarge) {
+      r.reason = RejectReason::kBadImage;
+      return finish(r);
+    }
+    const std::size_t ns = segments.size();
+    if (ns < 3) {
+      r.reason = RejectReason::kNoSegments;
+      return finish(r);
+    }
+    for (std::size_t i = 0; i < ns; ++i) {
+      const Segment& s = segments[i];
+      all_lines[i] = {s.x1, s.y1, s.x2, s.y2};
+      order[i] = static_cast<std::uint32_t>(i);
+    }
+    const std::size_t k =
+        std::min<std::size_t>(ns, static_cast<std::size_t>(limits.search_segments));
+    std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k),
+                      order.begin() + static_cast<std::ptrdiff_t>(ns),
+                      [&](std::uint32_t a, std::uint32_t b) {
+                        const float la = segments[a].length(), lb = segments[b].length();
+                        return la != lb ? la > lb : a < b;
+                      });
+    for (std::size_t i = 0; i < k; ++i)
+      search_lines[i] = all_lines[order[i]];
+    search.SetSegments(std::span(search_lines.data(), k));
+
+    const std::int64_t budget_ns = static_cast<std::int64_t>(limits.time_budget_ms * 1e6);
+    Verified best_v;
+    std::uint32_t best_class = 0;
+    double best_score = -1;
+    bool any_hypothesis = false, timed_out = false;
+    std::uint32_t max_triplets = 0;
+    for (const auto& vc : model.view_classes())
+      max_triplets = std::max(max_triplets, vc.triplet_count);
+    const std::uint32_t B = static_cast<std::uint32_t>(limits.batch_triplets);
+    for (std::uint32_t first = 0; first < max_triplets && !timed_out; first += B) {
+      // One batch: the next B ranked triplets of every class, their best image triplets.
+      std::size_t nb = 0;
+      for (std::uint32_t ci = 0; ci < classes.size(); ++ci) {
+        const model::ViewClassRecord& vc = model.view_classes()[classes[ci].index];
+        for (std::uint32_t j = first; j < std::min(first + B, vc.triplet_count); ++j) {
+          const std::uint32_t ti = vc.triplet_begin + j;
+          const int found = search.FindBest(StatsOf(model.triplets()[ti]), cost, best);
+          for (int f = 0; f < found && nb < batch.size(); ++f)
+            if (best[f].cost <= options.max_triplet_cost) batch[nb++] = {ci, ti, best[f]};
+        }
+        if (budget_ns > 0 && clock.NowNs() - t0 > budget_ns) {
+          timed_out = true;
+          break;
+        }
+      }
+      std::sort(batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(nb),
+                [](const Hypothesis& a, const Hypothesis& b) {
+                  if (a.match.cost != b.match.cost) return a.match.cost < b.match.cost;
+                  return a.triplet < b.triplet;
+                });
+      any_hypothesis = any_hypothesis || nb > 0;
+      for (std::size_t h = 0; h < nb && !timed_out; ++h) {
+        if (r.hypotheses >= limits.max_hypotheses) break;
+        if (budget_ns > 0 && clock.NowNs() - t0 > budget_ns) {
+          timed_out = true;
+          break;
+        }
+        ++r.hypotheses;
+        const ClassData& cd = classes[batch[h].cls];
+        const Verified v = Verify(cd, InitialPose(cd, batch[h]));
+        if (!v.valid) continue;
+        const bool accepted = v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
+                              v.residual <= cd.max_residual_px;
+        if (accepted && v.explained > best_score) {
+          best_score = v.explained;
+          best_v = v;
+          best_class = batch[h].cls;
+          if (v.explained >= options.confident_score) break;
+        }
+      }
+      if (best_score >= options.confident_score || r.hypotheses >= limits.max_hypotheses) break;
+    }
+    if (best_score >= 0) {
+      const ClassData& cd = classes[best_class];
+      r.status = Status::kMatch;
+      r.object = cd.object;
+      r.view_class = cd.index - model.objects()[cd.object].view_class_begin;
+      r.camera_from_model = best_v.pose;
+      r.covariance = best_v.covariance;
+      r.score = static_cast<float>(best_v.explained);
+      r.lines_matched = best_v.matched;
+      r.residual_px = static_cast<float>(best_v.residual);
+      num_pieces = std::max(0, visibility[cd.object].Compute(best_v.pose, camera, pieces));
+      return finish(r);
+    }
+    num_pieces = 0;
+    r.reason = timed_out         ? RejectReason::kTimeout
+               : !any_hypothesis ? RejectReason::kNoHypothesis
+                                 : RejectReason::kNotVerified;
+    return finish(r);
+  }
+};
+
+Recognizer::Recognizer(const model::ModelView& model, const Camera& camera,
+                       const RecognizerLimits& limits, const RecognizerOptions& options,
+                       Clock& clock)
+    : impl_(std::make_unique<Impl>(model, camera, limits, options, clock)) {
+  impl_->Build();
+}
+Recognizer::~Recognizer() = default;
+bool Recognizer::ok() const {
+  return impl_->ok;
+}
+const std::string& Recognizer::error() const {
+  return impl_->error;
+}
+Result Recognizer::Recognize(const ImageView& frame) {
+  return impl_->Run(frame);
+}
+std::span<const Segment> Recognizer::last_segments() const {
+  return impl_->segments.span();
+}
+std::span<const VisiblePiece> Recognizer::last_visible() const {
+  return {impl_->pieces.data(), static_cast<std::size_t>(impl_->num_pieces)};
+}
+
+}  // namespace tribors

@@ -1,0 +1,115 @@
+#pragma once
+/// The one facade of the recognizer: built once from a model, a camera and limits;
+/// Recognize(frame) -> Result, allocating nothing (METHOD.md section 3).
+///
+/// Per frame: segments (core/lines) -> the longest `search_segments` indexed once
+/// (TripletSearch) -> for the model triplets of every view class of every object, in batches by
+/// rank (classes ordered by prior), the best image triplets (Eq. 1-3) -> hypotheses in cost
+/// order -> initial pose from the view class's centre pose and the 2D similarity between the
+/// expected and the observed triplet -> verification: project the visible edges (hidden lines
+/// removed), match them one-to-one to segments, refine the pose with all matches (LM on
+/// point-to-line residuals), repeat with tightening tolerances while matches are added -> accept
+/// on matched edges, explained edge length and residual. A confident hit ends the search early;
+/// the time budget ends it with `timeout`.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "core/clock.hpp"
+#include "core/geometry/camera.hpp"
+#include "core/geometry/pose.hpp"
+#include "core/image.hpp"
+#include "core/lines/segment_detector.hpp"
+#include "core/match/edge_matcher.hpp"
+#include "core/model/model_view.hpp"
+#include "core/pose/line_pose.hpp"
+#include "core/triplet/triplet.hpp"
+
+namespace tribors {
+
+enum class Status : std::uint8_t { kMatch, kReject, kFault };
+
+enum class RejectReason : std::uint8_t {
+  kNone = 0,
+  kNoSegments,       ///< the extractor found too few segments
+  kNoHypothesis,     ///< no image triplet resembled any model triplet
+  kNotVerified,      ///< hypotheses were tried; none passed verification
+  kTimeout,          ///< the time budget ended the search before a match
+  kImageSize,        ///< the frame's size differs from the calibration
+  kTooManySegments,  ///< the extractor's capacity was exceeded (frame still searched)
+  kBadImage,         ///< empty or unusable frame
+};
+
+const char* ToString(Status s);
+const char* ToString(RejectReason r);
+
+struct RecognizerLimits {
+  int max_segments = 2048;      ///< extractor output capacity
+  int search_segments = 80;     ///< the longest segments indexed for the triplet search
+  int max_hypotheses = 64;      ///< hypotheses verified per frame at most
+  int batch_triplets = 4;       ///< model triplets per class per batch
+  int matches_per_triplet = 3;  ///< best image triplets kept per model triplet
+  double time_budget_ms = 25;   ///< 0 = unlimited
+  [[nodiscard]] bool IsValid(std::string* error) const;
+};
+
+struct RecognizerOptions {
+  SegmentDetectorOptions lines;  ///< max_width/max_height are set from the camera
+  CostOptions cost;              ///< scale range widened from the model's distance range
+  double max_triplet_cost = 40;  ///< image triplets costing more are not hypotheses
+  /// Verification rounds: matching tolerances [px] from loose to tight.
+  double round_tolerance_px[4] = {10.0, 6.0, 3.5, 2.5};
+  double round_angle_deg[4] = {10.0, 6.0, 4.0, 3.0};
+  LinePoseOptions pose;
+  /// Acceptance thresholds; negative = from the model's training statistics.
+  double min_matched = -1;
+  double min_explained = -1;
+  double max_residual_px = -1;
+  double confident_score = 0.8;  ///< a verified hit with this explained share ends the search
+};
+
+struct Result {
+  Status status = Status::kReject;
+  RejectReason reason = RejectReason::kNone;
+  std::uint32_t object = 0;
+  std::uint32_t view_class = 0;
+  Pose camera_from_model;  ///< [m] x_cam = R x_model + t
+  Mat6 covariance = Mat6::Zero();
+  float score = 0;  ///< [0, 1] share of the visible edge length explained by segments
+  int lines_matched = 0;
+  float residual_px = 0;         ///< RMS point-to-line residual of the matched edges
+  int hypotheses = 0;            ///< hypotheses verified
+  int segments = 0;              ///< segments extracted
+  std::int64_t time_ns = 0;      ///< whole Recognize()
+  std::int64_t segments_ns = 0;  ///< of which line extraction
+};
+
+class Recognizer {
+ public:
+  /// `model` (and the bytes behind it) and `clock` must outlive the recognizer. Allocates all
+  /// memory here. Check ok() / error() afterwards: an invalid combination (limits, a camera
+  /// whose size differs from the model's) leaves the recognizer unusable.
+  Recognizer(const model::ModelView& model, const Camera& camera, const RecognizerLimits& limits,
+             const RecognizerOptions& options, Clock& clock);
+  ~Recognizer();
+  Recognizer(const Recognizer&) = delete;
+  Recognizer& operator=(const Recognizer&) = delete;
+
+  [[nodiscard]] bool ok() const;
+  [[nodiscard]] const std::string& error() const;
+
+  /// Allocation-free. The frame must have the camera's size.
+  Result Recognize(const ImageView& frame);
+
+  /// The segments of the last frame (valid until the next call), e.g. for overlays.
+  [[nodiscard]] std::span<const Segment> last_segments() const;
+  /// The visible model edges at the last result's pose (valid until the next call).
+  [[nodiscard]] std::span<const VisiblePiece> last_visible() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tribors

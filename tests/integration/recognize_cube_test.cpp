@@ -1,0 +1,72 @@
+// Recognition end to end on the real ViSP cube sequence with a model trained on renders only.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "core/model/model_view.hpp"
+#include "core/model/model_wireframe.hpp"
+#include "core/recognizer.hpp"
+#include "tests/support/test_paths.hpp"
+#include "tools/cad/load_cad.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/steady_clock.hpp"
+#include "tools/eval/pose_eval.hpp"
+#include "tools/render/view_sampling.hpp"
+#include "tools/train/model_builder.hpp"
+#include "tools/train/trainer.hpp"
+
+namespace tribors::tools {
+namespace {
+
+TEST(RecognizeCube, RealFramesTrainedOnRendersOnly) {
+  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
+  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  TrainOptions o;
+  o.range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  o.range.distance_min_m = 0.4;
+  o.range.distance_max_m = 0.65;
+  o.classes.views = 200;
+  o.renders_per_class = 16;
+  o.threads = 2;
+  const TrainResult r = Train(cube, cam, o);
+  const model::SerializedModel bytes = model::Serialize(BuildModelData(cube, cam, o, r, {}, 1));
+  model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
+
+  SteadyClock clock;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  Recognizer rec(view, cam, limits, {}, clock);
+  ASSERT_TRUE(rec.ok()) << rec.error();
+  std::map<int, Pose> truth;
+  for (const auto& p : ReadPoses(test::DataPath("visp-cube/reference_poses.txt")))
+    truth[p.frame] = p.camera_from_model;
+  const auto syms = SymmetryRotations(Symmetry::kCube);
+  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  int correct = 0, n = 0;
+  for (int f = 0; f <= 185; f += 5) {
+    char name[64];
+    std::snprintf(name, sizeof name, "mbt/cube/image%04d.pgm", f);
+    const cv::Mat img = ReadGrey(test::VispPath(name));
+    const Result res = rec.Recognize(View(img));
+    ++n;
+    double err = -1;
+    if (res.status == Status::kMatch) {
+      err = ComparePoses(res.camera_from_model, truth.at(f), cube, cam, syms, centre)
+                .max_reprojection_px;
+      correct += err <= 5.0;
+    }
+    std::printf(
+        "frame %3d: %s %s score %.2f lines %d hyp %d err %.1f px, %.1f ms (segments %d, %.1f ms)\n",
+        f, ToString(res.status), ToString(res.reason), res.score, res.lines_matched, res.hypotheses,
+        err, res.time_ns * 1e-6, res.segments, res.segments_ns * 1e-6);
+  }
+  std::printf("correct %d / %d\n", correct, n);
+  EXPECT_GE(correct, n * 9 / 10);
+}
+
+}  // namespace
+}  // namespace tribors::tools

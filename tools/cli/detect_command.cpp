@@ -1,0 +1,166 @@
+// `tribors detect`: recognize the model's object in images; one JSON object per image.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/error.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/common/steady_clock.hpp"
+#include "tools/render/view_options.hpp"
+
+namespace tribors::tools {
+namespace {
+
+struct DetectArgs {
+  std::string model, camera, overlay;
+  std::vector<std::string> images;
+  double budget_ms = RecognizerLimits{}.time_budget_ms;
+  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
+  double min_matched = -1, min_explained = -1, max_residual = -1;
+};
+
+double Round(double v, double q) {
+  return std::round(v / q) * q;
+}
+
+nlohmann::json ResultJson(const std::string& image, const Result& r, std::string_view object) {
+  nlohmann::json j;
+  j["image"] = image;
+  j["status"] = ToString(r.status);
+  if (r.status == Status::kMatch) {
+    j["object"] = std::string(object);
+    j["view_class"] = r.view_class;
+    nlohmann::json R = nlohmann::json::array(), t = nlohmann::json::array();
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        R.push_back(Round(r.camera_from_model.R(a, b), 1e-9));
+    for (int a = 0; a < 3; ++a)
+      t.push_back(Round(r.camera_from_model.t[a], 1e-9));
+    j["pose"] = {{"R", R}, {"t", t}};
+    j["score"] = Round(r.score, 1e-4);
+    j["lines_matched"] = r.lines_matched;
+    j["residual_px"] = Round(r.residual_px, 1e-3);
+  } else {
+    j["reason"] = ToString(r.reason);
+  }
+  j["hypotheses"] = r.hypotheses;
+  j["segments"] = r.segments;
+  j["time_ms"] = Round(static_cast<double>(r.time_ns) * 1e-6, 1e-3);
+  return j;
+}
+
+void DrawOverlay(const std::string& path, const cv::Mat& grey, const Recognizer& rec,
+                 const Result& r) {
+  cv::Mat bgr;
+  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+  for (const Segment& s : rec.last_segments())
+    cv::line(bgr, {static_cast<int>(std::lround(s.x1)), static_cast<int>(std::lround(s.y1))},
+             {static_cast<int>(std::lround(s.x2)), static_cast<int>(std::lround(s.y2))},
+             {160, 110, 0}, 1, cv::LINE_AA);
+  if (r.status == Status::kMatch)
+    for (const VisiblePiece& p : rec.last_visible()) {
+      if (p.kind == EdgeKind::kFlat) continue;
+      cv::line(bgr, cv::Point2d(p.p0.x(), p.p0.y()), cv::Point2d(p.p1.x(), p.p1.y()), {0, 220, 0},
+               2, cv::LINE_AA);
+    }
+  const std::string label = r.status == Status::kMatch
+                                ? "match " + std::to_string(r.score).substr(0, 4)
+                                : std::string("reject: ") + ToString(r.reason);
+  cv::putText(bgr, label, {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
+              r.status == Status::kMatch ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 230), 2);
+  WriteImage(path, bgr);
+}
+
+void RunDetect(const DetectArgs& a) {
+  if (!(a.budget_ms >= 0))
+    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
+  if (a.max_hypotheses < 1)
+    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
+  const Camera camera = LoadCalibration(a.camera);
+  const MappedFile file(a.model);
+  model::ModelView model;
+  std::string error;
+  if (!model.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
+  RecognizerLimits limits;
+  limits.time_budget_ms = a.budget_ms;
+  limits.max_hypotheses = a.max_hypotheses;
+  RecognizerOptions options;
+  options.min_matched = a.min_matched;
+  options.min_explained = a.min_explained;
+  options.max_residual_px = a.max_residual;
+  SteadyClock clock;
+  Recognizer rec(model, camera, limits, options, clock);
+  if (!rec.ok())
+    throw InputError(Where(a.model, 0, rec.error() + " (calibration " + a.camera + ")"));
+  if (!a.overlay.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.overlay, ec);
+    if (!std::filesystem::is_directory(a.overlay))
+      throw InputError(Where(a.overlay, 0, "cannot create the overlay directory"));
+  }
+  bool any_error = false;
+  for (const std::string& path : a.images) {
+    cv::Mat img;
+    try {
+      img = ReadGrey(path);
+    } catch (const InputError& e) {
+      std::printf(
+          "%s\n",
+          nlohmann::json{{"image", path}, {"status", "error"}, {"error", e.what()}}.dump().c_str());
+      any_error = true;
+      continue;
+    }
+    if (img.cols != camera.width() || img.rows != camera.height()) {
+      const std::string msg = path + ": image is " + std::to_string(img.cols) + "x" +
+                              std::to_string(img.rows) + ", the calibration expects " +
+                              std::to_string(camera.width()) + "x" +
+                              std::to_string(camera.height());
+      std::printf(
+          "%s\n",
+          nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}.dump().c_str());
+      any_error = true;
+      continue;
+    }
+    const Result r = rec.Recognize(View(img));
+    std::printf("%s\n",
+                ResultJson(path, r, r.status == Status::kMatch ? model.ObjectName(r.object) : "")
+                    .dump()
+                    .c_str());
+    std::fflush(stdout);
+    if (!a.overlay.empty())
+      DrawOverlay(a.overlay + "/" + std::filesystem::path(path).stem().string() + ".png", img, rec,
+                  r);
+  }
+  if (any_error) SetExitCode(kExitData);
+}
+
+}  // namespace
+
+void AddDetectCommand(CLI::App& app) {
+  auto a = std::make_shared<DetectArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "detect", "Find the model's object in images: pose or reject, one JSON line each");
+  cmd->add_option("--model", a->model, "model file (.trbm) from `tribors train`")->required();
+  cmd->add_option("--camera", a->camera, "camera calibration (OpenCV YAML)")->required();
+  cmd->add_option("images", a->images, "grey images (PGM/PNG/...)")->required();
+  cmd->add_option("--overlay", a->overlay, "directory for overlays with the found wireframe");
+  cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
+  cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
+  cmd->add_option("--min-matched", a->min_matched,
+                  "accept: matched edges at least (default: from the model)");
+  cmd->add_option("--min-explained", a->min_explained,
+                  "accept: visible edge length explained (default: model)");
+  cmd->add_option("--max-residual", a->max_residual,
+                  "accept: RMS residual [px] at most (default: model)");
+  cmd->callback([a]() { RunDetect(*a); });
+}
+
+}  // namespace tribors::tools
