@@ -66,7 +66,10 @@ struct RecognizerOptions {
   double min_matched = -1;
   double min_explained = -1;
   double max_residual_px = -1;
-  double confident_score = 0.8;  ///< a verified hit with this explained share ends the search
+  /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
+  /// a segment.
+  double min_matched_share = 0.6;
+  double confident_score = 0.65;  ///< a verified hit with this explained share ends the search
 };
 
 struct Result {

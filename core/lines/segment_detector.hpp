@@ -5,6 +5,14 @@
 /// `max_segments`; Detect() allocates nothing. A frame larger than the maximum is refused
 /// (kImageTooLarge); more segments than `max_segments` is reported (kTooManySegments, the output
 /// holds the strongest-first/first-found max_segments), never grown.
+///
+/// Orientation: each segment runs left to right (x2 > x1; top to bottom when vertical), and
+/// `polarity` tells on which side of that direction the brighter region lies (segment.hpp).
+/// Algorithm (segment_detector.cpp): integer smoothing and gradient, anchors on gradient ridges,
+/// edge drawing along the ridges, least-squares splitting of chains into straight pieces,
+/// sub-pixel refinement of each piece from gradient-maximum positions across the edge, end
+/// points placed where the step across the line falls to half, merging of broken collinear
+/// pieces, and an a-contrario test of gradient-direction alignment.
 
 #include <cstdint>
 #include <memory>
@@ -22,6 +30,37 @@ struct SegmentDetectorOptions {
   int max_segments = 4096; ///< capacity of the output
   float min_length_px = 10.0f;  ///< [px] shorter segments are not reported
   // Further tuning parameters are implementation-defined and documented where declared.
+  // Gradient levels are in grey levels of an ideal sharp step (internally the 5x5 integer
+  // derivative |gx|+|gy| of the 3x3-binomial-smoothed frame, 48 units per grey level).
+
+  /// [grey levels] edge pixels need at least this step; the effective value is raised to
+  /// `noise_factor` times the frame's estimated noise level when that is higher.
+  float min_gradient = 4.0f;
+  /// [grey levels] an anchor (seed of an edge chain) exceeds both neighbours across the edge by
+  /// this much, and has at least `anchor_factor` times the edge threshold.
+  float anchor_margin = 1.0f;
+  float anchor_factor = 1.5f;
+  /// Edge threshold = max(min_gradient, noise_factor * noise level); 0 disables the estimate.
+  float noise_factor = 2.5f;
+  /// Anchors are looked for on every k-th row (edges running vertically also on every k-th
+  /// column); 1 tests every pixel.
+  int anchor_scan_interval = 1;
+  /// [px] a chain pixel further than this from the line being grown ends that line.
+  float line_fit_tolerance_px = 1.0f;
+  /// Broken pieces of one edge are merged when they have the same polarity, their directions
+  /// differ by at most `merge_max_angle_deg`, their end points lie within `merge_max_offset_px`
+  /// of the other's line and the gap between them is at most `merge_max_gap_px`.
+  float merge_max_angle_deg = 2.0f;
+  float merge_max_offset_px = 1.0f;
+  float merge_max_gap_px = 8.0f;
+  /// A-contrario validation: a segment is kept when its number of false alarms (the expected
+  /// count of equally well gradient-aligned segments in a noise image of the same size) is at
+  /// most 10^max_log10_nfa. Larger values keep more (and noisier) segments.
+  float max_log10_nfa = 0.0f;
+  /// [grey levels] segments with a smaller mean step across them are dropped.
+  float min_contrast = 0.0f;
+  /// Internal capacity for segment candidates before merging; 0 means 4 * max_segments.
+  int max_candidates = 0;
 
   [[nodiscard]] bool IsValid(std::string* error) const;
 };

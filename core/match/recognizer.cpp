@@ -124,6 +124,13 @@ struct Recognizer::Impl {
   std::vector<LineCorrespondence> correspondences;
   std::vector<Hypothesis> batch;
   std::vector<TripletMatch> best;
+  // Triplets of different view classes with the same statistics (symmetric objects: the cube's
+  // corner views) share one search per frame: rep[t] is the triplet whose search t reuses.
+  std::vector<std::uint32_t> rep;
+  std::vector<std::uint64_t> searched_frame;  // per triplet: frame number of its cached search
+  std::vector<std::uint8_t> cached_count;
+  std::vector<TripletMatch> cached;  // per triplet: matches_per_triplet slots
+  std::uint64_t frame_number = 0;
   CostOptions cost;
 
   Impl(const model::ModelView& m, const Camera& cam, const RecognizerLimits& l,
@@ -214,6 +221,7 @@ struct Recognizer::Impl {
         }
       }
     }
+    BuildTripletSharing();
     std::stable_sort(classes.begin(), classes.end(),
                      [](const ClassData& a, const ClassData& b) { return a.prior > b.prior; });
     std::size_t max_batch = 0;
@@ -264,14 +272,14 @@ struct Recognizer::Impl {
   struct Verified {
     Pose pose;
     Mat6 covariance = Mat6::Zero();
-    int matched = 0;
+    int matched = 0, visible_edges = 0;
     double explained = 0, residual = 0;
     bool valid = false;
   };
 
   /// Matches the visible edges at `pose` with the given tolerances; fills correspondences.
   int MatchAt(std::uint32_t object, const Pose& pose, double tol_px, double tol_deg,
-              double* explained) {
+              double* explained, int* visible_edges = nullptr) {
     num_pieces = std::max(0, visibility[object].Compute(pose, camera, pieces));
     EdgeMatchOptions mo;
     mo.max_distance_px = tol_px;
@@ -280,11 +288,18 @@ struct Recognizer::Impl {
     const int n = matcher.Match(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)),
                                 lines, mo, matches);
     double visible = 0, covered = 0;
+    int edges = 0;
+    std::uint32_t last_edge = ~0u;
     for (int i = 0; i < num_pieces; ++i) {
       const VisiblePiece& p = pieces[i];
       const double len = (p.p1 - p.p0).norm();
-      if (p.kind != EdgeKind::kFlat && len >= mo.min_piece_px) visible += len;
+      if (p.kind != EdgeKind::kFlat && len >= mo.min_piece_px) {
+        visible += len;
+        edges += p.edge != last_edge;  // pieces of one edge are consecutive
+        last_edge = p.edge;
+      }
     }
+    if (visible_edges) *visible_edges = edges;
     const Wireframe& w = wireframes[object];
     for (int i = 0; i < n; ++i) {
       const EdgeMatch& m = matches[i];
@@ -322,7 +337,7 @@ struct Recognizer::Impl {
     }
     double explained = 0;
     const int n = MatchAt(cd.object, pose, options.round_tolerance_px[3],
-                          options.round_angle_deg[3], &explained);
+                          options.round_angle_deg[3], &explained, &v.visible_edges);
     v.pose = pose;
     v.matched = n;
     v.explained = explained;
@@ -335,7 +350,52 @@ struct Recognizer::Impl {
     return v;
   }
 
+  /// Groups triplets (of the first ranks, where the search spends its time) whose statistics
+  /// agree within one sigma in every parameter and whose spreads and absolute sizes agree.
+  void BuildTripletSharing() {
+    const std::size_t nt = model.triplets().size();
+    const std::size_t k = best.size();
+    rep.resize(nt);
+    for (std::size_t t = 0; t < nt; ++t)
+      rep[t] = static_cast<std::uint32_t>(t);
+    searched_frame.assign(nt, ~std::uint64_t{0});
+    cached_count.assign(nt, 0);
+    cached.resize(nt * k);
+    constexpr std::uint32_t kSharedRanks = 16;
+    constexpr double kShareSigma = 1.0;  // the matches are re-costed with each triplet's own stats
+    std::vector<std::uint32_t> heads;    // representatives so far
+    std::vector<std::uint32_t> head_object;
+    for (const auto& vc : model.view_classes()) {
+      for (std::uint32_t j = 0; j < std::min(vc.triplet_count, kSharedRanks); ++j) {
+        const std::uint32_t t = vc.triplet_begin + j;
+        const model::TripletRecord& a = model.triplets()[t];
+        for (std::size_t hi = 0; hi < heads.size(); ++hi) {
+          const std::uint32_t h = heads[hi];
+          const model::TripletRecord& b = model.triplets()[h];
+          if (head_object[hi] != vc.object) continue;
+          bool same = true;
+          for (int p = 0; p < kNumTripletParams && same; ++p) {
+            const double s = 0.5 * (a.sigma[p] + b.sigma[p]);
+            same = std::abs(ParamDifference(p, a.mu[p], b.mu[p])) <= kShareSigma * s &&
+                   std::abs(a.sigma[p] - b.sigma[p]) <= 0.5 * std::max(a.sigma[p], b.sigma[p]);
+          }
+          for (int p = 0; p < 5 && same; ++p)
+            same = std::abs(a.mu_abs[p] - b.mu_abs[p]) <= 0.1 * b.mu_abs[p];
+          if (same) {
+            rep[t] = h;
+            break;
+          }
+        }
+        if (rep[t] == t) {
+          heads.push_back(t);
+          head_object.push_back(vc.object);
+        }
+      }
+    }
+  }
+
   Result Run(const ImageView& frame) {
+    ++frame_number;
     Result r;
     const std::int64_t t0 = clock.NowNs();
     auto finish = [&](Result res) {
@@ -400,9 +460,26 @@ struct Recognizer::Impl {
         const model::ViewClassRecord& vc = model.view_classes()[classes[ci].index];
         for (std::uint32_t j = first; j < std::min(first + B, vc.triplet_count); ++j) {
           const std::uint32_t ti = vc.triplet_begin + j;
-          const int found = search.FindBest(StatsOf(model.triplets()[ti]), cost, best);
-          for (int f = 0; f < found && nb < batch.size(); ++f)
-            if (best[f].cost <= options.max_triplet_cost) batch[nb++] = {ci, ti, best[f]};
+          const std::uint32_t r = rep[ti];
+          const std::size_t k = best.size();
+          if (searched_frame[r] != frame_number) {
+            const int found =
+                search.FindBest(StatsOf(model.triplets()[r]), cost, best, options.max_triplet_cost);
+            std::copy(best.begin(), best.begin() + found,
+                      cached.begin() + static_cast<std::ptrdiff_t>(r * k));
+            cached_count[r] = static_cast<std::uint8_t>(found);
+            searched_frame[r] = frame_number;
+          }
+          const TripletStats own = StatsOf(model.triplets()[ti]);
+          for (int f = 0; f < cached_count[r] && nb < batch.size(); ++f) {
+            TripletMatch m = cached[r * k + f];
+            if (r != ti) {
+              double scale = 1;
+              m.cost = static_cast<float>(search.Cost(m.a, m.b, m.c, own, cost, &scale));
+              m.scale = static_cast<float>(scale);
+            }
+            if (m.cost <= options.max_triplet_cost) batch[nb++] = {ci, ti, m};
+          }
         }
         if (budget_ns > 0 && clock.NowNs() - t0 > budget_ns) {
           timed_out = true;
@@ -426,7 +503,8 @@ struct Recognizer::Impl {
         const Verified v = Verify(cd, InitialPose(cd, batch[h]));
         if (!v.valid) continue;
         const bool accepted = v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
-                              v.residual <= cd.max_residual_px;
+                              v.residual <= cd.max_residual_px &&
+                              v.matched >= options.min_matched_share * v.visible_edges;
         if (accepted && v.explained > best_score) {
           best_score = v.explained;
           best_v = v;

@@ -48,6 +48,10 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
       p.alpha = static_cast<float>(std::atan2(vy, vx));
       const double g = PositiveMod(segs_[b].phi - segs_[a].phi, kPi);
       p.gamma = static_cast<float>(g > 0.0 ? g - kPi : 0.0);
+      const double la = segs_[a].len;
+      p.r = la > 0 ? static_cast<float>(segs_[b].len / la) : 0.0f;
+      p.q = la > 0 ? static_cast<float>(p.dist / la) : 0.0f;
+      p.theta = static_cast<float>(PositiveMod(p.alpha - segs_[a].phi, kTwoPi));
     }
   }
   return segments.size() <= static_cast<std::size_t>(max_);
@@ -136,25 +140,80 @@ std::int64_t TripletSearch::CountCheaper(const TripletStats& m, const CostOption
   return count;
 }
 
+namespace {
+
+/// The second- or third-line term from precomputed pair features, in float, for both base
+/// directions at once (the search's inner loop). w: mu_r, mu_q, mu_theta, mu_gamma, then the
+/// weights divided by sigma.
+[[gnu::always_inline]] inline void PairTerms(float r, float q, float theta, float gamma,
+                                             const float* w, float* dir0, float* dir1) {
+  constexpr float kPiF = static_cast<float>(kPi), kTwoPiF = static_cast<float>(kTwoPi);
+  float dg = gamma - w[3];  // in (-pi, pi)
+  if (dg > 0.5f * kPiF) dg -= kPiF;
+  if (dg < -0.5f * kPiF) dg += kPiF;
+  const float common = std::abs(r - w[0]) * w[4] + std::abs(q - w[1]) * w[5] + std::abs(dg) * w[7];
+  float d0 = theta - w[2];  // in (-2 pi, 2 pi)
+  if (d0 > kPiF) d0 -= kTwoPiF;
+  if (d0 < -kPiF) d0 += kTwoPiF;
+  // The flipped base adds pi: the wrapped difference moves by pi the other way.
+  const float d1 = d0 > 0 ? d0 - kPiF : d0 + kPiF;
+  *dir0 = common + std::abs(d0) * w[6];
+  *dir1 = common + std::abs(d1) * w[6];
+}
+
+}  // namespace
+
 int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
-                            std::span<TripletMatch> out) {
+                            std::span<TripletMatch> out, double max_cost) {
   const int k = static_cast<int>(out.size());
   if (k == 0) return 0;
+  float w[16];
+  for (int slot = 0; slot < 2; ++slot) {
+    const int ir = slot == 0 ? kR2 : kR3, iq = slot == 0 ? kQ2 : kQ3;
+    const int it = slot == 0 ? kTheta2 : kTheta3, ig = slot == 0 ? kGamma2 : kGamma3;
+    float* s = w + slot * 8;
+    s[0] = static_cast<float>(m.mu[ir]);
+    s[1] = static_cast<float>(m.mu[iq]);
+    s[2] = static_cast<float>(m.mu[it]);
+    s[3] = static_cast<float>(m.mu[ig]);
+    s[4] = static_cast<float>(o.distance_weight / m.sigma[ir]);
+    s[5] = static_cast<float>(o.distance_weight / m.sigma[iq]);
+    s[6] = static_cast<float>(o.orientation_weight / m.sigma[it]);
+    s[7] = static_cast<float>(o.orientation_weight / m.sigma[ig]);
+  }
   int found = 0;  // out[0..found) kept sorted by cost
-  auto worst = [&]() { return found < k ? kInf : static_cast<double>(out[found - 1].cost); };
+  auto worst = [&]() {
+    return found < k ? max_cost : std::min(max_cost, static_cast<double>(out[found - 1].cost));
+  };
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
   for (int a = 0; a < n_; ++a) {
-    const int valid[2] = {SortThirds(a, 0, m, o), SortThirds(a, 1, m, o)};
+    if (!(segs_[a].len > 0)) continue;
+    // Third-line terms of this base, and their minimum, per base direction.
+    float min3[2] = {kInfF, kInfF};
+    float* p30 = p3_[0].data();
+    float* p31 = p3_[1].data();
+    for (int c = 0; c < n_; ++c) {
+      const Pair& pc = pair(a, c);
+      float t0 = kInfF, t1 = kInfF;
+      if (c != a && pc.dist > 0.0f) PairTerms(pc.r, pc.q, pc.theta, pc.gamma, w + 8, &t0, &t1);
+      p30[c] = t0;
+      p31[c] = t1;
+      min3[0] = std::min(min3[0], t0);
+      min3[1] = std::min(min3[1], t1);
+    }
     for (int b = 0; b < n_; ++b) {
       if (b == a) continue;
+      const Pair& pb = pair(a, b);
+      if (!(pb.dist > 0.0f)) continue;
+      float p2s[2];
+      PairTerms(pb.r, pb.q, pb.theta, pb.gamma, w, &p2s[0], &p2s[1]);
       for (int dir = 0; dir < 2; ++dir) {
-        const double p2 = Term(a, b, dir, 0, m, o);
-        if (!std::isfinite(p2)) continue;
-        const auto& s = sorted_[dir];
-        for (int j = 0; j < valid[dir]; ++j) {
-          const double total = p2 + s[j].cost;
-          if (!(total < worst())) break;  // sorted: nothing cheaper follows
-          const int c = s[j].index;
-          if (c == b) continue;
+        const float p2 = p2s[dir];
+        const double bound = worst();
+        if (!(p2 + min3[dir] < bound * 1.0001 + 1e-4)) continue;  // float slack
+        const float* p3 = p3_[dir].data();
+        for (int c = 0; c < n_; ++c) {
+          if (c == b || !(p2 + p3[c] < worst() * 1.0001 + 1e-4)) continue;
           double scale = 1;
           const double cost = Cost(a, b, c, m, o, &scale);
           if (!(cost < worst())) continue;

@@ -13,6 +13,7 @@
 /// allocates afterwards.
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
@@ -45,9 +46,11 @@ class TripletSearch {
   /// distinctiveness does).
   std::int64_t CountCheaper(const TripletStats& model, const CostOptions& options, double bound);
 
-  /// The `out.size()` cheapest triplets (within the scale range), best first. Returns how many
-  /// were found (fewer when the image has fewer valid triplets).
-  int FindBest(const TripletStats& model, const CostOptions& options, std::span<TripletMatch> out);
+  /// The `out.size()` cheapest triplets (within the scale range) costing less than `max_cost`,
+  /// best first. Returns how many were found. O(N^2) per model triplet plus a scan of the third
+  /// lines for the base pairs that can still beat the current k-th best.
+  int FindBest(const TripletStats& model, const CostOptions& options, std::span<TripletMatch> out,
+               double max_cost = std::numeric_limits<double>::infinity());
 
  private:
   struct Seg {
@@ -57,6 +60,9 @@ class TripletSearch {
     float dist;   // |m_b - m_a| [px]
     float alpha;  // direction of m_b - m_a, atan2, (-pi, pi]
     float gamma;  // orientation of b relative to a, (-pi, 0]
+    float r;      // len_b / len_a
+    float q;      // dist / len_a
+    float theta;  // direction of m_b - m_a from a's orientation phi_a, [0, 2 pi)
   };
   struct Sorted {
     float cost;

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "core/model/model_view.hpp"
@@ -32,6 +33,10 @@ TEST(RecognizeCube, RealFramesTrainedOnRendersOnly) {
   o.threads = 2;
   const TrainResult r = Train(cube, cam, o);
   const model::SerializedModel bytes = model::Serialize(BuildModelData(cube, cam, o, r, {}, 1));
+  if (const char* keep = std::getenv("TRIBORS_KEEP_MODEL")) {  // for manual profiling runs
+    BuildModelData(cube, cam, o, r, {}, 1);
+    WriteModelFile(keep, BuildModelData(cube, cam, o, r, {}, 1));
+  }
   model::ModelView view;
   std::string error;
   ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;

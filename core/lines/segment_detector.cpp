@@ -1,0 +1,1139 @@
+// Line segment extraction (EDLines-like, integer per-pixel stages, fixed memory).
+//
+// Stages of Detect():
+//  1. One streaming pass over the frame: 3x3 binomial smoothing (weights sum 16, kept in 16 bits,
+//     no rounding), the 3x3 Sobel derivative of the smoothed frame (together a 5x5 derivative of
+//     Gaussian-like kernel), the magnitude |gx|+|gy| and the dominant direction per pixel. A
+//     histogram of the magnitude on every 4th row gives the frame's noise level (the median);
+//     the edge threshold is the larger of `min_gradient` and `noise_factor` times that level.
+//  2. Anchors: pixels on a gradient ridge (larger than both neighbours across the edge by a
+//     margin), sorted strongest first by a counting sort.
+//  3. Edge drawing: from each anchor the ridge is followed in both directions (the best of the
+//     three pixels ahead), until the magnitude drops below the edge threshold or an edge pixel
+//     of an earlier chain is reached.
+//  4. Each chain is cut into straight pieces by growing a total-least-squares line while chain
+//     pixels stay within `line_fit_tolerance_px`.
+//  5. Each piece is refined: across the edge (along the image axis closest to the normal) the
+//     gradient magnitude maximum near the line is located to sub-pixel precision with a parabola
+//     through three samples, and a weighted line is fitted to those points (one outlier pass).
+//     Polarity and contrast come from the smoothed frame sampled on both sides of the line; each
+//     end point is moved to where the step across the line falls to half of its value just
+//     inside the segment, so the end lies where the edge actually ends.
+//  6. Pieces of one broken edge are merged (same bright side, nearly the same direction, small
+//     lateral offset and gap, and a good joint line fit).
+//  7. Validation: the a-contrario test of EDLines/LSD. Along the segment, count the pixels whose
+//     gradient direction agrees with the segment normal to within p*180 degrees for
+//     p = 1/8, 1/16, 1/32; keep the segment when N_tests * P[Binomial(n, p) >= k] <= 10^eps.
+//     Only directions count, not magnitudes, so low-contrast edges that are straight and
+//     consistent survive while noise does not.
+#include "core/lines/segment_detector.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <vector>
+#ifdef TRIBORS_LINES_DEBUG
+#include <time.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#endif
+
+namespace tribors {
+
+namespace {
+
+constexpr std::uint8_t kHorizontal = 1;  // the edge runs horizontally: |gy| > |gx|
+constexpr std::uint8_t kEdge = 2;        // pixel belongs to a chain already
+
+/// Magnitude units per grey level of an ideal sharp step: the smoothing sums to 16 and the
+/// Sobel derivative of a step of height 1 peaks at 3 (4 * 0.75).
+constexpr int kUnitsPerGrey = 48;
+
+constexpr int kHistBins = 4096;  // magnitude >> 3
+constexpr int kHistShift = 3;
+
+struct EdgePoint {
+  float x, y, w;
+};
+
+struct Candidate {
+  double sw, sx, sy, sxx, sxy, syy;  // weighted moments of the sub-pixel edge points
+  float x1, y1, x2, y2;              // end points, in the direction (ux, uy)
+  float ux, uy;                      // unit direction
+  float contrast;                    // [grey levels]
+  float angle;                       // [rad] of the undirected line, in [0, pi)
+  std::int8_t polarity;              // +1: brighter on the left of (ux, uy), i.e. along (uy, -ux)
+  bool alive;
+};
+
+struct Line {
+  double cx = 0, cy = 0;  // a point (the centroid)
+  double ux = 1, uy = 0;  // unit direction
+};
+
+/// Total least squares line from (weighted) central moments.
+inline bool FitFromMoments(double sw, double sx, double sy, double sxx, double sxy, double syy,
+                           Line* line, double* mean_sq_residual) {
+  if (sw <= 0) return false;
+  const double mx = sx / sw, my = sy / sw;
+  const double cxx = sxx / sw - mx * mx;
+  const double cxy = sxy / sw - mx * my;
+  const double cyy = syy / sw - my * my;
+  const double half_diff = 0.5 * (cxx - cyy);
+  const double root = std::sqrt(half_diff * half_diff + cxy * cxy);
+  const double lmax = 0.5 * (cxx + cyy) + root;
+  const double lmin = 0.5 * (cxx + cyy) - root;
+  // Eigenvector of lmax: (cxy, lmax - cxx) or (lmax - cyy, cxy); take the better conditioned.
+  double ax = cxy, ay = lmax - cxx;
+  double bx = lmax - cyy, by = cxy;
+  double na = ax * ax + ay * ay, nb = bx * bx + by * by;
+  double ux, uy;
+  if (na >= nb) {
+    if (na <= 0) {  // isotropic or a single point: any direction
+      ux = 1, uy = 0;
+    } else {
+      const double inv = 1.0 / std::sqrt(na);
+      ux = ax * inv, uy = ay * inv;
+    }
+  } else {
+    const double inv = 1.0 / std::sqrt(nb);
+    ux = bx * inv, uy = by * inv;
+  }
+  line->cx = mx, line->cy = my, line->ux = ux, line->uy = uy;
+  if (mean_sq_residual) *mean_sq_residual = std::max(0.0, lmin);
+  return true;
+}
+
+/// Nearest integer (halves away from zero do not matter here); no libm call.
+inline int RoundToInt(double v) {
+  const int i = static_cast<int>(v + 0.5);
+  return (static_cast<double>(i) > v + 0.5) ? i - 1 : i;  // truncation rounds negatives up
+}
+
+inline float Length(float dx, float dy) { return std::sqrt(dx * dx + dy * dy); }
+
+inline float AngleOf(float ux, float uy) {
+  float a = std::atan2(uy, ux);
+  if (a < 0) a += std::numbers::pi_v<float>;
+  if (a >= std::numbers::pi_v<float>) a -= std::numbers::pi_v<float>;
+  return a;
+}
+
+}  // namespace
+
+bool SegmentDetectorOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* what) {
+    if (error) *error = what;
+    return false;
+  };
+  if (max_width < 8 || max_height < 8)
+    return fail("max_width and max_height must be at least 8 px");
+  if (max_width > 16384 || max_height > 16384)
+    return fail("max_width and max_height must be at most 16384 px");
+  if (max_segments < 1) return fail("max_segments must be at least 1");
+  if (!(min_length_px >= 2.0f) || !(min_length_px <= 10000.0f))
+    return fail("min_length_px must be in [2, 10000]");
+  if (!(min_gradient > 0.0f) || !(min_gradient <= 255.0f))
+    return fail("min_gradient must be in (0, 255] grey levels");
+  if (!(anchor_margin >= 0.0f) || !(anchor_margin <= 255.0f))
+    return fail("anchor_margin must be in [0, 255] grey levels");
+  if (!(anchor_factor >= 1.0f) || !(anchor_factor <= 16.0f))
+    return fail("anchor_factor must be in [1, 16]");
+  if (!(noise_factor >= 0.0f) || !(noise_factor <= 100.0f))
+    return fail("noise_factor must be in [0, 100]");
+  if (anchor_scan_interval < 1 || anchor_scan_interval > 16)
+    return fail("anchor_scan_interval must be in [1, 16]");
+  if (!(line_fit_tolerance_px >= 0.5f) || !(line_fit_tolerance_px <= 5.0f))
+    return fail("line_fit_tolerance_px must be in [0.5, 5]");
+  if (!(merge_max_angle_deg >= 0.0f) || !(merge_max_angle_deg <= 30.0f))
+    return fail("merge_max_angle_deg must be in [0, 30]");
+  if (!(merge_max_offset_px >= 0.0f) || !(merge_max_offset_px <= 10.0f))
+    return fail("merge_max_offset_px must be in [0, 10]");
+  if (!(merge_max_gap_px >= 0.0f) || !(merge_max_gap_px <= 100.0f))
+    return fail("merge_max_gap_px must be in [0, 100]");
+  if (!std::isfinite(max_log10_nfa) || max_log10_nfa < -100.0f || max_log10_nfa > 100.0f)
+    return fail("max_log10_nfa must be finite, in [-100, 100]");
+  if (!(min_contrast >= 0.0f) || !(min_contrast <= 255.0f))
+    return fail("min_contrast must be in [0, 255] grey levels");
+  if (max_candidates < 0) return fail("max_candidates must be >= 0 (0: 4 * max_segments)");
+  return true;
+}
+
+const char* ToString(DetectStatus s) {
+  switch (s) {
+    case DetectStatus::kOk:
+      return "ok";
+    case DetectStatus::kEmptyImage:
+      return "empty image";
+    case DetectStatus::kImageTooLarge:
+      return "image too large";
+    case DetectStatus::kTooManySegments:
+      return "too many segments";
+  }
+  return "unknown";
+}
+
+struct SegmentDetector::State {
+  SegmentDetectorOptions opt;
+
+  // Per-pixel planes, allocated for max_width x max_height; the current frame uses width w as
+  // row stride.
+  std::vector<std::uint16_t> smooth;  // 3x3 binomial sum (16 x grey)
+  std::vector<std::uint16_t> mag;     // |gx| + |gy| of the Sobel of `smooth`; 0 on the border
+  std::vector<std::uint8_t> flags;    // kHorizontal | kEdge
+  std::vector<std::uint16_t> hrows;   // 3 rows of the horizontal smoothing pass
+  std::vector<std::uint8_t> mask;     // one row of anchor flags (+8 bytes of padding)
+  std::vector<std::uint32_t> hist;    // magnitude histogram
+  std::vector<std::uint32_t> buckets;
+  std::vector<std::uint32_t> anchors, sorted_anchors;
+  std::vector<std::uint32_t> walk_a, walk_b, chain;
+  std::vector<EdgePoint> points;
+  std::vector<Candidate> cands;
+  std::vector<std::uint32_t> parent;            // merge forest over the candidates
+  std::vector<std::uint32_t> grid_start;        // merge grid: first entry of each cell (+1)
+  std::vector<std::uint32_t> grid_fill;         // fill position per cell while sorting
+  std::vector<std::array<float, 5>> grid_pt;    // end points by cell: x, y, candidate, normal
+  int grid_w_max = 0, grid_h_max = 0;
+  std::vector<double> log10_fact;  // log10(i!) up to the longest possible segment
+
+  std::size_t max_anchors = 0, max_walk = 0, max_cands = 0;
+  bool overflow = false;
+  std::size_t num_cands = 0;
+
+  // Current frame.
+  int w = 0, h = 0;
+  int edge_thr = 0, anchor_thr = 0, anchor_margin = 0;
+  float merge_cos = 1.0f;  // cos(merge_max_angle_deg)
+  float min_piece_len = 8.0f;  // [px] shortest chain piece that becomes a candidate
+
+  explicit State(const SegmentDetectorOptions& o) : opt(o) {
+    const std::size_t n = static_cast<std::size_t>(std::max(o.max_width, 8)) *
+                          static_cast<std::size_t>(std::max(o.max_height, 8));
+    smooth.assign(n, 0);
+    mag.assign(n, 0);
+    flags.assign(n, 0);
+    hrows.assign(3 * static_cast<std::size_t>(std::max(o.max_width, 8)), 0);
+    mask.assign(static_cast<std::size_t>(std::max(o.max_width, 8)) + 16, 0);
+    hist.assign(kHistBins, 0);
+    buckets.assign(32768 >> kHistShift, 0);
+    max_anchors = n / 2 + 16;
+    anchors.assign(max_anchors, 0);
+    sorted_anchors.assign(max_anchors, 0);
+    merge_cos = std::cos(o.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f);
+    max_walk = 8 * static_cast<std::size_t>(o.max_width + o.max_height);
+    walk_a.assign(max_walk, 0);
+    walk_b.assign(max_walk, 0);
+    chain.assign(2 * max_walk + 1, 0);
+    points.assign(static_cast<std::size_t>(std::max(o.max_width, o.max_height)) + 8, {});
+    max_cands = o.max_candidates > 0 ? static_cast<std::size_t>(o.max_candidates)
+                                     : 4 * static_cast<std::size_t>(std::max(o.max_segments, 1));
+    cands.assign(max_cands, {});
+    parent.assign(max_cands, 0);
+    grid_pt.assign(2 * max_cands, {0.0f, 0.0f, 0.0f, 0.0f, 0.0f});
+    // Cells are at least 4 px wide.
+    grid_w_max = o.max_width / 4 + 2;
+    grid_h_max = o.max_height / 4 + 2;
+    grid_start.assign(static_cast<std::size_t>(grid_w_max) * grid_h_max + 1, 0);
+    grid_fill.assign(static_cast<std::size_t>(grid_w_max) * grid_h_max, 0);
+    const int max_len = static_cast<int>(std::hypot(o.max_width, o.max_height)) + 8;
+    log10_fact.assign(static_cast<std::size_t>(max_len) + 2, 0.0);
+    for (std::size_t i = 1; i < log10_fact.size(); ++i)
+      log10_fact[i] = log10_fact[i - 1] + std::log10(static_cast<double>(i));
+  }
+
+  // ---- stage 1 -------------------------------------------------------------------------------
+  void HorizontalRow(const ImageView& img, int y, std::uint16_t* dst) const {
+    const std::uint8_t* src = img.row(y);
+    const int W = w;
+    if (W == 1) {
+      dst[0] = static_cast<std::uint16_t>(4 * src[0]);
+      return;
+    }
+    dst[0] = static_cast<std::uint16_t>(3 * src[0] + src[1]);
+    for (int x = 1; x < W - 1; ++x)
+      dst[x] = static_cast<std::uint16_t>(src[x - 1] + 2 * src[x] + src[x + 1]);
+    dst[W - 1] = static_cast<std::uint16_t>(src[W - 2] + 3 * src[W - 1]);
+  }
+
+  void SmoothRow(int y, const std::uint16_t* a, const std::uint16_t* b, const std::uint16_t* c) {
+    std::uint16_t* __restrict dst = smooth.data() + static_cast<std::size_t>(y) * w;
+    for (int x = 0; x < w; ++x) dst[x] = static_cast<std::uint16_t>(a[x] + 2 * b[x] + c[x]);
+  }
+
+  void GradientRow(int y) {
+    const int W = w;
+    std::uint16_t* __restrict m = mag.data() + static_cast<std::size_t>(y) * W;
+    std::uint8_t* __restrict f = flags.data() + static_cast<std::size_t>(y) * W;
+    if (y == 0 || y == h - 1) {
+      std::memset(m, 0, sizeof(std::uint16_t) * W);
+      std::memset(f, 0, W);
+      return;
+    }
+    const std::int16_t* s0 =
+        reinterpret_cast<const std::int16_t*>(smooth.data() + static_cast<std::size_t>(y - 1) * W);
+    const std::int16_t* s1 = s0 + W;
+    const std::int16_t* s2 = s1 + W;
+    m[0] = 0, f[0] = 0, m[W - 1] = 0, f[W - 1] = 0;
+    for (int x = 1; x < W - 1; ++x) {
+      // Values are <= 4080, so every intermediate fits in 16 bits.
+      const std::int16_t gx = static_cast<std::int16_t>((s0[x + 1] - s0[x - 1]) +
+                                                        2 * (s1[x + 1] - s1[x - 1]) +
+                                                        (s2[x + 1] - s2[x - 1]));
+      const std::int16_t gy = static_cast<std::int16_t>((s2[x - 1] + 2 * s2[x] + s2[x + 1]) -
+                                                        (s0[x - 1] + 2 * s0[x] + s0[x + 1]));
+      const std::int16_t ax = static_cast<std::int16_t>(gx < 0 ? -gx : gx);
+      const std::int16_t ay = static_cast<std::int16_t>(gy < 0 ? -gy : gy);
+      m[x] = static_cast<std::uint16_t>(ax + ay);
+      f[x] = static_cast<std::uint8_t>(ay > ax ? kHorizontal : 0);
+    }
+  }
+
+  void GradientPass(const ImageView& img) {
+    const int W = w, H = h;
+    std::uint16_t* rows[3] = {hrows.data(), hrows.data() + W, hrows.data() + 2 * W};
+    // Row r of the horizontal pass lives in rows[r % 3].
+    HorizontalRow(img, 0, rows[0]);
+    std::fill(hist.begin(), hist.end(), 0u);
+    for (int y = 0; y < H; ++y) {
+      // rows[(y + 1) % 3] held row y - 2, which is no longer needed.
+      if (y + 1 <= H - 1) HorizontalRow(img, y + 1, rows[(y + 1) % 3]);
+      // Smoothed row y needs horizontal rows y-1, y, y+1 (replicated at the borders).
+      const std::uint16_t* a = rows[(y == 0 ? 0 : y - 1) % 3];
+      const std::uint16_t* b = rows[y % 3];
+      const std::uint16_t* c = rows[(y + 1 <= H - 1 ? y + 1 : y) % 3];
+      SmoothRow(y, a, b, c);
+      // Gradient row y-1 needs smoothed rows y-2, y-1, y.
+      if (y >= 1) {
+        GradientRow(y - 1);
+        if (((y - 1) & 3) == 2) {
+          const std::uint16_t* m = mag.data() + static_cast<std::size_t>(y - 1) * W;
+          for (int x = 1; x < W - 1; x += 2) ++hist[m[x] >> kHistShift];
+        }
+      }
+    }
+    GradientRow(H - 1);
+  }
+
+  /// Median magnitude (in magnitude units) from the row-sampled histogram.
+  int MedianMagnitude() const {
+    std::uint64_t total = 0;
+    for (std::uint32_t v : hist) total += v;
+    if (total == 0) return 0;
+    std::uint64_t acc = 0;
+    for (int i = 0; i < kHistBins; ++i) {
+      acc += hist[i];
+      if (2 * acc >= total) return (i << kHistShift) + (1 << (kHistShift - 1));
+    }
+    return 0;
+  }
+
+  // ---- stage 2 -------------------------------------------------------------------------------
+  std::size_t FindAnchors() {
+    const int W = w, H = h;
+    const int k = opt.anchor_scan_interval;
+    std::size_t n = 0;
+    const int thr = anchor_thr, margin = anchor_margin;
+    std::uint8_t* __restrict mk = mask.data();
+    for (int y = 2; y < H - 2; ++y) {
+      const std::uint16_t* m = mag.data() + static_cast<std::size_t>(y) * W;
+      const std::uint16_t* mu = m - W;
+      const std::uint16_t* md = m + W;
+      const std::uint8_t* f = flags.data() + static_cast<std::size_t>(y) * W;
+      // Branch-free, 16-bit lanes: magnitudes are <= 32640 and the margin <= 12240, so the
+      // sums below cannot overflow.
+      const std::uint16_t t16 = static_cast<std::uint16_t>(thr);
+      const std::uint16_t g16 = static_cast<std::uint16_t>(margin);
+      for (int x = 2; x < W - 2; ++x) {
+        const std::uint16_t v = m[x];
+        const std::uint16_t sel = static_cast<std::uint16_t>(-(f[x] & kHorizontal));
+        const std::uint16_t a =
+            static_cast<std::uint16_t>((mu[x] & sel) | (m[x - 1] & static_cast<std::uint16_t>(~sel)));
+        const std::uint16_t b =
+            static_cast<std::uint16_t>((md[x] & sel) | (m[x + 1] & static_cast<std::uint16_t>(~sel)));
+        mk[x] = static_cast<std::uint8_t>((v >= t16) & (v >= static_cast<std::uint16_t>(a + g16)) &
+                                          (v >= static_cast<std::uint16_t>(b + g16)));
+      }
+      mk[0] = mk[1] = 0;
+      mk[W - 2] = mk[W - 1] = 0;
+      std::memset(mk + W, 0, 8);
+      const bool full_row = (y % k) == 0;
+      for (int x0 = 0; x0 < W; x0 += 8) {
+        std::uint64_t word;
+        std::memcpy(&word, mk + x0, 8);
+        while (word) {
+          const int bit = __builtin_ctzll(word);
+          word &= word - 1;
+          const int x = x0 + (bit >> 3);
+          if (!full_row && !((f[x] & kHorizontal) && (x % k) == 0)) continue;
+          if (n < max_anchors) anchors[n++] = static_cast<std::uint32_t>(y * W + x);
+        }
+      }
+    }
+    return n;
+  }
+
+  /// Counting sort of the anchors by magnitude, strongest first (stable: raster order within a
+  /// bucket).
+  void SortAnchors(std::size_t n) {
+    constexpr int kShift = kHistShift;
+    const std::size_t nb = buckets.size();
+    std::fill(buckets.begin(), buckets.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++buckets[mag[anchors[i]] >> kShift];
+    // Descending prefix sums.
+    std::uint32_t acc = 0;
+    for (std::size_t b = nb; b-- > 0;) {
+      const std::uint32_t c = buckets[b];
+      buckets[b] = acc;
+      acc += c;
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      sorted_anchors[buckets[mag[anchors[i]] >> kShift]++] = anchors[i];
+  }
+
+  // ---- stage 3 -------------------------------------------------------------------------------
+  /// Follows the ridge from `start` (already marked) with initial step (sx, sy) (one of them 0).
+  /// Writes the pixels (packed x | y << 16) to `out`; returns their number (start excluded).
+  std::size_t Walk(std::uint32_t start, int sx, int sy, std::uint32_t* out) {
+    const int W = w;
+    const int thr = edge_thr;
+    const std::uint16_t* M = mag.data();
+    std::uint8_t* F = flags.data();
+    int p = static_cast<int>(start);
+    // Packed coordinates x | y << 16 of p, updated with the steps (no division per pixel).
+    std::uint32_t xy = static_cast<std::uint32_t>(p % W) | (static_cast<std::uint32_t>(p / W) << 16);
+    std::size_t n = 0;
+    // Last step (dx, dy); used to choose the way on when the edge orientation changes.
+    int ldx = sx, ldy = sy;
+    while (n < max_walk) {
+      int q;
+      if (F[p] & kHorizontal) {
+        int dx = ldx;
+        if (dx == 0) {
+          const int l = std::max({M[p - 1 - W], M[p - 1], M[p - 1 + W]});
+          const int r = std::max({M[p + 1 - W], M[p + 1], M[p + 1 + W]});
+          dx = l > r ? -1 : 1;
+        }
+        const int c = p + dx;
+        const int a = M[c - W], b = M[c], d = M[c + W];
+        int dy = 0;
+        if (a > b && a >= d) {
+          dy = -1;
+        } else if (d > b && d > a) {
+          dy = 1;
+        }
+        q = c + dy * W;
+        ldx = dx, ldy = dy;
+        xy = static_cast<std::uint32_t>(static_cast<int>(xy) + dx + dy * 65536);
+      } else {
+        int dy = ldy;
+        if (dy == 0) {
+          const int u = std::max({M[p - W - 1], M[p - W], M[p - W + 1]});
+          const int dn = std::max({M[p + W - 1], M[p + W], M[p + W + 1]});
+          dy = u > dn ? -1 : 1;
+        }
+        const int c = p + dy * W;
+        const int a = M[c - 1], b = M[c], d = M[c + 1];
+        int dx = 0;
+        if (a > b && a >= d) {
+          dx = -1;
+        } else if (d > b && d > a) {
+          dx = 1;
+        }
+        q = c + dx;
+        ldx = dx, ldy = dy;
+        xy = static_cast<std::uint32_t>(static_cast<int>(xy) + dx + dy * 65536);
+      }
+      if (M[q] < thr || (F[q] & kEdge)) break;
+      F[q] |= kEdge;
+      out[n++] = xy;
+      p = q;
+    }
+    return n;
+  }
+
+  // ---- stage 4 and 5 -------------------------------------------------------------------------
+  float SampleSmooth(float x, float y) const {
+    x = std::clamp(x, 0.0f, static_cast<float>(w - 1) - 1e-3f);
+    y = std::clamp(y, 0.0f, static_cast<float>(h - 1) - 1e-3f);
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float fx = x - static_cast<float>(ix), fy = y - static_cast<float>(iy);
+    const std::uint16_t* r0 = smooth.data() + static_cast<std::size_t>(iy) * w + ix;
+    const std::uint16_t* r1 = r0 + w;
+    const float top = static_cast<float>(r0[0]) + fx * static_cast<float>(r0[1] - r0[0]);
+    const float bot = static_cast<float>(r1[0]) + fx * static_cast<float>(r1[1] - r1[0]);
+    return top + fy * (bot - top);
+  }
+
+  /// Step across the line at parameter t: S(p + h nb) - S(p - h nb).
+  float StepAt(const Line& L, float t, float nbx, float nby, float hdist) const {
+    const float px = static_cast<float>(L.cx) + t * static_cast<float>(L.ux);
+    const float py = static_cast<float>(L.cy) + t * static_cast<float>(L.uy);
+    return SampleSmooth(px + hdist * nbx, py + hdist * nby) -
+           SampleSmooth(px - hdist * nbx, py - hdist * nby);
+  }
+
+  bool Inside(float x, float y, float margin) const {
+    return x >= margin && y >= margin && x <= static_cast<float>(w - 1) - margin &&
+           y <= static_cast<float>(h - 1) - margin;
+  }
+
+  /// Moves the end at parameter `t_end` (outward direction `sign`) to where the step across
+  /// the line falls to half of its value just inside; `t_other` is the other end.
+  float RefineEnd(const Line& L, float t_end, float t_other, int sign, float nbx,
+                  float nby) const {
+    constexpr float kH = 1.0f;       // [px] half distance of the step samples
+    constexpr float kStep = 0.5f;    // [px] search step
+    constexpr float kInside = 2.0f;  // [px] search starts this far inside
+    constexpr float kOutside = 12.0f; // [px] and ends at most this far outside
+    const float len = std::fabs(t_end - t_other);
+    const float s = static_cast<float>(sign);
+    // Reference: the step 2..5 px inside (never beyond the middle of the segment).
+    float ref = 0;
+    int nref = 0;
+    for (float d = 2.0f; d <= 5.0f; d += 1.0f) {
+      if (d > 0.5f * len) break;
+      ref += StepAt(L, t_end - s * d, nbx, nby, kH);
+      ++nref;
+    }
+    if (nref == 0) {
+      ref = StepAt(L, 0.5f * (t_end + t_other), nbx, nby, kH);
+      nref = 1;
+    }
+    ref /= static_cast<float>(nref);
+    if (ref <= 0) return t_end;
+    const float half = 0.5f * ref;
+    const float inside = std::min(kInside, 0.5f * len);
+    float t = t_end - s * inside;
+    float prev = StepAt(L, t, nbx, nby, kH);
+    if (prev < half) return t_end;
+    const int steps = static_cast<int>((inside + kOutside) / kStep + 0.5f);
+    for (int i = 0; i < steps; ++i) {
+      const float tn = t + s * kStep;
+      const float px = static_cast<float>(L.cx) + tn * static_cast<float>(L.ux);
+      const float py = static_cast<float>(L.cy) + tn * static_cast<float>(L.uy);
+      if (!Inside(px, py, 1.0f)) return t;
+      const float cur = StepAt(L, tn, nbx, nby, kH);
+      if (cur < half) return t + s * kStep * (prev - half) / (prev - cur);
+      t = tn;
+      prev = cur;
+    }
+    return t_end;
+  }
+
+  /// Sub-pixel refinement of a chain piece; appends a candidate. `line` is the chain fit and
+  /// [t0, t1] the extent of the piece along it.
+  void AddPiece(const Line& chain_line, float t0, float t1) {
+    if (num_cands >= max_cands) {
+      overflow = true;
+      return;
+    }
+    const int W = w, H = h;
+    const std::uint16_t* M = mag.data();
+    const double ux = chain_line.ux, uy = chain_line.uy;
+    const double x0 = chain_line.cx + t0 * ux, y0 = chain_line.cy + t0 * uy;
+    const double x1 = chain_line.cx + t1 * ux, y1 = chain_line.cy + t1 * uy;
+    std::size_t np = 0;
+    const int thr = edge_thr;
+    if (std::fabs(ux) >= std::fabs(uy)) {
+      // Near horizontal: one sample per column, the maximum searched along y.
+      const double slope = uy / ux;
+      const int xa = static_cast<int>(std::ceil(std::min(x0, x1)));
+      const int xb = static_cast<int>(std::floor(std::max(x0, x1)));
+      for (int x = std::max(xa, 1); x <= std::min(xb, W - 2); ++x) {
+        const double yl = y0 + (x - x0) * slope;
+        const int yi = RoundToInt(yl);
+        if (yi < 2 || yi > H - 3) continue;
+        int best = yi;
+        int bm = M[yi * W + x];
+        if (M[(yi - 1) * W + x] > bm) best = yi - 1, bm = M[(yi - 1) * W + x];
+        if (M[(yi + 1) * W + x] > bm) best = yi + 1, bm = M[(yi + 1) * W + x];
+        if (bm < thr) continue;
+        const int a = M[(best - 1) * W + x], c = M[(best + 1) * W + x];
+        if (a > bm || c > bm) continue;
+        const int den = a - 2 * bm + c;
+        const float off = den < 0 ? 0.5f * static_cast<float>(a - c) / static_cast<float>(den) : 0;
+        points[np++] = {static_cast<float>(x), static_cast<float>(best) + off,
+                        static_cast<float>(bm)};
+      }
+    } else {
+      const double slope = ux / uy;
+      const int ya = static_cast<int>(std::ceil(std::min(y0, y1)));
+      const int yb = static_cast<int>(std::floor(std::max(y0, y1)));
+      for (int y = std::max(ya, 1); y <= std::min(yb, H - 2); ++y) {
+        const double xl = x0 + (y - y0) * slope;
+        const int xi = RoundToInt(xl);
+        if (xi < 2 || xi > W - 3) continue;
+        const std::uint16_t* row = M + static_cast<std::size_t>(y) * W;
+        int best = xi;
+        int bm = row[xi];
+        if (row[xi - 1] > bm) best = xi - 1, bm = row[xi - 1];
+        if (row[xi + 1] > bm) best = xi + 1, bm = row[xi + 1];
+        if (bm < thr) continue;
+        const int a = row[best - 1], c = row[best + 1];
+        if (a > bm || c > bm) continue;
+        const int den = a - 2 * bm + c;
+        const float off = den < 0 ? 0.5f * static_cast<float>(a - c) / static_cast<float>(den) : 0;
+        points[np++] = {static_cast<float>(best) + off, static_cast<float>(y),
+                        static_cast<float>(bm)};
+      }
+    }
+    Line L = chain_line;
+    double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+    if (np >= 3) {
+      // Weighted fit, then one pass without the points far from that fit.
+      for (int pass = 0; pass < 2; ++pass) {
+        double lim2 = 1e30;
+        if (pass == 1) {
+          double msr = 0;
+          if (!FitFromMoments(sw, sx, sy, sxx, sxy, syy, &L, &msr)) break;
+          const double lim = std::clamp(3.0 * std::sqrt(msr), 0.25, 1.0);
+          lim2 = lim * lim;
+        }
+        double tw = 0, tx = 0, ty = 0, txx = 0, txy = 0, tyy = 0;
+        for (std::size_t i = 0; i < np; ++i) {
+          const double px = points[i].x, py = points[i].y, pw = points[i].w;
+          if (pass == 1) {
+            const double r = (px - L.cx) * -L.uy + (py - L.cy) * L.ux;
+            if (r * r > lim2) continue;
+          }
+          tw += pw, tx += pw * px, ty += pw * py;
+          txx += pw * px * px, txy += pw * px * py, tyy += pw * py * py;
+        }
+        if (pass == 1 && tw < 0.5 * sw) break;  // keep the first fit
+        sw = tw, sx = tx, sy = ty, sxx = txx, sxy = txy, syy = tyy;
+      }
+      Line fitted;
+      if (FitFromMoments(sw, sx, sy, sxx, sxy, syy, &fitted, nullptr)) {
+        if (fitted.ux * ux + fitted.uy * uy < 0) fitted.ux = -fitted.ux, fitted.uy = -fitted.uy;
+        L = fitted;
+      }
+    } else {
+      // Too few sub-pixel points: keep the chain line, weight by length.
+      const double wgt = std::max(1.0, static_cast<double>(t1 - t0)) * thr;
+      const double mx = 0.5 * (x0 + x1), my = 0.5 * (y0 + y1);
+      const double l2 = (t1 - t0) * (t1 - t0) / 12.0;
+      sw = wgt, sx = wgt * mx, sy = wgt * my;
+      sxx = wgt * (mx * mx + l2 * ux * ux);
+      sxy = wgt * (mx * my + l2 * ux * uy);
+      syy = wgt * (my * my + l2 * uy * uy);
+    }
+    // Extent along the refined line.
+    float ta = static_cast<float>((x0 - L.cx) * L.ux + (y0 - L.cy) * L.uy);
+    float tb = static_cast<float>((x1 - L.cx) * L.ux + (y1 - L.cy) * L.uy);
+    if (tb < ta) std::swap(ta, tb);
+    // Polarity from the smoothed frame on both sides (nearest pixels 1.5 px away).
+    const float nlx = static_cast<float>(L.uy), nly = static_cast<float>(-L.ux);  // left normal
+    int step_sum = 0;
+    const int ns = std::clamp(static_cast<int>(tb - ta) / 2, 2, 8);
+    for (int i = 0; i < ns; ++i) {
+      const float t = ta + (tb - ta) * (static_cast<float>(i) + 0.5f) / static_cast<float>(ns);
+      const float px = static_cast<float>(L.cx) + t * static_cast<float>(L.ux);
+      const float py = static_cast<float>(L.cy) + t * static_cast<float>(L.uy);
+      step_sum += SmoothNearest(px + 1.5f * nlx, py + 1.5f * nly) -
+                  SmoothNearest(px - 1.5f * nlx, py - 1.5f * nly);
+    }
+    Candidate& c = cands[num_cands++];
+    c.sw = sw, c.sx = sx, c.sy = sy, c.sxx = sxx, c.sxy = sxy, c.syy = syy;
+    c.ux = static_cast<float>(L.ux), c.uy = static_cast<float>(L.uy);
+    c.x1 = static_cast<float>(L.cx) + ta * c.ux, c.y1 = static_cast<float>(L.cy) + ta * c.uy;
+    c.x2 = static_cast<float>(L.cx) + tb * c.ux, c.y2 = static_cast<float>(L.cy) + tb * c.uy;
+    c.contrast = 0;
+    c.polarity = step_sum >= 0 ? 1 : -1;
+    c.angle = AngleOf(c.ux, c.uy);
+    c.alive = true;
+  }
+
+  int SmoothNearest(float x, float y) const {
+    const int xi = std::clamp(static_cast<int>(x + 0.5f), 0, w - 1);
+    const int yi = std::clamp(static_cast<int>(y + 0.5f), 0, h - 1);
+    return smooth[static_cast<std::size_t>(yi) * w + xi];
+  }
+
+  /// End points where the edge ends, and the contrast, of a candidate that is to be reported.
+  /// Returns false when nothing is left of it.
+  bool Finalize(Candidate& c) const {
+    Line L;
+    L.cx = c.x1, L.cy = c.y1, L.ux = c.ux, L.uy = c.uy;
+    const float tb = (c.x2 - c.x1) * c.ux + (c.y2 - c.y1) * c.uy;
+    const float nlx = c.uy, nly = -c.ux;
+    const float nbx = nlx * c.polarity, nby = nly * c.polarity;
+    const float ea = RefineEnd(L, 0.0f, tb, -1, nbx, nby);
+    const float eb = RefineEnd(L, tb, 0.0f, +1, nbx, nby);
+    if (!(eb > ea)) return false;
+    float far_sum = 0;
+    const int ns = std::clamp(static_cast<int>(eb - ea) / 2, 2, 16);
+    for (int i = 0; i < ns; ++i) {
+      const float t = ea + (eb - ea) * (static_cast<float>(i) + 0.5f) / static_cast<float>(ns);
+      far_sum += StepAt(L, t, nbx, nby, 2.5f);
+    }
+    c.contrast = std::max(0.0f, far_sum) / (16.0f * static_cast<float>(ns));
+    const float x0 = c.x1, y0 = c.y1;
+    c.x1 = x0 + ea * c.ux, c.y1 = y0 + ea * c.uy;
+    c.x2 = x0 + eb * c.ux, c.y2 = y0 + eb * c.uy;
+    return true;
+  }
+
+  /// Cuts the chain into straight pieces and refines each.
+  void FitChain(std::size_t n, std::size_t min_pix) {
+    const double tol = opt.line_fit_tolerance_px;
+    const std::uint32_t* C = chain.data();
+    auto px = [&](std::size_t i) { return static_cast<double>(C[i] & 0xFFFFu); };
+    auto py = [&](std::size_t i) { return static_cast<double>(C[i] >> 16); };
+    std::size_t i = 0;
+    while (n - i >= min_pix) {
+      // Initial fit on min_pix pixels, relative to the first one.
+      const double ox = px(i), oy = py(i);
+      double s0 = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+      for (std::size_t j = i; j < i + min_pix; ++j) {
+        const double x = px(j) - ox, y = py(j) - oy;
+        s0 += 1, sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y;
+      }
+      Line L;
+      FitFromMoments(s0, sx, sy, sxx, sxy, syy, &L, nullptr);
+      bool ok = true;
+      for (std::size_t j = i; j < i + min_pix && ok; ++j) {
+        const double d = std::fabs((px(j) - ox - L.cx) * -L.uy + (py(j) - oy - L.cy) * L.ux);
+        ok = d <= tol;
+      }
+      if (!ok) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i + min_pix;
+      std::size_t since_fit = 0;
+      while (j < n) {
+        const double x = px(j) - ox, y = py(j) - oy;
+        const double d = std::fabs((x - L.cx) * -L.uy + (y - L.cy) * L.ux);
+        if (d > tol) {
+          // The line of a short piece is uncertain (digitization): refit with this pixel, and
+          // keep it when both it and the first pixel of the piece are within tolerance of that.
+          Line T;
+          FitFromMoments(s0 + 1, sx + x, sy + y, sxx + x * x, sxy + x * y, syy + y * y, &T,
+                         nullptr);
+          const double dn = std::fabs((x - T.cx) * -T.uy + (y - T.cy) * T.ux);
+          const double df = std::fabs((0 - T.cx) * -T.uy + (0 - T.cy) * T.ux);
+          if (dn > tol || df > tol) break;
+          L = T;
+          since_fit = 0;
+        }
+        s0 += 1, sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y;
+        ++j;
+        // Refit at geometrically spaced lengths (the line settles as the piece grows).
+        if (++since_fit >= std::max<std::size_t>(4, (j - i) / 4)) {
+          FitFromMoments(s0, sx, sy, sxx, sxy, syy, &L, nullptr);
+          since_fit = 0;
+        }
+      }
+      FitFromMoments(s0, sx, sy, sxx, sxy, syy, &L, nullptr);
+      // Orient from the first to the last pixel of the piece.
+      const double ex = px(j - 1) - ox, ey = py(j - 1) - oy;
+      if ((ex * L.ux + ey * L.uy) < 0) L.ux = -L.ux, L.uy = -L.uy;
+      const double t0 = (0 - L.cx) * L.ux + (0 - L.cy) * L.uy;
+      const double t1 = (ex - L.cx) * L.ux + (ey - L.cy) * L.uy;
+      L.cx += ox, L.cy += oy;
+      AddPiece(L, static_cast<float>(t0), static_cast<float>(t1));
+      if (overflow) return;
+      i = j;
+    }
+  }
+
+  // ---- stage 6 -------------------------------------------------------------------------------
+  /// Merges `b` into `a` when they are pieces of one straight edge. The short piece's direction
+  /// is uncertain, so the geometry is judged by where the shorter piece's end points lie
+  /// relative to the longer piece's line, and by the joint fit.
+  bool TryMerge(Candidate& a, const Candidate& b) const {
+    const float len_a = Length(a.x2 - a.x1, a.y2 - a.y1);
+    const float len_b = Length(b.x2 - b.x1, b.y2 - b.y1);
+    const Candidate& lg = len_a >= len_b ? a : b;
+    const Candidate& sh = len_a >= len_b ? b : a;
+    const float len_s = std::min(len_a, len_b), len_l = std::max(len_a, len_b);
+    const float tol = opt.merge_max_offset_px;
+    // Bright-side normals must agree to within the angle tolerance, widened by what the short
+    // piece's direction can be off by.
+    const float nlx = lg.uy * lg.polarity, nly = -lg.ux * lg.polarity;
+    const float nsx = sh.uy * sh.polarity, nsy = -sh.ux * sh.polarity;
+    const float cosang = nlx * nsx + nly * nsy;
+    if (cosang < merge_cos) {
+      const float sin_extra = std::min(1.0f, 2.0f * tol / std::max(len_s, 1.0f));
+      // cos(a + e) = cos a cos e - sin a sin e
+      const float cos_extra = std::sqrt(1.0f - sin_extra * sin_extra);
+      const float sin_tol = std::sqrt(std::max(0.0f, 1.0f - merge_cos * merge_cos));
+      if (cosang < merge_cos * cos_extra - sin_tol * sin_extra) return false;
+    }
+    // Gap along the longer piece.
+    float t1 = (sh.x1 - lg.x1) * lg.ux + (sh.y1 - lg.y1) * lg.uy;
+    float t2 = (sh.x2 - lg.x1) * lg.ux + (sh.y2 - lg.y1) * lg.uy;
+    if (t2 < t1) std::swap(t1, t2);
+    const float gap = std::max(t1 - len_l, -t2);
+    if (gap > opt.merge_max_gap_px) return false;
+    auto dist = [](const Candidate& c, float x, float y) {
+      return std::fabs((x - c.x1) * -c.uy + (y - c.y1) * c.ux);
+    };
+    if (dist(lg, sh.x1, sh.y1) > tol || dist(lg, sh.x2, sh.y2) > tol) return false;
+    // Joint fit: small residual, and every end point close to the joint line.
+    const double sw = a.sw + b.sw, sx = a.sx + b.sx, sy = a.sy + b.sy;
+    const double sxx = a.sxx + b.sxx, sxy = a.sxy + b.sxy, syy = a.syy + b.syy;
+    Line L;
+    double msr = 0;
+    if (!FitFromMoments(sw, sx, sy, sxx, sxy, syy, &L, &msr)) return false;
+    const double rms_tol = 0.5 * std::max(0.5f, tol);
+    if (msr > rms_tol * rms_tol) return false;
+    if (L.ux * a.ux + L.uy * a.uy < 0) L.ux = -L.ux, L.uy = -L.uy;
+    const float xs[4] = {a.x1, a.x2, b.x1, b.x2}, ys[4] = {a.y1, a.y2, b.y1, b.y2};
+    float tmin = 1e30f, tmax = -1e30f;
+    for (int i = 0; i < 4; ++i) {
+      const float dx = static_cast<float>(xs[i] - L.cx), dy = static_cast<float>(ys[i] - L.cy);
+      if (std::fabs(dx * static_cast<float>(-L.uy) + dy * static_cast<float>(L.ux)) > tol)
+        return false;
+      const float t = dx * static_cast<float>(L.ux) + dy * static_cast<float>(L.uy);
+      tmin = std::min(tmin, t), tmax = std::max(tmax, t);
+    }
+    const float nax = a.uy * a.polarity, nay = -a.ux * a.polarity;
+    a.contrast = (a.contrast * len_a + b.contrast * len_b) / std::max(len_a + len_b, 1e-3f);
+    a.sw = sw, a.sx = sx, a.sy = sy, a.sxx = sxx, a.sxy = sxy, a.syy = syy;
+    const float ux = static_cast<float>(L.ux), uy = static_cast<float>(L.uy);
+    a.polarity = (nax * uy - nay * ux) >= 0 ? 1 : -1;
+    a.ux = ux, a.uy = uy;
+    a.x1 = static_cast<float>(L.cx) + tmin * ux, a.y1 = static_cast<float>(L.cy) + tmin * uy;
+    a.x2 = static_cast<float>(L.cx) + tmax * ux, a.y2 = static_cast<float>(L.cy) + tmax * uy;
+    a.angle = AngleOf(ux, uy);
+    return true;
+  }
+
+  /// Representative of a candidate after merges (path halving).
+  std::uint32_t Find(std::uint32_t i) {
+    while (parent[i] != i) {
+      parent[i] = parent[parent[i]];
+      i = parent[i];
+    }
+    return i;
+  }
+
+  /// Merges broken pieces. Every end point goes into a grid of cells as wide as the merge
+  /// reach (stored cell by cell, contiguous); each candidate is tried against the candidates
+  /// with an end point within reach of one of its own, found in the 2x2 cells around it.
+  void MergePass() {
+    const std::size_t n = num_cands;
+    if (n < 2 || opt.merge_max_gap_px <= 0) return;
+    const float reach = opt.merge_max_gap_px + opt.merge_max_offset_px;
+    const float cell = std::max(4.0f, reach);
+    const float inv = 1.0f / cell;
+    const int gw = std::min(grid_w_max, static_cast<int>(static_cast<float>(w) * inv) + 1);
+    const int gh = std::min(grid_h_max, static_cast<int>(static_cast<float>(h) * inv) + 1);
+    const std::size_t ncell = static_cast<std::size_t>(gw) * gh;
+    auto cell_of = [&](float x, float y) {
+      const int cx = std::clamp(static_cast<int>(x * inv), 0, gw - 1);
+      const int cy = std::clamp(static_cast<int>(y * inv), 0, gh - 1);
+      return static_cast<std::size_t>(cy) * gw + cx;
+    };
+    // Counting sort of the 2n end points by cell.
+    std::fill(grid_start.begin(), grid_start.begin() + static_cast<std::ptrdiff_t>(ncell) + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      parent[i] = static_cast<std::uint32_t>(i);
+      const Candidate& c = cands[i];
+      ++grid_start[cell_of(c.x1, c.y1) + 1];
+      ++grid_start[cell_of(c.x2, c.y2) + 1];
+    }
+    for (std::size_t k = 0; k < ncell; ++k) grid_start[k + 1] += grid_start[k];
+    for (std::size_t k = 0; k < ncell; ++k) grid_fill[k] = grid_start[k];
+    for (std::size_t i = 0; i < n; ++i) {
+      const Candidate& c = cands[i];
+      for (int e = 0; e < 2; ++e) {
+        const float x = e ? c.x2 : c.x1, y = e ? c.y2 : c.y1;
+        const std::uint32_t slot = grid_fill[cell_of(x, y)]++;
+        grid_pt[slot] = {x,
+                         y,
+                         static_cast<float>(i),
+                         c.uy * static_cast<float>(c.polarity),
+                         -c.ux * static_cast<float>(c.polarity)};
+      }
+    }
+    const float reach2 = reach * reach;
+    // Loosest direction agreement TryMerge can accept (the shortest pieces have min_piece_len
+    // pixels): a cheap filter before calling it.
+    const float max_ang = opt.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f +
+                          std::asin(std::min(1.0f, 2.0f * opt.merge_max_offset_px /
+                                                       std::max(1.0f, min_piece_len)));
+    const float cos_filter = max_ang >= std::numbers::pi_v<float> ? -1.0f : std::cos(max_ang);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!cands[i].alive) continue;
+      bool merged = true;
+      while (merged && cands[i].alive) {
+        merged = false;
+        for (int e = 0; e < 2 && !merged; ++e) {
+          const Candidate& a = cands[i];
+          const float x = e ? a.x2 : a.x1, y = e ? a.y2 : a.y1;
+          const float nx = a.uy * static_cast<float>(a.polarity);
+          const float ny = -a.ux * static_cast<float>(a.polarity);
+          // The disc of radius `reach` around (x, y) lies in the 2x2 cells nearest to it.
+          // floor(v) for v >= -1 without a libm call: truncate v + 1, subtract 1.
+          const int cx0 = std::clamp(static_cast<int>(x * inv + 0.5f) - 1, 0, gw - 1);
+          const int cy0 = std::clamp(static_cast<int>(y * inv + 0.5f) - 1, 0, gh - 1);
+          const int cx1 = std::min(cx0 + 1, gw - 1), cy1 = std::min(cy0 + 1, gh - 1);
+          for (int gy = cy0; gy <= cy1 && !merged; ++gy) {
+            for (int gx = cx0; gx <= cx1 && !merged; ++gx) {
+              const std::size_t cidx = static_cast<std::size_t>(gy) * gw + gx;
+              for (std::uint32_t k = grid_start[cidx]; k < grid_start[cidx + 1]; ++k) {
+                const auto& pt = grid_pt[k];
+                const float dx = pt[0] - x, dy = pt[1] - y;
+                if (dx * dx + dy * dy > reach2 || pt[3] * nx + pt[4] * ny < cos_filter) continue;
+                const std::uint32_t j = Find(static_cast<std::uint32_t>(pt[2]));
+                if (j == i || !cands[j].alive) continue;
+                // The earlier (stronger) candidate survives, so the output order is kept.
+                const std::uint32_t keep = std::min<std::uint32_t>(static_cast<std::uint32_t>(i), j);
+                const std::uint32_t drop = std::max<std::uint32_t>(static_cast<std::uint32_t>(i), j);
+                if (!TryMerge(cands[keep], cands[drop])) continue;
+                cands[drop].alive = false;
+                parent[drop] = keep;
+                merged = true;
+                break;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+
+  // ---- stage 7 -------------------------------------------------------------------------------
+  /// log10 P[Binomial(n, p) >= k].
+  double Log10Tail(int n, int k, double p) const {
+    if (k <= 0) return 0.0;
+    if (k > n) return -1e30;
+    if (static_cast<double>(k) <= n * p) return 0.0;  // not significant at all
+    const double q = 1.0 - p;
+    const double log_term = log10_fact[n] - log10_fact[k] - log10_fact[n - k] +
+                            k * std::log10(p) + (n - k) * std::log10(q);
+    double sum = 1.0, term = 1.0;
+    const double r = p / q;
+    for (int i = k + 1; i <= n; ++i) {
+      term *= static_cast<double>(n - i + 1) / static_cast<double>(i) * r;
+      sum += term;
+      if (term < sum * 1e-10) break;
+    }
+    return log_term + std::log10(sum);
+  }
+
+  bool Validate(const Candidate& c, double log10_tests) const {
+    const float dx = c.x2 - c.x1, dy = c.y2 - c.y1;
+    const float len = Length(dx, dy);
+    if (len < 1.0f) return false;
+    const float ux = dx / len, uy = dy / len;
+    const float nbx = uy * c.polarity, nby = -ux * c.polarity;
+    const int n = static_cast<int>(len) + 1;
+    const int W = w;
+    const std::uint16_t* S = smooth.data();
+    constexpr float kTan8 = 0.41421356f, kTan16 = 0.19891237f, kTan32 = 0.09849140f;
+    int k8 = 0, k16 = 0, k32 = 0, nvalid = 0;
+    const float step = n > 1 ? len / static_cast<float>(n - 1) : 0.0f;
+    for (int i = 0; i < n; ++i) {
+      const float x = c.x1 + ux * step * static_cast<float>(i);
+      const float y = c.y1 + uy * step * static_cast<float>(i);
+      const int xi = RoundToInt(x), yi = RoundToInt(y);
+      ++nvalid;
+      if (xi < 1 || yi < 1 || xi > W - 2 || yi > h - 2) continue;
+      const std::uint16_t* s1 = S + static_cast<std::size_t>(yi) * W + xi;
+      const std::uint16_t* s0 = s1 - W;
+      const std::uint16_t* s2 = s1 + W;
+      const int gx = (s0[1] - s0[-1]) + 2 * (s1[1] - s1[-1]) + (s2[1] - s2[-1]);
+      const int gy = (s2[-1] + 2 * s2[0] + s2[1]) - (s0[-1] + 2 * s0[0] + s0[1]);
+      const float along_n = static_cast<float>(gx) * nbx + static_cast<float>(gy) * nby;
+      if (along_n <= 0) continue;
+      const float along_u = std::fabs(static_cast<float>(gx) * ux + static_cast<float>(gy) * uy);
+      if (along_u <= kTan8 * along_n) {
+        ++k8;
+        if (along_u <= kTan16 * along_n) {
+          ++k16;
+          if (along_u <= kTan32 * along_n) ++k32;
+        }
+      }
+    }
+    const double best = std::min({Log10Tail(nvalid, k8, 1.0 / 8), Log10Tail(nvalid, k16, 1.0 / 16),
+                                  Log10Tail(nvalid, k32, 1.0 / 32)});
+    return log10_tests + best <= opt.max_log10_nfa;
+  }
+};
+
+SegmentDetector::SegmentDetector(const SegmentDetectorOptions& options)
+    : state_(std::make_unique<State>(options)) {}
+SegmentDetector::~SegmentDetector() = default;
+SegmentDetector::SegmentDetector(SegmentDetector&&) noexcept = default;
+SegmentDetector& SegmentDetector::operator=(SegmentDetector&&) noexcept = default;
+
+const SegmentDetectorOptions& SegmentDetector::options() const { return state_->opt; }
+
+DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment>& out) {
+  out.clear();
+  if (image.empty()) return DetectStatus::kEmptyImage;
+  State& st = *state_;
+  const SegmentDetectorOptions& o = st.opt;
+  if (image.width > o.max_width || image.height > o.max_height)
+    return DetectStatus::kImageTooLarge;
+  if (image.width < 8 || image.height < 8) return DetectStatus::kOk;  // nothing fits
+  st.w = image.width;
+  st.h = image.height;
+  st.overflow = false;
+  st.num_cands = 0;
+
+#ifdef TRIBORS_LINES_DEBUG
+  static double tacc[8];
+  static int ncalls = 0;
+  auto cpu_ms = [] {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+  };
+  double tick = cpu_ms();
+  auto lap = [&](int k) {
+    const double now = cpu_ms();
+    tacc[k] += now - tick;
+    tick = now;
+  };
+#define TRIBORS_LAP(k) lap(k)
+#else
+#define TRIBORS_LAP(k)
+#endif
+  // 1. Smoothing, gradient, noise level, thresholds.
+  st.GradientPass(image);
+  const int median = st.MedianMagnitude();
+  const float base = static_cast<float>(kUnitsPerGrey) * o.min_gradient;
+  st.edge_thr = std::max(
+      1, static_cast<int>(std::max(base, o.noise_factor * static_cast<float>(median)) + 0.5f));
+  st.anchor_thr = static_cast<int>(o.anchor_factor * static_cast<float>(st.edge_thr) + 0.5f);
+  st.anchor_margin = static_cast<int>(static_cast<float>(kUnitsPerGrey) * o.anchor_margin + 0.5f);
+
+  TRIBORS_LAP(0);
+  // 2. Anchors, strongest first.
+  const std::size_t na = st.FindAnchors();
+  TRIBORS_LAP(1);
+  st.SortAnchors(na);
+  TRIBORS_LAP(2);
+
+  // 3-5. Chains, pieces, refined candidates.
+  const std::size_t min_pix = static_cast<std::size_t>(
+      std::max(5.0f, std::ceil(0.8f * o.min_length_px)));
+  st.min_piece_len = static_cast<float>(min_pix);
+  std::uint8_t* F = st.flags.data();
+  for (std::size_t ai = 0; ai < na && !st.overflow; ++ai) {
+    const std::uint32_t a = st.sorted_anchors[ai];
+    if (F[a] & kEdge) continue;
+    F[a] |= kEdge;
+    std::size_t la, lb;
+    if (F[a] & kHorizontal) {
+      la = st.Walk(a, -1, 0, st.walk_a.data());
+      lb = st.Walk(a, 1, 0, st.walk_b.data());
+    } else {
+      la = st.Walk(a, 0, -1, st.walk_a.data());
+      lb = st.Walk(a, 0, 1, st.walk_b.data());
+    }
+    const std::size_t n = la + 1 + lb;
+    if (n < min_pix) continue;
+    std::uint32_t* C = st.chain.data();
+    for (std::size_t i = 0; i < la; ++i) C[i] = st.walk_a[la - 1 - i];
+    C[la] = (a % static_cast<std::uint32_t>(st.w)) | ((a / static_cast<std::uint32_t>(st.w)) << 16);
+    std::memcpy(C + la + 1, st.walk_b.data(), lb * sizeof(std::uint32_t));
+#ifdef TRIBORS_LINES_DEBUG
+    if (std::getenv("CHAINS")) {
+      std::fprintf(stderr, "chain n=%zu:", n);
+      for (std::size_t i = 0; i < n; ++i) std::fprintf(stderr, " %u,%u", C[i] & 0xFFFF, C[i] >> 16);
+      std::fprintf(stderr, "\n");
+    }
+    const std::size_t c0 = st.num_cands;
+#endif
+#ifdef TRIBORS_LINES_DEBUG
+    if (!std::getenv("NOFIT"))
+#endif
+    st.FitChain(n, min_pix);
+#ifdef TRIBORS_LINES_DEBUG
+    if (std::getenv("CHAINS"))
+      for (std::size_t i = c0; i < st.num_cands; ++i)
+        std::fprintf(stderr, "  cand %.2f,%.2f -> %.2f,%.2f\n", st.cands[i].x1, st.cands[i].y1,
+                     st.cands[i].x2, st.cands[i].y2);
+#endif
+  }
+
+  TRIBORS_LAP(3);
+  // 6. Merge broken pieces.
+#ifdef TRIBORS_LINES_DEBUG
+  std::size_t before = st.num_cands;
+#endif
+  st.MergePass();
+  TRIBORS_LAP(4);
+#ifdef TRIBORS_LINES_DEBUG
+  std::size_t alive = 0;
+  for (std::size_t i = 0; i < st.num_cands; ++i) alive += st.cands[i].alive;
+  {
+    static double tot_c = 0, tot_alive = 0, tot_long = 0, nfr = 0;
+    std::size_t nlong = 0;
+    for (std::size_t i = 0; i < st.num_cands; ++i)
+      nlong += st.cands[i].alive && Length(st.cands[i].x2 - st.cands[i].x1, st.cands[i].y2 - st.cands[i].y1) >= o.min_length_px;
+    tot_c += before, tot_alive += alive, tot_long += nlong, nfr += 1;
+    if (std::getenv("STATS") && static_cast<int>(nfr) % 218 == 0)
+      std::fprintf(stderr, "cands/frame %.1f after merge %.1f long %.1f\n", tot_c / nfr, tot_alive / nfr, tot_long / nfr);
+  }
+  if (std::getenv("VERB")) std::fprintf(stderr, "median %d edge_thr %d anchor_thr %d anchors %zu cands %zu merged->%zu\n",
+               median, st.edge_thr, st.anchor_thr, na, before, alive);
+  if (FILE* fp = std::getenv("DUMP") ? std::fopen("/tmp/lv/dev/edges.pgm", "wb") : nullptr) {
+    std::fprintf(fp, "P5\n%d %d\n255\n", st.w, st.h);
+    for (int i = 0; i < st.w * st.h; ++i) std::fputc((st.flags[i] & kEdge) ? 255 : st.mag[i] / 64, fp);
+    std::fclose(fp);
+  }
+  const bool no_validate = std::getenv("NOVAL") != nullptr;
+#else
+  const bool no_validate = false;
+#endif
+
+  // 7. Validate and report.
+  const double log10_tests =
+      2.0 * std::log10(static_cast<double>(st.w) * static_cast<double>(st.h)) + std::log10(3.0);
+  bool full = st.overflow;
+  for (std::size_t i = 0; i < st.num_cands; ++i) {
+    Candidate& c = st.cands[i];
+    if (!c.alive) continue;
+    const float len = Length(c.x2 - c.x1, c.y2 - c.y1);
+#ifdef TRIBORS_LINES_DEBUG
+    static long n_short = 0, n_inval = 0, n_ok = 0;
+    if (std::getenv("VERB")) {
+      if (len < o.min_length_px) ++n_short;
+      else if (!st.Validate(c, log10_tests)) ++n_inval;
+      else ++n_ok;
+      std::fprintf(stderr, "short %ld invalid %ld ok %ld\n", n_short, n_inval, n_ok);
+    }
+#endif
+    if (len < o.min_length_px) continue;
+    if (!no_validate && !st.Validate(c, log10_tests)) continue;
+    if (!st.Finalize(c)) continue;
+    if (c.contrast < o.min_contrast || Length(c.x2 - c.x1, c.y2 - c.y1) < o.min_length_px)
+      continue;
+    Segment s;
+    // Canonical orientation: left to right (top to bottom when vertical).
+    const bool flip = c.x2 < c.x1 || (c.x2 == c.x1 && c.y2 < c.y1);
+    if (flip) {
+      s.x1 = c.x2, s.y1 = c.y2, s.x2 = c.x1, s.y2 = c.y1;
+      s.polarity = static_cast<std::int8_t>(-c.polarity);
+    } else {
+      s.x1 = c.x1, s.y1 = c.y1, s.x2 = c.x2, s.y2 = c.y2;
+      s.polarity = c.polarity;
+    }
+    s.contrast = c.contrast;
+    if (!out.push_back(s)) {
+      full = true;
+      break;
+    }
+  }
+  TRIBORS_LAP(5);
+#ifdef TRIBORS_LINES_DEBUG
+  if (++ncalls % 218 == 0) {
+    std::fprintf(stderr, "ms/call: grad %.3f anchors %.3f sort %.3f chains %.3f merge %.3f valid %.3f\n",
+                 tacc[0] / ncalls, tacc[1] / ncalls, tacc[2] / ncalls, tacc[3] / ncalls, tacc[4] / ncalls,
+                 tacc[5] / ncalls);
+  }
+#endif
+  return full ? DetectStatus::kTooManySegments : DetectStatus::kOk;
+}
+
+}  // namespace tribors
