@@ -1,0 +1,58 @@
+// Recognize() allocates nothing: 200 frames of the real cube sequence under the allocation
+// counter, with a model trained in-process (before counting).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "tests/support/alloc_counter.hpp"
+#include "tests/support/test_paths.hpp"
+#include "tools/cad/load_cad.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/steady_clock.hpp"
+#include "tools/train/model_builder.hpp"
+#include "tools/train/trainer.hpp"
+
+namespace tribors::tools {
+namespace {
+
+TEST(RecognizerAlloc, TwoHundredRealFramesAllocateNothing) {
+  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
+  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  TrainOptions o;
+  o.range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  o.range.distance_min_m = 0.4;
+  o.range.distance_max_m = 0.65;
+  o.classes.views = 80;
+  o.renders_per_class = 8;
+  o.threads = 2;
+  const model::SerializedModel bytes =
+      model::Serialize(BuildModelData(cube, cam, o, Train(cube, cam, o), {}, 1));
+  model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f < 200; ++f) {
+    char name[64];
+    std::snprintf(name, sizeof name, "mbt/cube/image%04d.pgm", f);
+    frames.push_back(ReadGrey(test::VispPath(name)));
+  }
+  SteadyClock clock;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;  // every frame runs its full search: the worst case for allocation
+  Recognizer rec(view, cam, limits, {}, clock);
+  ASSERT_TRUE(rec.ok()) << rec.error();
+  rec.Recognize(View(frames[0]));  // warm-up
+  int matched = 0;
+  test::StartCountingAllocations();
+  for (const cv::Mat& f : frames)
+    matched += rec.Recognize(View(f)).status == Status::kMatch;
+  const test::AllocStats stats = test::StopCountingAllocations();
+  EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes";
+  EXPECT_GT(matched, 100);  // the frames were really recognized, not rejected early
+}
+
+}  // namespace
+}  // namespace tribors::tools
