@@ -12,3 +12,7 @@ tribors_library(tribors_match DIR ${CMAKE_CURRENT_SOURCE_DIR}/match
 add_library(tribors_core INTERFACE)
 target_link_libraries(tribors_core INTERFACE tribors_util tribors_geometry tribors_wireframe tribors_lines
                       tribors_triplet tribors_model tribors_pose tribors_match)
+
+# The triplet search's inner loops are branch-free float arithmetic; without trapping-math
+# semantics (nothing here reads floating-point exception flags) the compiler may vectorize them.
+target_compile_options(tribors_triplet PRIVATE -fno-trapping-math)

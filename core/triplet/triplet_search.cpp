@@ -27,7 +27,10 @@ TripletSearch::TripletSearch(int max_segments)
   for (int d = 0; d < 2; ++d) {
     sorted_[d].resize(static_cast<std::size_t>(max_));
     p3_[d].resize(static_cast<std::size_t>(max_));
+    p2_[d].resize(static_cast<std::size_t>(max_));
   }
+  for (auto* v : {&pr_, &pq_, &ptheta_, &pgamma_})
+    v->resize(pairs_.size());
 }
 
 bool TripletSearch::SetSegments(std::span<const Line2> segments) {
@@ -52,6 +55,12 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
       p.r = la > 0 ? static_cast<float>(segs_[b].len / la) : 0.0f;
       p.q = la > 0 ? static_cast<float>(p.dist / la) : 0.0f;
       p.theta = static_cast<float>(PositiveMod(p.alpha - segs_[a].phi, kTwoPi));
+      const std::size_t i = static_cast<std::size_t>(a) * max_ + b;
+      const bool usable = a != b && p.dist > 0.0f && la > 0;
+      pr_[i] = usable ? p.r : std::numeric_limits<float>::infinity();
+      pq_[i] = p.q;
+      ptheta_[i] = p.theta;
+      pgamma_[i] = p.gamma;
     }
   }
   return segments.size() <= static_cast<std::size_t>(max_);
@@ -142,23 +151,35 @@ std::int64_t TripletSearch::CountCheaper(const TripletStats& m, const CostOption
 
 namespace {
 
-/// The second- or third-line term from precomputed pair features, in float, for both base
-/// directions at once (the search's inner loop). w: mu_r, mu_q, mu_theta, mu_gamma, then the
-/// weights divided by sigma.
-[[gnu::always_inline]] inline void PairTerms(float r, float q, float theta, float gamma,
-                                             const float* w, float* dir0, float* dir1) {
+/// The second- or third-line terms of one base against a row of pairs, for both base directions
+/// (the search's inner loop; branch-free so that it vectorizes). w: mu_r, mu_q, mu_theta,
+/// mu_gamma, then the weights divided by sigma. Returns the minima through min0/min1.
+void RowTerms(const float* __restrict r, const float* __restrict q, const float* __restrict theta,
+              const float* __restrict gamma, int n, const float* w, float* __restrict out0,
+              float* __restrict out1, float* min0, float* min1) {
   constexpr float kPiF = static_cast<float>(kPi), kTwoPiF = static_cast<float>(kTwoPi);
-  float dg = gamma - w[3];  // in (-pi, pi)
-  if (dg > 0.5f * kPiF) dg -= kPiF;
-  if (dg < -0.5f * kPiF) dg += kPiF;
-  const float common = std::abs(r - w[0]) * w[4] + std::abs(q - w[1]) * w[5] + std::abs(dg) * w[7];
-  float d0 = theta - w[2];  // in (-2 pi, 2 pi)
-  if (d0 > kPiF) d0 -= kTwoPiF;
-  if (d0 < -kPiF) d0 += kTwoPiF;
-  // The flipped base adds pi: the wrapped difference moves by pi the other way.
-  const float d1 = d0 > 0 ? d0 - kPiF : d0 + kPiF;
-  *dir0 = common + std::abs(d0) * w[6];
-  *dir1 = common + std::abs(d1) * w[6];
+  const float mr = w[0], mq = w[1], mt = w[2], mg = w[3], wr = w[4], wq = w[5], wt = w[6],
+              wg = w[7];
+  for (int i = 0; i < n; ++i) {
+    float dg = gamma[i] - mg;  // in (-pi, pi): wrap to [-pi/2, pi/2]
+    dg -= kPiF * static_cast<float>(dg > 0.5f * kPiF);
+    dg += kPiF * static_cast<float>(dg < -0.5f * kPiF);
+    const float common = std::fabs(r[i] - mr) * wr + std::fabs(q[i] - mq) * wq + std::fabs(dg) * wg;
+    float d0 = theta[i] - mt;  // in (-2 pi, 2 pi): wrap to [-pi, pi]
+    d0 -= kTwoPiF * static_cast<float>(d0 > kPiF);
+    d0 += kTwoPiF * static_cast<float>(d0 < -kPiF);
+    // The flipped base adds pi: the wrapped difference moves by pi the other way.
+    const float d1 = d0 - kPiF + kTwoPiF * static_cast<float>(d0 <= 0.0f);
+    out0[i] = common + std::fabs(d0) * wt;
+    out1[i] = common + std::fabs(d1) * wt;
+  }
+  float m0 = std::numeric_limits<float>::infinity(), m1 = m0;
+  for (int i = 0; i < n; ++i) {
+    m0 = out0[i] < m0 ? out0[i] : m0;
+    m1 = out1[i] < m1 ? out1[i] : m1;
+  }
+  *min0 = m0;
+  *min1 = m1;
 }
 
 }  // namespace
@@ -185,30 +206,19 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   auto worst = [&]() {
     return found < k ? max_cost : std::min(max_cost, static_cast<double>(out[found - 1].cost));
   };
-  constexpr float kInfF = std::numeric_limits<float>::infinity();
   for (int a = 0; a < n_; ++a) {
     if (!(segs_[a].len > 0)) continue;
-    // Third-line terms of this base, and their minimum, per base direction.
-    float min3[2] = {kInfF, kInfF};
-    float* p30 = p3_[0].data();
-    float* p31 = p3_[1].data();
-    for (int c = 0; c < n_; ++c) {
-      const Pair& pc = pair(a, c);
-      float t0 = kInfF, t1 = kInfF;
-      if (c != a && pc.dist > 0.0f) PairTerms(pc.r, pc.q, pc.theta, pc.gamma, w + 8, &t0, &t1);
-      p30[c] = t0;
-      p31[c] = t1;
-      min3[0] = std::min(min3[0], t0);
-      min3[1] = std::min(min3[1], t1);
-    }
+    const std::size_t row = static_cast<std::size_t>(a) * max_;
+    // Second- and third-line terms of this base against every other segment.
+    float min2[2], min3[2];
+    RowTerms(&pr_[row], &pq_[row], &ptheta_[row], &pgamma_[row], n_, w, p2_[0].data(),
+             p2_[1].data(), &min2[0], &min2[1]);
+    RowTerms(&pr_[row], &pq_[row], &ptheta_[row], &pgamma_[row], n_, w + 8, p3_[0].data(),
+             p3_[1].data(), &min3[0], &min3[1]);
+    if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < worst() * 1.0001 + 1e-4)) continue;
     for (int b = 0; b < n_; ++b) {
-      if (b == a) continue;
-      const Pair& pb = pair(a, b);
-      if (!(pb.dist > 0.0f)) continue;
-      float p2s[2];
-      PairTerms(pb.r, pb.q, pb.theta, pb.gamma, w, &p2s[0], &p2s[1]);
       for (int dir = 0; dir < 2; ++dir) {
-        const float p2 = p2s[dir];
+        const float p2 = p2_[dir][b];
         const double bound = worst();
         if (!(p2 + min3[dir] < bound * 1.0001 + 1e-4)) continue;  // float slack
         const float* p3 = p3_[dir].data();

@@ -79,6 +79,10 @@ class TripletSearch {
   int n_ = 0;
   std::vector<Seg> segs_;
   std::vector<Pair> pairs_;
+  // The pair features again as separate arrays (rows by base), so the search's loops vectorize;
+  // r is +infinity for pairs that cannot form a triplet (a == b, coincident midpoints).
+  std::vector<float> pr_, pq_, ptheta_, pgamma_;
+  std::vector<float> p2_[2];       // P2 by second segment, for the current base
   std::vector<Sorted> sorted_[2];  // per base direction, the P3 terms of the current base
   std::vector<float> p3_[2];       // P3 by segment index, for the current base
 };
