@@ -336,8 +336,24 @@ struct Recognizer::Impl {
       previous = n;
     }
     double explained = 0;
-    const int n = MatchAt(cd.object, pose, options.round_tolerance_px[3],
-                          options.round_angle_deg[3], &explained, &v.visible_edges);
+    int n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
+                    &explained, &v.visible_edges);
+    if (n >= 3) {  // a last refinement with the tight matches, then the final score
+      const LinePoseResult last =
+          RefineLinePose(pose, std::span(correspondences.data(), static_cast<std::size_t>(n)),
+                         camera, options.pose);
+      if (last.converged) {
+        pose = last.camera_from_model;
+        refined = last;
+        n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
+                    &explained, &v.visible_edges);
+      }
+    }
+    // Outside the trained distance range (with a margin) a pose is not trusted: a part seen
+    // nearly frontally leaves depth weakly constrained.
+    const double depth = pose.apply(object_centre[cd.object]).z();
+    const model::CameraRecord& cr = model.camera();
+    if (!(depth >= 0.8 * cr.min_distance && depth <= 1.25 * cr.max_distance)) return v;
     v.pose = pose;
     v.matched = n;
     v.explained = explained;

@@ -129,3 +129,62 @@ TEST(Cli, RenderThenLinesOnTheSamplePart) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Cli, TrainModelInfoDetectContract) {
+  const std::string cube = tribors::test::VispPath("mbt/cube.cao");
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string model = tribors::test::TempDir() + "/cube.trbm";
+  const Run t = Tribors("train " + cube + " -o " + model + " --camera " + cam +
+                        " --distance 0.4:0.65 --views 40 --renders 6 --seed 3 --quiet");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("view classes"), std::string::npos);
+
+  const Run info = Tribors("model info --json " + model);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  const auto j = nlohmann::json::parse(info.out);
+  EXPECT_EQ(j["objects"][0]["name"], "cube");
+  EXPECT_EQ(j["objects"][0]["symmetry"], "cube");
+  EXPECT_GT(j["objects"][0]["view_classes"].size(), 2u);
+  EXPECT_EQ(j["metadata"]["seed"], 3);
+
+  const std::string a = tribors::test::VispPath("mbt/cube/image0000.pgm");
+  const Run d = Tribors("detect --model " + model + " --camera " + cam + " " + a + " " + a);
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  std::istringstream in(d.out);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    const auto o = nlohmann::json::parse(line);
+    EXPECT_EQ(o["image"], a);
+    ASSERT_TRUE(o["status"] == "match" || o["status"] == "reject") << line;
+    if (o["status"] == "match") {
+      EXPECT_EQ(o["object"], "cube");
+      EXPECT_EQ(o["pose"]["R"].size(), 9u);
+      EXPECT_EQ(o["pose"]["t"].size(), 3u);
+      EXPECT_GT(o["lines_matched"].get<int>(), 3);
+    } else {
+      EXPECT_TRUE(o["reason"].is_string());
+    }
+    EXPECT_GE(o["time_ms"].get<double>(), 0.0);
+    ++n;
+  }
+  EXPECT_EQ(n, 2);
+}
+
+TEST(Cli, ModelAndDetectInputErrors) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  // Not a model file.
+  ExpectOneLineError(Tribors("model info " + cam), cam);
+  // A truncated model file.
+  const std::string bad = tribors::test::TempDir() + "/truncated.trbm";
+  std::ofstream(bad) << "TRBMODEL";
+  ExpectOneLineError(Tribors("model info " + bad), "truncated");
+  ExpectOneLineError(Tribors("train /nonexistent.cao -o x.trbm --camera " + cam), "/nonexistent.cao");
+  ExpectOneLineError(Tribors("train " + tribors::test::VispPath("mbt/cube.cao") + " -o x.trbm --camera " + cam +
+                             " --views 3"),
+                     "--views");
+}
+
+}  // namespace
