@@ -47,7 +47,8 @@ enum class SectionKind : std::uint32_t {
   kViewClasses = 8,
   kTriplets = 9,
   kEdgeStats = 10,
-  kMetadata = 11,  ///< UTF-8 JSON text (training parameters, tool version, provenance)
+  kMetadata = 11,     ///< UTF-8 JSON text (training parameters, tool version, provenance)
+  kViewMembers = 12,  ///< the viewpoints of every view class, class by class
 };
 
 struct SectionEntry {
@@ -144,6 +145,16 @@ struct EdgeStatRecord {
   float detection_rate;  ///< in [0, 1]
 };
 static_assert(sizeof(EdgeStatRecord) == 8, "model file ABI");
+
+/// One training viewpoint of a view class. The records of class i follow those of class i - 1,
+/// `view_count` of them per class.
+struct ViewMemberRecord {
+  std::uint32_t view_class;  ///< global view class index
+  float azimuth_deg;         ///< viewing direction (tools/render/view_sampling.hpp convention)
+  float elevation_deg;
+  std::uint32_t reserved;
+};
+static_assert(sizeof(ViewMemberRecord) == 16, "model file ABI");
 
 static_assert(std::is_trivially_copyable_v<FileHeader> &&
               std::is_trivially_copyable_v<SectionEntry> &&

@@ -8,12 +8,12 @@
 namespace tribors::model {
 namespace {
 
-constexpr std::uint32_t kNumKinds = 11;
+constexpr std::uint32_t kNumKinds = 12;
 
 const char* KindName(std::uint32_t kind) {
   static const char* const kNames[kNumKinds + 1] = {
-      "?",         "objects", "vertices",     "edges",    "faces",      "face_vertices",
-      "triangles", "camera",  "view_classes", "triplets", "edge_stats", "metadata"};
+      "?",      "objects",      "vertices", "edges",      "faces",    "face_vertices", "triangles",
+      "camera", "view_classes", "triplets", "edge_stats", "metadata", "view_members"};
   return kind <= kNumKinds ? kNames[kind] : "?";
 }
 
@@ -41,6 +41,8 @@ std::uint32_t RecordSize(std::uint32_t kind) {
       return sizeof(EdgeStatRecord);
     case SectionKind::kMetadata:
       return 1;
+    case SectionKind::kViewMembers:
+      return sizeof(ViewMemberRecord);
   }
   return 0;
 }
@@ -148,6 +150,7 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
   v.view_classes_ = span_of(SectionKind::kViewClasses, static_cast<ViewClassRecord*>(nullptr));
   v.triplets_ = span_of(SectionKind::kTriplets, static_cast<TripletRecord*>(nullptr));
   v.edge_stats_ = span_of(SectionKind::kEdgeStats, static_cast<EdgeStatRecord*>(nullptr));
+  v.view_members_ = span_of(SectionKind::kViewMembers, static_cast<ViewMemberRecord*>(nullptr));
   const SectionEntry* cam = found[static_cast<std::uint32_t>(SectionKind::kCamera)];
   if (cam->count != 1) return Fail(error, "section camera: expected exactly 1 record");
   v.camera_ = reinterpret_cast<const CameraRecord*>(bytes.data() + cam->offset);
@@ -271,6 +274,23 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
       }
     }
   }
+  // View members: view_count records per class, class by class.
+  std::uint64_t member_cursor = 0;
+  for (std::size_t ci = 0; ci < v.view_classes_.size(); ++ci) {
+    const std::uint32_t count = v.view_classes_[ci].view_count;
+    if (!RangeOk(member_cursor, count, v.view_members_.size()))
+      return Fail(error, Rec("view_classes", ci) + ": more view members than the section holds");
+    for (std::uint32_t j = 0; j < count; ++j) {
+      const ViewMemberRecord& m = v.view_members_[member_cursor + j];
+      if (m.view_class != ci || !std::isfinite(m.azimuth_deg) || !(m.elevation_deg >= -90.0f) ||
+          !(m.elevation_deg <= 90.0f) || m.reserved != 0)
+        return Fail(error,
+                    Rec("view_members", member_cursor + j) + ": bad class index or direction");
+    }
+    member_cursor += count;
+  }
+  if (member_cursor != v.view_members_.size())
+    return Fail(error, "view_members: records not covered by the view classes");
   if (face_vertex_cursor != v.face_vertices_.size() || triplet_cursor != v.triplets_.size() ||
       stat_cursor != v.edge_stats_.size())
     return Fail(error, "face vertices, triplets or edge statistics not covered by their owners");

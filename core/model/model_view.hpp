@@ -34,6 +34,7 @@ class ModelView {
   [[nodiscard]] std::span<const TripletRecord> triplets() const { return triplets_; }
   [[nodiscard]] std::span<const EdgeStatRecord> edge_stats() const { return edge_stats_; }
   [[nodiscard]] std::string_view metadata() const { return metadata_; }
+  [[nodiscard]] std::span<const ViewMemberRecord> view_members() const { return view_members_; }
 
   /// The object's name (up to its first NUL).
   [[nodiscard]] std::string_view ObjectName(std::size_t object) const;
@@ -51,6 +52,7 @@ class ModelView {
   std::span<const TripletRecord> triplets_;
   std::span<const EdgeStatRecord> edge_stats_;
   std::string_view metadata_;
+  std::span<const ViewMemberRecord> view_members_;
 };
 
 }  // namespace tribors::model

@@ -41,6 +41,8 @@ SerializedModel Serialize(const ModelData& d) {
       {SectionKind::kTriplets, sizeof(TripletRecord), d.triplets.data(), d.triplets.size()},
       {SectionKind::kEdgeStats, sizeof(EdgeStatRecord), d.edge_stats.data(), d.edge_stats.size()},
       {SectionKind::kMetadata, 1, d.metadata.data(), d.metadata.size()},
+      {SectionKind::kViewMembers, sizeof(ViewMemberRecord), d.view_members.data(),
+       d.view_members.size()},
   };
   constexpr std::uint32_t kCount = sizeof(sections) / sizeof(sections[0]);
 

@@ -24,6 +24,7 @@ struct ModelData {
   std::vector<TripletRecord> triplets;
   std::vector<EdgeStatRecord> edge_stats;
   std::string metadata;  ///< JSON text
+  std::vector<ViewMemberRecord> view_members;
 };
 
 /// The file's bytes, as 64-bit words so that the buffer is 8-byte aligned for ModelView; the

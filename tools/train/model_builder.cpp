@@ -93,6 +93,9 @@ model::ModelData BuildModelData(const Wireframe& w, const Camera& camera, const 
       if (rates[e] > 0)
         d.edge_stats.push_back({static_cast<std::uint32_t>(e), static_cast<float>(rates[e])});
     vc.edge_stat_count = static_cast<std::uint32_t>(d.edge_stats.size()) - vc.edge_stat_begin;
+    for (const ViewAngles& m : tc.members)
+      d.view_members.push_back(
+          {classes, static_cast<float>(m.azimuth_deg), static_cast<float>(m.elevation_deg), 0});
     // Verifier thresholds from what training renders showed.
     vc.accept_min_matched =
         static_cast<float>(std::max(3.0, std::floor(0.5 * tc.mean_matched_edges)));

@@ -85,6 +85,8 @@ TrainedClass TrainClass(Worker& w, const Wireframe& model, const Camera& camera,
   TrainedClass out;
   out.view_class = c;
   out.centre = vcs.views[c.centre];
+  for (int m : c.members)
+    out.members.push_back(vcs.views[m]);
   std::vector<ImageObservations> images;
   images.reserve(static_cast<std::size_t>(o.renders_per_class));
   double matched_sum = 0, explained_sum = 0, distance_sum = 0;

@@ -41,7 +41,8 @@ struct TrainOptions {
 
 struct TrainedClass {
   ViewClass view_class;
-  ViewAngles centre;  ///< the medoid view (distance = middle of the range)
+  ViewAngles centre;                ///< the medoid view (distance = middle of the range)
+  std::vector<ViewAngles> members;  ///< the class's viewpoints
   ClassStatistics statistics;
   double mean_matched_edges = 0;  ///< per render
   double mean_explained = 0;      ///< share of visible edge length covered by matched segments

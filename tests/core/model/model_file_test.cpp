@@ -74,6 +74,8 @@ ModelData SmallModel() {
     }
     for (std::uint32_t e = 0; e < 3; ++e)
       d.edge_stats.push_back({e + c, 0.75f});
+    for (std::uint32_t m = 0; m < vc.view_count; ++m)
+      d.view_members.push_back({c, 10.0f * static_cast<float>(m), 5.0f * static_cast<float>(c), 0});
   }
   d.metadata = R"({"tool":"tribors test","seed":1})";
   return d;
@@ -119,6 +121,9 @@ TEST(ModelFile, RoundTrip) {
   EXPECT_EQ(std::memcmp(v.triplets().data(), d.triplets.data(), 4 * sizeof(TripletRecord)), 0);
   EXPECT_EQ(v.view_classes()[1].view_count, 11u);
   EXPECT_FLOAT_EQ(v.edge_stats()[4].detection_rate, 0.75f);
+  ASSERT_EQ(v.view_members().size(), 21u);
+  EXPECT_EQ(v.view_members()[20].view_class, 1u);
+  EXPECT_FLOAT_EQ(v.view_members()[11].azimuth_deg, 10.0f);
 }
 
 TEST(ModelFile, EverySingleByteChangeIsRejectedOrHarmless) {
@@ -188,6 +193,12 @@ TEST(ModelFile, HostileButCorrectlySealedFilesAreRejectedWithAReason) {
       {"name", [](ModelData* d) { std::memset(d->objects[0].name, 'x', kNameBytes); }, "name"},
       {"object ranges", [](ModelData* d) { d->objects[0].edge_count = 11; }, "objects"},
       {"edge stat", [](ModelData* d) { d->edge_stats[0].detection_rate = 2; }, "edge_stats[0]"},
+      {"view member class", [](ModelData* d) { d->view_members[3].view_class = 1; },
+       "view_members[3]"},
+      {"view member count", [](ModelData* d) { d->view_classes[1].view_count = 30; },
+       "view_classes[1]"},
+      {"view member elevation", [](ModelData* d) { d->view_members[0].elevation_deg = 91; },
+       "view_members[0]"},
   };
   for (const Case& c : cases) {
     ModelData d = SmallModel();
