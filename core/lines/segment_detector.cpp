@@ -49,9 +49,16 @@ namespace {
 constexpr std::uint8_t kHorizontal = 1;  // the edge runs horizontally: |gy| > |gx|
 constexpr std::uint8_t kEdge = 2;        // pixel belongs to a chain already
 
-/// Magnitude units per grey level of an ideal sharp step: the smoothing sums to 16 and the
-/// Sobel derivative of a step of height 1 peaks at 3 (4 * 0.75).
-constexpr int kUnitsPerGrey = 48;
+/// Magnitude units per grey level of an ideal sharp step, per smoothing kind: the smoothed
+/// frame is 16 x grey, and the Sobel derivative (vertical sum 4) of a unit step, after the
+/// horizontal smoothing kernel k, peaks at (k * [-1 0 1]) = 1 (none), 7/8 ([1 6 1]/8) or 3/4
+/// ([1 2 1]/4).
+constexpr int kUnitsPerGrey[3] = {64, 56, 48};
+
+/// Automatic smoothing: frames whose raw Sobel magnitude has a median of at least this (about
+/// half a grey level of noise) are smoothed (binomial); cleaner ones are not, which keeps thin
+/// structures apart.
+constexpr int kAutoSmoothRawMedian = 2;
 
 constexpr int kHistBins = 4096;  // magnitude >> 3
 constexpr int kHistShift = 3;
@@ -155,11 +162,15 @@ bool SegmentDetectorOptions::IsValid(std::string* error) const {
     return fail("merge_max_offset_px must be in [0, 10]");
   if (!(merge_max_gap_px >= 0.0f) || !(merge_max_gap_px <= 100.0f))
     return fail("merge_max_gap_px must be in [0, 100]");
+  if (!(merge_max_bridge_px >= 0.0f) || !(merge_max_bridge_px <= 200.0f))
+    return fail("merge_max_bridge_px must be in [0, 200]");
   if (!std::isfinite(max_log10_nfa) || max_log10_nfa < -100.0f || max_log10_nfa > 100.0f)
     return fail("max_log10_nfa must be finite, in [-100, 100]");
   if (!(min_contrast >= 0.0f) || !(min_contrast <= 255.0f))
     return fail("min_contrast must be in [0, 255] grey levels");
   if (max_candidates < 0) return fail("max_candidates must be >= 0 (0: 4 * max_segments)");
+  if (smoothing < -1 || smoothing > 2)
+    return fail("smoothing must be -1 (automatic), 0 (none), 1 (light) or 2 (binomial)");
   return true;
 }
 
@@ -196,7 +207,7 @@ struct SegmentDetector::State {
   std::vector<std::uint32_t> parent;            // merge forest over the candidates
   std::vector<std::uint32_t> grid_start;        // merge grid: first entry of each cell (+1)
   std::vector<std::uint32_t> grid_fill;         // fill position per cell while sorting
-  std::vector<std::array<float, 5>> grid_pt;    // end points by cell: x, y, candidate, normal
+  std::vector<std::array<float, 6>> grid_pt;    // end points by cell: x, y, candidate, normal, length
   int grid_w_max = 0, grid_h_max = 0;
   std::vector<double> log10_fact;  // log10(i!) up to the longest possible segment
 
@@ -207,6 +218,7 @@ struct SegmentDetector::State {
   // Current frame.
   int w = 0, h = 0;
   int edge_thr = 0, anchor_thr = 0, anchor_margin = 0;
+  int smoothing = 2;  // in use for this frame (0, 1, 2)
   float merge_cos = 1.0f;  // cos(merge_max_angle_deg)
   float min_piece_len = 8.0f;  // [px] shortest chain piece that becomes a candidate
 
@@ -233,7 +245,7 @@ struct SegmentDetector::State {
                                      : 4 * static_cast<std::size_t>(std::max(o.max_segments, 1));
     cands.assign(max_cands, {});
     parent.assign(max_cands, 0);
-    grid_pt.assign(2 * max_cands, {0.0f, 0.0f, 0.0f, 0.0f, 0.0f});
+    grid_pt.assign(2 * max_cands, {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f});
     // Cells are at least 4 px wide.
     grid_w_max = o.max_width / 4 + 2;
     grid_h_max = o.max_height / 4 + 2;
@@ -246,22 +258,44 @@ struct SegmentDetector::State {
   }
 
   // ---- stage 1 -------------------------------------------------------------------------------
+  /// Horizontal pass of the smoothing for row y (see SegmentDetectorOptions::smoothing); the
+  /// vertical pass below brings every kernel to the scale 16 x grey.
   void HorizontalRow(const ImageView& img, int y, std::uint16_t* dst) const {
     const std::uint8_t* src = img.row(y);
     const int W = w;
-    if (W == 1) {
-      dst[0] = static_cast<std::uint16_t>(4 * src[0]);
-      return;
+    switch (smoothing) {
+      case 0:
+        for (int x = 0; x < W; ++x) dst[x] = static_cast<std::uint16_t>(4 * src[x]);
+        return;
+      case 1:
+        dst[0] = static_cast<std::uint16_t>(7 * src[0] + src[1]);
+        for (int x = 1; x < W - 1; ++x)
+          dst[x] = static_cast<std::uint16_t>(src[x - 1] + 6 * src[x] + src[x + 1]);
+        dst[W - 1] = static_cast<std::uint16_t>(src[W - 2] + 7 * src[W - 1]);
+        return;
+      default:
+        dst[0] = static_cast<std::uint16_t>(3 * src[0] + src[1]);
+        for (int x = 1; x < W - 1; ++x)
+          dst[x] = static_cast<std::uint16_t>(src[x - 1] + 2 * src[x] + src[x + 1]);
+        dst[W - 1] = static_cast<std::uint16_t>(src[W - 2] + 3 * src[W - 1]);
+        return;
     }
-    dst[0] = static_cast<std::uint16_t>(3 * src[0] + src[1]);
-    for (int x = 1; x < W - 1; ++x)
-      dst[x] = static_cast<std::uint16_t>(src[x - 1] + 2 * src[x] + src[x + 1]);
-    dst[W - 1] = static_cast<std::uint16_t>(src[W - 2] + 3 * src[W - 1]);
   }
 
   void SmoothRow(int y, const std::uint16_t* a, const std::uint16_t* b, const std::uint16_t* c) {
     std::uint16_t* __restrict dst = smooth.data() + static_cast<std::size_t>(y) * w;
-    for (int x = 0; x < w; ++x) dst[x] = static_cast<std::uint16_t>(a[x] + 2 * b[x] + c[x]);
+    switch (smoothing) {
+      case 0:  // 4 x grey -> 16 x grey
+        for (int x = 0; x < w; ++x) dst[x] = static_cast<std::uint16_t>(4 * b[x]);
+        return;
+      case 1:  // [1 6 1] x [1 6 1] = 64 x grey -> 16 x grey, rounded
+        for (int x = 0; x < w; ++x)
+          dst[x] = static_cast<std::uint16_t>((a[x] + 6 * b[x] + c[x] + 2) >> 2);
+        return;
+      default:  // [1 2 1] x [1 2 1] = 16 x grey
+        for (int x = 0; x < w; ++x) dst[x] = static_cast<std::uint16_t>(a[x] + 2 * b[x] + c[x]);
+        return;
+    }
   }
 
   void GradientRow(int y) {
@@ -290,6 +324,30 @@ struct SegmentDetector::State {
       m[x] = static_cast<std::uint16_t>(ax + ay);
       f[x] = static_cast<std::uint8_t>(ay > ax ? kHorizontal : 0);
     }
+  }
+
+  /// Median of the plain 3x3 Sobel |gx|+|gy| of the raw frame on a sparse sample (every 16th
+  /// row, every 4th column): about 4 per grey level of noise.
+  int RawNoiseMedian(const ImageView& img) {
+    std::fill(hist.begin(), hist.end(), 0u);
+    std::uint32_t total = 0;
+    for (int y = 8; y < h - 1; y += 16) {
+      const std::uint8_t* r0 = img.row(y - 1);
+      const std::uint8_t* r1 = img.row(y);
+      const std::uint8_t* r2 = img.row(y + 1);
+      for (int x = 1; x < w - 1; x += 4) {
+        const int gx = (r0[x + 1] - r0[x - 1]) + 2 * (r1[x + 1] - r1[x - 1]) + (r2[x + 1] - r2[x - 1]);
+        const int gy = (r2[x - 1] + 2 * r2[x] + r2[x + 1]) - (r0[x - 1] + 2 * r0[x] + r0[x + 1]);
+        ++hist[static_cast<std::size_t>(std::abs(gx) + std::abs(gy))];  // <= 2040
+        ++total;
+      }
+    }
+    std::uint32_t acc = 0;
+    for (int i = 0; i < kHistBins; ++i) {
+      acc += hist[static_cast<std::size_t>(i)];
+      if (2 * acc >= total && total > 0) return i;
+    }
+    return 0;
   }
 
   void GradientPass(const ImageView& img) {
@@ -517,7 +575,17 @@ struct SegmentDetector::State {
       const float py = static_cast<float>(L.cy) + tn * static_cast<float>(L.uy);
       if (!Inside(px, py, 1.0f)) return t;
       const float cur = StepAt(L, tn, nbx, nby, kH);
-      if (cur < half) return t + s * kStep * (prev - half) / (prev - cur);
+      if (cur < half) {
+        // A single low sample inside a noisy edge is not its end: the next one must agree.
+        const float tn2 = tn + s * kStep;
+        const bool more = Inside(static_cast<float>(L.cx) + tn2 * static_cast<float>(L.ux),
+                                 static_cast<float>(L.cy) + tn2 * static_cast<float>(L.uy), 1.0f);
+        if (!more || StepAt(L, tn2, nbx, nby, kH) < half)
+          return t + s * kStep * (prev - half) / (prev - cur);
+        t = tn;
+        prev = half;  // interpolate within the next step if it ends there
+        continue;
+      }
       t = tn;
       prev = cur;
     }
@@ -769,7 +837,8 @@ struct SegmentDetector::State {
     float t2 = (sh.x2 - lg.x1) * lg.ux + (sh.y2 - lg.y1) * lg.uy;
     if (t2 < t1) std::swap(t1, t2);
     const float gap = std::max(t1 - len_l, -t2);
-    if (gap > opt.merge_max_gap_px) return false;
+    const bool bridge = gap > opt.merge_max_gap_px;
+    if (bridge && gap > opt.merge_max_bridge_px) return false;
     auto dist = [](const Candidate& c, float x, float y) {
       return std::fabs((x - c.x1) * -c.uy + (y - c.y1) * c.ux);
     };
@@ -793,6 +862,7 @@ struct SegmentDetector::State {
       tmin = std::min(tmin, t), tmax = std::max(tmax, t);
     }
     const float nax = a.uy * a.polarity, nay = -a.ux * a.polarity;
+    if (bridge && !GapIsBridged(L, a, b, nax, nay)) return false;
     a.contrast = (a.contrast * len_a + b.contrast * len_b) / std::max(len_a + len_b, 1e-3f);
     a.sw = sw, a.sx = sx, a.sy = sy, a.sxx = sxx, a.sxy = sxy, a.syy = syy;
     const float ux = static_cast<float>(L.ux), uy = static_cast<float>(L.uy);
@@ -804,6 +874,34 @@ struct SegmentDetector::State {
     return true;
   }
 
+  /// True when the step across the joint line `L` persists through the gap between a and b:
+  /// at least 80% of the gap samples (1 px apart) reach half of the step measured just inside
+  /// the two pieces. (nbx, nby): the bright-side normal.
+  bool GapIsBridged(const Line& L, const Candidate& a, const Candidate& b, float nbx,
+                    float nby) const {
+    auto along = [&](float x, float y) {
+      return static_cast<float>((x - L.cx) * L.ux + (y - L.cy) * L.uy);
+    };
+    float a0 = along(a.x1, a.y1), a1 = along(a.x2, a.y2);
+    float b0 = along(b.x1, b.y1), b1 = along(b.x2, b.y2);
+    if (a1 < a0) std::swap(a0, a1);
+    if (b1 < b0) std::swap(b0, b1);
+    if (b0 < a0) std::swap(a0, b0), std::swap(a1, b1);  // a first along L
+    const float g0 = a1, g1 = b0;                       // the gap
+    if (!(g1 > g0)) return true;
+    constexpr float kH = 1.0f;
+    float ref = 0;
+    for (float d : {2.0f, 4.0f}) {
+      ref += StepAt(L, std::max(a0, g0 - d), nbx, nby, kH);
+      ref += StepAt(L, std::min(b1, g1 + d), nbx, nby, kH);
+    }
+    ref *= 0.25f;
+    if (ref <= 0) return false;
+    int n = 0, good = 0;
+    for (float t = g0 + 0.5f; t < g1; t += 1.0f, ++n) good += StepAt(L, t, nbx, nby, kH) >= 0.5f * ref;
+    return n == 0 || good * 5 >= n * 4;
+  }
+
   /// Representative of a candidate after merges (path halving).
   std::uint32_t Find(std::uint32_t i) {
     while (parent[i] != i) {
@@ -813,14 +911,19 @@ struct SegmentDetector::State {
     return i;
   }
 
-  /// Merges broken pieces. Every end point goes into a grid of cells as wide as the merge
-  /// reach (stored cell by cell, contiguous); each candidate is tried against the candidates
-  /// with an end point within reach of one of its own, found in the 2x2 cells around it.
+  /// Merges broken pieces. Every end point goes into a grid of cells as wide as the bridge reach
+  /// (stored cell by cell, contiguous); each candidate is tried against the candidates with an
+  /// end point within the gap reach of one of its own, found in the 2x2 cells around it. Pieces
+  /// of at least min_length_px also look across the wider bridge reach (for any piece)
+  /// (TryMerge then asks for edge evidence in the gap).
   void MergePass() {
     const std::size_t n = num_cands;
-    if (n < 2 || opt.merge_max_gap_px <= 0) return;
+    if (n < 2 || (opt.merge_max_gap_px <= 0 && opt.merge_max_bridge_px <= 0)) return;
     const float reach = opt.merge_max_gap_px + opt.merge_max_offset_px;
-    const float cell = std::max(4.0f, reach);
+    const float reach_far =
+        std::max(opt.merge_max_gap_px, opt.merge_max_bridge_px) + opt.merge_max_offset_px;
+    const float long_len = opt.min_length_px;
+    const float cell = std::max(4.0f, reach_far);
     const float inv = 1.0f / cell;
     const int gw = std::min(grid_w_max, static_cast<int>(static_cast<float>(w) * inv) + 1);
     const int gh = std::min(grid_h_max, static_cast<int>(static_cast<float>(h) * inv) + 1);
@@ -842,6 +945,7 @@ struct SegmentDetector::State {
     for (std::size_t k = 0; k < ncell; ++k) grid_fill[k] = grid_start[k];
     for (std::size_t i = 0; i < n; ++i) {
       const Candidate& c = cands[i];
+      const float len = Length(c.x2 - c.x1, c.y2 - c.y1);
       for (int e = 0; e < 2; ++e) {
         const float x = e ? c.x2 : c.x1, y = e ? c.y2 : c.y1;
         const std::uint32_t slot = grid_fill[cell_of(x, y)]++;
@@ -849,10 +953,11 @@ struct SegmentDetector::State {
                          y,
                          static_cast<float>(i),
                          c.uy * static_cast<float>(c.polarity),
-                         -c.ux * static_cast<float>(c.polarity)};
+                         -c.ux * static_cast<float>(c.polarity),
+                         len};
       }
     }
-    const float reach2 = reach * reach;
+    const float reach2 = reach * reach, reach_far2 = reach_far * reach_far;
     // Loosest direction agreement TryMerge can accept (the shortest pieces have min_piece_len
     // pixels): a cheap filter before calling it.
     const float max_ang = opt.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f +
@@ -864,13 +969,14 @@ struct SegmentDetector::State {
       bool merged = true;
       while (merged && cands[i].alive) {
         merged = false;
+        const Candidate& a = cands[i];
+        const bool is_long = Length(a.x2 - a.x1, a.y2 - a.y1) >= long_len;
+        const float nx = a.uy * static_cast<float>(a.polarity);
+        const float ny = -a.ux * static_cast<float>(a.polarity);
         for (int e = 0; e < 2 && !merged; ++e) {
-          const Candidate& a = cands[i];
           const float x = e ? a.x2 : a.x1, y = e ? a.y2 : a.y1;
-          const float nx = a.uy * static_cast<float>(a.polarity);
-          const float ny = -a.ux * static_cast<float>(a.polarity);
-          // The disc of radius `reach` around (x, y) lies in the 2x2 cells nearest to it.
-          // floor(v) for v >= -1 without a libm call: truncate v + 1, subtract 1.
+          // The disc of radius reach_far (the cell size) around (x, y) lies in the 2x2 cells
+          // nearest to it. floor(v) for v >= -1 without a libm call: truncate v + 1, minus 1.
           const int cx0 = std::clamp(static_cast<int>(x * inv + 0.5f) - 1, 0, gw - 1);
           const int cy0 = std::clamp(static_cast<int>(y * inv + 0.5f) - 1, 0, gh - 1);
           const int cx1 = std::min(cx0 + 1, gw - 1), cy1 = std::min(cy0 + 1, gh - 1);
@@ -880,7 +986,9 @@ struct SegmentDetector::State {
               for (std::uint32_t k = grid_start[cidx]; k < grid_start[cidx + 1]; ++k) {
                 const auto& pt = grid_pt[k];
                 const float dx = pt[0] - x, dy = pt[1] - y;
-                if (dx * dx + dy * dy > reach2 || pt[3] * nx + pt[4] * ny < cos_filter) continue;
+                const float d2 = dx * dx + dy * dy;
+                if (d2 > reach2 && (d2 > reach_far2 || (!is_long && pt[5] < long_len))) continue;
+                if (pt[3] * nx + pt[4] * ny < cos_filter) continue;
                 const std::uint32_t j = Find(static_cast<std::uint32_t>(pt[2]));
                 if (j == i || !cands[j].alive) continue;
                 // The earlier (stronger) candidate survives, so the output order is kept.
@@ -998,13 +1106,16 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
 #define TRIBORS_LAP(k)
 #endif
   // 1. Smoothing, gradient, noise level, thresholds.
+  st.smoothing = o.smoothing;
+  if (st.smoothing < 0) st.smoothing = st.RawNoiseMedian(image) >= kAutoSmoothRawMedian ? 2 : 0;
   st.GradientPass(image);
   const int median = st.MedianMagnitude();
-  const float base = static_cast<float>(kUnitsPerGrey) * o.min_gradient;
+  const float units = static_cast<float>(kUnitsPerGrey[st.smoothing]);
+  const float base = units * o.min_gradient;
   st.edge_thr = std::max(
       1, static_cast<int>(std::max(base, o.noise_factor * static_cast<float>(median)) + 0.5f));
   st.anchor_thr = static_cast<int>(o.anchor_factor * static_cast<float>(st.edge_thr) + 0.5f);
-  st.anchor_margin = static_cast<int>(static_cast<float>(kUnitsPerGrey) * o.anchor_margin + 0.5f);
+  st.anchor_margin = static_cast<int>(units * o.anchor_margin + 0.5f);
 
   TRIBORS_LAP(0);
   // 2. Anchors, strongest first.

@@ -53,6 +53,9 @@ struct SegmentDetectorOptions {
   float merge_max_angle_deg = 2.0f;
   float merge_max_offset_px = 1.0f;
   float merge_max_gap_px = 8.0f;
+  /// [px] larger gaps, up to this, are closed too where the step across the line goes on
+  /// through the gap (the chain broke in noise) at half strength or more.
+  float merge_max_bridge_px = 24.0f;
   /// A-contrario validation: a segment is kept when its number of false alarms (the expected
   /// count of equally well gradient-aligned segments in a noise image of the same size) is at
   /// most 10^max_log10_nfa. Larger values keep more (and noisier) segments.
@@ -61,6 +64,11 @@ struct SegmentDetectorOptions {
   float min_contrast = 0.0f;
   /// Internal capacity for segment candidates before merging; 0 means 4 * max_segments.
   int max_candidates = 0;
+  /// Smoothing before the 3x3 Sobel gradient: 0 none, 1 light ([1 6 1]/8 in x and y),
+  /// 2 binomial ([1 2 1]/4 in x and y), -1 automatic: binomial when the frame shows noise (the
+  /// median raw gradient is at least about half a grey level), none on clean frames. More
+  /// smoothing finds weak edges in noise; less keeps thin structures (1-2 px) apart.
+  int smoothing = -1;
 
   [[nodiscard]] bool IsValid(std::string* error) const;
 };

@@ -11,6 +11,8 @@ void AddCadCommand(CLI::App& app);        // tools/cad/cad_command.cpp
 void AddRenderCommand(CLI::App& app);     // tools/render/render_command.cpp
 void AddLinesCommand(CLI::App& app);      // tools/cli/lines_command.cpp
 void AddTrainCommand(CLI::App& app);      // tools/cli/train_command.cpp (train, model info)
+void AddDetectCommand(CLI::App& app);     // tools/cli/detect_command.cpp
+void AddEvalCommand(CLI::App& app);       // tools/cli/eval_command.cpp
 void AddCaptureCommand(CLI::App& app);    // tools/capture/capture_command.cpp
 void AddRecordingCommand(CLI::App& app);  // tools/capture/recording_command.cpp (info, export)
 

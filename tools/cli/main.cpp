@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <exception>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <string>
 
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
@@ -13,9 +15,17 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("tribors ") + TRIBORS_VERSION);
   app.require_subcommand(1);
   app.fallthrough(false);
+  // Our own one-line messages replace OpenCV's log output (e.g. imread's decoder warnings).
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+  SetCommandLine(argc, argv);
   AddCadCommand(app);
   AddRenderCommand(app);
   AddLinesCommand(app);
+  AddTrainCommand(app);
+  AddDetectCommand(app);
+  AddEvalCommand(app);
+  AddCaptureCommand(app);
+  AddRecordingCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -25,6 +35,11 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
+    // CLI11 reports an unknown first word as a missing subcommand; name the word instead.
+    if (argc > 1 && argv[1][0] != '-' && app.get_subcommands().empty()) {
+      std::fprintf(stderr, "tribors: unknown subcommand '%s' (see --help)\n", argv[1]);
+      return kExitUsage;
+    }
     std::fprintf(stderr, "tribors: %s (see --help)\n", e.what());
     return kExitUsage;
   } catch (const InputError& e) {

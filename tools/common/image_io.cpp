@@ -1,6 +1,8 @@
 #include "tools/common/image_io.hpp"
 
 #include <filesystem>
+#include <iostream>
+#include <streambuf>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -13,10 +15,18 @@ cv::Mat ReadGrey(const std::string& path) {
   if (!std::filesystem::is_regular_file(path, ec))
     throw InputError(Where(path, 0, "no such image file"));
   cv::Mat img;
-  try {
-    img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
-  } catch (const cv::Exception& e) {
-    throw InputError(Where(path, 0, "cannot decode image"));
+  {
+    // OpenCV's decoders write their own complaints to std::cerr; ours is the one-line message.
+    struct NullBuffer : std::streambuf {
+      int overflow(int c) override { return c; }
+    } null_buffer;
+    std::streambuf* const saved = std::cerr.rdbuf(&null_buffer);
+    try {
+      img = cv::imread(path, cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR);
+    } catch (const cv::Exception&) {
+      img.release();
+    }
+    std::cerr.rdbuf(saved);
   }
   if (img.empty())
     throw InputError(Where(path, 0, "not a readable image (expected PGM/PNG/JPEG...)"));

@@ -14,16 +14,16 @@
 
 namespace {
 
-struct Run {
+struct CliRun {
   int exit_code = -1;
   std::string out;  // stdout
   std::string err;  // stderr
 };
 
-Run Tribors(const std::string& args) {
+CliRun Tribors(const std::string& args) {
   const std::string err_file = tribors::test::TempDir() + "/stderr.txt";
   const std::string cmd = std::string(TRIBORS_CLI) + " " + args + " 2>" + err_file;
-  Run r;
+  CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   std::array<char, 4096> buf{};
@@ -44,14 +44,14 @@ int Lines(const std::string& s) {
   return n;
 }
 
-void ExpectOneLineError(const Run& r, const std::string& must_name) {
+void ExpectOneLineError(const CliRun& r, const std::string& must_name) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_EQ(Lines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find(must_name), std::string::npos) << "stderr: " << r.err;
 }
 
 TEST(Cli, HelpListsTheSubcommands) {
-  const Run r = Tribors("--help");
+  const CliRun r = Tribors("--help");
   EXPECT_EQ(r.exit_code, 0);
   for (const char* cmd : {"cad", "render", "lines"})
     EXPECT_NE(r.out.find(cmd), std::string::npos) << cmd;
@@ -72,7 +72,7 @@ TEST(Cli, MissingAndUndecodableImages) {
 TEST(Cli, LinesJsonContract) {
   const std::string a = tribors::test::VispPath("mbt/cube/image0000.pgm");
   const std::string b = tribors::test::VispPath("mbt/cube/image0001.pgm");
-  const Run r = Tribors("lines --json " + a + " " + b);
+  const CliRun r = Tribors("lines --json " + a + " " + b);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::istringstream in(r.out);
   std::string line;
@@ -98,7 +98,7 @@ TEST(Cli, LinesJsonContract) {
 TEST(Cli, CadErrorsNameFileAndLine) {
   const std::string bad = tribors::test::TempDir() + "/bad.cao";
   std::ofstream(bad) << "V1\n3\n0 0 0\n1 0 0\n";  // three points announced, two given
-  const Run r = Tribors("cad info " + bad);
+  const CliRun r = Tribors("cad info " + bad);
   ExpectOneLineError(r, bad + ":");
   ExpectOneLineError(Tribors("cad info /nonexistent/part.stl"), "/nonexistent/part.stl");
   ExpectOneLineError(Tribors("cad info " + tribors::test::SourceDir() + "/README.md"), "README.md");
@@ -118,10 +118,10 @@ TEST(Cli, RenderThenLinesOnTheSamplePart) {
   const std::string part = tribors::test::SourceDir() + "/config/parts/bracket.cao";
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   const std::string out = tribors::test::TempDir() + "/render_ok";
-  const Run r = Tribors("render " + part + " --camera " + cam + " -o " + out +
+  const CliRun r = Tribors("render " + part + " --camera " + cam + " -o " + out +
                         " --views 2 --seed 3 --format png");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const Run l = Tribors("lines --json " + out + "/render_00000.png --overlay " + out + "/ov.png");
+  const CliRun l = Tribors("lines --json " + out + "/render_00000.png --overlay " + out + "/ov.png");
   ASSERT_EQ(l.exit_code, 0) << l.err;
   const auto o = nlohmann::json::parse(l.out.substr(0, l.out.find('\n')));
   EXPECT_GE(o["segments"].size(), 6u);  // the bracket shows at least 6 straight edges
@@ -136,12 +136,12 @@ TEST(Cli, TrainModelInfoDetectContract) {
   const std::string cube = tribors::test::VispPath("mbt/cube.cao");
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   const std::string model = tribors::test::TempDir() + "/cube.trbm";
-  const Run t = Tribors("train " + cube + " -o " + model + " --camera " + cam +
+  const CliRun t = Tribors("train " + cube + " -o " + model + " --camera " + cam +
                         " --distance 0.4:0.65 --views 40 --renders 6 --seed 3 --quiet");
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_NE(t.out.find("view classes"), std::string::npos);
 
-  const Run info = Tribors("model info --json " + model);
+  const CliRun info = Tribors("model info --json " + model);
   ASSERT_EQ(info.exit_code, 0) << info.err;
   const auto j = nlohmann::json::parse(info.out);
   EXPECT_EQ(j["objects"][0]["name"], "cube");
@@ -150,7 +150,7 @@ TEST(Cli, TrainModelInfoDetectContract) {
   EXPECT_EQ(j["metadata"]["seed"], 3);
 
   const std::string a = tribors::test::VispPath("mbt/cube/image0000.pgm");
-  const Run d = Tribors("detect --model " + model + " --camera " + cam + " " + a + " " + a);
+  const CliRun d = Tribors("detect --model " + model + " --camera " + cam + " " + a + " " + a);
   ASSERT_EQ(d.exit_code, 0) << d.err;
   std::istringstream in(d.out);
   std::string line;
