@@ -2,9 +2,9 @@
 
 #include <filesystem>
 #include <iostream>
-#include <streambuf>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <streambuf>
 
 #include "tools/common/error.hpp"
 

@@ -28,7 +28,8 @@ CliRun Tribors(const std::string& args) {
   if (!p) return r;
   std::array<char, 4096> buf{};
   size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0)
+    r.out.append(buf.data(), n);
   const int status = pclose(p);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream f(err_file);
@@ -40,7 +41,8 @@ CliRun Tribors(const std::string& args) {
 
 int Lines(const std::string& s) {
   int n = 0;
-  for (char c : s) n += (c == '\n');
+  for (char c : s)
+    n += (c == '\n');
   return n;
 }
 
@@ -77,7 +79,8 @@ TEST(Cli, LinesJsonContract) {
   std::istringstream in(r.out);
   std::string line;
   std::vector<nlohmann::json> objs;
-  while (std::getline(in, line)) objs.push_back(nlohmann::json::parse(line));
+  while (std::getline(in, line))
+    objs.push_back(nlohmann::json::parse(line));
   ASSERT_EQ(objs.size(), 2u);
   EXPECT_EQ(objs[0]["image"], a);
   EXPECT_EQ(objs[1]["image"], b);
@@ -111,7 +114,8 @@ TEST(Cli, RenderValidatesOptions) {
   ExpectOneLineError(Tribors("render " + part + " --camera " + cam + " -o " + out +
                              " --views 2 --distance 0.5:0.2"),
                      "0.5:0.2");
-  ExpectOneLineError(Tribors("render " + part + " --camera /nonexistent.yaml -o " + out), "/nonexistent.yaml");
+  ExpectOneLineError(Tribors("render " + part + " --camera /nonexistent.yaml -o " + out),
+                     "/nonexistent.yaml");
 }
 
 TEST(Cli, RenderThenLinesOnTheSamplePart) {
@@ -119,9 +123,10 @@ TEST(Cli, RenderThenLinesOnTheSamplePart) {
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   const std::string out = tribors::test::TempDir() + "/render_ok";
   const CliRun r = Tribors("render " + part + " --camera " + cam + " -o " + out +
-                        " --views 2 --seed 3 --format png");
+                           " --views 2 --seed 3 --format png");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const CliRun l = Tribors("lines --json " + out + "/render_00000.png --overlay " + out + "/ov.png");
+  const CliRun l =
+      Tribors("lines --json " + out + "/render_00000.png --overlay " + out + "/ov.png");
   ASSERT_EQ(l.exit_code, 0) << l.err;
   const auto o = nlohmann::json::parse(l.out.substr(0, l.out.find('\n')));
   EXPECT_GE(o["segments"].size(), 6u);  // the bracket shows at least 6 straight edges
@@ -137,7 +142,7 @@ TEST(Cli, TrainModelInfoDetectContract) {
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   const std::string model = tribors::test::TempDir() + "/cube.trbm";
   const CliRun t = Tribors("train " + cube + " -o " + model + " --camera " + cam +
-                        " --distance 0.4:0.65 --views 40 --renders 6 --seed 3 --quiet");
+                           " --distance 0.4:0.65 --views 40 --renders 6 --seed 3 --quiet");
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_NE(t.out.find("view classes"), std::string::npos);
 
@@ -181,10 +186,31 @@ TEST(Cli, ModelAndDetectInputErrors) {
   const std::string bad = tribors::test::TempDir() + "/truncated.trbm";
   std::ofstream(bad) << "TRBMODEL";
   ExpectOneLineError(Tribors("model info " + bad), "truncated");
-  ExpectOneLineError(Tribors("train /nonexistent.cao -o x.trbm --camera " + cam), "/nonexistent.cao");
-  ExpectOneLineError(Tribors("train " + tribors::test::VispPath("mbt/cube.cao") + " -o x.trbm --camera " + cam +
-                             " --views 3"),
+  ExpectOneLineError(Tribors("train /nonexistent.cao -o x.trbm --camera " + cam),
+                     "/nonexistent.cao");
+  ExpectOneLineError(Tribors("train " + tribors::test::VispPath("mbt/cube.cao") +
+                             " -o x.trbm --camera " + cam + " --views 3"),
                      "--views");
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Cli, CaptureRecordingInfoAndExport) {
+  const std::string rec = tribors::test::TempDir() + "/run.trrec";
+  const std::string uri = "images:" + tribors::test::VispPath("mbt/cube/image%04d.pgm");
+  const CliRun c = Tribors("capture --camera '" + uri + "' --frames 12 -o " + rec);
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  const CliRun i = Tribors("recording info " + rec);
+  ASSERT_EQ(i.exit_code, 0) << i.err;
+  EXPECT_NE(i.out.find("640x480"), std::string::npos) << i.out;
+  EXPECT_NE(i.out.find("good:        12"), std::string::npos) << i.out;
+  const std::string dir = tribors::test::TempDir() + "/exported";
+  ASSERT_EQ(Tribors("recording export " + rec + " -o " + dir).exit_code, 0);
+  EXPECT_TRUE(std::ifstream(dir + "/frame000011.pgm").good());
+  ExpectOneLineError(Tribors("capture --camera bogus:xyz --frames 3 -o " + rec), "bogus");
+  ExpectOneLineError(Tribors("recording info /nonexistent.trrec"), "/nonexistent.trrec");
 }
 
 }  // namespace
