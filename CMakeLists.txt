@@ -13,7 +13,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(TRIBORS_WERROR "Treat warnings as errors" ON)
 option(TRIBORS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(TRIBORS_BUILD_TESTS "Build unit tests and benchmarks" ON)
+option(TRIBORS_BUILD_TESTS "Build unit tests" ON)
+option(TRIBORS_BUILD_BENCHMARKS "Build the benchmarks (tests/bench)" ON)
 
 add_compile_options(-Wall -Wextra)
 if(TRIBORS_WERROR)

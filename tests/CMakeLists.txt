@@ -62,6 +62,9 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
 endforeach()
 
 # Benchmarks: built, not run by ctest (they print ratios; see README).
+if(NOT TRIBORS_BUILD_BENCHMARKS)
+  return()
+endif()
 file(GLOB TRIBORS_BENCH_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
 foreach(bench_file IN LISTS TRIBORS_BENCH_FILES)
   get_filename_component(bench_name ${bench_file} NAME_WE)
