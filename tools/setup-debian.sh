@@ -11,6 +11,8 @@ PACKAGES=(
   libtomlplusplus-dev
   # camera drivers: GigE Vision (Aravis); V4L2 headers come with linux-libc-dev
   libaravis-dev linux-libc-dev
+  # aravis-0.8.pc requires libusb-1.0 and zlib, which libaravis-dev does not pull in on Debian 12
+  libusb-1.0-0-dev zlib1g-dev
   # optional: V4L2 device inspection (v4l2-ctl) when testing against vivid or real cameras
   v4l-utils
   # tests and benchmarks

@@ -1,46 +1,49 @@
-// Line segment extraction (EDLines-like, integer per-pixel stages, fixed memory).
+// Line segment extraction: EDLines-like, integer per-pixel stages, fixed memory.
 //
 // Stages of Detect():
-//  1. One streaming pass over the frame: 3x3 binomial smoothing (weights sum 16, kept in 16 bits,
-//     no rounding), the 3x3 Sobel derivative of the smoothed frame (together a 5x5 derivative of
-//     Gaussian-like kernel), the magnitude |gx|+|gy| and the dominant direction per pixel. A
-//     histogram of the magnitude on every 4th row gives the frame's noise level (the median);
-//     the edge threshold is the larger of `min_gradient` and `noise_factor` times that level.
-//  2. Anchors: pixels on a gradient ridge (larger than both neighbours across the edge by a
-//     margin), sorted strongest first by a counting sort.
+//  1. One streaming pass over the frame, all in 16-bit integers: optional smoothing (binomial
+//     [1 2 1]^2 or light [1 6 1]^2; automatic: only when a sparse raw-gradient sample shows
+//     noise), the 3x3 Sobel derivative of the smoothed frame, the magnitude |gx|+|gy| and the
+//     dominant direction per pixel. The median magnitude of every 8th row is the noise level;
+//     the edge threshold is the larger of `min_gradient` and `noise_factor` times that median.
+//  2. Anchors: pixels on a gradient ridge (exceeding both neighbours across the edge by a
+//     margin), found with a vectorized mask and a sparse scan, in raster order.
 //  3. Edge drawing: from each anchor the ridge is followed in both directions (the best of the
-//     three pixels ahead), until the magnitude drops below the edge threshold or an edge pixel
-//     of an earlier chain is reached.
-//  4. Each chain is cut into straight pieces by growing a total-least-squares line while chain
-//     pixels stay within `line_fit_tolerance_px`.
-//  5. Each piece is refined: across the edge (along the image axis closest to the normal) the
-//     gradient magnitude maximum near the line is located to sub-pixel precision with a parabola
-//     through three samples, and a weighted line is fitted to those points (one outlier pass).
-//     Polarity and contrast come from the smoothed frame sampled on both sides of the line; each
-//     end point is moved to where the step across the line falls to half of its value just
-//     inside the segment, so the end lies where the edge actually ends.
-//  6. Pieces of one broken edge are merged (same bright side, nearly the same direction, small
-//     lateral offset and gap, and a good joint line fit).
-//  7. Validation: the a-contrario test of EDLines/LSD. Along the segment, count the pixels whose
-//     gradient direction agrees with the segment normal to within p*180 degrees for
-//     p = 1/8, 1/16, 1/32; keep the segment when N_tests * P[Binomial(n, p) >= k] <= 10^eps.
-//     Only directions count, not magnitudes, so low-contrast edges that are straight and
-//     consistent survive while noise does not.
+//     three pixels ahead, turning where the dominant direction changes), until the magnitude
+//     drops below the edge threshold or a pixel of an earlier chain is reached.
+//  4. Each chain is cut into straight pieces by growing a total-least-squares line (exact
+//     integer moments) while chain pixels stay within `line_fit_tolerance_px`.
+//  5. Pieces as long as a reported segment are refined: across the edge (along the image axis
+//     closest to the normal) the gradient-magnitude maximum near the line is located to
+//     sub-pixel precision with a parabola through three samples, and a magnitude-weighted line
+//     is fitted to those points, with one outlier pass. Polarity comes from the smoothed frame
+//     on both sides of the line. Shorter pieces keep their chain line (they only matter when
+//     merged).
+//  6. Pieces of one broken edge are merged: same bright side, directions within
+//     `merge_max_angle_deg` (plus what a short piece's direction can be off by), the shorter
+//     piece's ends within `merge_max_offset_px` of the longer's line, a small joint-fit residual,
+//     and a gap of at most `merge_max_gap_px`, or of at most `merge_max_bridge_px` where the step
+//     across the line persists through the gap. End points are looked up in two grids.
+//  7. Validation: the a-contrario test of EDLines/LSD. At 1 px steps along the segment, count
+//     the pixels whose gradient direction agrees with the bright-side normal to within
+//     p * 180 degrees for p = 1/8, 1/16, 1/32; keep the segment when
+//     (W H)^2 * 3 * P[Binomial(n, p) >= k] <= 10^max_log10_nfa for one of them. Only directions
+//     count, not magnitudes, so low-contrast edges that are straight and consistent survive
+//     while noise does not.
+//  8. End points: each end is moved along the line to where the step across it (smoothed frame,
+//     bilinear, 1 px to either side) falls to half of its value just inside; a single low
+//     sample in noise does not end it. The contrast is the mean step 2.5 px to either side.
+//
+// Every buffer is sized in the constructor for max_width x max_height; Detect() allocates
+// nothing. Internal row stride is the frame width.
 #include "core/lines/segment_detector.hpp"
 
 #include <algorithm>
-#include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <numbers>
 #include <vector>
-#ifdef TRIBORS_LINES_DEBUG
-#include <time.h>
-
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
-#endif
 
 namespace tribors {
 
@@ -73,6 +76,7 @@ struct Candidate {
   float ux, uy;                      // unit direction
   float contrast;                    // [grey levels]
   float angle;                       // [rad] of the undirected line, in [0, pi)
+  float len;                         // [px] |(x2, y2) - (x1, y1)| (kept by the merge pass)
   std::int8_t polarity;              // +1: brighter on the left of (ux, uy), i.e. along (uy, -ux)
   bool alive;
 };
@@ -80,6 +84,44 @@ struct Candidate {
 struct Line {
   double cx = 0, cy = 0;  // a point (the centroid)
   double ux = 1, uy = 0;  // unit direction
+};
+
+/// End points of the candidates in a grid of square cells, stored cell by cell (a counting
+/// sort), for the merge pass. Sized once; Build() and the queries allocate nothing.
+struct EndGrid {
+  struct Entry {
+    float x, y;    // the end point
+    float nx, ny;  // the candidate's bright-side normal
+    float len;     // the candidate's length
+    std::uint32_t cand;
+  };
+  std::vector<std::uint32_t> start;  // first entry of each cell; one more at the end
+  std::vector<std::uint32_t> fill;
+  std::vector<Entry> entries;
+  int max_w = 0, max_h = 0;  // cells
+  int gw = 0, gh = 0;
+  float inv = 1.0f;  // 1 / cell size
+
+  void Allocate(int width, int height, float min_cell, std::size_t max_entries) {
+    max_w = static_cast<int>(static_cast<float>(width) / min_cell) + 2;
+    max_h = static_cast<int>(static_cast<float>(height) / min_cell) + 2;
+    start.assign(static_cast<std::size_t>(max_w) * max_h + 1, 0);
+    fill.assign(static_cast<std::size_t>(max_w) * max_h, 0);
+    entries.assign(max_entries, {});
+  }
+  [[nodiscard]] std::size_t CellOf(float x, float y) const {
+    const int cx = std::clamp(static_cast<int>(x * inv), 0, gw - 1);
+    const int cy = std::clamp(static_cast<int>(y * inv), 0, gh - 1);
+    return static_cast<std::size_t>(cy) * gw + cx;
+  }
+  /// The 2x2 cells that hold every point within one cell size of (x, y).
+  void Block(float x, float y, int* x0, int* y0, int* x1, int* y1) const {
+    // floor(v) for v >= -1 without a libm call: truncate v + 1, subtract 1.
+    *x0 = std::clamp(static_cast<int>(x * inv + 0.5f) - 1, 0, gw - 1);
+    *y0 = std::clamp(static_cast<int>(y * inv + 0.5f) - 1, 0, gh - 1);
+    *x1 = std::min(*x0 + 1, gw - 1);
+    *y1 = std::min(*y0 + 1, gh - 1);
+  }
 };
 
 /// Total least squares line from (weighted) central moments.
@@ -199,16 +241,13 @@ struct SegmentDetector::State {
   std::vector<std::uint16_t> hrows;   // 3 rows of the horizontal smoothing pass
   std::vector<std::uint8_t> mask;     // one row of anchor flags (+8 bytes of padding)
   std::vector<std::uint32_t> hist;    // magnitude histogram
-  std::vector<std::uint32_t> buckets;
-  std::vector<std::uint32_t> anchors, sorted_anchors;
+  std::vector<std::uint32_t> anchors;  // raster order
   std::vector<std::uint32_t> walk_a, walk_b, chain;
   std::vector<EdgePoint> points;
   std::vector<Candidate> cands;
   std::vector<std::uint32_t> parent;            // merge forest over the candidates
-  std::vector<std::uint32_t> grid_start;        // merge grid: first entry of each cell (+1)
-  std::vector<std::uint32_t> grid_fill;         // fill position per cell while sorting
-  std::vector<std::array<float, 6>> grid_pt;    // end points by cell: x, y, candidate, normal, length
-  int grid_w_max = 0, grid_h_max = 0;
+  EndGrid near_grid;  // all candidates, cells of the gap reach
+  EndGrid far_grid;   // all candidates, cells of the bridge reach (queried by long ones)
   std::vector<double> log10_fact;  // log10(i!) up to the longest possible segment
 
   std::size_t max_anchors = 0, max_walk = 0, max_cands = 0;
@@ -231,10 +270,8 @@ struct SegmentDetector::State {
     hrows.assign(3 * static_cast<std::size_t>(std::max(o.max_width, 8)), 0);
     mask.assign(static_cast<std::size_t>(std::max(o.max_width, 8)) + 16, 0);
     hist.assign(kHistBins, 0);
-    buckets.assign(32768 >> kHistShift, 0);
     max_anchors = n / 2 + 16;
     anchors.assign(max_anchors, 0);
-    sorted_anchors.assign(max_anchors, 0);
     merge_cos = std::cos(o.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f);
     max_walk = 8 * static_cast<std::size_t>(o.max_width + o.max_height);
     walk_a.assign(max_walk, 0);
@@ -245,12 +282,9 @@ struct SegmentDetector::State {
                                      : 4 * static_cast<std::size_t>(std::max(o.max_segments, 1));
     cands.assign(max_cands, {});
     parent.assign(max_cands, 0);
-    grid_pt.assign(2 * max_cands, {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f});
     // Cells are at least 4 px wide.
-    grid_w_max = o.max_width / 4 + 2;
-    grid_h_max = o.max_height / 4 + 2;
-    grid_start.assign(static_cast<std::size_t>(grid_w_max) * grid_h_max + 1, 0);
-    grid_fill.assign(static_cast<std::size_t>(grid_w_max) * grid_h_max, 0);
+    near_grid.Allocate(o.max_width, o.max_height, 4.0f, 2 * max_cands);
+    far_grid.Allocate(o.max_width, o.max_height, 4.0f, 2 * max_cands);
     const int max_len = static_cast<int>(std::hypot(o.max_width, o.max_height)) + 8;
     log10_fact.assign(static_cast<std::size_t>(max_len) + 2, 0.0);
     for (std::size_t i = 1; i < log10_fact.size(); ++i)
@@ -367,7 +401,7 @@ struct SegmentDetector::State {
       // Gradient row y-1 needs smoothed rows y-2, y-1, y.
       if (y >= 1) {
         GradientRow(y - 1);
-        if (((y - 1) & 3) == 2) {
+        if (((y - 1) & 7) == 4) {
           const std::uint16_t* m = mag.data() + static_cast<std::size_t>(y - 1) * W;
           for (int x = 1; x < W - 1; x += 2) ++hist[m[x] >> kHistShift];
         }
@@ -419,37 +453,27 @@ struct SegmentDetector::State {
       mk[W - 2] = mk[W - 1] = 0;
       std::memset(mk + W, 0, 8);
       const bool full_row = (y % k) == 0;
+      auto take = [&](int x) {
+        if (!full_row && !((f[x] & kHorizontal) && (x % k) == 0)) return;
+        if (n < max_anchors) anchors[n++] = static_cast<std::uint32_t>(y * W + x);
+      };
+      // Sparse scan, 8 mask bytes at a time.
       for (int x0 = 0; x0 < W; x0 += 8) {
         std::uint64_t word;
         std::memcpy(&word, mk + x0, 8);
-        while (word) {
-          const int bit = __builtin_ctzll(word);
-          word &= word - 1;
-          const int x = x0 + (bit >> 3);
-          if (!full_row && !((f[x] & kHorizontal) && (x % k) == 0)) continue;
-          if (n < max_anchors) anchors[n++] = static_cast<std::uint32_t>(y * W + x);
+        if (word == 0) continue;
+        if constexpr (std::endian::native == std::endian::little) {
+          while (word) {
+            take(x0 + (std::countr_zero(word) >> 3));
+            word &= word - 1;
+          }
+        } else {
+          for (int b = 0; b < 8; ++b)
+            if (mk[x0 + b]) take(x0 + b);
         }
       }
     }
     return n;
-  }
-
-  /// Counting sort of the anchors by magnitude, strongest first (stable: raster order within a
-  /// bucket).
-  void SortAnchors(std::size_t n) {
-    constexpr int kShift = kHistShift;
-    const std::size_t nb = buckets.size();
-    std::fill(buckets.begin(), buckets.end(), 0u);
-    for (std::size_t i = 0; i < n; ++i) ++buckets[mag[anchors[i]] >> kShift];
-    // Descending prefix sums.
-    std::uint32_t acc = 0;
-    for (std::size_t b = nb; b-- > 0;) {
-      const std::uint32_t c = buckets[b];
-      buckets[b] = acc;
-      acc += c;
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      sorted_anchors[buckets[mag[anchors[i]] >> kShift]++] = anchors[i];
   }
 
   // ---- stage 3 -------------------------------------------------------------------------------
@@ -467,44 +491,24 @@ struct SegmentDetector::State {
     // Last step (dx, dy); used to choose the way on when the edge orientation changes.
     int ldx = sx, ldy = sy;
     while (n < max_walk) {
-      int q;
-      if (F[p] & kHorizontal) {
-        int dx = ldx;
-        if (dx == 0) {
-          const int l = std::max({M[p - 1 - W], M[p - 1], M[p - 1 + W]});
-          const int r = std::max({M[p + 1 - W], M[p + 1], M[p + 1 + W]});
-          dx = l > r ? -1 : 1;
-        }
-        const int c = p + dx;
-        const int a = M[c - W], b = M[c], d = M[c + W];
-        int dy = 0;
-        if (a > b && a >= d) {
-          dy = -1;
-        } else if (d > b && d > a) {
-          dy = 1;
-        }
-        q = c + dy * W;
-        ldx = dx, ldy = dy;
-        xy = static_cast<std::uint32_t>(static_cast<int>(xy) + dx + dy * 65536);
-      } else {
-        int dy = ldy;
-        if (dy == 0) {
-          const int u = std::max({M[p - W - 1], M[p - W], M[p - W + 1]});
-          const int dn = std::max({M[p + W - 1], M[p + W], M[p + W + 1]});
-          dy = u > dn ? -1 : 1;
-        }
-        const int c = p + dy * W;
-        const int a = M[c - 1], b = M[c], d = M[c + 1];
-        int dx = 0;
-        if (a > b && a >= d) {
-          dx = -1;
-        } else if (d > b && d > a) {
-          dx = 1;
-        }
-        q = c + dx;
-        ldx = dx, ldy = dy;
-        xy = static_cast<std::uint32_t>(static_cast<int>(xy) + dx + dy * 65536);
+      // Along the edge one step (`along`), then the best of the three pixels across it.
+      const bool hor = (F[p] & kHorizontal) != 0;
+      int along_sign = hor ? ldx : ldy;
+      const int across = hor ? W : 1;
+      if (along_sign == 0) {
+        // The orientation changed: go on to the side with the stronger neighbours.
+        const int unit = hor ? 1 : W;
+        const int l = std::max({M[p - unit - across], M[p - unit], M[p - unit + across]});
+        const int r = std::max({M[p + unit - across], M[p + unit], M[p + unit + across]});
+        along_sign = l > r ? -1 : 1;
       }
+      const int c = p + (hor ? along_sign : along_sign * W);
+      const int a = M[c - across], b = M[c], d = M[c + across];
+      const int off = (a > b && a >= d) ? -1 : ((d > b && d > a) ? 1 : 0);
+      const int q = c + off * across;
+      ldx = hor ? along_sign : off;
+      ldy = hor ? off : along_sign;
+      xy = static_cast<std::uint32_t>(static_cast<int>(xy) + ldx + ldy * 65536);
       if (M[q] < thr || (F[q] & kEdge)) break;
       F[q] |= kEdge;
       out[n++] = xy;
@@ -606,7 +610,12 @@ struct SegmentDetector::State {
     const double x1 = chain_line.cx + t1 * ux, y1 = chain_line.cy + t1 * uy;
     std::size_t np = 0;
     const int thr = edge_thr;
-    if (std::fabs(ux) >= std::fabs(uy)) {
+    // Pieces shorter than what is reported only matter when merged into longer ones; they keep
+    // their chain line (lightly weighted) and skip the sub-pixel work.
+    const bool refine = t1 - t0 >= opt.min_length_px - 1.0f;
+    if (!refine) {
+      // (np stays 0)
+    } else if (std::fabs(ux) >= std::fabs(uy)) {
       // Near horizontal: one sample per column, the maximum searched along y.
       const double slope = uy / ux;
       const int xa = static_cast<int>(std::ceil(std::min(x0, x1)));
@@ -619,7 +628,7 @@ struct SegmentDetector::State {
         int bm = M[yi * W + x];
         if (M[(yi - 1) * W + x] > bm) best = yi - 1, bm = M[(yi - 1) * W + x];
         if (M[(yi + 1) * W + x] > bm) best = yi + 1, bm = M[(yi + 1) * W + x];
-        if (bm < thr) continue;
+        if (bm < thr || best < 2 || best > H - 3) continue;  // rows 0, H-1 hold no gradient
         const int a = M[(best - 1) * W + x], c = M[(best + 1) * W + x];
         if (a > bm || c > bm) continue;
         const int den = a - 2 * bm + c;
@@ -640,7 +649,7 @@ struct SegmentDetector::State {
         int bm = row[xi];
         if (row[xi - 1] > bm) best = xi - 1, bm = row[xi - 1];
         if (row[xi + 1] > bm) best = xi + 1, bm = row[xi + 1];
-        if (bm < thr) continue;
+        if (bm < thr || best < 2 || best > W - 3) continue;
         const int a = row[best - 1], c = row[best + 1];
         if (a > bm || c > bm) continue;
         const int den = a - 2 * bm + c;
@@ -680,8 +689,8 @@ struct SegmentDetector::State {
         L = fitted;
       }
     } else {
-      // Too few sub-pixel points: keep the chain line, weight by length.
-      const double wgt = std::max(1.0, static_cast<double>(t1 - t0)) * thr;
+      // Short piece or too few sub-pixel points: keep the chain line, weight by length.
+      const double wgt = std::max(1.0, static_cast<double>(t1 - t0)) * thr * (refine ? 1.0 : 0.25);
       const double mx = 0.5 * (x0 + x1), my = 0.5 * (y0 + y1);
       const double l2 = (t1 - t0) * (t1 - t0) / 12.0;
       sw = wgt, sx = wgt * mx, sy = wgt * my;
@@ -729,11 +738,22 @@ struct SegmentDetector::State {
     const float tb = (c.x2 - c.x1) * c.ux + (c.y2 - c.y1) * c.uy;
     const float nlx = c.uy, nly = -c.ux;
     const float nbx = nlx * c.polarity, nby = nly * c.polarity;
-    const float ea = RefineEnd(L, 0.0f, tb, -1, nbx, nby);
-    const float eb = RefineEnd(L, tb, 0.0f, +1, nbx, nby);
+    float ea = RefineEnd(L, 0.0f, tb, -1, nbx, nby);
+    float eb = RefineEnd(L, tb, 0.0f, +1, nbx, nby);
+    // Keep the segment on the image (pixel centres 0 .. w-1, 0 .. h-1).
+    auto clip = [&](float p0, float d, float lo, float hi) {
+      if (d == 0.0f) return p0 >= lo && p0 <= hi;
+      float t0 = (lo - p0) / d, t1 = (hi - p0) / d;
+      if (t0 > t1) std::swap(t0, t1);
+      ea = std::max(ea, t0), eb = std::min(eb, t1);
+      return true;
+    };
+    if (!clip(c.x1, c.ux, 0.0f, static_cast<float>(w - 1)) ||
+        !clip(c.y1, c.uy, 0.0f, static_cast<float>(h - 1)))
+      return false;
     if (!(eb > ea)) return false;
     float far_sum = 0;
-    const int ns = std::clamp(static_cast<int>(eb - ea) / 2, 2, 16);
+    const int ns = std::clamp(static_cast<int>(eb - ea) / 3, 3, 12);
     for (int i = 0; i < ns; ++i) {
       const float t = ea + (eb - ea) * (static_cast<float>(i) + 0.5f) / static_cast<float>(ns);
       far_sum += StepAt(L, t, nbx, nby, 2.5f);
@@ -747,26 +767,42 @@ struct SegmentDetector::State {
 
   /// Cuts the chain into straight pieces and refines each.
   void FitChain(std::size_t n, std::size_t min_pix) {
-    const double tol = opt.line_fit_tolerance_px;
+    const float tol = opt.line_fit_tolerance_px;
     const std::uint32_t* C = chain.data();
-    auto px = [&](std::size_t i) { return static_cast<double>(C[i] & 0xFFFFu); };
-    auto py = [&](std::size_t i) { return static_cast<double>(C[i] >> 16); };
+    auto px = [&](std::size_t i) { return static_cast<int>(C[i] & 0xFFFFu); };
+    auto py = [&](std::size_t i) { return static_cast<int>(C[i] >> 16); };
+    // Integer moments of pixel coordinates relative to the piece's first pixel (exact).
+    struct Sums {
+      std::int64_t n = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0;
+      void Add(std::int64_t u, std::int64_t v) { n += 1, x += u, y += v, xx += u * u, xy += u * v, yy += v * v; }
+      [[nodiscard]] Line Fit() const {
+        Line L;
+        FitFromMoments(static_cast<double>(n), static_cast<double>(x), static_cast<double>(y),
+                       static_cast<double>(xx), static_cast<double>(xy), static_cast<double>(yy),
+                       &L, nullptr);
+        return L;
+      }
+    };
+    // Distance of (u, v) from a line, in float (the per-pixel test).
+    struct Near {
+      float cx, cy, nx, ny;
+      explicit Near(const Line& L)
+          : cx(static_cast<float>(L.cx)), cy(static_cast<float>(L.cy)),
+            nx(static_cast<float>(-L.uy)), ny(static_cast<float>(L.ux)) {}
+      [[nodiscard]] float Dist(int u, int v) const {
+        return std::fabs((static_cast<float>(u) - cx) * nx + (static_cast<float>(v) - cy) * ny);
+      }
+    };
     std::size_t i = 0;
     while (n - i >= min_pix) {
       // Initial fit on min_pix pixels, relative to the first one.
-      const double ox = px(i), oy = py(i);
-      double s0 = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
-      for (std::size_t j = i; j < i + min_pix; ++j) {
-        const double x = px(j) - ox, y = py(j) - oy;
-        s0 += 1, sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y;
-      }
-      Line L;
-      FitFromMoments(s0, sx, sy, sxx, sxy, syy, &L, nullptr);
+      const int ox = px(i), oy = py(i);
+      Sums sum;
+      for (std::size_t j = i; j < i + min_pix; ++j) sum.Add(px(j) - ox, py(j) - oy);
+      Line L = sum.Fit();
+      Near near(L);
       bool ok = true;
-      for (std::size_t j = i; j < i + min_pix && ok; ++j) {
-        const double d = std::fabs((px(j) - ox - L.cx) * -L.uy + (py(j) - oy - L.cy) * L.ux);
-        ok = d <= tol;
-      }
+      for (std::size_t j = i; j < i + min_pix && ok; ++j) ok = near.Dist(px(j) - ox, py(j) - oy) <= tol;
       if (!ok) {
         ++i;
         continue;
@@ -774,29 +810,29 @@ struct SegmentDetector::State {
       std::size_t j = i + min_pix;
       std::size_t since_fit = 0;
       while (j < n) {
-        const double x = px(j) - ox, y = py(j) - oy;
-        const double d = std::fabs((x - L.cx) * -L.uy + (y - L.cy) * L.ux);
-        if (d > tol) {
+        const int x = px(j) - ox, y = py(j) - oy;
+        if (near.Dist(x, y) > tol) {
           // The line of a short piece is uncertain (digitization): refit with this pixel, and
           // keep it when both it and the first pixel of the piece are within tolerance of that.
-          Line T;
-          FitFromMoments(s0 + 1, sx + x, sy + y, sxx + x * x, sxy + x * y, syy + y * y, &T,
-                         nullptr);
-          const double dn = std::fabs((x - T.cx) * -T.uy + (y - T.cy) * T.ux);
-          const double df = std::fabs((0 - T.cx) * -T.uy + (0 - T.cy) * T.ux);
-          if (dn > tol || df > tol) break;
+          Sums with = sum;
+          with.Add(x, y);
+          const Line T = with.Fit();
+          const Near t(T);
+          if (t.Dist(x, y) > tol || t.Dist(0, 0) > tol) break;
           L = T;
+          near = t;
           since_fit = 0;
         }
-        s0 += 1, sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y;
+        sum.Add(x, y);
         ++j;
         // Refit at geometrically spaced lengths (the line settles as the piece grows).
         if (++since_fit >= std::max<std::size_t>(4, (j - i) / 4)) {
-          FitFromMoments(s0, sx, sy, sxx, sxy, syy, &L, nullptr);
+          L = sum.Fit();
+          near = Near(L);
           since_fit = 0;
         }
       }
-      FitFromMoments(s0, sx, sy, sxx, sxy, syy, &L, nullptr);
+      L = sum.Fit();
       // Orient from the first to the last pixel of the piece.
       const double ex = px(j - 1) - ox, ey = py(j - 1) - oy;
       if ((ex * L.ux + ey * L.uy) < 0) L.ux = -L.ux, L.uy = -L.uy;
@@ -871,6 +907,7 @@ struct SegmentDetector::State {
     a.x1 = static_cast<float>(L.cx) + tmin * ux, a.y1 = static_cast<float>(L.cy) + tmin * uy;
     a.x2 = static_cast<float>(L.cx) + tmax * ux, a.y2 = static_cast<float>(L.cy) + tmax * uy;
     a.angle = AngleOf(ux, uy);
+    a.len = tmax - tmin;
     return true;
   }
 
@@ -911,11 +948,79 @@ struct SegmentDetector::State {
     return i;
   }
 
-  /// Merges broken pieces. Every end point goes into a grid of cells as wide as the bridge reach
-  /// (stored cell by cell, contiguous); each candidate is tried against the candidates with an
-  /// end point within the gap reach of one of its own, found in the 2x2 cells around it. Pieces
-  /// of at least min_length_px also look across the wider bridge reach (for any piece)
-  /// (TryMerge then asks for edge evidence in the gap).
+  /// Fills `g` (cells of size `cell`) with the end points of the alive candidates whose length
+  /// is at least `min_len`.
+  void BuildGrid(EndGrid& g, float cell, float min_len) {
+    const std::size_t n = num_cands;
+    g.inv = 1.0f / cell;
+    g.gw = std::min(g.max_w, static_cast<int>(static_cast<float>(w) * g.inv) + 1);
+    g.gh = std::min(g.max_h, static_cast<int>(static_cast<float>(h) * g.inv) + 1);
+    const std::size_t ncell = static_cast<std::size_t>(g.gw) * g.gh;
+    std::fill(g.start.begin(), g.start.begin() + static_cast<std::ptrdiff_t>(ncell) + 1, 0u);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Candidate& c = cands[i];
+      if (c.len < min_len) continue;
+      ++g.start[g.CellOf(c.x1, c.y1) + 1];
+      ++g.start[g.CellOf(c.x2, c.y2) + 1];
+    }
+    for (std::size_t k = 0; k < ncell; ++k) g.start[k + 1] += g.start[k];
+    std::copy(g.start.begin(), g.start.begin() + static_cast<std::ptrdiff_t>(ncell), g.fill.begin());
+    for (std::size_t i = 0; i < n; ++i) {
+      const Candidate& c = cands[i];
+      if (c.len < min_len) continue;
+      const float nx = c.uy * static_cast<float>(c.polarity);
+      const float ny = -c.ux * static_cast<float>(c.polarity);
+      g.entries[g.fill[g.CellOf(c.x1, c.y1)]++] = {c.x1, c.y1, nx, ny, c.len,
+                                                   static_cast<std::uint32_t>(i)};
+      g.entries[g.fill[g.CellOf(c.x2, c.y2)]++] = {c.x2, c.y2, nx, ny, c.len,
+                                                   static_cast<std::uint32_t>(i)};
+    }
+  }
+
+  /// Tries to merge candidate i with the candidates that have an end point within `reach` of
+  /// one of its ends in grid `g` (cells of size >= reach). Returns true after one merge.
+  bool MergeFrom(const EndGrid& g, std::size_t i, float reach, float cos_filter, float sin_dir) {
+    const Candidate& a = cands[i];
+    const float nx = a.uy * static_cast<float>(a.polarity);
+    const float ny = -a.ux * static_cast<float>(a.polarity);
+    const float reach2 = reach * reach;
+    const float tol2 = opt.merge_max_offset_px * opt.merge_max_offset_px;
+    for (int e = 0; e < 2; ++e) {
+      const float x = e ? a.x2 : a.x1, y = e ? a.y2 : a.y1;
+      int x0, y0, x1, y1;
+      g.Block(x, y, &x0, &y0, &x1, &y1);
+      for (int gy = y0; gy <= y1; ++gy) {
+        for (int gx = x0; gx <= x1; ++gx) {
+          const std::size_t cidx = static_cast<std::size_t>(gy) * g.gw + gx;
+          for (std::uint32_t k = g.start[cidx]; k < g.start[cidx + 1]; ++k) {
+            const EndGrid::Entry& en = g.entries[k];
+            const float dx = en.x - x, dy = en.y - y;
+            const float d2 = dx * dx + dy * dy;
+            if (d2 > reach2 || en.nx * nx + en.ny * ny < cos_filter) continue;
+            // Near a's line: within the offset tolerance plus what the direction uncertainty
+            // allows over the distance (squared, loosely).
+            const float lateral = dx * nx + dy * ny;
+            if (lateral * lateral > 2.0f * (tol2 + d2 * sin_dir * sin_dir)) continue;
+            const std::uint32_t j = Find(en.cand);
+            if (j == i || !cands[j].alive) continue;
+            // The earlier (stronger) candidate survives, so the output order is kept.
+            const std::uint32_t keep = std::min<std::uint32_t>(static_cast<std::uint32_t>(i), j);
+            const std::uint32_t drop = std::max<std::uint32_t>(static_cast<std::uint32_t>(i), j);
+            if (!TryMerge(cands[keep], cands[drop])) continue;
+            cands[drop].alive = false;
+            parent[drop] = keep;
+            return true;
+          }
+        }
+      }
+    }
+    return false;
+  }
+
+  /// Merges broken pieces. Every candidate is tried against those with an end point within the
+  /// gap reach of one of its own ends; candidates of at least min_length_px also against all
+  /// within the bridge reach (TryMerge then asks for edge evidence in the gap). End points are
+  /// found in two grids (cells of the gap reach and of the bridge reach), 2x2 cells per query.
   void MergePass() {
     const std::size_t n = num_cands;
     if (n < 2 || (opt.merge_max_gap_px <= 0 && opt.merge_max_bridge_px <= 0)) return;
@@ -923,86 +1028,27 @@ struct SegmentDetector::State {
     const float reach_far =
         std::max(opt.merge_max_gap_px, opt.merge_max_bridge_px) + opt.merge_max_offset_px;
     const float long_len = opt.min_length_px;
-    const float cell = std::max(4.0f, reach_far);
-    const float inv = 1.0f / cell;
-    const int gw = std::min(grid_w_max, static_cast<int>(static_cast<float>(w) * inv) + 1);
-    const int gh = std::min(grid_h_max, static_cast<int>(static_cast<float>(h) * inv) + 1);
-    const std::size_t ncell = static_cast<std::size_t>(gw) * gh;
-    auto cell_of = [&](float x, float y) {
-      const int cx = std::clamp(static_cast<int>(x * inv), 0, gw - 1);
-      const int cy = std::clamp(static_cast<int>(y * inv), 0, gh - 1);
-      return static_cast<std::size_t>(cy) * gw + cx;
-    };
-    // Counting sort of the 2n end points by cell.
-    std::fill(grid_start.begin(), grid_start.begin() + static_cast<std::ptrdiff_t>(ncell) + 1, 0);
     for (std::size_t i = 0; i < n; ++i) {
       parent[i] = static_cast<std::uint32_t>(i);
-      const Candidate& c = cands[i];
-      ++grid_start[cell_of(c.x1, c.y1) + 1];
-      ++grid_start[cell_of(c.x2, c.y2) + 1];
+      cands[i].len = Length(cands[i].x2 - cands[i].x1, cands[i].y2 - cands[i].y1);
     }
-    for (std::size_t k = 0; k < ncell; ++k) grid_start[k + 1] += grid_start[k];
-    for (std::size_t k = 0; k < ncell; ++k) grid_fill[k] = grid_start[k];
-    for (std::size_t i = 0; i < n; ++i) {
-      const Candidate& c = cands[i];
-      const float len = Length(c.x2 - c.x1, c.y2 - c.y1);
-      for (int e = 0; e < 2; ++e) {
-        const float x = e ? c.x2 : c.x1, y = e ? c.y2 : c.y1;
-        const std::uint32_t slot = grid_fill[cell_of(x, y)]++;
-        grid_pt[slot] = {x,
-                         y,
-                         static_cast<float>(i),
-                         c.uy * static_cast<float>(c.polarity),
-                         -c.ux * static_cast<float>(c.polarity),
-                         len};
-      }
-    }
-    const float reach2 = reach * reach, reach_far2 = reach_far * reach_far;
+    BuildGrid(near_grid, std::max(4.0f, reach), 0.0f);
+    const bool bridging = reach_far > reach;
+    if (bridging) BuildGrid(far_grid, std::max(4.0f, reach_far), 0.0f);
     // Loosest direction agreement TryMerge can accept (the shortest pieces have min_piece_len
     // pixels): a cheap filter before calling it.
     const float max_ang = opt.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f +
                           std::asin(std::min(1.0f, 2.0f * opt.merge_max_offset_px /
                                                        std::max(1.0f, min_piece_len)));
     const float cos_filter = max_ang >= std::numbers::pi_v<float> ? -1.0f : std::cos(max_ang);
+    const float sin_filter = std::sin(std::min(max_ang, 0.5f * std::numbers::pi_v<float>));
     for (std::size_t i = 0; i < n; ++i) {
-      if (!cands[i].alive) continue;
-      bool merged = true;
-      while (merged && cands[i].alive) {
-        merged = false;
-        const Candidate& a = cands[i];
-        const bool is_long = Length(a.x2 - a.x1, a.y2 - a.y1) >= long_len;
-        const float nx = a.uy * static_cast<float>(a.polarity);
-        const float ny = -a.ux * static_cast<float>(a.polarity);
-        for (int e = 0; e < 2 && !merged; ++e) {
-          const float x = e ? a.x2 : a.x1, y = e ? a.y2 : a.y1;
-          // The disc of radius reach_far (the cell size) around (x, y) lies in the 2x2 cells
-          // nearest to it. floor(v) for v >= -1 without a libm call: truncate v + 1, minus 1.
-          const int cx0 = std::clamp(static_cast<int>(x * inv + 0.5f) - 1, 0, gw - 1);
-          const int cy0 = std::clamp(static_cast<int>(y * inv + 0.5f) - 1, 0, gh - 1);
-          const int cx1 = std::min(cx0 + 1, gw - 1), cy1 = std::min(cy0 + 1, gh - 1);
-          for (int gy = cy0; gy <= cy1 && !merged; ++gy) {
-            for (int gx = cx0; gx <= cx1 && !merged; ++gx) {
-              const std::size_t cidx = static_cast<std::size_t>(gy) * gw + gx;
-              for (std::uint32_t k = grid_start[cidx]; k < grid_start[cidx + 1]; ++k) {
-                const auto& pt = grid_pt[k];
-                const float dx = pt[0] - x, dy = pt[1] - y;
-                const float d2 = dx * dx + dy * dy;
-                if (d2 > reach2 && (d2 > reach_far2 || (!is_long && pt[5] < long_len))) continue;
-                if (pt[3] * nx + pt[4] * ny < cos_filter) continue;
-                const std::uint32_t j = Find(static_cast<std::uint32_t>(pt[2]));
-                if (j == i || !cands[j].alive) continue;
-                // The earlier (stronger) candidate survives, so the output order is kept.
-                const std::uint32_t keep = std::min<std::uint32_t>(static_cast<std::uint32_t>(i), j);
-                const std::uint32_t drop = std::max<std::uint32_t>(static_cast<std::uint32_t>(i), j);
-                if (!TryMerge(cands[keep], cands[drop])) continue;
-                cands[drop].alive = false;
-                parent[drop] = keep;
-                merged = true;
-                break;
-              }
-            }
-          }
-        }
+      while (cands[i].alive) {
+        if (MergeFrom(near_grid, i, reach, cos_filter, sin_filter)) continue;
+        if (bridging && cands[i].len >= long_len &&
+            MergeFrom(far_grid, i, reach_far, cos_filter, sin_filter))
+          continue;
+        break;
       }
     }
   }
@@ -1010,6 +1056,8 @@ struct SegmentDetector::State {
   // ---- stage 7 -------------------------------------------------------------------------------
   /// log10 P[Binomial(n, p) >= k].
   double Log10Tail(int n, int k, double p) const {
+    n = std::min(n, static_cast<int>(log10_fact.size()) - 1);
+    k = std::min(k, n);
     if (k <= 0) return 0.0;
     if (k > n) return -1e30;
     if (static_cast<double>(k) <= n * p) return 0.0;  // not significant at all
@@ -1038,12 +1086,13 @@ struct SegmentDetector::State {
     constexpr float kTan8 = 0.41421356f, kTan16 = 0.19891237f, kTan32 = 0.09849140f;
     int k8 = 0, k16 = 0, k32 = 0, nvalid = 0;
     const float step = n > 1 ? len / static_cast<float>(n - 1) : 0.0f;
-    for (int i = 0; i < n; ++i) {
-      const float x = c.x1 + ux * step * static_cast<float>(i);
-      const float y = c.y1 + uy * step * static_cast<float>(i);
-      const int xi = RoundToInt(x), yi = RoundToInt(y);
+    // Rounded positions as truncations of x + 0.5 (anything left of 0.5 is out anyway).
+    float x = c.x1 + 0.5f, y = c.y1 + 0.5f;
+    const float sx = ux * step, sy = uy * step;
+    for (int i = 0; i < n; ++i, x += sx, y += sy) {
+      const int xi = static_cast<int>(x), yi = static_cast<int>(y);
       ++nvalid;
-      if (xi < 1 || yi < 1 || xi > W - 2 || yi > h - 2) continue;
+      if (x < 1.0f || y < 1.0f || xi > W - 2 || yi > h - 2) continue;
       const std::uint16_t* s1 = S + static_cast<std::size_t>(yi) * W + xi;
       const std::uint16_t* s0 = s1 - W;
       const std::uint16_t* s2 = s1 + W;
@@ -1087,50 +1136,27 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
   st.overflow = false;
   st.num_cands = 0;
 
-#ifdef TRIBORS_LINES_DEBUG
-  static double tacc[8];
-  static int ncalls = 0;
-  auto cpu_ms = [] {
-    timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-  };
-  double tick = cpu_ms();
-  auto lap = [&](int k) {
-    const double now = cpu_ms();
-    tacc[k] += now - tick;
-    tick = now;
-  };
-#define TRIBORS_LAP(k) lap(k)
-#else
-#define TRIBORS_LAP(k)
-#endif
   // 1. Smoothing, gradient, noise level, thresholds.
   st.smoothing = o.smoothing;
   if (st.smoothing < 0) st.smoothing = st.RawNoiseMedian(image) >= kAutoSmoothRawMedian ? 2 : 0;
   st.GradientPass(image);
-  const int median = st.MedianMagnitude();
   const float units = static_cast<float>(kUnitsPerGrey[st.smoothing]);
-  const float base = units * o.min_gradient;
-  st.edge_thr = std::max(
-      1, static_cast<int>(std::max(base, o.noise_factor * static_cast<float>(median)) + 0.5f));
+  const float noise = o.noise_factor * static_cast<float>(st.MedianMagnitude());
+  st.edge_thr = std::max(1, static_cast<int>(std::max(units * o.min_gradient, noise) + 0.5f));
   st.anchor_thr = static_cast<int>(o.anchor_factor * static_cast<float>(st.edge_thr) + 0.5f);
   st.anchor_margin = static_cast<int>(units * o.anchor_margin + 0.5f);
 
-  TRIBORS_LAP(0);
-  // 2. Anchors, strongest first.
+  // 2. Anchors (raster order).
   const std::size_t na = st.FindAnchors();
-  TRIBORS_LAP(1);
-  st.SortAnchors(na);
-  TRIBORS_LAP(2);
 
-  // 3-5. Chains, pieces, refined candidates.
-  const std::size_t min_pix = static_cast<std::size_t>(
-      std::max(5.0f, std::ceil(0.8f * o.min_length_px)));
+  // 3-5. Chains, straight pieces, sub-pixel candidates.
+  const std::size_t min_pix =
+      static_cast<std::size_t>(std::max(5.0f, std::ceil(0.8f * o.min_length_px)));
   st.min_piece_len = static_cast<float>(min_pix);
   std::uint8_t* F = st.flags.data();
+  const std::uint32_t W = static_cast<std::uint32_t>(st.w);
   for (std::size_t ai = 0; ai < na && !st.overflow; ++ai) {
-    const std::uint32_t a = st.sorted_anchors[ai];
+    const std::uint32_t a = st.anchors[ai];
     if (F[a] & kEdge) continue;
     F[a] |= kEdge;
     std::size_t la, lb;
@@ -1145,78 +1171,23 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
     if (n < min_pix) continue;
     std::uint32_t* C = st.chain.data();
     for (std::size_t i = 0; i < la; ++i) C[i] = st.walk_a[la - 1 - i];
-    C[la] = (a % static_cast<std::uint32_t>(st.w)) | ((a / static_cast<std::uint32_t>(st.w)) << 16);
+    C[la] = (a % W) | ((a / W) << 16);
     std::memcpy(C + la + 1, st.walk_b.data(), lb * sizeof(std::uint32_t));
-#ifdef TRIBORS_LINES_DEBUG
-    if (std::getenv("CHAINS")) {
-      std::fprintf(stderr, "chain n=%zu:", n);
-      for (std::size_t i = 0; i < n; ++i) std::fprintf(stderr, " %u,%u", C[i] & 0xFFFF, C[i] >> 16);
-      std::fprintf(stderr, "\n");
-    }
-    const std::size_t c0 = st.num_cands;
-#endif
-#ifdef TRIBORS_LINES_DEBUG
-    if (!std::getenv("NOFIT"))
-#endif
     st.FitChain(n, min_pix);
-#ifdef TRIBORS_LINES_DEBUG
-    if (std::getenv("CHAINS"))
-      for (std::size_t i = c0; i < st.num_cands; ++i)
-        std::fprintf(stderr, "  cand %.2f,%.2f -> %.2f,%.2f\n", st.cands[i].x1, st.cands[i].y1,
-                     st.cands[i].x2, st.cands[i].y2);
-#endif
   }
 
-  TRIBORS_LAP(3);
   // 6. Merge broken pieces.
-#ifdef TRIBORS_LINES_DEBUG
-  std::size_t before = st.num_cands;
-#endif
   st.MergePass();
-  TRIBORS_LAP(4);
-#ifdef TRIBORS_LINES_DEBUG
-  std::size_t alive = 0;
-  for (std::size_t i = 0; i < st.num_cands; ++i) alive += st.cands[i].alive;
-  {
-    static double tot_c = 0, tot_alive = 0, tot_long = 0, nfr = 0;
-    std::size_t nlong = 0;
-    for (std::size_t i = 0; i < st.num_cands; ++i)
-      nlong += st.cands[i].alive && Length(st.cands[i].x2 - st.cands[i].x1, st.cands[i].y2 - st.cands[i].y1) >= o.min_length_px;
-    tot_c += before, tot_alive += alive, tot_long += nlong, nfr += 1;
-    if (std::getenv("STATS") && static_cast<int>(nfr) % 218 == 0)
-      std::fprintf(stderr, "cands/frame %.1f after merge %.1f long %.1f\n", tot_c / nfr, tot_alive / nfr, tot_long / nfr);
-  }
-  if (std::getenv("VERB")) std::fprintf(stderr, "median %d edge_thr %d anchor_thr %d anchors %zu cands %zu merged->%zu\n",
-               median, st.edge_thr, st.anchor_thr, na, before, alive);
-  if (FILE* fp = std::getenv("DUMP") ? std::fopen("/tmp/lv/dev/edges.pgm", "wb") : nullptr) {
-    std::fprintf(fp, "P5\n%d %d\n255\n", st.w, st.h);
-    for (int i = 0; i < st.w * st.h; ++i) std::fputc((st.flags[i] & kEdge) ? 255 : st.mag[i] / 64, fp);
-    std::fclose(fp);
-  }
-  const bool no_validate = std::getenv("NOVAL") != nullptr;
-#else
-  const bool no_validate = false;
-#endif
 
-  // 7. Validate and report.
+  // 7. Validate, place the end points, report.
   const double log10_tests =
       2.0 * std::log10(static_cast<double>(st.w) * static_cast<double>(st.h)) + std::log10(3.0);
   bool full = st.overflow;
   for (std::size_t i = 0; i < st.num_cands; ++i) {
     Candidate& c = st.cands[i];
     if (!c.alive) continue;
-    const float len = Length(c.x2 - c.x1, c.y2 - c.y1);
-#ifdef TRIBORS_LINES_DEBUG
-    static long n_short = 0, n_inval = 0, n_ok = 0;
-    if (std::getenv("VERB")) {
-      if (len < o.min_length_px) ++n_short;
-      else if (!st.Validate(c, log10_tests)) ++n_inval;
-      else ++n_ok;
-      std::fprintf(stderr, "short %ld invalid %ld ok %ld\n", n_short, n_inval, n_ok);
-    }
-#endif
-    if (len < o.min_length_px) continue;
-    if (!no_validate && !st.Validate(c, log10_tests)) continue;
+    if (Length(c.x2 - c.x1, c.y2 - c.y1) < o.min_length_px) continue;
+    if (!st.Validate(c, log10_tests)) continue;
     if (!st.Finalize(c)) continue;
     if (c.contrast < o.min_contrast || Length(c.x2 - c.x1, c.y2 - c.y1) < o.min_length_px)
       continue;
@@ -1236,14 +1207,6 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
       break;
     }
   }
-  TRIBORS_LAP(5);
-#ifdef TRIBORS_LINES_DEBUG
-  if (++ncalls % 218 == 0) {
-    std::fprintf(stderr, "ms/call: grad %.3f anchors %.3f sort %.3f chains %.3f merge %.3f valid %.3f\n",
-                 tacc[0] / ncalls, tacc[1] / ncalls, tacc[2] / ncalls, tacc[3] / ncalls, tacc[4] / ncalls,
-                 tacc[5] / ncalls);
-  }
-#endif
   return full ? DetectStatus::kTooManySegments : DetectStatus::kOk;
 }
 
