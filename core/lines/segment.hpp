@@ -7,7 +7,8 @@
 namespace tribors {
 
 struct Segment {
-  float x1 = 0, y1 = 0;  ///< [px] first end point (OpenCV convention: (0,0) = centre of top-left pixel)
+  float x1 = 0,
+        y1 = 0;  ///< [px] first end point (OpenCV convention: (0,0) = centre of top-left pixel)
   float x2 = 0, y2 = 0;  ///< [px] second end point
   float contrast = 0;    ///< [grey levels] mean absolute intensity step across the edge
   /// +1 when the image is brighter on the left of the direction (x1,y1)->(x2,y2) (image axes:

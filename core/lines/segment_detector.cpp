@@ -163,7 +163,9 @@ inline int RoundToInt(double v) {
   return (static_cast<double>(i) > v + 0.5) ? i - 1 : i;  // truncation rounds negatives up
 }
 
-inline float Length(float dx, float dy) { return std::sqrt(dx * dx + dy * dy); }
+inline float Length(float dx, float dy) {
+  return std::sqrt(dx * dx + dy * dy);
+}
 
 inline float AngleOf(float ux, float uy) {
   float a = std::atan2(uy, ux);
@@ -235,19 +237,19 @@ struct SegmentDetector::State {
 
   // Per-pixel planes, allocated for max_width x max_height; the current frame uses width w as
   // row stride.
-  std::vector<std::uint16_t> smooth;  // 3x3 binomial sum (16 x grey)
-  std::vector<std::uint16_t> mag;     // |gx| + |gy| of the Sobel of `smooth`; 0 on the border
-  std::vector<std::uint8_t> flags;    // kHorizontal | kEdge
-  std::vector<std::uint16_t> hrows;   // 3 rows of the horizontal smoothing pass
-  std::vector<std::uint8_t> mask;     // one row of anchor flags (+8 bytes of padding)
-  std::vector<std::uint32_t> hist;    // magnitude histogram
+  std::vector<std::uint16_t> smooth;   // 3x3 binomial sum (16 x grey)
+  std::vector<std::uint16_t> mag;      // |gx| + |gy| of the Sobel of `smooth`; 0 on the border
+  std::vector<std::uint8_t> flags;     // kHorizontal | kEdge
+  std::vector<std::uint16_t> hrows;    // 3 rows of the horizontal smoothing pass
+  std::vector<std::uint8_t> mask;      // one row of anchor flags (+8 bytes of padding)
+  std::vector<std::uint32_t> hist;     // magnitude histogram
   std::vector<std::uint32_t> anchors;  // raster order
   std::vector<std::uint32_t> walk_a, walk_b, chain;
   std::vector<EdgePoint> points;
   std::vector<Candidate> cands;
-  std::vector<std::uint32_t> parent;            // merge forest over the candidates
-  EndGrid near_grid;  // all candidates, cells of the gap reach
-  EndGrid far_grid;   // all candidates, cells of the bridge reach (queried by long ones)
+  std::vector<std::uint32_t> parent;  // merge forest over the candidates
+  EndGrid near_grid;                  // all candidates, cells of the gap reach
+  EndGrid far_grid;  // all candidates, cells of the bridge reach (queried by long ones)
   std::vector<double> log10_fact;  // log10(i!) up to the longest possible segment
 
   std::size_t max_anchors = 0, max_walk = 0, max_cands = 0;
@@ -257,8 +259,8 @@ struct SegmentDetector::State {
   // Current frame.
   int w = 0, h = 0;
   int edge_thr = 0, anchor_thr = 0, anchor_margin = 0;
-  int smoothing = 2;  // in use for this frame (0, 1, 2)
-  float merge_cos = 1.0f;  // cos(merge_max_angle_deg)
+  int smoothing = 2;           // in use for this frame (0, 1, 2)
+  float merge_cos = 1.0f;      // cos(merge_max_angle_deg)
   float min_piece_len = 8.0f;  // [px] shortest chain piece that becomes a candidate
 
   explicit State(const SegmentDetectorOptions& o) : opt(o) {
@@ -299,7 +301,8 @@ struct SegmentDetector::State {
     const int W = w;
     switch (smoothing) {
       case 0:
-        for (int x = 0; x < W; ++x) dst[x] = static_cast<std::uint16_t>(4 * src[x]);
+        for (int x = 0; x < W; ++x)
+          dst[x] = static_cast<std::uint16_t>(4 * src[x]);
         return;
       case 1:
         dst[0] = static_cast<std::uint16_t>(7 * src[0] + src[1]);
@@ -320,14 +323,16 @@ struct SegmentDetector::State {
     std::uint16_t* __restrict dst = smooth.data() + static_cast<std::size_t>(y) * w;
     switch (smoothing) {
       case 0:  // 4 x grey -> 16 x grey
-        for (int x = 0; x < w; ++x) dst[x] = static_cast<std::uint16_t>(4 * b[x]);
+        for (int x = 0; x < w; ++x)
+          dst[x] = static_cast<std::uint16_t>(4 * b[x]);
         return;
       case 1:  // [1 6 1] x [1 6 1] = 64 x grey -> 16 x grey, rounded
         for (int x = 0; x < w; ++x)
           dst[x] = static_cast<std::uint16_t>((a[x] + 6 * b[x] + c[x] + 2) >> 2);
         return;
       default:  // [1 2 1] x [1 2 1] = 16 x grey
-        for (int x = 0; x < w; ++x) dst[x] = static_cast<std::uint16_t>(a[x] + 2 * b[x] + c[x]);
+        for (int x = 0; x < w; ++x)
+          dst[x] = static_cast<std::uint16_t>(a[x] + 2 * b[x] + c[x]);
         return;
     }
   }
@@ -348,9 +353,8 @@ struct SegmentDetector::State {
     m[0] = 0, f[0] = 0, m[W - 1] = 0, f[W - 1] = 0;
     for (int x = 1; x < W - 1; ++x) {
       // Values are <= 4080, so every intermediate fits in 16 bits.
-      const std::int16_t gx = static_cast<std::int16_t>((s0[x + 1] - s0[x - 1]) +
-                                                        2 * (s1[x + 1] - s1[x - 1]) +
-                                                        (s2[x + 1] - s2[x - 1]));
+      const std::int16_t gx = static_cast<std::int16_t>(
+          (s0[x + 1] - s0[x - 1]) + 2 * (s1[x + 1] - s1[x - 1]) + (s2[x + 1] - s2[x - 1]));
       const std::int16_t gy = static_cast<std::int16_t>((s2[x - 1] + 2 * s2[x] + s2[x + 1]) -
                                                         (s0[x - 1] + 2 * s0[x] + s0[x + 1]));
       const std::int16_t ax = static_cast<std::int16_t>(gx < 0 ? -gx : gx);
@@ -370,7 +374,8 @@ struct SegmentDetector::State {
       const std::uint8_t* r1 = img.row(y);
       const std::uint8_t* r2 = img.row(y + 1);
       for (int x = 1; x < w - 1; x += 4) {
-        const int gx = (r0[x + 1] - r0[x - 1]) + 2 * (r1[x + 1] - r1[x - 1]) + (r2[x + 1] - r2[x - 1]);
+        const int gx =
+            (r0[x + 1] - r0[x - 1]) + 2 * (r1[x + 1] - r1[x - 1]) + (r2[x + 1] - r2[x - 1]);
         const int gy = (r2[x - 1] + 2 * r2[x] + r2[x + 1]) - (r0[x - 1] + 2 * r0[x] + r0[x + 1]);
         ++hist[static_cast<std::size_t>(std::abs(gx) + std::abs(gy))];  // <= 2040
         ++total;
@@ -403,7 +408,8 @@ struct SegmentDetector::State {
         GradientRow(y - 1);
         if (((y - 1) & 7) == 4) {
           const std::uint16_t* m = mag.data() + static_cast<std::size_t>(y - 1) * W;
-          for (int x = 1; x < W - 1; x += 2) ++hist[m[x] >> kHistShift];
+          for (int x = 1; x < W - 1; x += 2)
+            ++hist[m[x] >> kHistShift];
         }
       }
     }
@@ -413,7 +419,8 @@ struct SegmentDetector::State {
   /// Median magnitude (in magnitude units) from the row-sampled histogram.
   int MedianMagnitude() const {
     std::uint64_t total = 0;
-    for (std::uint32_t v : hist) total += v;
+    for (std::uint32_t v : hist)
+      total += v;
     if (total == 0) return 0;
     std::uint64_t acc = 0;
     for (int i = 0; i < kHistBins; ++i) {
@@ -442,10 +449,10 @@ struct SegmentDetector::State {
       for (int x = 2; x < W - 2; ++x) {
         const std::uint16_t v = m[x];
         const std::uint16_t sel = static_cast<std::uint16_t>(-(f[x] & kHorizontal));
-        const std::uint16_t a =
-            static_cast<std::uint16_t>((mu[x] & sel) | (m[x - 1] & static_cast<std::uint16_t>(~sel)));
-        const std::uint16_t b =
-            static_cast<std::uint16_t>((md[x] & sel) | (m[x + 1] & static_cast<std::uint16_t>(~sel)));
+        const std::uint16_t a = static_cast<std::uint16_t>(
+            (mu[x] & sel) | (m[x - 1] & static_cast<std::uint16_t>(~sel)));
+        const std::uint16_t b = static_cast<std::uint16_t>(
+            (md[x] & sel) | (m[x + 1] & static_cast<std::uint16_t>(~sel)));
         mk[x] = static_cast<std::uint8_t>((v >= t16) & (v >= static_cast<std::uint16_t>(a + g16)) &
                                           (v >= static_cast<std::uint16_t>(b + g16)));
       }
@@ -486,7 +493,8 @@ struct SegmentDetector::State {
     std::uint8_t* F = flags.data();
     int p = static_cast<int>(start);
     // Packed coordinates x | y << 16 of p, updated with the steps (no division per pixel).
-    std::uint32_t xy = static_cast<std::uint32_t>(p % W) | (static_cast<std::uint32_t>(p / W) << 16);
+    std::uint32_t xy =
+        static_cast<std::uint32_t>(p % W) | (static_cast<std::uint32_t>(p / W) << 16);
     std::size_t n = 0;
     // Last step (dx, dy); used to choose the way on when the edge orientation changes.
     int ldx = sx, ldy = sy;
@@ -545,12 +553,11 @@ struct SegmentDetector::State {
 
   /// Moves the end at parameter `t_end` (outward direction `sign`) to where the step across
   /// the line falls to half of its value just inside; `t_other` is the other end.
-  float RefineEnd(const Line& L, float t_end, float t_other, int sign, float nbx,
-                  float nby) const {
-    constexpr float kH = 1.0f;       // [px] half distance of the step samples
-    constexpr float kStep = 0.5f;    // [px] search step
-    constexpr float kInside = 2.0f;  // [px] search starts this far inside
-    constexpr float kOutside = 12.0f; // [px] and ends at most this far outside
+  float RefineEnd(const Line& L, float t_end, float t_other, int sign, float nbx, float nby) const {
+    constexpr float kH = 1.0f;         // [px] half distance of the step samples
+    constexpr float kStep = 0.5f;      // [px] search step
+    constexpr float kInside = 2.0f;    // [px] search starts this far inside
+    constexpr float kOutside = 12.0f;  // [px] and ends at most this far outside
     const float len = std::fabs(t_end - t_other);
     const float s = static_cast<float>(sign);
     // Reference: the step 2..5 px inside (never beyond the middle of the segment).
@@ -774,7 +781,9 @@ struct SegmentDetector::State {
     // Integer moments of pixel coordinates relative to the piece's first pixel (exact).
     struct Sums {
       std::int64_t n = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0;
-      void Add(std::int64_t u, std::int64_t v) { n += 1, x += u, y += v, xx += u * u, xy += u * v, yy += v * v; }
+      void Add(std::int64_t u, std::int64_t v) {
+        n += 1, x += u, y += v, xx += u * u, xy += u * v, yy += v * v;
+      }
       [[nodiscard]] Line Fit() const {
         Line L;
         FitFromMoments(static_cast<double>(n), static_cast<double>(x), static_cast<double>(y),
@@ -787,8 +796,10 @@ struct SegmentDetector::State {
     struct Near {
       float cx, cy, nx, ny;
       explicit Near(const Line& L)
-          : cx(static_cast<float>(L.cx)), cy(static_cast<float>(L.cy)),
-            nx(static_cast<float>(-L.uy)), ny(static_cast<float>(L.ux)) {}
+          : cx(static_cast<float>(L.cx)),
+            cy(static_cast<float>(L.cy)),
+            nx(static_cast<float>(-L.uy)),
+            ny(static_cast<float>(L.ux)) {}
       [[nodiscard]] float Dist(int u, int v) const {
         return std::fabs((static_cast<float>(u) - cx) * nx + (static_cast<float>(v) - cy) * ny);
       }
@@ -798,11 +809,13 @@ struct SegmentDetector::State {
       // Initial fit on min_pix pixels, relative to the first one.
       const int ox = px(i), oy = py(i);
       Sums sum;
-      for (std::size_t j = i; j < i + min_pix; ++j) sum.Add(px(j) - ox, py(j) - oy);
+      for (std::size_t j = i; j < i + min_pix; ++j)
+        sum.Add(px(j) - ox, py(j) - oy);
       Line L = sum.Fit();
       Near near(L);
       bool ok = true;
-      for (std::size_t j = i; j < i + min_pix && ok; ++j) ok = near.Dist(px(j) - ox, py(j) - oy) <= tol;
+      for (std::size_t j = i; j < i + min_pix && ok; ++j)
+        ok = near.Dist(px(j) - ox, py(j) - oy) <= tol;
       if (!ok) {
         ++i;
         continue;
@@ -935,7 +948,8 @@ struct SegmentDetector::State {
     ref *= 0.25f;
     if (ref <= 0) return false;
     int n = 0, good = 0;
-    for (float t = g0 + 0.5f; t < g1; t += 1.0f, ++n) good += StepAt(L, t, nbx, nby, kH) >= 0.5f * ref;
+    for (float t = g0 + 0.5f; t < g1; t += 1.0f, ++n)
+      good += StepAt(L, t, nbx, nby, kH) >= 0.5f * ref;
     return n == 0 || good * 5 >= n * 4;
   }
 
@@ -963,17 +977,19 @@ struct SegmentDetector::State {
       ++g.start[g.CellOf(c.x1, c.y1) + 1];
       ++g.start[g.CellOf(c.x2, c.y2) + 1];
     }
-    for (std::size_t k = 0; k < ncell; ++k) g.start[k + 1] += g.start[k];
-    std::copy(g.start.begin(), g.start.begin() + static_cast<std::ptrdiff_t>(ncell), g.fill.begin());
+    for (std::size_t k = 0; k < ncell; ++k)
+      g.start[k + 1] += g.start[k];
+    std::copy(g.start.begin(), g.start.begin() + static_cast<std::ptrdiff_t>(ncell),
+              g.fill.begin());
     for (std::size_t i = 0; i < n; ++i) {
       const Candidate& c = cands[i];
       if (c.len < min_len) continue;
       const float nx = c.uy * static_cast<float>(c.polarity);
       const float ny = -c.ux * static_cast<float>(c.polarity);
-      g.entries[g.fill[g.CellOf(c.x1, c.y1)]++] = {c.x1, c.y1, nx, ny, c.len,
-                                                   static_cast<std::uint32_t>(i)};
-      g.entries[g.fill[g.CellOf(c.x2, c.y2)]++] = {c.x2, c.y2, nx, ny, c.len,
-                                                   static_cast<std::uint32_t>(i)};
+      g.entries[g.fill[g.CellOf(c.x1, c.y1)]++] = {c.x1, c.y1,  nx,
+                                                   ny,   c.len, static_cast<std::uint32_t>(i)};
+      g.entries[g.fill[g.CellOf(c.x2, c.y2)]++] = {c.x2, c.y2,  nx,
+                                                   ny,   c.len, static_cast<std::uint32_t>(i)};
     }
   }
 
@@ -1037,9 +1053,9 @@ struct SegmentDetector::State {
     if (bridging) BuildGrid(far_grid, std::max(4.0f, reach_far), 0.0f);
     // Loosest direction agreement TryMerge can accept (the shortest pieces have min_piece_len
     // pixels): a cheap filter before calling it.
-    const float max_ang = opt.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f +
-                          std::asin(std::min(1.0f, 2.0f * opt.merge_max_offset_px /
-                                                       std::max(1.0f, min_piece_len)));
+    const float max_ang =
+        opt.merge_max_angle_deg * std::numbers::pi_v<float> / 180.0f +
+        std::asin(std::min(1.0f, 2.0f * opt.merge_max_offset_px / std::max(1.0f, min_piece_len)));
     const float cos_filter = max_ang >= std::numbers::pi_v<float> ? -1.0f : std::cos(max_ang);
     const float sin_filter = std::sin(std::min(max_ang, 0.5f * std::numbers::pi_v<float>));
     for (std::size_t i = 0; i < n; ++i) {
@@ -1062,8 +1078,8 @@ struct SegmentDetector::State {
     if (k > n) return -1e30;
     if (static_cast<double>(k) <= n * p) return 0.0;  // not significant at all
     const double q = 1.0 - p;
-    const double log_term = log10_fact[n] - log10_fact[k] - log10_fact[n - k] +
-                            k * std::log10(p) + (n - k) * std::log10(q);
+    const double log_term = log10_fact[n] - log10_fact[k] - log10_fact[n - k] + k * std::log10(p) +
+                            (n - k) * std::log10(q);
     double sum = 1.0, term = 1.0;
     const double r = p / q;
     for (int i = k + 1; i <= n; ++i) {
@@ -1121,15 +1137,16 @@ SegmentDetector::~SegmentDetector() = default;
 SegmentDetector::SegmentDetector(SegmentDetector&&) noexcept = default;
 SegmentDetector& SegmentDetector::operator=(SegmentDetector&&) noexcept = default;
 
-const SegmentDetectorOptions& SegmentDetector::options() const { return state_->opt; }
+const SegmentDetectorOptions& SegmentDetector::options() const {
+  return state_->opt;
+}
 
 DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment>& out) {
   out.clear();
   if (image.empty()) return DetectStatus::kEmptyImage;
   State& st = *state_;
   const SegmentDetectorOptions& o = st.opt;
-  if (image.width > o.max_width || image.height > o.max_height)
-    return DetectStatus::kImageTooLarge;
+  if (image.width > o.max_width || image.height > o.max_height) return DetectStatus::kImageTooLarge;
   if (image.width < 8 || image.height < 8) return DetectStatus::kOk;  // nothing fits
   st.w = image.width;
   st.h = image.height;
@@ -1170,7 +1187,8 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
     const std::size_t n = la + 1 + lb;
     if (n < min_pix) continue;
     std::uint32_t* C = st.chain.data();
-    for (std::size_t i = 0; i < la; ++i) C[i] = st.walk_a[la - 1 - i];
+    for (std::size_t i = 0; i < la; ++i)
+      C[i] = st.walk_a[la - 1 - i];
     C[la] = (a % W) | ((a / W) << 16);
     std::memcpy(C + la + 1, st.walk_b.data(), lb * sizeof(std::uint32_t));
     st.FitChain(n, min_pix);
@@ -1189,8 +1207,7 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
     if (Length(c.x2 - c.x1, c.y2 - c.y1) < o.min_length_px) continue;
     if (!st.Validate(c, log10_tests)) continue;
     if (!st.Finalize(c)) continue;
-    if (c.contrast < o.min_contrast || Length(c.x2 - c.x1, c.y2 - c.y1) < o.min_length_px)
-      continue;
+    if (c.contrast < o.min_contrast || Length(c.x2 - c.x1, c.y2 - c.y1) < o.min_length_px) continue;
     Segment s;
     // Canonical orientation: left to right (top to bottom when vertical).
     const bool flip = c.x2 < c.x1 || (c.x2 == c.x1 && c.y2 < c.y1);

@@ -25,22 +25,24 @@
 namespace tribors {
 
 struct SegmentDetectorOptions {
-  int max_width = 1920;    ///< [px] largest frame Detect() accepts
-  int max_height = 1200;   ///< [px]
-  int max_segments = 4096; ///< capacity of the output
+  int max_width = 1920;         ///< [px] largest frame Detect() accepts
+  int max_height = 1200;        ///< [px]
+  int max_segments = 4096;      ///< capacity of the output
   float min_length_px = 10.0f;  ///< [px] shorter segments are not reported
   // Further tuning parameters are implementation-defined and documented where declared.
-  // Gradient levels are in grey levels of an ideal sharp step (internally the 5x5 integer
-  // derivative |gx|+|gy| of the 3x3-binomial-smoothed frame, 48 units per grey level).
+  // Gradient levels are in grey levels of an ideal sharp step (internally |gx|+|gy| of the
+  // integer 3x3 Sobel of the optionally smoothed frame: 64, 56 or 48 units per grey level
+  // without, with light or with binomial smoothing).
 
-  /// [grey levels] edge pixels need at least this step; the effective value is raised to
-  /// `noise_factor` times the frame's estimated noise level when that is higher.
+  /// [grey levels] edge pixels need at least this step, or `noise_factor` times the frame's
+  /// median gradient magnitude when that is higher (noisy frames).
   float min_gradient = 4.0f;
   /// [grey levels] an anchor (seed of an edge chain) exceeds both neighbours across the edge by
   /// this much, and has at least `anchor_factor` times the edge threshold.
   float anchor_margin = 1.0f;
   float anchor_factor = 1.5f;
-  /// Edge threshold = max(min_gradient, noise_factor * noise level); 0 disables the estimate.
+  /// Edge threshold = max(min_gradient, noise_factor x median gradient magnitude of the frame);
+  /// 0 disables the noise term.
   float noise_factor = 2.5f;
   /// Anchors are looked for on every k-th row (edges running vertically also on every k-th
   /// column); 1 tests every pixel.
@@ -48,8 +50,10 @@ struct SegmentDetectorOptions {
   /// [px] a chain pixel further than this from the line being grown ends that line.
   float line_fit_tolerance_px = 1.0f;
   /// Broken pieces of one edge are merged when they have the same polarity, their directions
-  /// differ by at most `merge_max_angle_deg`, their end points lie within `merge_max_offset_px`
-  /// of the other's line and the gap between them is at most `merge_max_gap_px`.
+  /// differ by at most `merge_max_angle_deg` (more for short pieces, whose direction is less
+  /// certain), the shorter one's end points lie within `merge_max_offset_px` of the longer
+  /// one's line, the joint line fits both, and the gap between them is at most
+  /// `merge_max_gap_px`. 0 for both gap options disables merging.
   float merge_max_angle_deg = 2.0f;
   float merge_max_offset_px = 1.0f;
   float merge_max_gap_px = 8.0f;

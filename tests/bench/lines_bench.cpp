@@ -142,12 +142,14 @@ int main(int argc, char** argv) {
     std::vector<std::size_t> counts(detectors.size(), 0);
     // Warm-up.
     for (std::size_t d = 0; d < detectors.size(); ++d)
-      for (int i = 0; i < std::min(frames, 10); ++i) detectors[d].run(imgs[i], nullptr);
+      for (int i = 0; i < std::min(frames, 10); ++i)
+        detectors[d].run(imgs[i], nullptr);
     for (int r = 0; r < reps; ++r) {
       for (std::size_t d = 0; d < detectors.size(); ++d) {
         std::size_t n = 0;
         const auto t0 = std::chrono::steady_clock::now();
-        for (const cv::Mat& img : imgs) n += detectors[d].run(img, nullptr);
+        for (const cv::Mat& img : imgs)
+          n += detectors[d].run(img, nullptr);
         const auto t1 = std::chrono::steady_clock::now();
         ms[d].push_back(std::chrono::duration<double, std::milli>(t1 - t0).count() /
                         static_cast<double>(imgs.size()));
@@ -159,11 +161,13 @@ int main(int argc, char** argv) {
       med[d] = Median(ms[d]);
       best[d] = *std::min_element(ms[d].begin(), ms[d].end());
     }
-    std::printf("Speed: %d ViSP mbt/cube frames (640x480, real camera), %d interleaved repetitions,"
-                " OpenCV threads %d\n\n",
-                frames, reps, cv::getNumThreads());
-    std::printf("| detector | ms/frame (median) | ms/frame (best) | segments/frame | time / FLD | "
-                "time / LSD |\n");
+    std::printf(
+        "Speed: %d ViSP mbt/cube frames (640x480, real camera), %d interleaved repetitions,"
+        " OpenCV threads %d\n\n",
+        frames, reps, cv::getNumThreads());
+    std::printf(
+        "| detector | ms/frame (median) | ms/frame (best) | segments/frame | time / FLD | "
+        "time / LSD |\n");
     std::printf("|---|---:|---:|---:|---:|---:|\n");
     for (std::size_t d = 0; d < detectors.size(); ++d)
       std::printf("| %s | %.3f | %.3f | %.1f | %.2f | %.3f |\n", detectors[d].name.c_str(), med[d],
@@ -175,10 +179,12 @@ int main(int argc, char** argv) {
   if (quality) {
     const auto gt = tribors::tools::CastleSimuGroundTruth(tribors::test::VispPath(""));
     std::vector<cv::Mat> imgs;
-    for (const auto& g : gt) imgs.push_back(tribors::tools::ReadGrey(g.image_path));
-    std::printf("Quality: %zu ViSP Castle-simu renders, visible model edges (>= 10 px) as ground "
-                "truth; a sample matches within 2 px and 3 degrees\n\n",
-                gt.size());
+    for (const auto& g : gt)
+      imgs.push_back(tribors::tools::ReadGrey(g.image_path));
+    std::printf(
+        "Quality: %zu ViSP Castle-simu renders, visible model edges (>= 10 px) as ground "
+        "truth; a sample matches within 2 px and 3 degrees\n\n",
+        gt.size());
     std::printf("| detector | recall | precision | segments/image |\n|---|---:|---:|---:|\n");
     for (Detector& det : detectors) {
       tribors::tools::LineScore total;
@@ -192,8 +198,9 @@ int main(int argc, char** argv) {
       std::printf("| %s | %.3f | %.3f | %.1f |\n", det.name.c_str(), total.recall(),
                   total.precision(), static_cast<double>(n) / static_cast<double>(gt.size()));
     }
-    std::printf("\n(Precision counts all detections, including those on the ViSP cube and the "
-                "floor walls of the scene, which are not part of the chateau model.)\n");
+    std::printf(
+        "\n(Precision counts all detections, including those on the ViSP cube and the "
+        "floor walls of the scene, which are not part of the chateau model.)\n");
   }
   return 0;
 }

@@ -54,7 +54,9 @@ cv::Mat DrawOverlay(const cv::Mat& grey, const FixedVector<Segment>& segments) {
   return bgr;
 }
 
-double Round3(double v) { return std::round(v * 1000.0) / 1000.0; }
+double Round3(double v) {
+  return std::round(v * 1000.0) / 1000.0;
+}
 
 void RunLines(const LinesArgs& args) {
   std::unique_ptr<SegmentDetector> detector;
@@ -96,8 +98,7 @@ void RunLines(const LinesArgs& args) {
     }
     std::fflush(stdout);
     if (!args.overlay.empty()) {
-      const std::string out =
-          args.images.size() == 1 ? args.overlay : IndexedPath(args.overlay, i);
+      const std::string out = args.images.size() == 1 ? args.overlay : IndexedPath(args.overlay, i);
       WriteImage(out, DrawOverlay(grey, *segments));
     }
   }

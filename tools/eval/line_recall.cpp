@@ -60,10 +60,12 @@ Pose ReadPose(const std::string& path) {
     std::istringstream ls(line);
     double v[4];
     int k = 0;
-    while (k < 4 && ls >> v[k]) ++k;
+    while (k < 4 && ls >> v[k])
+      ++k;
     if (k == 0) continue;  // blank line
     if (k != 4) throw InputError(Where(path, line_no, "expected 4 numbers of a 4x4 matrix row"));
-    for (int c = 0; c < 4; ++c) m(row, c) = v[c];
+    for (int c = 0; c < 4; ++c)
+      m(row, c) = v[c];
     ++row;
   }
   if (row != 4) throw InputError(Where(path, line_no, "expected a 4x4 matrix (4 rows)"));
@@ -119,7 +121,8 @@ LineScore ScoreLines(std::span<const GtEdge> gt, std::span<const Segment> detect
   std::vector<Line2> gt_lines, det_lines;
   gt_lines.reserve(gt.size());
   det_lines.reserve(detected.size());
-  for (const GtEdge& e : gt) gt_lines.push_back(MakeLine(e.a, e.b));
+  for (const GtEdge& e : gt)
+    gt_lines.push_back(MakeLine(e.a, e.b));
   for (const Segment& s : detected)
     det_lines.push_back(MakeLine(Eigen::Vector2d(s.x1, s.y1), Eigen::Vector2d(s.x2, s.y2)));
   LineScore score;

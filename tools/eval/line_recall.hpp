@@ -32,13 +32,15 @@ struct LineMatchParams {
 };
 
 struct LineScore {
-  double gt_length_px = 0;        ///< [px] ground-truth length that counts for recall
-  double gt_matched_px = 0;       ///< [px] of it near a detection
-  double detected_length_px = 0;  ///< [px] total detected length
-  double detected_matched_px = 0; ///< [px] of it near a ground-truth edge
+  double gt_length_px = 0;         ///< [px] ground-truth length that counts for recall
+  double gt_matched_px = 0;        ///< [px] of it near a detection
+  double detected_length_px = 0;   ///< [px] total detected length
+  double detected_matched_px = 0;  ///< [px] of it near a ground-truth edge
 
   /// 1 when there is nothing to find.
-  [[nodiscard]] double recall() const { return gt_length_px > 0 ? gt_matched_px / gt_length_px : 1.0; }
+  [[nodiscard]] double recall() const {
+    return gt_length_px > 0 ? gt_matched_px / gt_length_px : 1.0;
+  }
   /// 1 when nothing was detected.
   [[nodiscard]] double precision() const {
     return detected_length_px > 0 ? detected_matched_px / detected_length_px : 1.0;

@@ -27,7 +27,8 @@ TEST(SegmentDetectorAlloc, DetectAllocatesNothingOnRealFrames) {
     frames.push_back(tools::ReadGrey(test::VispPath(rel)));
   }
   std::vector<ImageView> views;
-  for (const cv::Mat& f : frames) views.push_back(tools::View(f));
+  for (const cv::Mat& f : frames)
+    views.push_back(tools::View(f));
   SegmentDetectorOptions options;
   options.max_width = 640;
   options.max_height = 480;
@@ -49,14 +50,15 @@ TEST(SegmentDetectorAlloc, DetectAllocatesNothingOnRealFrames) {
     if (detector.Detect(v, segments) == DetectStatus::kOk) total += segments.size();
   }
   for (int i = 0; i < 5; ++i) {
-    too_many += tiny.Detect(views[static_cast<std::size_t>(i)], few) == DetectStatus::kTooManySegments;
-    too_large += small.Detect(views[static_cast<std::size_t>(i)], segments) ==
-                 DetectStatus::kImageTooLarge;
+    too_many +=
+        tiny.Detect(views[static_cast<std::size_t>(i)], few) == DetectStatus::kTooManySegments;
+    too_large +=
+        small.Detect(views[static_cast<std::size_t>(i)], segments) == DetectStatus::kImageTooLarge;
   }
   const test::AllocStats stats = test::StopCountingAllocations();
 
-  EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes in " << stats.allocations
-                                   << " allocations during Detect()";
+  EXPECT_EQ(stats.allocations, 0u)
+      << stats.bytes << " bytes in " << stats.allocations << " allocations during Detect()";
   EXPECT_GT(total, static_cast<std::size_t>(kCalls) * 50) << "the frames gave too few segments";
   EXPECT_EQ(too_many, 5);
   EXPECT_EQ(too_large, 5);

@@ -18,10 +18,10 @@ namespace {
 
 constexpr float kMaxEndpointErrorPx = 0.3f;  ///< clean edges: end point vs true corner
 constexpr float kMaxLineErrorPx = 0.3f;      ///< clean edges: distance of the ends to the true line
-constexpr float kMaxNoisyLineErrorPx = 0.5f; ///< low contrast in noise
-constexpr float kMatchAngleDeg = 3.0f;       ///< a detection belongs to a true edge within this
-constexpr float kMatchDistPx = 1.5f;         ///< ... and this distance
-constexpr int kMaxNoiseSegments = 2;         ///< pure noise may give at most this many
+constexpr float kMaxNoisyLineErrorPx = 0.5f;  ///< low contrast in noise
+constexpr float kMatchAngleDeg = 3.0f;        ///< a detection belongs to a true edge within this
+constexpr float kMatchDistPx = 1.5f;          ///< ... and this distance
+constexpr int kMaxNoiseSegments = 2;          ///< pure noise may give at most this many
 
 struct Pt {
   double x, y;
@@ -139,8 +139,7 @@ Match FindEdge(const FixedVector<Segment>& segs, Pt a, Pt b) {
       return std::min(std::hypot(x - a.x, y - a.y), std::hypot(x - b.x, y - b.y));
     };
     best.endpoint_error = std::max(corner_err(s.x1, s.y1), corner_err(s.x2, s.y2));
-    best.coverage =
-        (std::min(std::max(t1, t2), len) - std::max(std::min(t1, t2), 0.0)) / len;
+    best.coverage = (std::min(std::max(t1, t2), len) - std::max(std::min(t1, t2), 0.0)) / len;
   }
   return best;
 }
@@ -168,11 +167,11 @@ TEST(SegmentDetector, CleanRectanglesAreSubPixelAccurate) {
   double worst_line = 0, worst_end = 0;
   for (int trial = 0; trial < 12; ++trial) {
     const double angle = u(rng) * std::numbers::pi;
-    const auto rect = Rectangle(140 + 40 * u(rng), 100 + 40 * u(rng), 70 + 50 * u(rng),
-                                50 + 40 * u(rng), angle);
+    const auto rect =
+        Rectangle(140 + 40 * u(rng), 100 + 40 * u(rng), 70 + 50 * u(rng), 50 + 40 * u(rng), angle);
     const bool bright_inside = trial % 2 == 0;
-    const TestImage img = Render(kW, kH, {{rect, bright_inside ? 170.0 : 60.0}},
-                                 bright_inside ? 90.0 : 140.0);
+    const TestImage img =
+        Render(kW, kH, {{rect, bright_inside ? 170.0 : 60.0}}, bright_inside ? 90.0 : 140.0);
     ASSERT_EQ(detector.Detect(img.view(), segs), DetectStatus::kOk);
     const Pt centre{(rect[0].x + rect[2].x) / 2, (rect[0].y + rect[2].y) / 2};
     for (int e = 0; e < 4; ++e) {
@@ -273,6 +272,7 @@ TEST(SegmentDetector, EdgeBrokenByAGapIsMerged) {
   // Without merging the same image gives two pieces.
   SegmentDetectorOptions no_merge = Options(kW, kH);
   no_merge.merge_max_gap_px = 0;
+  no_merge.merge_max_bridge_px = 0;
   SegmentDetector plain(no_merge);
   ASSERT_EQ(plain.Detect(img.view(), segs), DetectStatus::kOk);
   EXPECT_LT(FindEdge(segs, {20, 60.3}, {280, 60.3}).coverage, 0.6);
@@ -323,7 +323,8 @@ TEST(SegmentDetector, StrideLargerThanWidthGivesTheSameSegments) {
   ASSERT_EQ(padded.stride, kW + 45);
   // Same pixels in both (the padding garbage has its own random stream).
   for (int y = 0; y < kH; ++y)
-    for (int x = 0; x < kW; ++x) ASSERT_EQ(tight.view().at(x, y), padded.view().at(x, y));
+    for (int x = 0; x < kW; ++x)
+      ASSERT_EQ(tight.view().at(x, y), padded.view().at(x, y));
   ASSERT_EQ(detector.Detect(tight.view(), a), DetectStatus::kOk);
   ASSERT_EQ(detector.Detect(padded.view(), b), DetectStatus::kOk);
   ASSERT_EQ(a.size(), b.size());

@@ -9,16 +9,16 @@
 #include <cstdlib>
 #include <fstream>
 #include <numbers>
-#include <string>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "core/geometry/camera.hpp"
 #include "core/geometry/pose.hpp"
 #include "core/lines/segment_detector.hpp"
 #include "core/wireframe/visibility.hpp"
-#include "tools/cad/load_cad.hpp"
 #include "tests/support/test_paths.hpp"
+#include "tools/cad/load_cad.hpp"
 #include "tools/common/image_io.hpp"
 
 namespace tribors::tools {
@@ -164,7 +164,8 @@ TEST(CastleSimu, PoseFilesAreCameraFromModel) {
                      std::to_string(i) + ".txt");
     Eigen::Matrix4d m;
     for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) in >> m(r, c);
+      for (int c = 0; c < 4; ++c)
+        in >> m(r, c);
     ASSERT_TRUE(in) << i;
     Pose as_given;
     as_given.R = m.topLeftCorner<3, 3>();
@@ -178,7 +179,8 @@ TEST(CastleSimu, PoseFilesAreCameraFromModel) {
       if (inside) inverse_edges.push_back({p.p0, p.p1});
     }
     const cv::Mat img = ReadGrey(gt[static_cast<std::size_t>(i - 1)].image_path);
-    EXPECT_LT(EdgeSupport(img, inverse_edges), 0.3 * EdgeSupport(img, gt[static_cast<std::size_t>(i - 1)].edges))
+    EXPECT_LT(EdgeSupport(img, inverse_edges),
+              0.3 * EdgeSupport(img, gt[static_cast<std::size_t>(i - 1)].edges))
         << i;
   }
 }
