@@ -5,7 +5,6 @@
 #include <cmath>
 #include <exception>
 #include <mutex>
-#include <numbers>
 #include <thread>
 
 #include "tools/common/image_io.hpp"
@@ -15,7 +14,6 @@
 namespace tribors::tools {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
 
 /// Domain randomization of one training render.
 SceneParams RandomScene(Rng& rng) {
