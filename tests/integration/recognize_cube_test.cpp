@@ -8,6 +8,7 @@
 #include "core/model/model_view.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
+#include "tests/support/cube_model.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/calibration.hpp"
@@ -22,21 +23,12 @@ namespace tribors::tools {
 namespace {
 
 TEST(RecognizeCube, RealFramesTrainedOnRendersOnly) {
-  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
-  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
-  TrainOptions o;
-  o.range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  o.range.distance_min_m = 0.4;
-  o.range.distance_max_m = 0.8;
-  o.classes.views = 200;
-  o.renders_per_class = 16;
-  o.threads = 2;
-  const TrainResult r = Train(cube, cam, o);
-  const model::SerializedModel bytes = model::Serialize(BuildModelData(cube, cam, o, r, {}, 1));
-  if (const char* keep = std::getenv("TRIBORS_KEEP_MODEL")) {  // for manual profiling runs
-    BuildModelData(cube, cam, o, r, {}, 1);
-    WriteModelFile(keep, BuildModelData(cube, cam, o, r, {}, 1));
-  }
+  const test::CubeModel m = test::TrainCubeModel(0.8, 200, 16);
+  const Wireframe& cube = m.cube;
+  const Camera& cam = m.camera;
+  const model::SerializedModel& bytes = m.bytes;
+  if (const char* keep = std::getenv("TRIBORS_KEEP_MODEL"))  // for manual profiling runs
+    WriteModelFile(keep, BuildModelData(cube, cam, m.options, m.trained, {}, 1));
   model::ModelView view;
   std::string error;
   ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;

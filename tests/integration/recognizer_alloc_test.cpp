@@ -7,6 +7,7 @@
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
 #include "tests/support/alloc_counter.hpp"
+#include "tests/support/cube_model.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/calibration.hpp"
@@ -19,17 +20,9 @@ namespace tribors::tools {
 namespace {
 
 TEST(RecognizerAlloc, TwoHundredRealFramesAllocateNothing) {
-  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
-  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
-  TrainOptions o;
-  o.range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  o.range.distance_min_m = 0.4;
-  o.range.distance_max_m = 0.65;
-  o.classes.views = 80;
-  o.renders_per_class = 8;
-  o.threads = 2;
-  const model::SerializedModel bytes =
-      model::Serialize(BuildModelData(cube, cam, o, Train(cube, cam, o), {}, 1));
+  const test::CubeModel m = test::TrainCubeModel(0.65, 80, 8);
+  const Camera& cam = m.camera;
+  const model::SerializedModel& bytes = m.bytes;
   model::ModelView view;
   std::string error;
   ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
