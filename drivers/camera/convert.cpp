@@ -53,4 +53,19 @@ void Grey8ToGrey16(const std::uint8_t* src, std::ptrdiff_t src_stride, int width
   }
 }
 
+void Grey16ToGrey16Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
+                       int significant_bits, std::uint8_t* dst, std::ptrdiff_t dst_stride) {
+  const int shift = 16 - significant_bits;
+  for (int y = 0; y < height; ++y) {
+    const std::uint8_t* s = src + y * src_stride;
+    std::uint8_t* d = dst + y * dst_stride;
+    for (int x = 0; x < width; ++x) {
+      const unsigned v =
+          (static_cast<unsigned>(s[2 * x]) | (static_cast<unsigned>(s[2 * x + 1]) << 8)) << shift;
+      d[2 * x] = static_cast<std::uint8_t>(v & 0xFFu);
+      d[2 * x + 1] = static_cast<std::uint8_t>((v >> 8) & 0xFFu);
+    }
+  }
+}
+
 }  // namespace tribors::camera

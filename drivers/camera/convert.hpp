@@ -22,6 +22,11 @@ void Grey16ToGrey8(const std::uint8_t* src, std::ptrdiff_t src_stride, int width
 void YuyvToGrey8(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                  std::uint8_t* dst, std::ptrdiff_t dst_stride);
 
+/// 16-bit little-endian LSB-aligned values of `significant_bits` (1..16) -> 16-bit little-endian
+/// MSB-aligned (value << (16 - significant_bits)).
+void Grey16ToGrey16Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
+                       int significant_bits, std::uint8_t* dst, std::ptrdiff_t dst_stride);
+
 /// 8-bit -> 16-bit little-endian MSB-aligned (value * 257, so 255 -> 65535).
 void Grey8ToGrey16(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                    std::uint8_t* dst, std::ptrdiff_t dst_stride);

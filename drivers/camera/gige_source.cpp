@@ -502,18 +502,8 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
       Grey16ToGrey8(data, static_cast<std::ptrdiff_t>(w) * 2, w, h, significant_bits_, slot.data,
                     slot.stride);
     } else {  // MSB-align into Grey16
-      const int shift = 16 - significant_bits_;
-      for (int y = 0; y < h; ++y) {
-        const std::uint8_t* s = data + static_cast<std::ptrdiff_t>(y) * w * 2;
-        std::uint8_t* d = slot.data + y * slot.stride;
-        for (int x = 0; x < w; ++x) {
-          const unsigned v =
-              (static_cast<unsigned>(s[2 * x]) | (static_cast<unsigned>(s[2 * x + 1]) << 8))
-              << shift;
-          d[2 * x] = static_cast<std::uint8_t>(v & 0xFFu);
-          d[2 * x + 1] = static_cast<std::uint8_t>((v >> 8) & 0xFFu);
-        }
-      }
+      Grey16ToGrey16Msb(data, static_cast<std::ptrdiff_t>(w) * 2, w, h, significant_bits_,
+                        slot.data, slot.stride);
     }
     slot.frame_id = arv_buffer_get_frame_id(buffer);
     const guint64 ts = arv_buffer_get_timestamp(buffer);

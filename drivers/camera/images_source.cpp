@@ -268,18 +268,8 @@ int ImagesSource::grab(FrameSlot& slot, int timeout_ms) {
       Grey16ToGrey8(src, static_cast<std::ptrdiff_t>(w) * 2, w, h, bits < 8 ? 8 : bits, slot.data,
                     slot.stride);
     } else {
-      const int shift = 16 - bits;
-      for (int y = 0; y < h; ++y) {
-        const std::uint8_t* s = src + static_cast<std::ptrdiff_t>(y) * w * 2;
-        std::uint8_t* d = slot.data + y * slot.stride;
-        for (int x = 0; x < w; ++x) {
-          const unsigned v =
-              (static_cast<unsigned>(s[2 * x]) | (static_cast<unsigned>(s[2 * x + 1]) << 8))
-              << shift;
-          d[2 * x] = static_cast<std::uint8_t>(v & 0xFFu);
-          d[2 * x + 1] = static_cast<std::uint8_t>((v >> 8) & 0xFFu);
-        }
-      }
+      Grey16ToGrey16Msb(src, static_cast<std::ptrdiff_t>(w) * 2, w, h, bits, slot.data,
+                        slot.stride);
     }
   }
   slot.frame_id = pattern_ ? static_cast<std::uint64_t>(first_index_) + index : index;

@@ -76,3 +76,20 @@ TEST(Convert, Grey8ToGrey16SpansTheFullRange) {
 
 }  // namespace
 }  // namespace tribors::camera
+
+namespace tribors::camera {
+namespace {
+
+TEST(Convert, Grey16ToGrey16MsbShiftsToTheTop) {
+  // Two 12-bit pixels, 0x0ABC and 0x0FFF, little-endian, then row padding.
+  const std::uint8_t src[6] = {0xBC, 0x0A, 0xFF, 0x0F, 0x77, 0x77};
+  std::uint8_t dst[4] = {};
+  Grey16ToGrey16Msb(src, 6, 2, 1, 12, dst, 4);
+  EXPECT_EQ(dst[0] | (dst[1] << 8), 0xABC0);
+  EXPECT_EQ(dst[2] | (dst[3] << 8), 0xFFF0);
+  Grey16ToGrey16Msb(src, 6, 2, 1, 16, dst, 4);  // 16 bits: a plain copy
+  EXPECT_EQ(dst[0] | (dst[1] << 8), 0x0ABC);
+}
+
+}  // namespace
+}  // namespace tribors::camera
