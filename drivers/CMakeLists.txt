@@ -7,3 +7,10 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 tribors_library(tribors_camera DIR ${CMAKE_CURRENT_SOURCE_DIR}/camera
                 DEPS tribors_util PkgConfig::ARAVIS Threads::Threads)
+
+# Cell I/O: Modbus TCP server (libmodbus) and GPIO (libgpiod 1.6). Knows protocols, not
+# recognition: it serves the register image of drivers/io/cell_state.hpp.
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+tribors_library(tribors_io DIR ${CMAKE_CURRENT_SOURCE_DIR}/io
+                DEPS tribors_util PkgConfig::MODBUS PkgConfig::GPIOD Threads::Threads)

@@ -13,10 +13,14 @@ PACKAGES=(
   libaravis-dev linux-libc-dev
   # aravis-0.8.pc requires libusb-1.0 and zlib, which libaravis-dev does not pull in on Debian 12
   libusb-1.0-0-dev zlib1g-dev
+  # cell I/O and service: Modbus TCP, GPIO (libgpiod 1.6 + gpioinfo/gpioset tools), systemd notify
+  libmodbus-dev libgpiod-dev gpiod libsystemd-dev
   # optional: V4L2 device inspection (v4l2-ctl) when testing against vivid or real cameras
   v4l-utils
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
+  # the PLC stand-in of the cell tests and of the demo (Debian's python3, /usr/bin/python3)
+  python3-pymodbus
   # real camera sequences (GPL-2 data, read in place from /usr/share/visp-images-data)
   visp-images-data
 )

@@ -1,0 +1,114 @@
+#pragma once
+/// The cell configuration (TOML, toml++): everything tribors-cell needs, validated at load.
+/// Unknown keys and bad values are errors `file:line: key: what was expected`; nothing is
+/// silently ignored or defaulted from a typo. Relative paths (calibration, models, recordings,
+/// overlay dir, and the path of `replay:`/`images:` camera URIs) resolve against the directory of
+/// the config file, so /etc/tribors/line1.toml can say `files = ["cube.trbm"]`.
+///
+/// Layout (every key optional unless marked required; see config/*.toml for commented examples):
+///
+///   [camera]        uri (required), exposure_us, gain_db, trigger = "free_run"|"software"|
+///                   "hardware", trigger_line, frame_rate_hz, buffer_count, timeout_ms,
+///                   reconnect_initial_ms, reconnect_max_ms
+///   [calibration]   file (required): OpenCV YAML
+///   [model]         files (required, 1..16): list of .trbm paths, job i = files[i]; job: start job
+///   [recognition]   time_budget_ms, search_segments, max_hypotheses, batch_triplets,
+///                   matches_per_triplet, max_segments, min_matched, min_explained,
+///                   max_residual_px, min_matched_share, confident_score
+///   [trigger]       mode = "free_run"|"modbus"|"gpio"|"camera"; overwrite_unacknowledged (bool)
+///   [modbus]        enabled, listen_address, port, max_clients, allowed_clients (list),
+///                   word_order = "high_first"|"low_first", unit_id, idle_timeout_ms
+///   [gpio]          backend = "none"|"gpiod", chip, consumer, trigger = { offset|name,
+///                   active_low }, trigger_edge = "rising"|"falling"|"both", debounce_us,
+///                   pulse_ms, ready/busy/pass/reject/fault = { offset|name, active_low }
+///   [cell]          camera_to_cell: { R = [9 numbers, row-major, orthonormal], t = [3, metres] }
+///                   (x_cell = R x_cam + t); default identity
+///   [realtime]      cpu_affinity = [cpu ids], sched_fifo_priority (0 = off, 1..99),
+///                   lock_memory (bool)
+///   [logging]       level = "error"|"warn"|"info"|"debug", results = bool (one line per result)
+///   [recording]     frames = path of a .trrec to write (empty = off), features = path of a
+///                   feature log (empty = off), max_frames
+///   [overlay]       dir = directory for overlay images (empty = off), every = N (1 = every result)
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "drivers/io/gpio.hpp"
+#include "drivers/io/modbus_server.hpp"
+
+namespace tribors::cell {
+
+enum class TriggerSource : std::uint8_t {
+  kFreeRun,  ///< recognize every frame the camera delivers
+  kModbus,   ///< one cycle per trigger-bit edge from the PLC (software trigger of the camera)
+  kGpio,     ///< one cycle per debounced GPIO input edge (software trigger of the camera)
+  kCamera,   ///< the camera's hardware trigger; every frame it delivers is one cycle
+};
+const char* ToString(TriggerSource source);
+
+struct CameraSettings {
+  std::string uri;              ///< FrameSource URI (replay:, images:, v4l2:, gige:)
+  double exposure_us = -1;      ///< < 0: leave the camera's setting
+  double gain_db = -1;          ///< < 0: leave the camera's setting
+  double frame_rate_hz = 0;     ///< 0: the camera's default
+  int trigger_line = 0;         ///< for TriggerSource::kCamera
+  int buffer_count = 4;         ///< 2..64
+  int timeout_ms = 1000;        ///< grab timeout -> camera_timeout fault, 1..60000
+  int reconnect_initial_ms = 200;
+  int reconnect_max_ms = 5000;
+};
+
+struct RecognitionSettings {
+  double time_budget_ms = 25;  ///< 0 = unlimited
+  int search_segments = 80;
+  int max_hypotheses = 64;
+  int batch_triplets = 2;
+  int matches_per_triplet = 3;
+  int max_segments = 2048;
+  double min_matched = -1;  ///< negative: from the model's training statistics
+  double min_explained = -1;
+  double max_residual_px = -1;
+  double min_matched_share = 0.6;
+  double confident_score = 0.65;
+};
+
+struct RealtimeSettings {
+  std::vector<int> cpu_affinity;  ///< empty = no pinning
+  int sched_fifo_priority = 0;    ///< 0 = normal scheduling, 1..99 = SCHED_FIFO
+  bool lock_memory = true;        ///< mlockall where permitted (a warning otherwise)
+};
+
+struct CellConfig {
+  std::string path;  ///< the file it came from (for messages)
+  CameraSettings camera;
+  std::string calibration_file;
+  std::vector<std::string> model_files;  ///< job i -> model_files[i]
+  int start_job = 0;
+  RecognitionSettings recognition;
+  TriggerSource trigger = TriggerSource::kFreeRun;
+  bool overwrite_unacknowledged = false;  ///< free-running overwrite of unacked results
+  bool modbus_enabled = true;
+  io::ModbusServerOptions modbus;  ///< job_count is set from model_files
+  io::GpioOptions gpio;
+  std::array<double, 9> camera_to_cell_R = {1, 0, 0, 0, 1, 0, 0, 0, 1};  ///< row-major
+  std::array<double, 3> camera_to_cell_t = {0, 0, 0};                     ///< [m]
+  RealtimeSettings realtime;
+  std::string log_level = "info";
+  bool log_results = true;
+  std::string record_frames;    ///< .trrec path; empty = off
+  std::string record_features;  ///< feature log path; empty = off
+  int record_max_frames = 0;    ///< 0 = unlimited
+  std::string overlay_dir;      ///< empty = off
+  int overlay_every = 1;
+};
+
+/// Parses and validates `path`. On failure returns false and sets `error` to one line
+/// `file:line: key: what was expected` (line 0 when the problem is the whole file).
+bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* error);
+/// Same, from text (`name` is used in messages). Relative paths resolve against `base_dir`.
+bool ParseCellConfig(const std::string& text, const std::string& name, const std::string& base_dir,
+                     CellConfig* config, std::string* error);
+
+}  // namespace tribors::cell

@@ -1,0 +1,2 @@
+// tribors-cell entry point (being written in this change).
+int main() { return 1; }
