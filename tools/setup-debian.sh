@@ -20,7 +20,7 @@ PACKAGES=(
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # the PLC stand-in of the cell tests and of the demo (Debian's python3, /usr/bin/python3)
-  python3-pymodbus
+  python3-pymodbus python3-serial-asyncio
   # real camera sequences (GPL-2 data, read in place from /usr/share/visp-images-data)
   visp-images-data
 )

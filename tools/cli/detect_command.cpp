@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
@@ -13,6 +12,7 @@
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
+#include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/render/view_options.hpp"
 
@@ -59,24 +59,11 @@ nlohmann::json ResultJson(const std::string& image, const Result& r, std::string
 
 void DrawOverlay(const std::string& path, const cv::Mat& grey, const Recognizer& rec,
                  const Result& r) {
-  cv::Mat bgr;
-  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
-  for (const Segment& s : rec.last_segments())
-    cv::line(bgr, {static_cast<int>(std::lround(s.x1)), static_cast<int>(std::lround(s.y1))},
-             {static_cast<int>(std::lround(s.x2)), static_cast<int>(std::lround(s.y2))},
-             {160, 110, 0}, 1, cv::LINE_AA);
-  if (r.status == Status::kMatch)
-    for (const VisiblePiece& p : rec.last_visible()) {
-      if (p.kind == EdgeKind::kFlat) continue;
-      cv::line(bgr, cv::Point2d(p.p0.x(), p.p0.y()), cv::Point2d(p.p1.x(), p.p1.y()), {0, 220, 0},
-               2, cv::LINE_AA);
-    }
-  const std::string label = r.status == Status::kMatch
-                                ? "match " + std::to_string(r.score).substr(0, 4)
-                                : std::string("reject: ") + ToString(r.reason);
-  cv::putText(bgr, label, {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.6,
-              r.status == Status::kMatch ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 230), 2);
-  WriteImage(path, bgr);
+  const bool match = r.status == Status::kMatch;
+  const std::string label = match ? "match " + std::to_string(r.score).substr(0, 4)
+                                  : std::string("reject: ") + ToString(r.reason);
+  WriteImage(path,
+             DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match, label));
 }
 
 void RunDetect(const DetectArgs& a) {

@@ -1,0 +1,803 @@
+#include "firmware/cell.hpp"
+
+#include <sys/stat.h>
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "drivers/camera/recording.hpp"
+#include "drivers/camera/uri.hpp"
+#include "drivers/io/gpio.hpp"
+#include "drivers/io/modbus_server.hpp"
+#include "firmware/log.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/error.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/common/overlay.hpp"
+#include "tools/common/steady_clock.hpp"
+
+namespace tribors::cell {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kIdleWaitUs = 500;     // poll period while waiting for a trigger
+constexpr int kGrabSliceMs = 100;    // a grab waits at most this long per Step()
+constexpr int kFreeRunIdleMs = 100;  // pause of an ended / faulted source per Step()
+
+std::int64_t NowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+void SleepUs(int us) {
+  timespec ts{us / 1000000, static_cast<long>(us % 1000000) * 1000L};
+  nanosleep(&ts, nullptr);
+}
+
+RecognizerLimits LimitsOf(const RecognitionSettings& s) {
+  RecognizerLimits l;
+  l.time_budget_ms = s.time_budget_ms;
+  l.search_segments = s.search_segments;
+  l.max_hypotheses = s.max_hypotheses;
+  l.batch_triplets = s.batch_triplets;
+  l.matches_per_triplet = s.matches_per_triplet;
+  l.max_segments = s.max_segments;
+  return l;
+}
+
+RecognizerOptions OptionsOf(const RecognitionSettings& s) {
+  RecognizerOptions o;
+  o.min_matched = s.min_matched;
+  o.min_explained = s.min_explained;
+  o.max_residual_px = s.max_residual_px;
+  o.min_matched_share = s.min_matched_share;
+  o.confident_score = s.confident_score;
+  return o;
+}
+
+/// One job: a mapped model and its recognizer.
+struct Job {
+  std::unique_ptr<tools::MappedFile> file;
+  model::ModelView view;
+  std::unique_ptr<Recognizer> recognizer;
+};
+
+/// Everything Reload() may replace, built completely before it is swapped in.
+struct Brain {
+  Camera camera;
+  std::vector<Job> jobs;
+};
+
+/// Builds calibration, models and recognizers. kExitOk or kExitData/kExitConfig with `error`.
+int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error) {
+  try {
+    out->camera = tools::LoadCalibration(c.calibration_file);
+  } catch (const tools::InputError& e) {
+    *error = e.what();
+    return kExitData;
+  }
+  out->jobs.clear();
+  out->jobs.reserve(c.model_files.size());
+  for (const std::string& path : c.model_files) {
+    Job job;
+    try {
+      job.file = std::make_unique<tools::MappedFile>(path);
+    } catch (const tools::InputError& e) {
+      *error = e.what();
+      return kExitData;
+    }
+    std::string why;
+    if (!job.view.Open(job.file->bytes(), &why)) {
+      *error = tools::Where(path, 0, why);
+      return kExitData;
+    }
+    job.recognizer = std::make_unique<Recognizer>(job.view, out->camera, LimitsOf(c.recognition),
+                                                  OptionsOf(c.recognition), clock);
+    if (!job.recognizer->ok()) {
+      *error = tools::Where(path, 0,
+                            job.recognizer->error() + " (calibration " + c.calibration_file + ")");
+      return kExitData;
+    }
+    out->jobs.push_back(std::move(job));
+  }
+  return kExitOk;
+}
+
+camera::TriggerMode CameraTriggerOf(TriggerSource t) {
+  switch (t) {
+    case TriggerSource::kFreeRun:
+      return camera::TriggerMode::kFreeRun;
+    case TriggerSource::kModbus:
+    case TriggerSource::kGpio:
+      return camera::TriggerMode::kSoftware;
+    case TriggerSource::kCamera:
+      return camera::TriggerMode::kHardware;
+  }
+  return camera::TriggerMode::kFreeRun;
+}
+
+}  // namespace
+
+CellPose ToCellPose(const std::array<double, 9>& cR, const std::array<double, 3>& ct,
+                    const double R[9], const double t[3]) {
+  double M[9];
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      M[a * 3 + b] = cR[a * 3 + 0] * R[0 * 3 + b] + cR[a * 3 + 1] * R[1 * 3 + b] +
+                     cR[a * 3 + 2] * R[2 * 3 + b];
+  double p[3];
+  for (int a = 0; a < 3; ++a)
+    p[a] = cR[a * 3 + 0] * t[0] + cR[a * 3 + 1] * t[1] + cR[a * 3 + 2] * t[2] + ct[a];
+  CellPose out{};
+  out.x_mm = p[0] * 1000.0;
+  out.y_mm = p[1] * 1000.0;
+  out.z_mm = p[2] * 1000.0;
+  // R = Rz(rz) Ry(ry) Rx(rx): M20 = -sin(ry), M21 = cos(ry) sin(rx), M22 = cos(ry) cos(rx),
+  // M10 = sin(rz) cos(ry), M00 = cos(rz) cos(ry).
+  const double s = std::clamp(-M[6], -1.0, 1.0);
+  const double ry = std::asin(s);
+  double rx, rz;
+  if (std::abs(s) < 1.0 - 1e-9) {
+    rx = std::atan2(M[7], M[8]);
+    rz = std::atan2(M[3], M[0]);
+  } else {  // gimbal lock: only rz - rx (or rz + rx) is defined; report rx = 0
+    rx = 0;
+    rz = std::atan2(-M[1], M[4]);
+  }
+  out.rx_deg = rx * 180.0 / kPi;
+  out.ry_deg = ry * 180.0 / kPi;
+  out.rz_deg = rz * 180.0 / kPi;
+  return out;
+}
+
+struct Cell::Impl {
+  CellConfig config;
+  CellHooks hooks;
+  tools::SteadyClock clock;
+  Brain brain;
+  int job = 0;
+
+  io::CellState state;
+  io::CellStatus st;  // the loop's copy; Store()d into state.status
+  std::unique_ptr<io::ModbusServer> modbus;
+  std::unique_ptr<io::Gpio> gpio;
+
+  std::unique_ptr<camera::FrameSource> source;
+  bool camera_running = false;
+  bool software_trigger = false;  // the source accepted TriggerMode::kSoftware
+  std::unique_ptr<camera::OwnedFrame> frame;
+  std::int64_t next_reconnect_ns = 0;
+  int reconnect_delay_ms = 0;
+
+  camera::RecordingWriter recorder;
+  bool recording = false;
+
+  // PLC inbox counters already taken.
+  std::uint32_t taken_modbus = 0, taken_gpio = 0, seen_acks = 0, seen_clears = 0;
+  bool trigger_pending = false;
+  std::int64_t trigger_ns = 0;
+
+  CellCounters counters;
+  // Frame rate over the last second for STATUS.
+  std::int64_t rate_window_ns = 0;
+  std::uint64_t rate_window_cycles = 0;
+  double fps = 0;
+
+  void Publish() { state.status.Store(st); }
+
+  void SetReady() {
+    const bool can_trigger = config.trigger != TriggerSource::kModbus || st.trigger_enabled;
+    st.ready = st.online && !st.busy && can_trigger &&
+               (!st.result_valid || config.overwrite_unacknowledged);
+    if (gpio) gpio->Set(io::GpioOutput::kReady, st.ready);
+  }
+
+  void SetError(io::ErrorCode code) {
+    st.error_code = code;
+    st.error = code != io::ErrorCode::kNone;
+    if (gpio) gpio->Set(io::GpioOutput::kFault, st.error);
+  }
+
+  // --- camera ---------------------------------------------------------------------------
+
+  /// open + configure + start. 0 or a negative code (logged).
+  int OpenCamera() {
+    if (!source) return -ENODEV;
+    source->close();
+    int rc = source->open();
+    if (rc < 0) {
+      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      return rc;
+    }
+    camera::StreamConfig sc;
+    sc.pixel_format = camera::PixelFormat::kGrey8;
+    sc.exposure_us = config.camera.exposure_us;
+    sc.gain_db = config.camera.gain_db;
+    sc.frame_rate_hz = config.camera.frame_rate_hz;
+    sc.trigger = CameraTriggerOf(config.trigger);
+    sc.trigger_line = config.camera.trigger_line;
+    sc.buffer_count = config.camera.buffer_count;
+    std::vector<std::string> adjustments;
+    rc = source->configure(sc, &adjustments);
+    for (const std::string& a : adjustments)
+      LogInfo("camera %s: %s", config.camera.uri.c_str(), a.c_str());
+    if (rc < 0) {
+      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      return rc;
+    }
+    software_trigger = sc.trigger == camera::TriggerMode::kSoftware;
+    if (sc.width != brain.camera.width() || sc.height != brain.camera.height()) {
+      LogWarn("camera %s: delivers %dx%d, the calibration %s expects %dx%d",
+              config.camera.uri.c_str(), sc.width, sc.height, config.calibration_file.c_str(),
+              brain.camera.width(), brain.camera.height());
+      source->close();
+      return -EINVAL;
+    }
+    if (!frame || frame->slot().capacity < source->frame_bytes())
+      frame = std::make_unique<camera::OwnedFrame>(source->frame_bytes());
+    rc = source->start();
+    if (rc < 0) {
+      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      return rc;
+    }
+    return 0;
+  }
+
+  void CameraUp() {
+    camera_running = true;
+    reconnect_delay_ms = config.camera.reconnect_initial_ms;
+    st.online = true;
+    if (st.error_code == io::ErrorCode::kCameraLost ||
+        st.error_code == io::ErrorCode::kCameraTimeout ||
+        st.error_code == io::ErrorCode::kCameraConfig || st.error_code == io::ErrorCode::kBadFrame)
+      SetError(io::ErrorCode::kNone);
+  }
+
+  void CameraDown(io::ErrorCode why, int rc) {
+    LogWarn("camera %s: %s (%s); reconnecting in %d ms", config.camera.uri.c_str(),
+            source ? source->reason() : "", std::strerror(-rc), reconnect_delay_ms);
+    if (source) source->close();
+    camera_running = false;
+    st.online = false;
+    SetError(why);
+    next_reconnect_ns = NowNs() + static_cast<std::int64_t>(reconnect_delay_ms) * 1000000LL;
+  }
+
+  void TryReconnect() {
+    if (NowNs() < next_reconnect_ns) {
+      SleepUs(
+          std::min<std::int64_t>((next_reconnect_ns - NowNs()) / 1000 + 1, kFreeRunIdleMs * 1000));
+      return;
+    }
+    const int rc = OpenCamera();
+    if (rc == 0) {
+      ++counters.reconnects;
+      LogInfo("camera %s: running again", config.camera.uri.c_str());
+      CameraUp();
+      Publish();
+      return;
+    }
+    reconnect_delay_ms = std::min(reconnect_delay_ms * 2, config.camera.reconnect_max_ms);
+    CameraDown(rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost, rc);
+    Publish();
+  }
+
+  // --- PLC inputs -----------------------------------------------------------------------
+
+  void ReadPlcInputs() {
+    const std::uint32_t acks = state.control.acks.load(std::memory_order_acquire);
+    if (acks != seen_acks) {
+      seen_acks = acks;
+      st.result_valid = false;
+    }
+    const std::uint32_t clears = state.control.clear_errors.load(std::memory_order_acquire);
+    if (clears != seen_clears) {
+      seen_clears = clears;
+      // Camera faults clear themselves when the camera is back; everything else clears here.
+      if (camera_running || (st.error_code != io::ErrorCode::kCameraLost &&
+                             st.error_code != io::ErrorCode::kCameraConfig))
+        SetError(io::ErrorCode::kNone);
+    }
+    st.trigger_enabled = state.control.trigger_enable.load(std::memory_order_acquire);
+    const std::uint16_t want = state.control.job.load(std::memory_order_acquire);
+    if (want != job && want < brain.jobs.size()) {
+      LogInfo("job %u -> %u (%s)", static_cast<unsigned>(job), static_cast<unsigned>(want),
+              config.model_files[want].c_str());
+      job = want;
+      st.job = want;
+    }
+  }
+
+  /// True when a trigger is to be served now (taking it from the inbox).
+  bool TakeTrigger() {
+    std::uint32_t now = 0;
+    std::uint32_t* taken = nullptr;
+    if (config.trigger == TriggerSource::kModbus) {
+      now = state.control.modbus_triggers.load(std::memory_order_acquire);
+      taken = &taken_modbus;
+    } else if (config.trigger == TriggerSource::kGpio) {
+      now = state.control.gpio_triggers.load(std::memory_order_acquire);
+      taken = &taken_gpio;
+    } else {
+      return true;  // free run / camera hardware trigger: every frame is a cycle
+    }
+    if (now == *taken) return false;
+    const std::uint32_t n = now - *taken;
+    *taken = now;
+    if (config.trigger == TriggerSource::kModbus) st.triggers_taken = now;
+    if (!st.ready) {  // not enabled, busy, offline or result unacknowledged
+      st.missed_triggers += n;
+      if (st.error_code == io::ErrorCode::kNone) SetError(io::ErrorCode::kTriggerOverrun);
+      LogWarn("trigger ignored: %s", !st.online            ? "camera offline"
+                                     : st.result_valid     ? "result not acknowledged"
+                                     : !st.trigger_enabled ? "trigger not enabled"
+                                                           : "busy");
+      Publish();
+      return false;
+    }
+    st.missed_triggers += n - 1;  // edges that arrived together count as one trigger
+    return true;
+  }
+
+  // --- one cycle ------------------------------------------------------------------------
+
+  void PublishResult(io::ResultCode code, const Result* r, std::uint64_t frame_id) {
+    st.result_code = code;
+    st.result_id += 1;
+    st.busy = false;
+    st.result_valid = true;
+    st.pass = code == io::ResultCode::kMatch;
+    st.reject = code == io::ResultCode::kReject;
+    st.reject_reason =
+        r && code == io::ResultCode::kReject ? static_cast<std::uint16_t>(r->reason) : 0;
+    if (r && code == io::ResultCode::kMatch) {
+      double R[9], t[3];
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b)
+          R[a * 3 + b] = r->camera_from_model.R(a, b);
+        t[a] = r->camera_from_model.t[a];
+      }
+      const CellPose p = ToCellPose(config.camera_to_cell_R, config.camera_to_cell_t, R, t);
+      st.x_mm = static_cast<float>(p.x_mm);
+      st.y_mm = static_cast<float>(p.y_mm);
+      st.z_mm = static_cast<float>(p.z_mm);
+      st.rx_deg = static_cast<float>(p.rx_deg);
+      st.ry_deg = static_cast<float>(p.ry_deg);
+      st.rz_deg = static_cast<float>(p.rz_deg);
+      st.score = r->score;
+      st.lines_matched = static_cast<std::uint16_t>(r->lines_matched);
+      st.view_class = static_cast<std::uint16_t>(r->view_class);
+      st.object = static_cast<std::uint16_t>(r->object);
+    } else {
+      st.x_mm = st.y_mm = st.z_mm = st.rx_deg = st.ry_deg = st.rz_deg = 0;
+      st.score = r ? r->score : 0;
+      st.lines_matched = 0;
+      st.view_class = st.object = 0;
+    }
+    st.processing_us = r ? static_cast<std::uint32_t>(r->time_ns / 1000) : 0;
+    SetReady();
+    Publish();
+    counters.last_trigger_to_result_ns = trigger_pending ? NowNs() - trigger_ns : 0;
+    trigger_pending = false;
+    if (gpio) {
+      gpio->Set(io::GpioOutput::kBusy, false);
+      if (code == io::ResultCode::kMatch) gpio->Pulse(io::GpioOutput::kPass);
+      if (code == io::ResultCode::kReject) gpio->Pulse(io::GpioOutput::kReject);
+    }
+    switch (code) {
+      case io::ResultCode::kMatch:
+        ++counters.matches;
+        break;
+      case io::ResultCode::kReject:
+        ++counters.rejects;
+        break;
+      default:
+        ++counters.faults;
+    }
+    if (config.log_results) {
+      if (code == io::ResultCode::kMatch)
+        LogResult(
+            "result %u frame %llu job %d match view %u x %.2f y %.2f z %.2f mm rx %.2f ry %.2f "
+            "rz %.2f deg score %.3f lines %u %.2f ms",
+            st.result_id, static_cast<unsigned long long>(frame_id), job, st.view_class, st.x_mm,
+            st.y_mm, st.z_mm, st.rx_deg, st.ry_deg, st.rz_deg, st.score, st.lines_matched,
+            st.processing_us / 1000.0);
+      else if (code == io::ResultCode::kReject)
+        LogResult("result %u frame %llu job %d reject %s %.2f ms", st.result_id,
+                  static_cast<unsigned long long>(frame_id), job, ToString(r->reason),
+                  st.processing_us / 1000.0);
+      else
+        LogResult("result %u fault %s", st.result_id, io::ToString(st.error_code));
+    }
+  }
+
+  void BeginCycle() {
+    st.busy = true;
+    st.ready = false;
+    st.acquisition_id += 1;
+    if (gpio) {
+      gpio->Set(io::GpioOutput::kBusy, true);
+      gpio->Set(io::GpioOutput::kReady, false);
+    }
+    Publish();
+  }
+
+  /// Grabs one frame for the current cycle. 0, or a negative code after handling the fault.
+  int Grab(bool triggered) {
+    camera::FrameSlot& slot = frame->slot();
+    if (triggered && software_trigger) {
+      const int rc = source->trigger();
+      if (rc < 0)
+        LogWarn("camera %s: software trigger: %s", config.camera.uri.c_str(), source->reason());
+    } else if (triggered && !source->info().finite) {
+      // A live camera streaming freely: drop what is queued, so the frame is taken after the
+      // trigger, not before it.
+      while (source->grab(slot, 0) == 0) {
+      }
+    }
+    const std::int64_t deadline =
+        NowNs() + static_cast<std::int64_t>(config.camera.timeout_ms) * 1000000LL;
+    for (;;) {
+      const std::int64_t left_ms = (deadline - NowNs()) / 1000000LL;
+      const int rc =
+          source->grab(slot, static_cast<int>(std::clamp<std::int64_t>(left_ms, 0, kGrabSliceMs)));
+      if (rc == -ETIMEDOUT && NowNs() < deadline && !stop_requested) continue;
+      return rc;
+    }
+  }
+
+  void Cycle() {
+    const bool triggered =
+        config.trigger == TriggerSource::kModbus || config.trigger == TriggerSource::kGpio;
+    if (!camera_running) {
+      if (triggered) TakeTrigger();  // not ready: counted as missed
+      TryReconnect();
+      return;
+    }
+    if (triggered) {
+      if (!TakeTrigger()) {
+        SetReady();
+        Publish();
+        SleepUs(kIdleWaitUs);
+        return;
+      }
+      trigger_pending = true;
+      trigger_ns = NowNs();
+      BeginCycle();
+    } else if (st.result_valid && !config.overwrite_unacknowledged &&
+               config.trigger == TriggerSource::kFreeRun) {
+      // Free run waits for the PLC's ack unless overwriting is allowed.
+      SetReady();
+      Publish();
+      SleepUs(kIdleWaitUs);
+      return;
+    }
+    const int rc = Grab(triggered);
+    if (rc == -ETIMEDOUT) {
+      if (stop_requested && triggered) {
+        PublishResult(io::ResultCode::kFault, nullptr, 0);
+        return;
+      }
+      if (!triggered && config.trigger == TriggerSource::kCamera) return;  // no trigger yet
+      SetError(io::ErrorCode::kCameraTimeout);
+      LogWarn("camera %s: no frame within %d ms", config.camera.uri.c_str(),
+              config.camera.timeout_ms);
+      if (triggered) PublishResult(io::ResultCode::kFault, nullptr, 0);
+      Publish();
+      return;
+    }
+    if (rc == -ENODATA) {
+      LogInfo("camera %s: the recording/sequence ended", config.camera.uri.c_str());
+      source->stop();
+      camera_running = false;
+      st.online = false;
+      SetError(io::ErrorCode::kSourceEnded);
+      next_reconnect_ns = INT64_MAX;  // a finite source that ended stays ended
+      if (triggered) PublishResult(io::ResultCode::kFault, nullptr, 0);
+      SetReady();
+      Publish();
+      return;
+    }
+    if (rc == -EBADMSG) {
+      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      SetError(io::ErrorCode::kBadFrame);
+      if (triggered) PublishResult(io::ResultCode::kFault, nullptr, 0);
+      Publish();
+      return;
+    }
+    if (rc < 0) {
+      CameraDown(io::ErrorCode::kCameraLost, rc);
+      if (triggered) PublishResult(io::ResultCode::kFault, nullptr, 0);
+      Publish();
+      return;
+    }
+    const camera::FrameSlot& slot = frame->slot();
+    if (!trigger_pending) {
+      trigger_pending = true;  // free run: the frame is the trigger
+      trigger_ns = NowNs();
+      BeginCycle();
+    }
+    if (st.error_code == io::ErrorCode::kCameraTimeout || st.error_code == io::ErrorCode::kBadFrame)
+      SetError(io::ErrorCode::kNone);
+    if (recording) {
+      if (recorder.write(slot) < 0) {
+        LogWarn("recording stopped: %s", recorder.reason());
+        recorder.close();
+        recording = false;
+      } else if (config.record_max_frames > 0 &&
+                 recorder.frame_count() >= static_cast<std::uint64_t>(config.record_max_frames)) {
+        recorder.close();
+        recording = false;
+        LogInfo("recording %s: %d frames written", config.record_frames.c_str(),
+                config.record_max_frames);
+      }
+    }
+    Recognizer& rec = *brain.jobs[static_cast<std::size_t>(job)].recognizer;
+    const Result r = rec.Recognize(slot.view());
+    ++counters.cycles;
+    ++rate_window_cycles;
+    counters.last_frame_id = slot.frame_id;
+    st.frames += 1;
+    const io::ResultCode code =
+        r.status == Status::kMatch ? io::ResultCode::kMatch : io::ResultCode::kReject;
+    PublishResult(code, &r, slot.frame_id);
+    if (!config.overlay_dir.empty() &&
+        counters.cycles % static_cast<std::uint64_t>(config.overlay_every) == 0)
+      WriteOverlay(rec, r, slot);
+  }
+
+  /// Diagnostics only (allocates: OpenCV drawing and PNG encoding).
+  void WriteOverlay(const Recognizer& rec, const Result& r, const camera::FrameSlot& slot) {
+    const cv::Mat grey(slot.height, slot.width, CV_8UC1, slot.data,
+                       static_cast<std::size_t>(slot.stride));
+    const bool match = r.status == Status::kMatch;
+    char label[96];
+    std::snprintf(label, sizeof label, "#%u %s %.2f", st.result_id,
+                  match ? "match" : ToString(r.reason), static_cast<double>(r.score));
+    char path[1024];
+    std::snprintf(path, sizeof path, "%s/result_%06u.png", config.overlay_dir.c_str(),
+                  st.result_id);
+    try {
+      tools::WriteImage(path, tools::DrawRecognitionOverlay(grey, rec.last_segments(),
+                                                            rec.last_visible(), match, label));
+    } catch (const tools::InputError& e) {
+      LogWarn("overlay: %s", e.what());
+    }
+  }
+
+  std::atomic<bool> stop_requested{false};
+};
+
+Cell::Cell(CellConfig config, CellHooks hooks) : impl_(std::make_unique<Impl>()) {
+  impl_->config = std::move(config);
+  impl_->hooks = std::move(hooks);
+}
+
+Cell::~Cell() {
+  Shutdown();
+}
+
+int Cell::Start(std::string* error) {
+  Impl& m = *impl_;
+  const CellConfig& c = m.config;
+  if (!c.record_features.empty()) {
+    *error = c.path + ": recording.features: feature logs are not written by this version";
+    return kExitConfig;
+  }
+  int rc = BuildBrain(c, m.clock, &m.brain, error);
+  if (rc != kExitOk) return rc;
+  m.job = c.start_job;
+  m.st.job = static_cast<std::uint16_t>(c.start_job);
+  m.state.control.job.store(static_cast<std::uint16_t>(c.start_job));
+
+  std::string why;
+  m.source = m.hooks.make_source ? m.hooks.make_source(c.camera.uri, &why)
+                                 : camera::CreateFrameSource(c.camera.uri, &why);
+  if (!m.source) {
+    *error = c.path + ": camera.uri: " + why;
+    return kExitConfig;
+  }
+  m.reconnect_delay_ms = c.camera.reconnect_initial_ms;
+  rc = m.OpenCamera();
+  if (rc == 0) {
+    m.CameraUp();
+  } else {
+    m.CameraDown(rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost, rc);
+  }
+  if (!m.frame) {
+    // The camera never opened: size the slot from the calibration so a later reconnect does
+    // not have to allocate.
+    m.frame =
+        std::make_unique<camera::OwnedFrame>(static_cast<std::size_t>(m.brain.camera.width()) *
+                                             static_cast<std::size_t>(m.brain.camera.height()));
+  }
+
+  if (!c.record_frames.empty()) {
+    camera::RecordingMetadata meta{};
+    if (m.recorder.open(c.record_frames, m.brain.camera.width(), m.brain.camera.height(),
+                        camera::PixelFormat::kGrey8, meta) < 0) {
+      *error = c.path + ": recording.frames: " + m.recorder.reason();
+      return kExitConfig;
+    }
+    m.recording = true;
+  }
+  if (!c.overlay_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(c.overlay_dir, ec);
+    if (!std::filesystem::is_directory(c.overlay_dir)) {
+      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir;
+      return kExitConfig;
+    }
+  }
+
+  if (c.modbus_enabled) {
+    io::ModbusServerOptions mo = c.modbus;
+    mo.job_count = static_cast<int>(m.brain.jobs.size());
+    m.modbus = std::make_unique<io::ModbusServer>(mo, m.state);
+    if (m.modbus->Start() < 0) {
+      *error = std::string("modbus: ") + m.modbus->reason();
+      return kExitFailure;
+    }
+    LogInfo("modbus: listening on %s:%d", mo.listen_address.c_str(), m.modbus->port());
+  }
+  m.gpio = std::make_unique<io::Gpio>(c.gpio, m.state);
+  if (m.gpio->Start() < 0) {
+    *error = std::string("gpio: ") + m.gpio->reason();
+    return kExitFailure;
+  }
+  m.SetError(m.st.error_code);
+  m.SetReady();
+  m.Publish();
+  m.rate_window_ns = NowNs();
+  return kExitOk;
+}
+
+int Cell::Check(std::string* error) {
+  Impl& m = *impl_;
+  const int rc = BuildBrain(m.config, m.clock, &m.brain, error);
+  if (rc != kExitOk) return rc;
+  std::string why;
+  if (!camera::CreateFrameSource(m.config.camera.uri, &why)) {
+    *error = m.config.path + ": camera.uri: " + why;
+    return kExitConfig;
+  }
+  return kExitOk;
+}
+
+void Cell::Step() {
+  Impl& m = *impl_;
+  ++m.counters.steps;
+  m.state.heartbeat.fetch_add(1, std::memory_order_relaxed);
+  m.ReadPlcInputs();
+  if (!m.camera_running && m.next_reconnect_ns == INT64_MAX) {  // source ended
+    m.SetReady();
+    if (m.config.trigger == TriggerSource::kModbus || m.config.trigger == TriggerSource::kGpio)
+      m.TakeTrigger();  // not ready: counted as missed
+    m.Publish();
+    SleepUs(kIdleWaitUs * 4);
+  } else {
+    m.Cycle();
+  }
+  const std::int64_t now = NowNs();
+  if (now - m.rate_window_ns >= 1000000000LL) {
+    m.fps = static_cast<double>(m.rate_window_cycles) * 1e9 /
+            static_cast<double>(now - m.rate_window_ns);
+    m.rate_window_ns = now;
+    m.rate_window_cycles = 0;
+  }
+}
+
+bool Cell::Reload(const CellConfig& config, std::string* error) {
+  Impl& m = *impl_;
+  Brain fresh;
+  const int rc = BuildBrain(config, m.clock, &fresh, error);
+  if (rc == kExitOk && config.start_job >= static_cast<int>(fresh.jobs.size())) {
+    *error = config.path + ": model.job: out of range";
+  } else if (rc == kExitOk && (fresh.camera.width() != m.brain.camera.width() ||
+                               fresh.camera.height() != m.brain.camera.height())) {
+    *error = config.calibration_file +
+             ": image size differs from the running camera's; restart "
+             "to change cameras";
+  } else if (rc == kExitOk) {
+    const auto restart_only = [&](bool changed, const char* what) {
+      if (changed) LogWarn("reload: %s changed; restart the service to apply it", what);
+    };
+    restart_only(config.camera.uri != m.config.camera.uri, "camera.uri");
+    restart_only(config.trigger != m.config.trigger, "trigger.mode");
+    restart_only(config.modbus.port != m.config.modbus.port ||
+                     config.modbus.listen_address != m.config.modbus.listen_address,
+                 "modbus");
+    restart_only(
+        config.gpio.backend != m.config.gpio.backend || config.gpio.chip != m.config.gpio.chip,
+        "gpio");
+    m.brain = std::move(fresh);
+    const CellConfig old = m.config;
+    m.config = config;
+    // What needs a restart keeps its running value.
+    m.config.camera = old.camera;
+    m.config.trigger = old.trigger;
+    m.config.modbus = old.modbus;
+    m.config.modbus_enabled = old.modbus_enabled;
+    m.config.gpio = old.gpio;
+    m.config.record_frames = old.record_frames;
+    if (m.job >= static_cast<int>(m.brain.jobs.size())) m.job = 0;
+    m.st.job = static_cast<std::uint16_t>(m.job);
+    if (m.st.error_code == io::ErrorCode::kReloadFailed) m.SetError(io::ErrorCode::kNone);
+    m.Publish();
+    ++m.counters.reloads;
+    LogInfo("reload: %zu model(s) from %s", m.brain.jobs.size(), config.path.c_str());
+    return true;
+  }
+  LogWarn("reload failed, keeping the running config: %s", error->c_str());
+  m.SetError(io::ErrorCode::kReloadFailed);
+  m.Publish();
+  return false;
+}
+
+void Cell::RequestStop() {
+  impl_->stop_requested.store(true, std::memory_order_relaxed);
+}
+
+void Cell::Shutdown() {
+  Impl& m = *impl_;
+  m.stop_requested = true;
+  if (m.modbus) m.modbus->Stop();
+  if (m.gpio) m.gpio->Stop();
+  if (m.source) {
+    m.source->stop();
+    m.source->close();
+  }
+  if (m.recording) {
+    m.recorder.close();
+    m.recording = false;
+  }
+  m.st.online = false;
+  m.st.ready = false;
+  m.Publish();
+}
+
+const io::CellState& Cell::state() const {
+  return impl_->state;
+}
+io::CellStatus Cell::status() const {
+  return impl_->state.status.Load();
+}
+const CellCounters& Cell::counters() const {
+  return impl_->counters;
+}
+int Cell::modbus_port() const {
+  return impl_->modbus ? impl_->modbus->port() : 0;
+}
+const CellConfig& Cell::config() const {
+  return impl_->config;
+}
+
+void Cell::FormatStatus(char* out, std::size_t size) const {
+  const Impl& m = *impl_;
+  const char* last = m.st.result_code == io::ResultCode::kMatch    ? "match"
+                     : m.st.result_code == io::ResultCode::kReject ? "reject"
+                     : m.st.result_code == io::ResultCode::kFault  ? "fault"
+                                                                   : "none";
+  std::snprintf(out, size,
+                "%.1f fps, %llu results (%llu match, %llu reject, %llu fault), last %s%s%s", m.fps,
+                static_cast<unsigned long long>(m.st.result_id),
+                static_cast<unsigned long long>(m.counters.matches),
+                static_cast<unsigned long long>(m.counters.rejects),
+                static_cast<unsigned long long>(m.counters.faults), last,
+                m.st.error ? ", error " : "", m.st.error ? io::ToString(m.st.error_code) : "");
+}
+
+}  // namespace tribors::cell

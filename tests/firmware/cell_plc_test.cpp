@@ -1,0 +1,245 @@
+// tribors-cell as a process, with a real Modbus client as the PLC (tools/plc/tribors_plc.py on
+// Debian's python3-pymodbus): 100 full trigger handshakes on a replay of the real cube sequence,
+// each result equal to `tribors detect` on the same frame; SIGHUP reload, SIGTERM within 1 s;
+// config and model errors refused with their exit codes.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "firmware/cell.hpp"
+#include "tests/support/cell_fixture.hpp"
+
+namespace tribors::cell {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr int kCycles = 100;
+constexpr double kPosTolMm = 0.01;   // float32 registers, decoded and rounded to 1 um
+constexpr double kAngTolDeg = 0.01;  // float32 registers, rounded to 1 mdeg
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct Run {
+  int exit_code = -1;
+  std::string out;
+};
+
+Run Shell(const std::string& cmd) {
+  Run r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0)
+    r.out.append(buf, n);
+  const int st = pclose(p);
+  r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+bool PortOpen(int port) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const bool ok = connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+  close(fd);
+  return ok;
+}
+
+/// tribors-cell running as a child process; stderr and stdout go to files.
+class CellProcess {
+ public:
+  CellProcess(const std::string& config, const std::string& tag) {
+    log_ = test::TempDir() + "/" + tag + ".log";
+    pid_ = fork();
+    if (pid_ == 0) {
+      const std::string redirect = log_;
+      freopen(redirect.c_str(), "w", stdout);
+      dup2(fileno(stdout), 2);
+      execl(TRIBORS_CELL, TRIBORS_CELL, "--config", config.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+  }
+  ~CellProcess() {
+    if (pid_ > 0 && !exited_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  /// Waits up to `timeout_ms` for the exit; the exit code, or -1 (still running / killed).
+  int Wait(int timeout_ms) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (std::chrono::steady_clock::now() < end) {
+      int st = 0;
+      if (waitpid(pid_, &st, WNOHANG) == pid_) {
+        exited_ = true;
+        return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return -1;
+  }
+  void Signal(int sig) { kill(pid_, sig); }
+  std::string log() const { return Slurp(log_); }
+
+ private:
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  std::string log_;
+};
+
+std::string Config(const std::string& uri, int port, const std::string& model,
+                   const std::string& extra = "") {
+  return "[camera]\nuri = \"" + uri + "\"\ntimeout_ms = 3000\n" + "[calibration]\nfile = \"" +
+         test::DataPath("visp-cube/camera.yaml") + "\"\n" + "[model]\nfiles = [\"" + model +
+         "\"]\n" + "[recognition]\ntime_budget_ms = 0\n" + "[trigger]\nmode = \"modbus\"\n" +
+         "[modbus]\nlisten_address = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" +
+         "[gpio]\nbackend = \"none\"\n" + "[realtime]\nlock_memory = false\n" + extra;
+}
+
+void ToEuler(const nlohmann::json& R, double* rx, double* ry, double* rz) {
+  const double r00 = R[0], r10 = R[3], r20 = R[6], r21 = R[7], r22 = R[8];
+  *ry = std::asin(-r20) * 180 / M_PI;
+  *rx = std::atan2(r21, r22) * 180 / M_PI;
+  *rz = std::atan2(r10, r00) * 180 / M_PI;
+}
+
+TEST(CellPlc, HundredHandshakesEqualDetectOnTheSameFrames) {
+  const std::string model = test::CachedCubeModel();
+  const std::string rec = test::CubeRecording(0, kCycles);
+  ASSERT_FALSE(rec.empty());
+  const int port = FreePort();
+  const std::string config =
+      test::WriteTextFile("plc.toml", Config("replay:" + rec + "?pace=fast", port, model));
+  CellProcess cell(config, "plc");
+  for (int i = 0; i < 400 && !PortOpen(port); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  ASSERT_TRUE(PortOpen(port)) << cell.log();
+
+  const Run plc =
+      Shell("/usr/bin/python3 " + test::SourceDir() + "/tools/plc/tribors_plc.py --port " +
+            std::to_string(port) + " --cycles " + std::to_string(kCycles) + " --json 2>&1");
+  ASSERT_EQ(plc.exit_code, 0) << plc.out << cell.log();
+
+  std::string frames;
+  for (int f = 0; f < kCycles; ++f)
+    frames += " " + test::CubeFramePath(f);
+  const Run det = Shell(std::string(TRIBORS_CLI) + " detect --budget-ms 0 --model " + model +
+                        " --camera " + test::DataPath("visp-cube/camera.yaml") + frames);
+  ASSERT_EQ(det.exit_code, 0) << det.out;
+
+  std::vector<nlohmann::json> results, detects;
+  std::istringstream a(plc.out), b(det.out);
+  for (std::string line; std::getline(a, line);)
+    if (!line.empty() && line[0] == '{' && line.find("result_id") != std::string::npos)
+      results.push_back(nlohmann::json::parse(line));
+  for (std::string line; std::getline(b, line);)
+    if (!line.empty()) detects.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(results.size(), static_cast<std::size_t>(kCycles)) << plc.out;
+  ASSERT_EQ(detects.size(), static_cast<std::size_t>(kCycles));
+
+  int matches = 0;
+  for (int k = 0; k < kCycles; ++k) {
+    const nlohmann::json& r = results[k];
+    const nlohmann::json& d = detects[k];
+    SCOPED_TRACE("frame " + std::to_string(k));
+    EXPECT_EQ(r["result_id"].get<int>(), k + 1);
+    EXPECT_EQ(r["acquisition_id"].get<int>(), k + 1);
+    ASSERT_EQ(r["status"], d["status"]);
+    if (d["status"] == "match") {
+      ++matches;
+      EXPECT_NEAR(r["x_mm"].get<double>(), d["pose"]["t"][0].get<double>() * 1000, kPosTolMm);
+      EXPECT_NEAR(r["y_mm"].get<double>(), d["pose"]["t"][1].get<double>() * 1000, kPosTolMm);
+      EXPECT_NEAR(r["z_mm"].get<double>(), d["pose"]["t"][2].get<double>() * 1000, kPosTolMm);
+      double rx, ry, rz;
+      ToEuler(d["pose"]["R"], &rx, &ry, &rz);
+      EXPECT_NEAR(r["rx_deg"].get<double>(), rx, kAngTolDeg);
+      EXPECT_NEAR(r["ry_deg"].get<double>(), ry, kAngTolDeg);
+      EXPECT_NEAR(r["rz_deg"].get<double>(), rz, kAngTolDeg);
+      EXPECT_EQ(r["lines_matched"], d["lines_matched"]);
+      EXPECT_EQ(r["view_class"], d["view_class"]);
+      EXPECT_NEAR(r["score"].get<double>(), d["score"].get<double>(), 1e-4);
+    } else {
+      EXPECT_EQ(r["reason"], d["reason"]);
+    }
+  }
+  EXPECT_GE(matches, kCycles * 3 / 4);
+
+  // SIGHUP: reload (same config) between cycles; the cell keeps serving.
+  cell.Signal(SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(cell.Wait(0), -1) << "tribors-cell exited on SIGHUP";
+  EXPECT_TRUE(PortOpen(port));
+  // SIGTERM: clean stop within 1 s.
+  const auto t0 = std::chrono::steady_clock::now();
+  cell.Signal(SIGTERM);
+  EXPECT_EQ(cell.Wait(1000), kExitOk) << cell.log();
+  const double stop_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(stop_ms, 1000.0);
+  EXPECT_THAT(cell.log(), HasSubstr("reload: 1 model(s)"));
+}
+
+TEST(CellPlc, ConfigAndModelErrorsAreRefusedWithTheirExitCodes) {
+  const std::string model = test::CachedCubeModel();
+  {
+    const std::string bad = test::WriteTextFile(
+        "typo.toml", Config("replay:/x.trrec", 1, model, "[modbus2]\nport = 3\n"));
+    CellProcess cell(bad, "typo");
+    EXPECT_EQ(cell.Wait(5000), kExitConfig);
+    EXPECT_THAT(cell.log(), HasSubstr("typo.toml:"));
+    EXPECT_THAT(cell.log(), HasSubstr("modbus2"));
+  }
+  {
+    const std::string bad =
+        test::WriteTextFile("nomodel.toml", Config("replay:/x.trrec", 1, "/nonexistent/m.trbm"));
+    CellProcess cell(bad, "nomodel");
+    EXPECT_EQ(cell.Wait(5000), kExitData);
+    EXPECT_THAT(cell.log(), HasSubstr("/nonexistent/m.trbm"));
+  }
+  {
+    const Run r = Shell(std::string(TRIBORS_CELL) + " --config /nonexistent/cell.toml 2>&1");
+    EXPECT_EQ(r.exit_code, kExitConfig);
+    EXPECT_THAT(r.out, HasSubstr("/nonexistent/cell.toml"));
+  }
+  {
+    const Run r = Shell(std::string(TRIBORS_CELL) + " 2>&1");
+    EXPECT_EQ(r.exit_code, kExitConfig);
+    EXPECT_THAT(r.out, HasSubstr("--config"));
+  }
+}
+
+}  // namespace
+}  // namespace tribors::cell

@@ -1,0 +1,430 @@
+// The cell loop in-process: results equal the recognizer's on the same frames, the Modbus trigger
+// handshake, camera faults and recovery, start-up refusals, reload.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <modbus.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "drivers/io/modbus_server.hpp"
+#include "firmware/cell.hpp"
+#include "tests/support/cell_fixture.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/common/steady_clock.hpp"
+
+namespace tribors::cell {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kAngleTolDeg = 1e-6;
+
+CellConfig BaseConfig(const std::string& uri) {
+  CellConfig c;
+  c.path = "test.toml";
+  c.camera.uri = uri;
+  c.camera.timeout_ms = 2000;
+  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
+  c.model_files = {test::CachedCubeModel()};
+  c.recognition.time_budget_ms = 0;  // deterministic: every frame runs its full search
+  c.trigger = TriggerSource::kFreeRun;
+  c.overwrite_unacknowledged = true;
+  c.modbus_enabled = false;
+  c.modbus.port = 0;
+  c.log_results = false;
+  c.realtime.lock_memory = false;
+  return c;
+}
+
+/// Steps until `done` or `timeout_s` passes.
+template <typename Pred>
+bool StepUntil(Cell& cell, Pred done, double timeout_s = 30) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    cell.Step();
+  }
+  return true;
+}
+
+TEST(CellPose, IdentityExtrinsicsGiveMillimetresAndZyxAngles) {
+  const std::array<double, 9> I = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const double rx = 0.3, ry = -0.4, rz = 1.1;
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  double Rm[9], t[3] = {0.1, -0.02, 0.5};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      Rm[a * 3 + b] = R(a, b);
+  const CellPose p = ToCellPose(I, {0, 0, 0}, Rm, t);
+  EXPECT_NEAR(p.x_mm, 100.0, 1e-9);
+  EXPECT_NEAR(p.y_mm, -20.0, 1e-9);
+  EXPECT_NEAR(p.z_mm, 500.0, 1e-9);
+  EXPECT_NEAR(p.rx_deg, rx * 180 / kPi, kAngleTolDeg);
+  EXPECT_NEAR(p.ry_deg, ry * 180 / kPi, kAngleTolDeg);
+  EXPECT_NEAR(p.rz_deg, rz * 180 / kPi, kAngleTolDeg);
+}
+
+TEST(CellPose, ExtrinsicsAreAppliedBeforeTheModelPose) {
+  // Cell frame = camera frame turned 90 degrees about z and shifted 1 m along x.
+  const std::array<double, 9> Rc = {0, -1, 0, 1, 0, 0, 0, 0, 1};
+  const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, t[3] = {0.2, 0, 0.5};
+  const CellPose p = ToCellPose(Rc, {1.0, 0, 0}, I, t);
+  EXPECT_NEAR(p.x_mm, 1000.0, 1e-9);  // R_c * (0.2, 0, 0.5) = (0, 0.2, 0.5), + (1, 0, 0)
+  EXPECT_NEAR(p.y_mm, 200.0, 1e-9);
+  EXPECT_NEAR(p.z_mm, 500.0, 1e-9);
+  EXPECT_NEAR(p.rz_deg, 90.0, kAngleTolDeg);
+  EXPECT_NEAR(p.rx_deg, 0.0, kAngleTolDeg);
+  EXPECT_NEAR(p.ry_deg, 0.0, kAngleTolDeg);
+}
+
+TEST(CellPose, GimbalLockReportsRxZero) {
+  const std::array<double, 9> I = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitY()))
+                                .toRotationMatrix();
+  double Rm[9], t[3] = {0, 0, 0};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      Rm[a * 3 + b] = R(a, b);
+  const CellPose p = ToCellPose(I, {0, 0, 0}, Rm, t);
+  EXPECT_NEAR(p.ry_deg, 90.0, 1e-6);
+  EXPECT_EQ(p.rx_deg, 0.0);
+  EXPECT_NEAR(p.rz_deg, 0.5 * 180 / kPi, 1e-6);
+}
+
+TEST(Cell, FreeRunResultsEqualTheRecognizerOnTheSameFrames) {
+  constexpr int kFrames = 12;
+  const std::string rec = test::CubeRecording(0, kFrames);
+  ASSERT_FALSE(rec.empty());
+  Cell cell(BaseConfig("replay:" + rec + "?pace=fast"));
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+
+  // The same model and options, straight through the recognizer.
+  const Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  const tools::MappedFile file(test::CachedCubeModel());
+  model::ModelView view;
+  ASSERT_TRUE(view.Open(file.bytes(), &error)) << error;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  RecognizerOptions options;
+  tools::SteadyClock clock;
+  Recognizer direct(view, camera, limits, options, clock);
+  ASSERT_TRUE(direct.ok());
+
+  int matches = 0;
+  for (int f = 0; f < kFrames; ++f) {
+    const std::uint32_t id = cell.status().result_id;
+    ASSERT_TRUE(StepUntil(cell, [&] { return cell.status().result_id != id; })) << "frame " << f;
+    const io::CellStatus s = cell.status();
+    EXPECT_EQ(cell.counters().last_frame_id, static_cast<std::uint64_t>(f));
+    const cv::Mat img = tools::ReadGrey(test::CubeFramePath(f));
+    const Result r = direct.Recognize(tools::View(img));
+    ASSERT_EQ(s.result_code == io::ResultCode::kMatch, r.status == Status::kMatch) << "frame " << f;
+    EXPECT_TRUE(s.result_valid);
+    EXPECT_FALSE(s.busy);
+    if (r.status != Status::kMatch) {
+      EXPECT_EQ(s.reject_reason, static_cast<std::uint16_t>(r.reason));
+      continue;
+    }
+    ++matches;
+    EXPECT_TRUE(s.pass);
+    EXPECT_FLOAT_EQ(s.x_mm, static_cast<float>(r.camera_from_model.t.x() * 1000));
+    EXPECT_FLOAT_EQ(s.y_mm, static_cast<float>(r.camera_from_model.t.y() * 1000));
+    EXPECT_FLOAT_EQ(s.z_mm, static_cast<float>(r.camera_from_model.t.z() * 1000));
+    EXPECT_FLOAT_EQ(s.score, r.score);
+    EXPECT_EQ(s.lines_matched, r.lines_matched);
+    EXPECT_EQ(s.view_class, r.view_class);
+  }
+  EXPECT_GE(matches, kFrames * 3 / 4);
+  // The recording ends: the cell stays up, offline, with error source_ended.
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.status().error_code != io::ErrorCode::kNone; }));
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kSourceEnded);
+  EXPECT_FALSE(cell.status().online);
+  EXPECT_FALSE(cell.status().ready);
+}
+
+/// A libmodbus client for the handshake tests.
+class Plc {
+ public:
+  explicit Plc(int port) : ctx_(modbus_new_tcp("127.0.0.1", port)) {
+    modbus_set_response_timeout(ctx_, 2, 0);
+    ok_ = ctx_ && modbus_connect(ctx_) == 0;
+  }
+  ~Plc() {
+    if (ctx_) {
+      modbus_close(ctx_);
+      modbus_free(ctx_);
+    }
+  }
+  bool ok() const { return ok_; }
+  bool Control(std::uint16_t v) { return modbus_write_register(ctx_, io::reg::kControl, v) == 1; }
+  bool Read(std::uint16_t* regs) { return modbus_read_input_registers(ctx_, 0, 46, regs) == 46; }
+  std::uint32_t ResultId() {
+    std::uint16_t r[46];
+    if (!Read(r)) return 0xFFFFFFFF;
+    return (static_cast<std::uint32_t>(r[io::reg::kResultId]) << 16) | r[io::reg::kResultId + 1];
+  }
+  std::uint16_t Status() {
+    std::uint16_t r[46];
+    return Read(r) ? r[io::reg::kStatus] : 0;
+  }
+  /// Polls until (status & mask) == want, at most 5 s.
+  bool WaitStatus(std::uint16_t mask, std::uint16_t want) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (std::chrono::steady_clock::now() < end) {
+      if ((Status() & mask) == want) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return false;
+  }
+
+ private:
+  modbus_t* ctx_;
+  bool ok_ = false;
+};
+
+/// Runs Step() on a thread until destroyed.
+class LoopThread {
+ public:
+  explicit LoopThread(Cell& cell)
+      : thread_([this, &cell] {
+          while (!stop_)
+            cell.Step();
+        }) {}
+  ~LoopThread() {
+    stop_ = true;
+    thread_.join();
+  }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+TEST(Cell, ModbusTriggerHandshakeWithoutOverwrite) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
+  c.trigger = TriggerSource::kModbus;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  LoopThread loop(cell);
+  Plc plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  using namespace io::reg;
+
+  EXPECT_TRUE(plc.WaitStatus(kStReady | kStOnline, kStOnline));  // online, not enabled: not ready
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable));
+  ASSERT_TRUE(plc.WaitStatus(kStReady, kStReady));
+  const std::uint32_t id0 = plc.ResultId();
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlTrigger));
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid, kStResultValid));
+  EXPECT_EQ(plc.ResultId(), id0 + 1);
+  // Trigger ack while the trigger bit is high; not ready until the ack.
+  EXPECT_TRUE(plc.WaitStatus(kStTriggerAck | kStReady | kStBusy, kStTriggerAck));
+
+  // A second trigger before the ack is ignored and counted: the result is not overwritten.
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable));
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlTrigger));
+  ASSERT_TRUE(plc.WaitStatus(kStError, kStError));
+  EXPECT_EQ(plc.ResultId(), id0 + 1);
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kTriggerOverrun));
+  EXPECT_EQ(regs[kMissedTriggers + 1], 1);
+
+  // Ack -> result valid clears, ready again; clear error clears the error.
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlResultAck | kCtlClearError));
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid | kStReady | kStError, kStReady));
+  // The next trigger gives the next result, with a new acquisition id.
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable));
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlTrigger));
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid, kStResultValid));
+  EXPECT_EQ(plc.ResultId(), id0 + 2);
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_EQ(regs[kAcquisitionId + 1], 2);
+  EXPECT_NE(regs[kResultCode], static_cast<std::uint16_t>(io::ResultCode::kFault));
+}
+
+/// A camera that delivers one fixed frame, loses itself at a given grab and refuses `refusals`
+/// reopen attempts before coming back.
+class FlakyCamera final : public camera::FrameSource {
+ public:
+  FlakyCamera(cv::Mat frame, int fail_at, int refusals, std::atomic<int>* opens)
+      : frame_(std::move(frame)), fail_at_(fail_at), refusals_(refusals), opens_(opens) {
+    info_.kind = "flaky";
+  }
+  int open() override {
+    const int n = (*opens_)++;
+    if (n >= 1 && n <= refusals_) return Fail(-ENODEV, "flaky: no device (attempt %d)", n);
+    state_ = camera::SourceState::kOpen;
+    return 0;
+  }
+  int configure(camera::StreamConfig& config, std::vector<std::string>*) override {
+    if (int rc = BeginConfigure(config); rc != 0) return rc;
+    config.width = frame_.cols;
+    config.height = frame_.rows;
+    config.trigger = camera::TriggerMode::kFreeRun;
+    config_ = config;
+    state_ = camera::SourceState::kConfigured;
+    return 0;
+  }
+  int start() override {
+    state_ = camera::SourceState::kRunning;
+    return 0;
+  }
+  int grab(camera::FrameSlot& slot, int) override {
+    if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "flaky: not running");
+    if (++grabs_ == fail_at_) return Fatal(-ENODEV, "flaky: cable pulled");
+    if (!PrepareSlot(slot)) return Fail(-ENOSPC, "flaky: slot too small");
+    for (int y = 0; y < frame_.rows; ++y)
+      std::memcpy(slot.data + y * slot.stride, frame_.ptr(y),
+                  static_cast<std::size_t>(frame_.cols));
+    slot.frame_id = static_cast<std::uint64_t>(grabs_);
+    return 0;
+  }
+  int stop() override {
+    if (state_ == camera::SourceState::kRunning) state_ = camera::SourceState::kConfigured;
+    return 0;
+  }
+  void close() override { state_ = camera::SourceState::kClosed; }
+
+ private:
+  cv::Mat frame_;
+  int fail_at_, refusals_, grabs_ = 0;
+  std::atomic<int>* opens_;
+};
+
+TEST(Cell, CameraLossRaisesFaultThenRecoversWithoutRestart) {
+  CellConfig c = BaseConfig("flaky:");
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 40;
+  std::atomic<int> opens{0};
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<FlakyCamera>(frame, 3, 2, &opens);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(cell.status().online);
+  // Two good frames, then the cable is pulled.
+  ASSERT_TRUE(StepUntil(cell, [&] { return !cell.status().online; }));
+  const io::CellStatus down = cell.status();
+  EXPECT_EQ(down.error_code, io::ErrorCode::kCameraLost);
+  EXPECT_TRUE(down.error);
+  EXPECT_FALSE(down.ready);
+  EXPECT_EQ(cell.counters().cycles, 2u);
+  // Two refused reopen attempts (backoff 10, 20 ms), then it is back and frames flow again.
+  ASSERT_TRUE(StepUntil(
+      cell, [&] { return cell.counters().cycles >= 4; }, 10));
+  const io::CellStatus up = cell.status();
+  EXPECT_TRUE(up.online);
+  EXPECT_EQ(up.error_code, io::ErrorCode::kNone);
+  EXPECT_FALSE(up.error);
+  EXPECT_EQ(cell.counters().reconnects, 1u);
+  EXPECT_EQ(opens.load(), 4);  // start, two refusals, success
+}
+
+TEST(Cell, CameraThatNeverOpensStartsInFaultAndKeepsTrying) {
+  CellConfig c = BaseConfig("flaky:");
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 20;
+  std::atomic<int> opens{1};  // every open() from now on is refused (refusals = 1000)
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<FlakyCamera>(frame, 1000, 1000, &opens);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  EXPECT_FALSE(cell.status().online);
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraLost);
+  ASSERT_TRUE(StepUntil(
+      cell, [&] { return opens.load() >= 6; }, 5));
+  EXPECT_EQ(cell.counters().cycles, 0u);
+}
+
+TEST(Cell, StartRefusesMissingModelAndBadUri) {
+  {
+    CellConfig c = BaseConfig("replay:/nonexistent.trrec");
+    c.model_files = {"/nonexistent/cube.trbm"};
+    Cell cell(c);
+    std::string error;
+    EXPECT_EQ(cell.Start(&error), kExitData);
+    EXPECT_THAT(error, HasSubstr("/nonexistent/cube.trbm"));
+  }
+  {
+    CellConfig c = BaseConfig("replay:/x.trrec");
+    c.calibration_file = "/nonexistent/camera.yaml";
+    Cell cell(c);
+    std::string error;
+    EXPECT_EQ(cell.Start(&error), kExitData);
+    EXPECT_THAT(error, HasSubstr("/nonexistent/camera.yaml"));
+  }
+  {
+    CellConfig c = BaseConfig("firewire:/dev/fw0");
+    Cell cell(c);
+    std::string error;
+    EXPECT_EQ(cell.Start(&error), kExitConfig);
+    EXPECT_THAT(error, HasSubstr("camera.uri"));
+  }
+  {
+    // A model that is not a model.
+    CellConfig c = BaseConfig("replay:/x.trrec");
+    c.model_files = {test::WriteTextFile("garbage.trbm", std::string(200, 'x'))};
+    Cell cell(c);
+    std::string error;
+    EXPECT_EQ(cell.Start(&error), kExitData);
+    EXPECT_THAT(error, HasSubstr("garbage.trbm"));
+  }
+}
+
+TEST(Cell, ReloadKeepsTheRunningModelWhenTheNewOneIsBad) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast&loop=1");
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= 2; }));
+
+  CellConfig bad = c;
+  bad.model_files = {"/nonexistent/other.trbm"};
+  EXPECT_FALSE(cell.Reload(bad, &error));
+  EXPECT_THAT(error, HasSubstr("/nonexistent/other.trbm"));
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kReloadFailed);
+  const std::uint64_t before = cell.counters().cycles;
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= before + 2; }));
+  EXPECT_EQ(cell.config().model_files, c.model_files);
+
+  CellConfig good = c;
+  good.model_files = {test::CachedCubeModel(), test::CachedCubeModel()};
+  good.recognition.max_hypotheses = 8;
+  ASSERT_TRUE(cell.Reload(good, &error)) << error;
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);
+  EXPECT_EQ(cell.counters().reloads, 1u);
+  EXPECT_EQ(cell.config().model_files.size(), 2u);
+  EXPECT_EQ(cell.config().recognition.max_hypotheses, 8);
+  const std::uint64_t after = cell.counters().cycles;
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= after + 2; }));
+}
+
+}  // namespace
+}  // namespace tribors::cell
