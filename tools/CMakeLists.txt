@@ -1,7 +1,7 @@
 # Offline work (CAD import, rendering, evaluation, file formats), free to allocate and to use
 # OpenCV. One library per folder; the `tribors` executable links them all.
 tribors_library(tribors_common DIR ${CMAKE_CURRENT_SOURCE_DIR}/common
-                DEPS tribors_geometry ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+                DEPS tribors_geometry tribors_lines tribors_wireframe ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
 target_include_directories(tribors_common SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(tribors_common PUBLIC TRIBORS_VERSION="${PROJECT_VERSION}")
 tribors_library(tribors_cad DIR ${CMAKE_CURRENT_SOURCE_DIR}/cad DEPS tribors_wireframe tribors_common CLI11::CLI11)
