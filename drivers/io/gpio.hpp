@@ -32,7 +32,7 @@ struct GpioLineConfig {
 enum class GpioEdge : std::uint8_t { kRising, kFalling, kBoth };
 
 struct GpioOptions {
-  std::string backend = "none";  ///< "none" or "gpiod"
+  std::string backend = "none";    ///< "none" or "gpiod"
   std::string chip = "gpiochip0";  ///< name, path (/dev/gpiochip0) or number
   std::string consumer = "tribors-cell";
   GpioLineConfig trigger;
@@ -62,6 +62,9 @@ class Gpio {
   [[nodiscard]] const char* reason() const;
   [[nodiscard]] std::uint64_t triggers() const;  ///< accepted trigger edges
   [[nodiscard]] std::uint64_t bounces() const;   ///< edges discarded by the debounce
+  /// 0, or -errno of the running thread's latest failure (reading the trigger, setting an
+  /// output; e.g. -ENODEV when the chip went away). Failed output writes are retried.
+  [[nodiscard]] int error() const;
 
  private:
   struct Impl;

@@ -1,0 +1,419 @@
+// The gpiod backend of Gpio (its thread: edge events, debounce re-reads, pulse ends, wake-ups
+// from Set/Pulse, error paths) against a fake chip. This container has no gpio-sim/gpio-mockup,
+// so this binary defines the libgpiod 1.6 functions the driver calls: definitions in the
+// executable take precedence over libgpiod.so's (ELF symbol interposition), and struct
+// gpiod_chip/gpiod_line are opaque in <gpiod.h>, so the fake defines them. Only this test binary
+// sees the fake; gpio_sim_test runs the same driver against a kernel device where one exists.
+#include <fcntl.h>
+#include <gpiod.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <deque>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "drivers/io/gpio.hpp"
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+namespace {
+
+constexpr unsigned kFakeLines = 8;
+
+struct OutputWrite {
+  unsigned offset;
+  int value;  ///< as set by the consumer (logical)
+  Clock::time_point at;
+};
+
+}  // namespace
+
+struct gpiod_line {
+  unsigned offset = 0;
+  std::string name;
+  bool requested = false;
+  bool output = false;
+  bool events = false;
+  int flags = 0;
+  int value = 0;   ///< output: logical value set by the consumer
+  int raw_in = 0;  ///< input: physical level
+  int request_errno = 0;
+  int pipe_fds[2] = {-1, -1};  ///< one byte per queued event
+  std::deque<gpiod_line_event> queue;
+};
+
+struct gpiod_chip {
+  gpiod_line lines[kFakeLines];
+};
+
+namespace {
+
+std::mutex g_mutex;
+gpiod_chip g_chip;
+bool g_open = false;
+std::vector<OutputWrite> g_writes;
+
+void ResetFake() {
+  std::lock_guard lock(g_mutex);
+  for (unsigned i = 0; i < kFakeLines; ++i) {
+    gpiod_line& l = g_chip.lines[i];
+    if (l.pipe_fds[0] >= 0) close(l.pipe_fds[0]);
+    if (l.pipe_fds[1] >= 0) close(l.pipe_fds[1]);
+    l = gpiod_line{};
+    l.offset = i;
+  }
+  g_chip.lines[5].name = "PASS_OUT";
+  g_chip.lines[6].name = "TRIG_IN";
+  g_open = false;
+  g_writes.clear();
+}
+
+/// Changes the physical level of input `offset` and queues the edge event, like the kernel.
+void Drive(unsigned offset, bool level) {
+  std::lock_guard lock(g_mutex);
+  gpiod_line& l = g_chip.lines[offset];
+  if (l.raw_in == static_cast<int>(level)) return;
+  l.raw_in = level;
+  if (!l.events) return;
+  gpiod_line_event e{};
+  clock_gettime(CLOCK_MONOTONIC, &e.ts);
+  e.event_type = level ? GPIOD_LINE_EVENT_RISING_EDGE : GPIOD_LINE_EVENT_FALLING_EDGE;
+  l.queue.push_back(e);
+  const char byte = 1;
+  EXPECT_EQ(write(l.pipe_fds[1], &byte, 1), 1);
+}
+
+std::vector<OutputWrite> Writes(unsigned offset) {
+  std::lock_guard lock(g_mutex);
+  std::vector<OutputWrite> out;
+  for (const auto& w : g_writes)
+    if (w.offset == offset) out.push_back(w);
+  return out;
+}
+
+int OutputValue(unsigned offset) {
+  std::lock_guard lock(g_mutex);
+  return g_chip.lines[offset].value;
+}
+
+template <typename F>
+bool Eventually(F done, std::chrono::milliseconds limit = 1000ms) {
+  const auto end = Clock::now() + limit;
+  while (Clock::now() < end) {
+    if (done()) return true;
+    std::this_thread::sleep_for(1ms);
+  }
+  return done();
+}
+
+int Request(gpiod_line* line, int flags, bool output, int value) {
+  std::lock_guard lock(g_mutex);
+  if (line->request_errno) {
+    errno = line->request_errno;
+    return -1;
+  }
+  if (line->requested) {
+    errno = EBUSY;
+    return -1;
+  }
+  line->requested = true;
+  line->output = output;
+  line->flags = flags;
+  line->value = value;
+  if (output) g_writes.push_back({line->offset, value, Clock::now()});
+  return 0;
+}
+
+}  // namespace
+
+// ---- the fake libgpiod 1.6 (only what drivers/io/gpio.cpp calls) ----
+extern "C" {
+
+gpiod_chip* gpiod_chip_open_lookup(const char* descr) {
+  const std::string d = descr;
+  if (d != "gpiochip0" && d != "/dev/gpiochip0" && d != "0") {
+    errno = ENOENT;
+    return nullptr;
+  }
+  std::lock_guard lock(g_mutex);
+  g_open = true;
+  return &g_chip;
+}
+void gpiod_chip_close(gpiod_chip* chip) {
+  std::lock_guard lock(g_mutex);
+  EXPECT_EQ(chip, &g_chip);
+  g_open = false;
+}
+const char* gpiod_chip_name(gpiod_chip*) {
+  return "gpiochip0";
+}
+unsigned int gpiod_chip_num_lines(gpiod_chip*) {
+  return kFakeLines;
+}
+gpiod_line* gpiod_chip_get_line(gpiod_chip* chip, unsigned int offset) {
+  if (offset >= kFakeLines) {
+    errno = EINVAL;
+    return nullptr;
+  }
+  return &chip->lines[offset];
+}
+gpiod_line* gpiod_chip_find_line(gpiod_chip* chip, const char* name) {
+  for (gpiod_line& l : chip->lines)
+    if (l.name == name) return &l;
+  errno = ENOENT;
+  return nullptr;
+}
+int gpiod_line_request_output_flags(gpiod_line* line, const char*, int flags, int value) {
+  return Request(line, flags, true, value);
+}
+int gpiod_line_request_both_edges_events_flags(gpiod_line* line, const char*, int flags) {
+  const int rc = Request(line, flags, false, 0);
+  if (rc == 0) {
+    std::lock_guard lock(g_mutex);
+    line->events = true;
+    EXPECT_EQ(pipe2(line->pipe_fds, O_CLOEXEC | O_NONBLOCK), 0);
+  }
+  return rc;
+}
+void gpiod_line_release(gpiod_line* line) {
+  std::lock_guard lock(g_mutex);
+  line->requested = false;
+  line->events = false;
+}
+int gpiod_line_get_value(gpiod_line* line) {
+  std::lock_guard lock(g_mutex);
+  return line->output ? line->value : line->raw_in;
+}
+int gpiod_line_set_value(gpiod_line* line, int value) {
+  std::lock_guard lock(g_mutex);
+  EXPECT_TRUE(line->requested && line->output) << "set_value on line " << line->offset;
+  line->value = value;
+  g_writes.push_back({line->offset, value, Clock::now()});
+  return 0;
+}
+int gpiod_line_event_get_fd(gpiod_line* line) {
+  std::lock_guard lock(g_mutex);
+  return line->events ? line->pipe_fds[0] : -1;
+}
+int gpiod_line_event_read_multiple(gpiod_line* line, gpiod_line_event* events,
+                                   unsigned int num_events) {
+  std::lock_guard lock(g_mutex);
+  unsigned n = 0;
+  while (n < num_events && !line->queue.empty()) {
+    events[n++] = line->queue.front();
+    line->queue.pop_front();
+    char byte;
+    EXPECT_EQ(read(line->pipe_fds[0], &byte, 1), 1);
+  }
+  return static_cast<int>(n);
+}
+
+}  // extern "C"
+
+namespace tribors::io {
+namespace {
+
+constexpr unsigned kTrigger = 0, kReady = 1, kReject = 2, kPass = 5;
+
+class FakeChip : public ::testing::Test {
+ protected:
+  void SetUp() override { ResetFake(); }
+  void TearDown() override { ResetFake(); }
+  static GpioOptions Options() {
+    GpioOptions o;
+    o.backend = "gpiod";
+    o.chip = "gpiochip0";
+    o.trigger.offset = kTrigger;
+    o.debounce_us = 5000;
+    o.outputs[static_cast<int>(GpioOutput::kReady)].offset = kReady;
+    o.outputs[static_cast<int>(GpioOutput::kReject)].offset = kReject;
+    o.outputs[static_cast<int>(GpioOutput::kReject)].active_low = true;
+    o.outputs[static_cast<int>(GpioOutput::kPass)].name = "PASS_OUT";
+    o.pulse_ms = 30;
+    return o;
+  }
+};
+
+TEST_F(FakeChip, RequestsOutputsInactiveRespectingActiveLow) {
+  CellState state;
+  Gpio gpio(Options(), state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  {
+    std::lock_guard lock(g_mutex);
+    EXPECT_TRUE(g_chip.lines[kReady].requested && g_chip.lines[kReady].output);
+    EXPECT_EQ(g_chip.lines[kReady].flags, 0);
+    EXPECT_EQ(g_chip.lines[kReject].flags, GPIOD_LINE_REQUEST_FLAG_ACTIVE_LOW);
+    EXPECT_TRUE(g_chip.lines[kPass].requested);  // found by name
+    EXPECT_TRUE(g_chip.lines[kTrigger].events);
+    EXPECT_EQ(g_chip.lines[kTrigger].flags, 0);  // the debouncer applies active_low
+    for (unsigned i : {kReady, kReject, kPass})
+      EXPECT_EQ(g_chip.lines[i].value, 0) << i;
+  }
+  gpio.Stop();
+  std::lock_guard lock(g_mutex);
+  EXPECT_FALSE(g_open);
+  for (const auto& l : g_chip.lines)
+    EXPECT_FALSE(l.requested) << l.offset;
+}
+
+TEST_F(FakeChip, CleanEdgeIsOneTrigger) {
+  CellState state;
+  Gpio gpio(Options(), state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  const auto t0 = Clock::now();
+  Drive(kTrigger, true);
+  ASSERT_TRUE(Eventually([&] { return gpio.triggers() == 1; }));
+  const auto latency = Clock::now() - t0;
+  EXPECT_GE(latency, 5ms);  // not before the debounce window ended
+  std::printf("trigger accepted after %.2f ms (debounce 5 ms)\n",
+              std::chrono::duration<double, std::milli>(latency).count());
+  EXPECT_EQ(state.control.gpio_triggers.load(), 1U);
+  Drive(kTrigger, false);
+  std::this_thread::sleep_for(20ms);
+  EXPECT_EQ(gpio.triggers(), 1U);  // falling edge: accepted, not a trigger
+  EXPECT_EQ(gpio.bounces(), 0U);
+  EXPECT_EQ(gpio.error(), 0);
+}
+
+TEST_F(FakeChip, ChatterIsOneTriggerAndGlitchesNone) {
+  CellState state;
+  GpioOptions o = Options();
+  o.debounce_us = 20'000;  // wide, so that a loaded machine's late wake-ups stay inside it
+  Gpio gpio(o, state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  for (bool level : {true, false, true, false, true}) {  // 5 changes within ~1 ms
+    Drive(kTrigger, level);
+    std::this_thread::sleep_for(100us);
+  }
+  ASSERT_TRUE(Eventually([&] { return gpio.triggers() == 1; }));
+  EXPECT_EQ(gpio.bounces(), 4U);
+  Drive(kTrigger, false);
+  std::this_thread::sleep_for(50ms);
+  const std::uint64_t bounces = gpio.bounces();
+  Drive(kTrigger, true);  // a 1 ms glitch
+  std::this_thread::sleep_for(1ms);
+  Drive(kTrigger, false);
+  std::this_thread::sleep_for(50ms);
+  EXPECT_EQ(gpio.triggers(), 1U);
+  EXPECT_EQ(gpio.bounces(), bounces + 2);
+  EXPECT_EQ(state.control.gpio_triggers.load(), 1U);
+}
+
+TEST_F(FakeChip, ActiveLowFallingInputIsARisingTrigger) {
+  ResetFake();
+  {
+    std::lock_guard lock(g_mutex);
+    g_chip.lines[kTrigger].raw_in = 1;  // idle high
+  }
+  CellState state;
+  GpioOptions o = Options();
+  o.trigger.active_low = true;
+  Gpio gpio(o, state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  Drive(kTrigger, false);
+  ASSERT_TRUE(Eventually([&] { return gpio.triggers() == 1; }));
+  Drive(kTrigger, true);
+  std::this_thread::sleep_for(20ms);
+  EXPECT_EQ(gpio.triggers(), 1U);
+}
+
+TEST_F(FakeChip, SetWakesTheThreadAndPulsesEndOnTime) {
+  CellState state;
+  Gpio gpio(Options(), state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  std::this_thread::sleep_for(5ms);  // the thread sleeps in its 50 ms wait
+  const auto t0 = Clock::now();
+  gpio.Set(GpioOutput::kReady, true);
+  ASSERT_TRUE(Eventually([] { return OutputValue(kReady) == 1; }));
+  const auto set_latency = Clock::now() - t0;
+  std::printf("Set() applied after %.3f ms\n",
+              std::chrono::duration<double, std::milli>(set_latency).count());
+  EXPECT_LT(set_latency, 40ms);  // woken, not the 50 ms timeout
+
+  gpio.Pulse(GpioOutput::kPass);
+  ASSERT_TRUE(Eventually([] { return Writes(kPass).size() >= 3; }));  // request, on, off
+  const auto w = Writes(kPass);
+  ASSERT_EQ(w.size(), 3U);
+  EXPECT_EQ(w[1].value, 1);
+  EXPECT_EQ(w[2].value, 0);
+  const double width_ms = std::chrono::duration<double, std::milli>(w[2].at - w[1].at).count();
+  std::printf("PASS pulse %.2f ms (pulse_ms 30)\n", width_ms);
+  EXPECT_GE(width_ms, 30.0);
+  EXPECT_LT(width_ms, 45.0);
+
+  // A level set during a pulse keeps the line active after the pulse.
+  gpio.Set(GpioOutput::kReject, true);
+  gpio.Pulse(GpioOutput::kReject);
+  std::this_thread::sleep_for(60ms);
+  EXPECT_EQ(OutputValue(kReject), 1);
+  gpio.Set(GpioOutput::kReject, false);
+  ASSERT_TRUE(Eventually([] { return OutputValue(kReject) == 0; }));
+
+  gpio.Set(GpioOutput::kBusy, true);  // not connected: nothing happens
+  gpio.Stop();
+  EXPECT_EQ(OutputValue(kReady), 0);  // Stop drives the outputs inactive
+}
+
+TEST_F(FakeChip, LineErrorsNameTheLine) {
+  CellState state;
+  {
+    GpioOptions o = Options();
+    o.outputs[static_cast<int>(GpioOutput::kFault)].name = "FAULT_OUT";
+    Gpio gpio(o, state);
+    EXPECT_EQ(gpio.Start(), -ENOENT);
+    EXPECT_STREQ(gpio.reason(), "gpio.fault: line \"FAULT_OUT\" not found on gpiochip0");
+  }
+  {
+    GpioOptions o = Options();
+    o.outputs[static_cast<int>(GpioOutput::kFault)].offset = 8;
+    Gpio gpio(o, state);
+    EXPECT_EQ(gpio.Start(), -ENOENT);
+    EXPECT_STREQ(gpio.reason(), "gpio.fault: line 8 not found on gpiochip0 (it has 8 lines)");
+  }
+  {
+    GpioOptions o = Options();
+    o.outputs[static_cast<int>(GpioOutput::kFault)].offset = kPass;  // PASS by name = 5
+    Gpio gpio(o, state);
+    EXPECT_EQ(gpio.Start(), -EBUSY);
+    EXPECT_STREQ(gpio.reason(), "gpio.fault: line 5 on gpiochip0 is the same line as gpio.pass");
+  }
+  {
+    {
+      std::lock_guard lock(g_mutex);
+      g_chip.lines[kReady].request_errno = EBUSY;  // used by another process
+    }
+    Gpio gpio(Options(), state);
+    EXPECT_EQ(gpio.Start(), -EBUSY);
+    EXPECT_STREQ(gpio.reason(),
+                 "gpio.ready: line 1 on gpiochip0: request as output failed: Device or "
+                 "resource busy");
+    std::lock_guard lock(g_mutex);
+    for (const auto& l : g_chip.lines)
+      EXPECT_FALSE(l.requested) << l.offset;  // cleaned up
+    EXPECT_FALSE(g_open);
+  }
+}
+
+TEST_F(FakeChip, VanishingTriggerIsReportedNotSpun) {
+  CellState state;
+  Gpio gpio(Options(), state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  {
+    std::lock_guard lock(g_mutex);
+    close(g_chip.lines[kTrigger].pipe_fds[1]);  // POLLHUP on the event fd
+    g_chip.lines[kTrigger].pipe_fds[1] = -1;
+  }
+  EXPECT_TRUE(Eventually([&] { return gpio.error() == -ENODEV; }));
+  gpio.Pulse(GpioOutput::kPass);  // outputs keep working
+  EXPECT_TRUE(Eventually([] { return Writes(kPass).size() >= 3; }));
+}
+
+}  // namespace
+}  // namespace tribors::io
