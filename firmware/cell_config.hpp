@@ -29,6 +29,32 @@
 ///   [recording]     frames = path of a .trrec to write (empty = off), features = path of a
 ///                   feature log (empty = off), max_frames
 ///   [overlay]       dir = directory for overlay images (empty = off), every = N (1 = every result)
+///
+/// Ranges checked at load (integers must be TOML integers; numbers may be either):
+///   camera: exposure_us 1..1e7 or -1 (leave), gain_db 0..60 or -1 (leave), trigger_line 0..15,
+///     frame_rate_hz 0..1000, buffer_count 2..64, timeout_ms 1..60000, reconnect_initial_ms and
+///     reconnect_max_ms 10..60000 with initial <= max; uri must pass camera::CreateFrameSource
+///     (syntax and options; nothing is opened). camera.trigger is optional and, when given, must
+///     agree with trigger.mode (free_run -> "free_run", modbus/gpio -> "software", camera ->
+///     "hardware"); the camera's trigger mode is always derived from trigger.mode.
+///   model: files 1..16 non-empty entries, job 0..files-1.
+///   recognition: time_budget_ms 0..10000, search_segments 3..512 (<= max_segments),
+///     max_hypotheses 1..4096, batch_triplets 1..64, matches_per_triplet 1..16, max_segments
+///     16..65535, min_matched 1..1000, min_explained 0..1, max_residual_px 0.1..100 (these three:
+///     or -1 = from the model), min_matched_share 0..1, confident_score 0..1.
+///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
+///     gpio.trigger.
+///   modbus: port 0..65535, max_clients 1..1024, allowed_clients 0..256 strings, unit_id 0..255,
+///     idle_timeout_ms 0..86400000; then io::ModbusServerOptions::IsValid (job_count = number of
+///     model files), skipped when enabled = false.
+///   gpio: lines { offset = 0..1023 | name = "X", active_low = bool } (exactly one of offset and
+///     name), debounce_us 0..1000000, pulse_ms 1..10000; then io::GpioOptions::IsValid.
+///     backend = "none" ignores the lines (GPIO off).
+///   cell.camera_to_cell: R 9 numbers with |R*R^T - I| <= 1e-6 and det +1, or instead
+///     rpy_deg = [rx, ry, rz] (degrees, -360..360; R = Rz*Ry*Rx; R and rpy_deg together is an
+///     error); t 3 numbers in -100..100 m.
+///   realtime: cpu_affinity ids 0..1023 (no duplicates), sched_fifo_priority 0..99.
+///   recording: max_frames 0..2^31-1. overlay: every 1..1000000.
 
 #include <array>
 #include <cstdint>
@@ -64,7 +90,7 @@ struct RecognitionSettings {
   double time_budget_ms = 25;  ///< 0 = unlimited
   int search_segments = 80;
   int max_hypotheses = 64;
-  int batch_triplets = 2;
+  int batch_triplets = 4;
   int matches_per_triplet = 3;
   int max_segments = 2048;
   double min_matched = -1;  ///< negative: from the model's training statistics

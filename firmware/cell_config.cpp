@@ -1,0 +1,761 @@
+#include "firmware/cell_config.hpp"
+
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <initializer_list>
+#include <limits>
+#include <sstream>
+#include <string_view>
+#include <utility>
+
+#include "drivers/camera/uri.hpp"
+
+namespace tribors::cell {
+
+const char* ToString(TriggerSource source) {
+  switch (source) {
+    case TriggerSource::kFreeRun:
+      return "free_run";
+    case TriggerSource::kModbus:
+      return "modbus";
+    case TriggerSource::kGpio:
+      return "gpio";
+    case TriggerSource::kCamera:
+      return "camera";
+  }
+  return "unknown";
+}
+
+namespace {
+
+using Names = std::initializer_list<std::string_view>;
+
+const Names kTriggerNames = {"free_run", "modbus", "gpio", "camera"};
+const Names kCameraTriggerNames = {"free_run", "software", "hardware"};
+const Names kWordOrderNames = {"high_first", "low_first"};
+const Names kBackendNames = {"none", "gpiod"};
+const Names kEdgeNames = {"rising", "falling", "both"};
+const Names kLevelNames = {"error", "warn", "info", "debug"};
+/// The output keys of [gpio], in io::GpioOutput order.
+const Names kOutputNames = {"ready", "busy", "pass", "reject", "fault"};
+static_assert(static_cast<int>(io::GpioOutput::kCount) == 5, "kOutputNames lists every output");
+constexpr int kMaxInt = std::numeric_limits<int>::max();
+constexpr double kRotationTolerance = 1e-6;
+
+std::string Join(Names names) {
+  std::string out;
+  for (std::string_view n : names) {
+    if (!out.empty()) out.append(", ");
+    out.append(n);
+  }
+  return out;
+}
+
+const char* TypeName(toml::node_type type) {
+  switch (type) {
+    case toml::node_type::table:
+      return "a table";
+    case toml::node_type::array:
+      return "an array";
+    case toml::node_type::string:
+      return "a string";
+    case toml::node_type::integer:
+      return "an integer";
+    case toml::node_type::floating_point:
+      return "a floating-point number";
+    case toml::node_type::boolean:
+      return "a boolean";
+    case toml::node_type::date:
+      return "a date";
+    case toml::node_type::time:
+      return "a time";
+    case toml::node_type::date_time:
+      return "a date-time";
+    case toml::node_type::none:
+      break;
+  }
+  return "nothing";
+}
+
+std::string Num(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v < 0 ? "-inf" : "inf";
+  if (v == std::trunc(v) && std::abs(v) < 1e15) return std::to_string(static_cast<std::int64_t>(v));
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string Num(std::int64_t v) {
+  return std::to_string(v);
+}
+
+/// 3 significant digits, for deviations ("differs from I by 0.3").
+std::string Short(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
+std::string Quoted(std::string_view s) {
+  std::string out(1, '"');
+  out.append(s);
+  out.push_back('"');
+  return out;
+}
+
+std::uint32_t LineOf(const toml::node* node) {
+  return node ? node->source().begin.line : 0;
+}
+
+/// Relative paths join `base` (lexically normal); absolute and empty paths are unchanged.
+std::string ResolvePath(const std::string& base, const std::string& path) {
+  if (path.empty()) return path;
+  const std::filesystem::path p(path);
+  if (p.is_absolute()) return path;
+  if (base.empty()) return p.lexically_normal().string();
+  return (std::filesystem::path(base) / p).lexically_normal().string();
+}
+
+/// For `replay:` and `images:` URIs the target (up to '?') is a path: resolved like the others.
+std::string ResolveUri(const std::string& base, const std::string& uri) {
+  const auto colon = uri.find(':');
+  if (colon == std::string::npos) return uri;
+  const std::string_view scheme(uri.data(), colon);
+  if (scheme != "replay" && scheme != "images") return uri;
+  const auto q = uri.find('?', colon + 1);
+  const std::string target =
+      uri.substr(colon + 1, q == std::string::npos ? std::string::npos : q - colon - 1);
+  if (target.empty()) return uri;
+  std::string out = uri.substr(0, colon + 1) + ResolvePath(base, target);
+  if (q != std::string::npos) out.append(uri.substr(q));
+  return out;
+}
+
+/// A table of the file (or an absent one: table null, line 0) and its dotted name.
+struct Section {
+  const toml::table* table = nullptr;
+  std::string name;  ///< "camera", "gpio.trigger"; empty for the root
+  std::uint32_t line = 0;
+
+  [[nodiscard]] const toml::node* Get(std::string_view key) const {
+    return table ? table->get(key) : nullptr;
+  }
+  [[nodiscard]] bool Has(std::string_view key) const { return Get(key) != nullptr; }
+  [[nodiscard]] std::string Key(std::string_view key) const {
+    return name.empty() ? std::string(key) : name + "." + std::string(key);
+  }
+};
+
+class Parser {
+ public:
+  Parser(std::string file, std::string base_dir, std::string* error)
+      : file_(std::move(file)), base_(std::move(base_dir)), error_(error) {}
+
+  bool Parse(const toml::table& root, CellConfig* c);
+
+ private:
+  bool Fail(std::uint32_t line, std::string_view key, std::string_view what) {
+    if (error_) {
+      *error_ = file_ + ":" + std::to_string(line) + ": ";
+      if (!key.empty()) error_->append(key).append(": ");
+      error_->append(what);
+    }
+    return false;
+  }
+  bool FailAt(const toml::node* node, std::string_view key, std::string_view what) {
+    return Fail(LineOf(node), key, what);
+  }
+  bool TypeError(const toml::node* node, std::string_view key, std::string_view expected) {
+    return FailAt(node, key,
+                  "expected " + std::string(expected) + ", got " + TypeName(node->type()));
+  }
+
+  /// Every key of `s` must be in `known`; the first unknown one in the file is reported.
+  bool Keys(const Section& s, Names known, bool tables = false) {
+    if (!s.table) return true;
+    const toml::node* bad = nullptr;
+    std::string bad_key;
+    std::uint32_t bad_line = 0;
+    for (auto&& [k, v] : *s.table) {
+      if (std::find(known.begin(), known.end(), k.str()) != known.end()) continue;
+      const std::uint32_t line = k.source().begin.line ? k.source().begin.line : LineOf(&v);
+      if (!bad || line < bad_line) {
+        bad = &v;
+        bad_key = std::string(k.str());
+        bad_line = line;
+      }
+    }
+    if (!bad) return true;
+    const bool is_table = tables && bad->is_table();
+    return Fail(bad_line, s.Key(bad_key),
+                std::string(is_table ? "unknown table" : "unknown key") +
+                    " (expected one of: " + Join(known) + ")");
+  }
+
+  bool Table(const Section& parent, std::string_view key, Section* out) {
+    out->name = parent.Key(key);
+    out->table = nullptr;
+    out->line = 0;
+    const toml::node* n = parent.Get(key);
+    if (!n) return true;
+    if (!n->is_table()) return TypeError(n, out->name, "a table");
+    out->table = n->as_table();
+    out->line = LineOf(n);
+    return true;
+  }
+
+  bool Required(const Section& s, std::string_view key) {
+    if (s.Has(key)) return true;
+    return Fail(s.line, s.Key(key), "required key missing");
+  }
+
+  bool Int(const Section& s, std::string_view key, std::int64_t lo, std::int64_t hi, int* out) {
+    const toml::node* n = s.Get(key);
+    if (!n) return true;
+    return IntNode(n, s.Key(key), lo, hi, out);
+  }
+  bool IntNode(const toml::node* n, const std::string& name, std::int64_t lo, std::int64_t hi,
+               int* out) {
+    if (!n->is_integer()) return TypeError(n, name, "an integer");
+    const std::int64_t v = n->as_integer()->get();
+    if (v < lo || v > hi)
+      return FailAt(n, name, Num(v) + " is out of range (" + Num(lo) + ".." + Num(hi) + ")");
+    *out = static_cast<int>(v);
+    return true;
+  }
+
+  /// A number (integer or float) in lo..hi; `special` (if not null) names an extra accepted
+  /// value -1, e.g. "-1 = from the model".
+  bool Number(const Section& s, std::string_view key, double lo, double hi, double* out,
+              const char* special = nullptr) {
+    const toml::node* n = s.Get(key);
+    if (!n) return true;
+    return NumberNode(n, s.Key(key), lo, hi, out, special);
+  }
+  bool NumberNode(const toml::node* n, const std::string& name, double lo, double hi, double* out,
+                  const char* special = nullptr) {
+    double v = 0;
+    std::string text;
+    if (n->is_integer()) {
+      v = static_cast<double>(n->as_integer()->get());
+      text = Num(n->as_integer()->get());
+    } else if (n->is_floating_point()) {
+      v = n->as_floating_point()->get();
+      text = Num(v);
+    } else {
+      return TypeError(n, name, "a number");
+    }
+    const bool ok = (v >= lo && v <= hi) || (special && v == -1.0);
+    if (!ok) {
+      std::string range = Num(lo) + ".." + Num(hi);
+      if (special) range = std::string(special) + ", or " + range;
+      return FailAt(n, name, text + " is out of range (" + range + ")");
+    }
+    *out = v;
+    return true;
+  }
+
+  bool Bool(const Section& s, std::string_view key, bool* out) {
+    const toml::node* n = s.Get(key);
+    if (!n) return true;
+    if (!n->is_boolean()) return TypeError(n, s.Key(key), "a boolean");
+    *out = n->as_boolean()->get();
+    return true;
+  }
+
+  bool String(const Section& s, std::string_view key, std::string* out, bool allow_empty) {
+    const toml::node* n = s.Get(key);
+    if (!n) return true;
+    return StringNode(n, s.Key(key), out, allow_empty);
+  }
+  bool StringNode(const toml::node* n, const std::string& name, std::string* out,
+                  bool allow_empty) {
+    if (!n->is_string()) return TypeError(n, name, "a string");
+    const std::string& v = n->as_string()->get();
+    if (v.empty() && !allow_empty) return FailAt(n, name, "must not be empty");
+    *out = v;
+    return true;
+  }
+
+  /// A string that must be one of `names`; `index` gets its position.
+  bool Enum(const Section& s, std::string_view key, Names names, int* index) {
+    const toml::node* n = s.Get(key);
+    if (!n) return true;
+    const std::string name = s.Key(key);
+    if (!n->is_string()) return TypeError(n, name, "a string (one of " + Join(names) + ")");
+    const std::string& v = n->as_string()->get();
+    int i = 0;
+    for (std::string_view candidate : names) {
+      if (candidate == v) {
+        *index = i;
+        return true;
+      }
+      ++i;
+    }
+    return FailAt(n, name, Quoted(v) + " is not one of " + Join(names));
+  }
+
+  bool Array(const Section& s, std::string_view key, const toml::array** out) {
+    *out = nullptr;
+    const toml::node* n = s.Get(key);
+    if (!n) return true;
+    if (!n->is_array()) return TypeError(n, s.Key(key), "an array");
+    *out = n->as_array();
+    return true;
+  }
+
+  static std::string Elem(const std::string& name, std::size_t i) {
+    return name + "[" + std::to_string(i) + "]";
+  }
+
+  bool StringList(const Section& s, std::string_view key, std::size_t min, std::size_t max,
+                  std::vector<std::string>* out) {
+    const toml::array* a = nullptr;
+    if (!Array(s, key, &a)) return false;
+    if (!a) return true;
+    const std::string name = s.Key(key);
+    if (a->size() < min || a->size() > max)
+      return FailAt(a, name,
+                    std::to_string(a->size()) + " entries, expected " + std::to_string(min) + ".." +
+                        std::to_string(max));
+    std::vector<std::string> values;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      std::string v;
+      if (!StringNode(a->get(i), Elem(name, i), &v, false)) return false;
+      values.push_back(std::move(v));
+    }
+    *out = std::move(values);
+    return true;
+  }
+
+  /// Exactly `count` numbers, each in lo..hi. `present` tells whether the key was there.
+  bool NumberArray(const Section& s, std::string_view key, std::size_t count, double lo, double hi,
+                   double* out, bool* present) {
+    const toml::array* a = nullptr;
+    if (!Array(s, key, &a)) return false;
+    *present = a != nullptr;
+    if (!a) return true;
+    const std::string name = s.Key(key);
+    if (a->size() != count)
+      return FailAt(
+          a, name,
+          "expected " + std::to_string(count) + " numbers, got " + std::to_string(a->size()));
+    for (std::size_t i = 0; i < count; ++i)
+      if (!NumberNode(a->get(i), Elem(name, i), lo, hi, &out[i])) return false;
+    return true;
+  }
+
+  /// A GPIO line: inline table { offset = N, active_low = B } or { name = "X", active_low = B }.
+  bool Line(const Section& gpio, std::string_view key, io::GpioLineConfig* out) {
+    const toml::node* n = gpio.Get(key);
+    if (!n) return true;
+    const std::string name = gpio.Key(key);
+    if (!n->is_table())
+      return TypeError(n, name, "an inline table { offset = N } or { name = \"LINE\" }");
+    Section s{n->as_table(), name, LineOf(n)};
+    if (!Keys(s, {"offset", "name", "active_low"})) return false;
+    io::GpioLineConfig line;
+    if (!Int(s, "offset", 0, 1023, &line.offset)) return false;
+    if (!String(s, "name", &line.name, false)) return false;
+    if (!Bool(s, "active_low", &line.active_low)) return false;
+    if (s.Has("offset") && s.Has("name")) return FailAt(n, name, "give offset or name, not both");
+    if (!s.Has("offset") && !s.Has("name"))
+      return FailAt(n, name, "expected offset = N or name = \"LINE\"");
+    *out = line;
+    return true;
+  }
+
+  bool Camera(const Section& root, CellConfig* c);
+  bool Backoff(const Section& s, const CameraSettings& cam);
+  bool Calibration(const Section& root, CellConfig* c);
+  bool Model(const Section& root, CellConfig* c);
+  bool Recognition(const Section& root, CellConfig* c);
+  bool Trigger(const Section& root, CellConfig* c);
+  bool Modbus(const Section& root, CellConfig* c);
+  bool Gpio(const Section& root, CellConfig* c);
+  bool Cell(const Section& root, CellConfig* c);
+  bool Realtime(const Section& root, CellConfig* c);
+  bool Logging(const Section& root, CellConfig* c);
+  bool Recording(const Section& root, CellConfig* c);
+  bool Overlay(const Section& root, CellConfig* c);
+  bool CrossChecks(const Section& root, CellConfig* c);
+  static std::uint32_t DriverLine(const Section& root, const std::string& message,
+                                  std::uint32_t fallback);
+
+  std::string file_;
+  std::string base_;
+  std::string* error_;
+  // Remembered for the checks that span sections.
+  Section camera_, model_, trigger_, modbus_, gpio_;
+  int camera_trigger_ = -1;  ///< index into kCameraTriggerNames; -1 = not given
+};
+
+bool Parser::Parse(const toml::table& root_table, CellConfig* c) {
+  const Section root{&root_table, "", 1};
+  if (!Keys(root,
+            {"camera", "calibration", "model", "recognition", "trigger", "modbus", "gpio", "cell",
+             "realtime", "logging", "recording", "overlay"},
+            true))
+    return false;
+  return Camera(root, c) && Calibration(root, c) && Model(root, c) && Recognition(root, c) &&
+         Trigger(root, c) && Modbus(root, c) && Gpio(root, c) && Cell(root, c) &&
+         Realtime(root, c) && Logging(root, c) && Recording(root, c) && Overlay(root, c) &&
+         CrossChecks(root, c);
+}
+
+bool Parser::Camera(const Section& root, CellConfig* c) {
+  Section& s = camera_;
+  if (!Table(root, "camera", &s)) return false;
+  if (!Keys(s, {"uri", "exposure_us", "gain_db", "trigger", "trigger_line", "frame_rate_hz",
+                "buffer_count", "timeout_ms", "reconnect_initial_ms", "reconnect_max_ms"}))
+    return false;
+  CameraSettings& cam = c->camera;
+  if (!Required(s, "uri") || !String(s, "uri", &cam.uri, false)) return false;
+  cam.uri = ResolveUri(base_, cam.uri);
+  std::string uri_error;
+  if (!camera::CreateFrameSource(cam.uri, &uri_error))
+    return FailAt(s.Get("uri"), s.Key("uri"), uri_error);
+  return Number(s, "exposure_us", 1, 1e7, &cam.exposure_us, "-1 = leave the camera's setting") &&
+         Number(s, "gain_db", 0, 60, &cam.gain_db, "-1 = leave the camera's setting") &&
+         Enum(s, "trigger", kCameraTriggerNames, &camera_trigger_) &&
+         Int(s, "trigger_line", 0, 15, &cam.trigger_line) &&
+         Number(s, "frame_rate_hz", 0, 1000, &cam.frame_rate_hz) &&
+         Int(s, "buffer_count", 2, 64, &cam.buffer_count) &&
+         Int(s, "timeout_ms", 1, 60000, &cam.timeout_ms) &&
+         Int(s, "reconnect_initial_ms", 10, 60000, &cam.reconnect_initial_ms) &&
+         Int(s, "reconnect_max_ms", 10, 60000, &cam.reconnect_max_ms) && Backoff(s, cam);
+}
+
+bool Parser::Backoff(const Section& s, const CameraSettings& cam) {
+  // Camera reconnect backoff: initial <= max.
+  if (cam.reconnect_initial_ms > cam.reconnect_max_ms) {
+    if (s.Has("reconnect_initial_ms") && !s.Has("reconnect_max_ms"))
+      return FailAt(s.Get("reconnect_initial_ms"), s.Key("reconnect_initial_ms"),
+                    std::to_string(cam.reconnect_initial_ms) +
+                        " is more than camera.reconnect_max_ms (" +
+                        std::to_string(cam.reconnect_max_ms) + ")");
+    return FailAt(s.Get("reconnect_max_ms"), s.Key("reconnect_max_ms"),
+                  std::to_string(cam.reconnect_max_ms) +
+                      " is less than camera.reconnect_initial_ms (" +
+                      std::to_string(cam.reconnect_initial_ms) + ")");
+  }
+
+  return true;
+}
+
+bool Parser::Calibration(const Section& root, CellConfig* c) {
+  Section s;
+  if (!Table(root, "calibration", &s) || !Keys(s, {"file"})) return false;
+  if (!Required(s, "file") || !String(s, "file", &c->calibration_file, false)) return false;
+  c->calibration_file = ResolvePath(base_, c->calibration_file);
+  return true;
+}
+
+bool Parser::Model(const Section& root, CellConfig* c) {
+  Section& s = model_;
+  if (!Table(root, "model", &s) || !Keys(s, {"files", "job"})) return false;
+  if (!Required(s, "files") || !StringList(s, "files", 1, 16, &c->model_files)) return false;
+  for (auto& f : c->model_files)
+    f = ResolvePath(base_, f);
+  return Int(s, "job", 0, static_cast<std::int64_t>(c->model_files.size()) - 1, &c->start_job);
+}
+
+bool Parser::Recognition(const Section& root, CellConfig* c) {
+  Section s;
+  if (!Table(root, "recognition", &s)) return false;
+  if (!Keys(s, {"time_budget_ms", "search_segments", "max_hypotheses", "batch_triplets",
+                "matches_per_triplet", "max_segments", "min_matched", "min_explained",
+                "max_residual_px", "min_matched_share", "confident_score"}))
+    return false;
+  RecognitionSettings& r = c->recognition;
+  const char* from_model = "-1 = from the model";
+  if (!(Number(s, "time_budget_ms", 0, 10000, &r.time_budget_ms) &&
+        Int(s, "search_segments", 3, 512, &r.search_segments) &&
+        Int(s, "max_hypotheses", 1, 4096, &r.max_hypotheses) &&
+        Int(s, "batch_triplets", 1, 64, &r.batch_triplets) &&
+        Int(s, "matches_per_triplet", 1, 16, &r.matches_per_triplet) &&
+        Int(s, "max_segments", 16, 65535, &r.max_segments) &&
+        Number(s, "min_matched", 1, 1000, &r.min_matched, from_model) &&
+        Number(s, "min_explained", 0, 1, &r.min_explained, from_model) &&
+        Number(s, "max_residual_px", 0.1, 100, &r.max_residual_px, from_model) &&
+        Number(s, "min_matched_share", 0, 1, &r.min_matched_share) &&
+        Number(s, "confident_score", 0, 1, &r.confident_score)))
+    return false;
+  if (r.search_segments > r.max_segments) {
+    const bool blame_search = s.Has("search_segments");
+    return FailAt(
+        s.Get(blame_search ? "search_segments" : "max_segments"),
+        s.Key(blame_search ? "search_segments" : "max_segments"),
+        blame_search
+            ? std::to_string(r.search_segments) + " is more than recognition.max_segments (" +
+                  std::to_string(r.max_segments) + ")"
+            : std::to_string(r.max_segments) + " is less than recognition.search_segments (" +
+                  std::to_string(r.search_segments) + ")");
+  }
+  return true;
+}
+
+bool Parser::Trigger(const Section& root, CellConfig* c) {
+  Section& s = trigger_;
+  if (!Table(root, "trigger", &s) || !Keys(s, {"mode", "overwrite_unacknowledged"})) return false;
+  int mode = static_cast<int>(c->trigger);
+  if (!Enum(s, "mode", kTriggerNames, &mode)) return false;
+  c->trigger = static_cast<TriggerSource>(mode);
+  return Bool(s, "overwrite_unacknowledged", &c->overwrite_unacknowledged);
+}
+
+bool Parser::Modbus(const Section& root, CellConfig* c) {
+  Section& s = modbus_;
+  if (!Table(root, "modbus", &s)) return false;
+  if (!Keys(s, {"enabled", "listen_address", "port", "max_clients", "allowed_clients", "word_order",
+                "unit_id", "idle_timeout_ms"}))
+    return false;
+  io::ModbusServerOptions& m = c->modbus;
+  int order = static_cast<int>(m.word_order);
+  if (!(Bool(s, "enabled", &c->modbus_enabled) &&
+        String(s, "listen_address", &m.listen_address, false) &&
+        Int(s, "port", 0, 65535, &m.port) && Int(s, "max_clients", 1, 1024, &m.max_clients) &&
+        StringList(s, "allowed_clients", 0, 256, &m.allowed_clients) &&
+        Enum(s, "word_order", kWordOrderNames, &order) && Int(s, "unit_id", 0, 255, &m.unit_id) &&
+        Int(s, "idle_timeout_ms", 0, 86400000, &m.idle_timeout_ms)))
+    return false;
+  m.word_order = static_cast<io::WordOrder>(order);
+  return true;
+}
+
+bool Parser::Gpio(const Section& root, CellConfig* c) {
+  Section& s = gpio_;
+  if (!Table(root, "gpio", &s)) return false;
+  if (!Keys(s, {"backend", "chip", "consumer", "trigger", "trigger_edge", "debounce_us", "pulse_ms",
+                "ready", "busy", "pass", "reject", "fault"}))
+    return false;
+  io::GpioOptions& g = c->gpio;
+  int backend = g.backend == "gpiod" ? 1 : 0;
+  int edge = static_cast<int>(g.trigger_edge);
+  if (!(Enum(s, "backend", kBackendNames, &backend) && String(s, "chip", &g.chip, false) &&
+        String(s, "consumer", &g.consumer, false) && Line(s, "trigger", &g.trigger) &&
+        Enum(s, "trigger_edge", kEdgeNames, &edge) &&
+        Int(s, "debounce_us", 0, 1000000, &g.debounce_us) &&
+        Int(s, "pulse_ms", 1, 10000, &g.pulse_ms)))
+    return false;
+  g.backend = std::string(kBackendNames.begin()[backend]);
+  g.trigger_edge = static_cast<io::GpioEdge>(edge);
+  for (int i = 0; i < static_cast<int>(io::GpioOutput::kCount); ++i) {
+    if (!Line(s, kOutputNames.begin()[i], &g.outputs[i])) return false;
+  }
+  return true;
+}
+
+bool Parser::Cell(const Section& root, CellConfig* c) {
+  Section s, x;
+  if (!Table(root, "cell", &s) || !Keys(s, {"camera_to_cell"})) return false;
+  if (!Table(s, "camera_to_cell", &x) || !Keys(x, {"R", "rpy_deg", "t"})) return false;
+  bool has_r = false, has_rpy = false, has_t = false;
+  double r[9];
+  double rpy[3];
+  double t[3];
+  if (!NumberArray(x, "R", 9, -10, 10, r, &has_r)) return false;
+  if (!NumberArray(x, "rpy_deg", 3, -360, 360, rpy, &has_rpy)) return false;
+  if (!NumberArray(x, "t", 3, -100, 100, t, &has_t)) return false;
+  if (has_r && has_rpy) {
+    const bool rpy_later = LineOf(x.Get("rpy_deg")) >= LineOf(x.Get("R"));
+    const char* key = rpy_later ? "rpy_deg" : "R";
+    return FailAt(x.Get(key), x.Key(key), "give R or rpy_deg, not both");
+  }
+  if (has_r) {
+    double dev = 0;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) {
+        double dot = 0;
+        for (int k = 0; k < 3; ++k)
+          dot += r[3 * i + k] * r[3 * j + k];
+        dev = std::max(dev, std::abs(dot - (i == j ? 1.0 : 0.0)));
+      }
+    if (dev > kRotationTolerance)
+      return FailAt(x.Get("R"), x.Key("R"),
+                    "not a rotation (R*R^T differs from I by " + Short(dev) + ")");
+    const double det = r[0] * (r[4] * r[8] - r[5] * r[7]) - r[1] * (r[3] * r[8] - r[5] * r[6]) +
+                       r[2] * (r[3] * r[7] - r[4] * r[6]);
+    if (det < 0)
+      return FailAt(x.Get("R"), x.Key("R"),
+                    "not a rotation (determinant " + Short(det) + ", expected +1)");
+    std::copy(r, r + 9, c->camera_to_cell_R.begin());
+  }
+  if (has_rpy) {
+    // R = Rz(rz) * Ry(ry) * Rx(rx), angles in degrees.
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    const double cx = std::cos(rpy[0] * kDeg), sx = std::sin(rpy[0] * kDeg);
+    const double cy = std::cos(rpy[1] * kDeg), sy = std::sin(rpy[1] * kDeg);
+    const double cz = std::cos(rpy[2] * kDeg), sz = std::sin(rpy[2] * kDeg);
+    c->camera_to_cell_R = {cz * cy,
+                           cz * sy * sx - sz * cx,
+                           cz * sy * cx + sz * sx,
+                           sz * cy,
+                           sz * sy * sx + cz * cx,
+                           sz * sy * cx - cz * sx,
+                           -sy,
+                           cy * sx,
+                           cy * cx};
+  }
+  if (has_t) std::copy(t, t + 3, c->camera_to_cell_t.begin());
+  return true;
+}
+
+bool Parser::Realtime(const Section& root, CellConfig* c) {
+  Section s;
+  if (!Table(root, "realtime", &s)) return false;
+  if (!Keys(s, {"cpu_affinity", "sched_fifo_priority", "lock_memory"})) return false;
+  const toml::array* a = nullptr;
+  if (!Array(s, "cpu_affinity", &a)) return false;
+  if (a) {
+    const std::string name = s.Key("cpu_affinity");
+    if (a->size() > 1024)
+      return FailAt(a, name, std::to_string(a->size()) + " entries, expected 0..1024");
+    std::vector<int> cpus;
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      int cpu = 0;
+      if (!IntNode(a->get(i), Elem(name, i), 0, 1023, &cpu)) return false;
+      if (std::find(cpus.begin(), cpus.end(), cpu) != cpus.end())
+        return FailAt(a->get(i), Elem(name, i), std::to_string(cpu) + " is listed twice");
+      cpus.push_back(cpu);
+    }
+    c->realtime.cpu_affinity = std::move(cpus);
+  }
+  return Int(s, "sched_fifo_priority", 0, 99, &c->realtime.sched_fifo_priority) &&
+         Bool(s, "lock_memory", &c->realtime.lock_memory);
+}
+
+bool Parser::Logging(const Section& root, CellConfig* c) {
+  Section s;
+  if (!Table(root, "logging", &s) || !Keys(s, {"level", "results"})) return false;
+  int level = 2;
+  for (int i = 0; i < static_cast<int>(kLevelNames.size()); ++i)
+    if (kLevelNames.begin()[i] == c->log_level) level = i;
+  if (!Enum(s, "level", kLevelNames, &level)) return false;
+  c->log_level = std::string(kLevelNames.begin()[level]);
+  return Bool(s, "results", &c->log_results);
+}
+
+bool Parser::Recording(const Section& root, CellConfig* c) {
+  Section s;
+  if (!Table(root, "recording", &s) || !Keys(s, {"frames", "features", "max_frames"})) return false;
+  if (!(String(s, "frames", &c->record_frames, true) &&
+        String(s, "features", &c->record_features, true) &&
+        Int(s, "max_frames", 0, kMaxInt, &c->record_max_frames)))
+    return false;
+  c->record_frames = ResolvePath(base_, c->record_frames);
+  c->record_features = ResolvePath(base_, c->record_features);
+  return true;
+}
+
+bool Parser::Overlay(const Section& root, CellConfig* c) {
+  Section s;
+  if (!Table(root, "overlay", &s) || !Keys(s, {"dir", "every"})) return false;
+  if (!(String(s, "dir", &c->overlay_dir, true) && Int(s, "every", 1, 1000000, &c->overlay_every)))
+    return false;
+  c->overlay_dir = ResolvePath(base_, c->overlay_dir);
+  return true;
+}
+
+bool Parser::CrossChecks(const Section& root, CellConfig* c) {
+  // camera.trigger, when given, must be what trigger.mode implies.
+  const int implied = c->trigger == TriggerSource::kFreeRun  ? 0
+                      : c->trigger == TriggerSource::kCamera ? 2
+                                                             : 1;
+  if (camera_trigger_ >= 0 && camera_trigger_ != implied)
+    return FailAt(camera_.Get("trigger"), camera_.Key("trigger"),
+                  Quoted(kCameraTriggerNames.begin()[camera_trigger_]) +
+                      " contradicts trigger.mode = " + Quoted(ToString(c->trigger)) +
+                      " (which needs " + Quoted(kCameraTriggerNames.begin()[implied]) + ")");
+
+  const toml::node* mode = trigger_.Get("mode");
+  if (c->trigger == TriggerSource::kModbus && !c->modbus_enabled)
+    return FailAt(mode, trigger_.Key("mode"), "\"modbus\" needs modbus.enabled = true");
+  if (c->trigger == TriggerSource::kGpio) {
+    if (c->gpio.backend != "gpiod")
+      return FailAt(mode, trigger_.Key("mode"), "\"gpio\" needs gpio.backend = \"gpiod\"");
+    if (!c->gpio.trigger.connected())
+      return Fail(gpio_.line, gpio_.Key("trigger"), "required when trigger.mode = \"gpio\"");
+  }
+
+  // The drivers' own validation. Their messages start with the key ("modbus.port: ..."); the
+  // line is that key's when the file has it, else the table's.
+  c->modbus.job_count = static_cast<int>(c->model_files.size());
+  std::string why;
+  if (c->modbus_enabled && !c->modbus.IsValid(&why))
+    return Fail(DriverLine(root, why, modbus_.line), "", why);
+  why.clear();
+  if (!c->gpio.IsValid(&why)) return Fail(DriverLine(root, why, gpio_.line), "", why);
+  return true;
+}
+
+std::uint32_t Parser::DriverLine(const Section& root, const std::string& message,
+                                 std::uint32_t fallback) {
+  const auto colon = message.find(": ");
+  if (colon == std::string::npos || colon == 0) return fallback;
+  const toml::node* n = root.table->at_path(std::string_view(message).substr(0, colon)).node();
+  const std::uint32_t line = LineOf(n);
+  return line ? line : fallback;
+}
+
+}  // namespace
+
+bool ParseCellConfig(const std::string& text, const std::string& name, const std::string& base_dir,
+                     CellConfig* config, std::string* error) {
+  std::string local_error;
+  if (!error) error = &local_error;
+  toml::table root;
+#if TOML_EXCEPTIONS
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    *error =
+        name + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description());
+    return false;
+  }
+#else
+  toml::parse_result parsed = toml::parse(text, name);
+  if (!parsed) {
+    const toml::parse_error& e = parsed.error();
+    *error =
+        name + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description());
+    return false;
+  }
+  root = std::move(parsed).table();
+#endif
+  CellConfig c;
+  c.path = name;
+  Parser parser(name, base_dir, error);
+  if (!parser.Parse(root, &c)) return false;
+  *config = std::move(c);
+  return true;
+}
+
+bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* error) {
+  std::string local_error;
+  if (!error) error = &local_error;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    *error = path + ":0: cannot open the configuration file";
+    return false;
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    *error = path + ":0: cannot read the configuration file";
+    return false;
+  }
+  std::error_code ec;
+  std::filesystem::path dir = std::filesystem::absolute(path, ec).parent_path();
+  if (ec) dir = std::filesystem::path(path).parent_path();
+  return ParseCellConfig(text.str(), path, dir.lexically_normal().string(), config, error);
+}
+
+}  // namespace tribors::cell
