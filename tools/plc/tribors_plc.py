@@ -115,6 +115,10 @@ def run(args):
         latencies.append((time.monotonic() - t0) * 1000.0)
         result = plc.decode(regs)
         result["cycle_ms"] = round(latencies[-1], 3)
+        if args.until_end and result.get("error") == "source_ended":
+            latencies.pop()  # the trigger that found the end of the replay is not a cycle
+            plc.write_control(CTL_ENABLE | CTL_ACK)
+            break
         counts[result["status"]] = counts.get(result["status"], 0) + 1
         plc.write_control(CTL_ENABLE | CTL_TRIGGER | CTL_ACK)
         plc.wait(lambda r: not r[0] & ST_RESULT_VALID, args.timeout, "RESULT VALID to clear")

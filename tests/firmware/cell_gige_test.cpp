@@ -1,0 +1,115 @@
+// End to end over GigE Vision: Aravis' fake camera on 127.0.0.1 feeding real cube frames ->
+// tribors-cell's loop (software trigger per Modbus trigger) -> results over Modbus TCP, each
+// equal to the recognizer's on the frame the camera sent.
+#include <gtest/gtest.h>
+#include <modbus.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "drivers/io/modbus_server.hpp"
+#include "firmware/cell.hpp"
+#include "tests/support/cell_fixture.hpp"
+#include "tests/support/fake_gige.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/common/steady_clock.hpp"
+
+namespace tribors::cell {
+namespace {
+
+bool WaitStatus(modbus_t* ctx, std::uint16_t mask, std::uint16_t want, std::uint16_t* regs) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < end) {
+    if (modbus_read_input_registers(ctx, 0, 46, regs) == 46 && (regs[0] & mask) == want)
+      return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return false;
+}
+
+TEST(CellGige, FakeCameraToModbusResults) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  test::Pattern pattern;
+  for (int i = 0; i < test::kImages; ++i)
+    pattern.images.push_back(test::LoadCube(i));
+  const std::string serial = "TRBCELL" + std::to_string(getpid() % 10000);
+  test::FakeCamera fake(serial, &pattern);
+  ASSERT_TRUE(fake.running()) << "the fake camera could not bind 127.0.0.1:3956";
+
+  CellConfig c;
+  c.path = "gige.toml";
+  c.camera.uri = "gige:" + serial;
+  c.camera.timeout_ms = 3000;
+  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
+  c.model_files = {test::CachedCubeModel()};
+  c.recognition.time_budget_ms = 0;
+  c.trigger = TriggerSource::kModbus;
+  c.modbus.port = 0;
+  c.log_results = false;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(cell.status().online) << "the cell did not open the fake camera";
+  std::atomic<bool> stop{false};
+  // Published after each Step(): the frame id of the last cycle, then the cycle count.
+  std::atomic<std::uint64_t> last_frame{0}, cycles{0};
+  std::thread loop([&] {
+    while (!stop) {
+      cell.Step();
+      last_frame = cell.counters().last_frame_id;
+      cycles = cell.counters().cycles;
+    }
+  });
+
+  // The expected results: the recognizer on the images the camera sends.
+  const Camera camera = tools::LoadCalibration(c.calibration_file);
+  const tools::MappedFile file(c.model_files[0]);
+  model::ModelView view;
+  ASSERT_TRUE(view.Open(file.bytes(), &error));
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  tools::SteadyClock clock;
+  Recognizer direct(view, camera, limits, {}, clock);
+
+  modbus_t* ctx = modbus_new_tcp("127.0.0.1", cell.modbus_port());
+  ASSERT_EQ(modbus_connect(ctx), 0);
+  std::uint16_t regs[46];
+  using namespace io::reg;
+  ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable), 1);
+  int matches = 0;
+  for (int k = 0; k < 6; ++k) {
+    SCOPED_TRACE("cycle " + std::to_string(k));
+    ASSERT_TRUE(WaitStatus(ctx, kStReady, kStReady, regs));
+    ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable | kCtlTrigger), 1);
+    ASSERT_TRUE(WaitStatus(ctx, kStResultValid, kStResultValid, regs));
+    ASSERT_NE(regs[kResultCode], static_cast<std::uint16_t>(io::ResultCode::kFault))
+        << "error code " << regs[kErrorCode];
+    for (int i = 0; i < 1000 && cycles.load() < static_cast<std::uint64_t>(k + 1); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_EQ(cycles.load(), static_cast<std::uint64_t>(k + 1));
+    const std::vector<std::uint8_t>& img = test::Expected(pattern, last_frame.load());
+    const Result r = direct.Recognize({img.data(), test::kW, test::kH, test::kW});
+    EXPECT_EQ(regs[kResultCode] == static_cast<std::uint16_t>(io::ResultCode::kMatch),
+              r.status == Status::kMatch);
+    if (r.status == Status::kMatch) {
+      ++matches;
+      EXPECT_EQ(regs[kLinesMatched], r.lines_matched);
+    }
+    ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable | kCtlResultAck), 1);
+    ASSERT_TRUE(WaitStatus(ctx, kStResultValid, 0, regs));
+    ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable), 1);
+  }
+  EXPECT_GE(matches, 4);
+  modbus_close(ctx);
+  modbus_free(ctx);
+  stop = true;
+  loop.join();
+}
+
+}  // namespace
+}  // namespace tribors::cell
