@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
-#include <cstdlib>
+#include <new>
 
 #include "drivers/io/modbus_server.hpp"
 #include "tests/drivers/modbus/modbus_test_support.hpp"
@@ -59,11 +59,12 @@ TEST(ModbusServerAlloc, AnsweringRequestsAllocatesNothing) {
 
 // Guards the test above against a counter that is not linked in or not counting.
 TEST(ModbusServerAlloc, TheCounterSeesAHeapAllocation) {
-  void* (*volatile allocate)(std::size_t) = std::malloc;  // volatile: not elided
+  // operator new (counted with and without ASan) through a volatile pointer: not elided.
+  void* (*volatile allocate)(std::size_t) = &::operator new;
   tribors::test::StartCountingAllocations();
   void* block = allocate(64);
   const tribors::test::AllocStats allocations = tribors::test::StopCountingAllocations();
-  std::free(block);
+  ::operator delete(block);
   EXPECT_EQ(allocations.allocations, 1U);
   EXPECT_EQ(allocations.bytes, 64U);
 }
