@@ -15,6 +15,9 @@ PACKAGES=(
   libusb-1.0-0-dev zlib1g-dev
   # cell I/O and service: Modbus TCP, GPIO (libgpiod 1.6 + gpioinfo/gpioset tools), systemd notify
   libmodbus-dev libgpiod-dev gpiod libsystemd-dev
+  # the unit's offline checks (systemd-analyze, -sysusers, -tmpfiles) and the Debian package
+  # (cpack -G DEB runs dpkg-shlibdeps)
+  systemd dpkg-dev
   # optional: V4L2 device inspection (v4l2-ctl) when testing against vivid or real cameras
   v4l-utils
   # tests and benchmarks
