@@ -68,10 +68,11 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   return o;
 }
 
-/// One job: a mapped model and its recognizer.
+/// One job: a mapped model and its recognizer. Held by pointer: the recognizer keeps a reference
+/// to the view, which must not move when jobs are moved around.
 struct Job {
   std::unique_ptr<tools::MappedFile> file;
-  model::ModelView view;
+  std::unique_ptr<model::ModelView> view = std::make_unique<model::ModelView>();
   std::unique_ptr<Recognizer> recognizer;
 };
 
@@ -100,11 +101,11 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
       return kExitData;
     }
     std::string why;
-    if (!job.view.Open(job.file->bytes(), &why)) {
+    if (!job.view->Open(job.file->bytes(), &why)) {
       *error = tools::Where(path, 0, why);
       return kExitData;
     }
-    job.recognizer = std::make_unique<Recognizer>(job.view, out->camera, LimitsOf(c.recognition),
+    job.recognizer = std::make_unique<Recognizer>(*job.view, out->camera, LimitsOf(c.recognition),
                                                   OptionsOf(c.recognition), clock);
     if (!job.recognizer->ok()) {
       *error = tools::Where(path, 0,
@@ -223,6 +224,9 @@ struct Cell::Impl {
       return rc;
     }
     camera::StreamConfig sc;
+    sc.width =
+        brain.camera.width();  // the calibrated image size (a ROI where the sensor is larger)
+    sc.height = brain.camera.height();
     sc.pixel_format = camera::PixelFormat::kGrey8;
     sc.exposure_us = config.camera.exposure_us;
     sc.gain_db = config.camera.gain_db;
@@ -260,6 +264,7 @@ struct Cell::Impl {
     camera_running = true;
     reconnect_delay_ms = config.camera.reconnect_initial_ms;
     st.online = true;
+    SetReady();
     if (st.error_code == io::ErrorCode::kCameraLost ||
         st.error_code == io::ErrorCode::kCameraTimeout ||
         st.error_code == io::ErrorCode::kCameraConfig || st.error_code == io::ErrorCode::kBadFrame)
@@ -267,11 +272,13 @@ struct Cell::Impl {
   }
 
   void CameraDown(io::ErrorCode why, int rc) {
-    LogWarn("camera %s: %s (%s); reconnecting in %d ms", config.camera.uri.c_str(),
-            source ? source->reason() : "", std::strerror(-rc), reconnect_delay_ms);
+    LogWarn("camera %s: %s; reconnecting in %d ms", config.camera.uri.c_str(),
+            source && source->reason()[0] ? source->reason() : std::strerror(-rc),
+            reconnect_delay_ms);
     if (source) source->close();
     camera_running = false;
     st.online = false;
+    SetReady();
     SetError(why);
     next_reconnect_ns = NowNs() + static_cast<std::int64_t>(reconnect_delay_ms) * 1000000LL;
   }
@@ -648,14 +655,14 @@ int Cell::Start(std::string* error) {
     mo.job_count = static_cast<int>(m.brain.jobs.size());
     m.modbus = std::make_unique<io::ModbusServer>(mo, m.state);
     if (m.modbus->Start() < 0) {
-      *error = std::string("modbus: ") + m.modbus->reason();
+      *error = m.modbus->reason();
       return kExitFailure;
     }
     LogInfo("modbus: listening on %s:%d", mo.listen_address.c_str(), m.modbus->port());
   }
   m.gpio = std::make_unique<io::Gpio>(c.gpio, m.state);
   if (m.gpio->Start() < 0) {
-    *error = std::string("gpio: ") + m.gpio->reason();
+    *error = m.gpio->reason();
     return kExitFailure;
   }
   m.SetError(m.st.error_code);

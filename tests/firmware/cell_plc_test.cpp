@@ -37,13 +37,13 @@ std::string Slurp(const std::string& path) {
   return ss.str();
 }
 
-struct Run {
+struct ShellRun {
   int exit_code = -1;
   std::string out;
 };
 
-Run Shell(const std::string& cmd) {
-  Run r;
+ShellRun Shell(const std::string& cmd) {
+  ShellRun r;
   FILE* p = popen(cmd.c_str(), "r");
   if (!p) return r;
   char buf[4096];
@@ -122,11 +122,18 @@ class CellProcess {
 
 std::string Config(const std::string& uri, int port, const std::string& model,
                    const std::string& extra = "") {
-  return "[camera]\nuri = \"" + uri + "\"\ntimeout_ms = 3000\n" + "[calibration]\nfile = \"" +
-         test::DataPath("visp-cube/camera.yaml") + "\"\n" + "[model]\nfiles = [\"" + model +
-         "\"]\n" + "[recognition]\ntime_budget_ms = 0\n" + "[trigger]\nmode = \"modbus\"\n" +
-         "[modbus]\nlisten_address = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n" +
-         "[gpio]\nbackend = \"none\"\n" + "[realtime]\nlock_memory = false\n" + extra;
+  // (an ostringstream: GCC 12's -Wrestrict misfires on long chains of string +)
+  std::ostringstream o;
+  o << "[camera]\nuri = \"" << uri << "\"\ntimeout_ms = 3000\n"
+    << "[calibration]\nfile = \"" << test::DataPath("visp-cube/camera.yaml") << "\"\n"
+    << "[model]\nfiles = [\"" << model << "\"]\n"
+    << "[recognition]\ntime_budget_ms = 0\n"
+    << "[trigger]\nmode = \"modbus\"\n"
+    << "[modbus]\nlisten_address = \"127.0.0.1\"\nport = " << port << "\n"
+    << "[gpio]\nbackend = \"none\"\n"
+    << "[realtime]\nlock_memory = false\n"
+    << extra;
+  return o.str();
 }
 
 void ToEuler(const nlohmann::json& R, double* rx, double* ry, double* rz) {
@@ -148,16 +155,18 @@ TEST(CellPlc, HundredHandshakesEqualDetectOnTheSameFrames) {
     std::this_thread::sleep_for(std::chrono::milliseconds(25));
   ASSERT_TRUE(PortOpen(port)) << cell.log();
 
-  const Run plc =
+  const ShellRun plc =
       Shell("/usr/bin/python3 " + test::SourceDir() + "/tools/plc/tribors_plc.py --port " +
             std::to_string(port) + " --cycles " + std::to_string(kCycles) + " --json 2>&1");
   ASSERT_EQ(plc.exit_code, 0) << plc.out << cell.log();
 
   std::string frames;
-  for (int f = 0; f < kCycles; ++f)
-    frames += " " + test::CubeFramePath(f);
-  const Run det = Shell(std::string(TRIBORS_CLI) + " detect --budget-ms 0 --model " + model +
-                        " --camera " + test::DataPath("visp-cube/camera.yaml") + frames);
+  for (int f = 0; f < kCycles; ++f) {
+    frames += ' ';
+    frames += test::CubeFramePath(f);
+  }
+  const ShellRun det = Shell(std::string(TRIBORS_CLI) + " detect --budget-ms 0 --model " + model +
+                             " --camera " + test::DataPath("visp-cube/camera.yaml") + frames);
   ASSERT_EQ(det.exit_code, 0) << det.out;
 
   std::vector<nlohmann::json> results, detects;
@@ -230,12 +239,12 @@ TEST(CellPlc, ConfigAndModelErrorsAreRefusedWithTheirExitCodes) {
     EXPECT_THAT(cell.log(), HasSubstr("/nonexistent/m.trbm"));
   }
   {
-    const Run r = Shell(std::string(TRIBORS_CELL) + " --config /nonexistent/cell.toml 2>&1");
+    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config /nonexistent/cell.toml 2>&1");
     EXPECT_EQ(r.exit_code, kExitConfig);
     EXPECT_THAT(r.out, HasSubstr("/nonexistent/cell.toml"));
   }
   {
-    const Run r = Shell(std::string(TRIBORS_CELL) + " 2>&1");
+    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " 2>&1");
     EXPECT_EQ(r.exit_code, kExitConfig);
     EXPECT_THAT(r.out, HasSubstr("--config"));
   }
