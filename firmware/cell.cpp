@@ -450,9 +450,9 @@ struct Cell::Impl {
       if (rc < 0)
         LogWarn("camera %s: software trigger: %s", config.camera.uri.c_str(), source->reason());
     } else if (triggered && !source->info().finite) {
-      // A live camera streaming freely: drop what is queued, so the frame is taken after the
-      // trigger, not before it.
-      while (source->grab(slot, 0) == 0) {
+      // A live camera streaming freely: drop what is queued (at most its buffer pool), so the
+      // frame is taken after the trigger, not before it.
+      for (int i = 0; i <= config.camera.buffer_count && source->grab(slot, 0) == 0; ++i) {
       }
     }
     const std::int64_t deadline =

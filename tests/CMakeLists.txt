@@ -76,5 +76,6 @@ file(GLOB TRIBORS_BENCH_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benc
 foreach(bench_file IN LISTS TRIBORS_BENCH_FILES)
   get_filename_component(bench_name ${bench_file} NAME_WE)
   add_executable(${bench_name} ${bench_file})
-  target_link_libraries(${bench_name} PRIVATE tribors_tools tribors_test_support benchmark::benchmark)
+  target_link_libraries(${bench_name} PRIVATE tribors_tools tribors_firmware tribors_test_support
+                        benchmark::benchmark)
 endforeach()
