@@ -26,9 +26,7 @@ class SeqLock {
   void Store(const T& value) {
     const std::uint32_t s = seq_.load(std::memory_order_relaxed);
     seq_.store(s + 1, std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_release);
-    CopyIn(value);
-    std::atomic_thread_fence(std::memory_order_release);
+    CopyIn(value);  // release stores: the odd sequence is visible before any new word
     seq_.store(s + 2, std::memory_order_release);
   }
   /// Any thread. Returns the latest complete value.
@@ -37,27 +35,27 @@ class SeqLock {
     for (;;) {
       const std::uint32_t s0 = seq_.load(std::memory_order_acquire);
       if (s0 & 1U) continue;
-      CopyOut(out);
-      std::atomic_thread_fence(std::memory_order_acquire);
+      CopyOut(out);  // acquire loads: the re-read of the sequence cannot move before them
       if (seq_.load(std::memory_order_relaxed) == s0) return out;
     }
   }
   /// Number of completed stores.
-  [[nodiscard]] std::uint32_t version() const {
-    return seq_.load(std::memory_order_acquire) / 2;
-  }
+  [[nodiscard]] std::uint32_t version() const { return seq_.load(std::memory_order_acquire) / 2; }
 
  private:
-  // Word-wise relaxed atomic copies keep the race well-defined (and TSan quiet).
+  // Word-wise atomic copies keep the race well-defined; release/acquire on the words instead of
+  // fences (which ThreadSanitizer does not model).
   static constexpr std::size_t kWords = (sizeof(T) + 7) / 8;
   void CopyIn(const T& value) {
     std::uint64_t tmp[kWords] = {};
     std::memcpy(tmp, &value, sizeof(T));
-    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(tmp[i], std::memory_order_relaxed);
+    for (std::size_t i = 0; i < kWords; ++i)
+      words_[i].store(tmp[i], std::memory_order_release);
   }
   void CopyOut(T& value) const {
     std::uint64_t tmp[kWords];
-    for (std::size_t i = 0; i < kWords; ++i) tmp[i] = words_[i].load(std::memory_order_relaxed);
+    for (std::size_t i = 0; i < kWords; ++i)
+      tmp[i] = words_[i].load(std::memory_order_acquire);
     std::memcpy(&value, tmp, sizeof(T));
   }
   std::atomic<std::uint32_t> seq_{0};
@@ -76,14 +74,14 @@ enum class ResultCode : std::uint16_t {
 /// (clear-error bit) or, for camera faults, until the camera has recovered.
 enum class ErrorCode : std::uint16_t {
   kNone = 0,
-  kCameraTimeout = 1,     ///< no frame within the grab timeout
-  kCameraLost = 2,        ///< the camera went away; reconnecting with backoff
-  kCameraConfig = 3,      ///< the camera refused the configuration
-  kBadFrame = 4,          ///< a frame could not be used (size, format, corrupt)
-  kTriggerOverrun = 5,    ///< trigger while a result was unacknowledged (trigger ignored)
-  kReloadFailed = 6,      ///< SIGHUP reload failed; the old config and model stay active
-  kSourceEnded = 7,       ///< a finite source (replay) ended and does not loop
-  kInternal = 8,          ///< anything else
+  kCameraTimeout = 1,   ///< no frame within the grab timeout
+  kCameraLost = 2,      ///< the camera went away; reconnecting with backoff
+  kCameraConfig = 3,    ///< the camera refused the configuration
+  kBadFrame = 4,        ///< a frame could not be used (size, format, corrupt)
+  kTriggerOverrun = 5,  ///< trigger while a result was unacknowledged (trigger ignored)
+  kReloadFailed = 6,    ///< SIGHUP reload failed; the old config and model stay active
+  kSourceEnded = 7,     ///< a finite source (replay) ended and does not loop
+  kInternal = 8,        ///< anything else
 };
 
 const char* ToString(ResultCode code);
@@ -92,13 +90,13 @@ const char* ToString(ErrorCode code);
 /// Everything the loop publishes. Plain data, copied whole into the SeqLock.
 struct CellStatus {
   // Status bits (input register kStatus).
-  bool ready = false;         ///< the loop accepts a trigger now
-  bool busy = false;          ///< acquisition or recognition in progress
-  bool result_valid = false;  ///< a result is published and not yet acknowledged
-  bool pass = false;          ///< the published result is a match
-  bool reject = false;        ///< the published result is a reject
-  bool error = false;         ///< error_code != kNone
-  bool online = false;        ///< the loop is running with the camera open
+  bool ready = false;            ///< the loop accepts a trigger now
+  bool busy = false;             ///< acquisition or recognition in progress
+  bool result_valid = false;     ///< a result is published and not yet acknowledged
+  bool pass = false;             ///< the published result is a match
+  bool reject = false;           ///< the published result is a reject
+  bool error = false;            ///< error_code != kNone
+  bool online = false;           ///< the loop is running with the camera open
   bool trigger_enabled = false;  ///< echo of the PLC's trigger-enable bit as the loop sees it
 
   std::uint32_t triggers_taken = 0;  ///< ControlInbox::modbus_triggers value the loop has taken

@@ -428,3 +428,31 @@ TEST(Cell, ReloadKeepsTheRunningModelWhenTheNewOneIsBad) {
 
 }  // namespace
 }  // namespace tribors::cell
+
+namespace tribors::cell {
+namespace {
+
+TEST(Cell, RecordsTheFramesItProcesses) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
+  c.record_frames = test::TempDir() + "/cell_recorded.trrec";
+  c.record_max_frames = 5;
+  {
+    Cell cell(c);
+    std::string error;
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+    ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= 8; }));
+  }
+  camera::RecordingReader reader;
+  ASSERT_EQ(reader.open(c.record_frames), 0) << reader.reason();
+  EXPECT_EQ(reader.complete_records(), 5u);  // max_frames ends the recording
+  EXPECT_FALSE(reader.count_stale());
+  const camera::RecordedFrame f = reader.frame(3);
+  EXPECT_EQ(f.status, camera::FrameStatus::kOk);
+  EXPECT_EQ(f.frame_id, 3u);
+  const cv::Mat img = tools::ReadGrey(test::CubeFramePath(3));
+  EXPECT_EQ(std::memcmp(f.pixels, img.data, img.total()), 0);
+}
+
+}  // namespace
+}  // namespace tribors::cell
