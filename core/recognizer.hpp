@@ -107,6 +107,10 @@ class Recognizer {
 
   /// The segments of the last frame (valid until the next call), e.g. for overlays.
   [[nodiscard]] std::span<const Segment> last_segments() const;
+  /// The one-to-one matches of the last result (empty for a reject; valid until the next call):
+  /// model edge id -> index into last_segments(), with the visible piece it lies on. Their count
+  /// is Result::lines_matched. What `tribors detect --features` logs for `tribors refine`.
+  [[nodiscard]] std::span<const EdgeMatch> last_matches() const;
   /// The visible model edges at the last result's pose (valid until the next call).
   [[nodiscard]] std::span<const VisiblePiece> last_visible() const;
 

@@ -119,6 +119,7 @@ struct Recognizer::Impl {
   std::vector<std::array<Eigen::Vector2d, 3>> expected_mid;  // per triplet, at its class centre
   std::vector<VisiblePiece> pieces;
   int num_pieces = 0;
+  int num_last_matches = 0;  // matches[0..n) of the accepted result
   EdgeMatcher matcher;
   std::vector<EdgeMatch> matches;
   std::vector<LineCorrespondence> correspondences;
@@ -540,10 +541,15 @@ struct Recognizer::Impl {
       r.score = static_cast<float>(best_v.explained);
       r.lines_matched = best_v.matched;
       r.residual_px = static_cast<float>(best_v.residual);
-      num_pieces = std::max(0, visibility[cd.object].Compute(best_v.pose, camera, pieces));
+      // The final one-to-one matches at the accepted pose (the same tolerances as the last
+      // verification round, so their count is lines_matched); also fills the visible pieces.
+      double explained = 0;
+      num_last_matches = MatchAt(cd.object, best_v.pose, options.round_tolerance_px[3],
+                                 options.round_angle_deg[3], &explained);
       return finish(r);
     }
     num_pieces = 0;
+    num_last_matches = 0;
     r.reason = timed_out         ? RejectReason::kTimeout
                : !any_hypothesis ? RejectReason::kNoHypothesis
                                  : RejectReason::kNotVerified;
@@ -569,6 +575,9 @@ Result Recognizer::Recognize(const ImageView& frame) {
 }
 std::span<const Segment> Recognizer::last_segments() const {
   return impl_->segments.span();
+}
+std::span<const EdgeMatch> Recognizer::last_matches() const {
+  return {impl_->matches.data(), static_cast<std::size_t>(impl_->num_last_matches)};
 }
 std::span<const VisiblePiece> Recognizer::last_visible() const {
   return {impl_->pieces.data(), static_cast<std::size_t>(impl_->num_pieces)};
