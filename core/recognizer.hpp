@@ -12,8 +12,10 @@
 /// on matched edges, explained edge length and residual. A confident hit ends the search early;
 /// the time budget ends it with `timeout`.
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "core/clock.hpp"
@@ -88,6 +90,30 @@ struct Result {
   std::int64_t segments_ns = 0;  ///< of which line extraction
 };
 
+/// One image triplet tried for a model triplet by Recognizer::TryEveryTriplet().
+struct TrialCandidate {
+  float cost = 0;         ///< Eq. 2 cost of the image triplet against the model triplet
+  bool verified = false;  ///< passed verification and the acceptance test, as in Recognize()
+  Pose pose;              ///< camera_from_model after verification (when verified)
+  float score = 0;        ///< explained share of the visible edge length (when verified)
+};
+
+/// What one model triplet led to on one frame (Recognizer::TryEveryTriplet(); the paper's
+/// synthetic-vs-real experiment: did any of the k best image triplets lead to a full match?).
+struct TripletTrial {
+  std::uint32_t object = 0;
+  std::uint32_t view_class = 0;  ///< within the object (as Result::view_class)
+  std::uint32_t triplet = 0;     ///< global index into the model's triplets
+  std::uint32_t rank = 0;        ///< position in its view class's ranked list (0 = tried first)
+  int candidates = 0;            ///< image triplets tried (<= k): the k best within max cost
+  int verified_count = 0;        ///< how many of them passed verification + acceptance
+  bool verified = false;         ///< verified_count > 0
+  Pose pose;                     ///< of the best verified candidate (highest score)
+  float score = 0;               ///< its explained share; 0 when none verified
+  int lines_matched = 0;         ///< its matched edges
+  float residual_px = 0;         ///< its RMS residual
+};
+
 class Recognizer {
  public:
   /// `model` (and the bytes behind it) and `clock` must outlive the recognizer. Allocates all
@@ -104,6 +130,28 @@ class Recognizer {
 
   /// Allocation-free. The frame must have the camera's size.
   Result Recognize(const ImageView& frame);
+
+  /// Number of triplets of the model (all objects, all view classes): the size of the output
+  /// of TryEveryTriplet().
+  [[nodiscard]] std::size_t triplet_count() const;
+
+  /// Offline analysis (the paper's synthetic-vs-real experiment), not for the cell: for every
+  /// model triplet of every view class, the `k` (1..64) image triplets that fit it best
+  /// (TripletSearch on the same segments as Recognize(), cost <= max_triplet_cost; each triplet
+  /// searched with its own statistics, where Recognize() lets look-alike triplets of symmetric
+  /// views share one search and re-costs its matches) are each turned into a hypothesis, verified
+  /// with exactly the initial pose, verification and acceptance test of Recognize(). No time
+  /// budget, no hypothesis limit, no early stop. Writes one trial per triplet, in model order
+  /// (out[i].triplet == i), and returns triplet_count(); when `candidates` holds at least
+  /// triplet_count() * k entries, candidate f of triplet i goes to candidates[i * k + f] (unused
+  /// slots: cost 0, not verified). A frame with fewer than 3 segments gives trials with no
+  /// candidates. Returns -1 (writing nothing) when the recognizer is not ok(), k is out of range,
+  /// `out` is too small, or the frame is empty or not the camera's size. Allocates nothing beyond
+  /// what Recognize() uses; afterwards last_matches() and last_visible() are empty and
+  /// Recognize() behaves as before (no state carries over).
+  int TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,
+                      std::span<TrialCandidate> candidates = {});
+  static constexpr int kMaxTrialCandidates = 64;
 
   /// The segments of the last frame (valid until the next call), e.g. for overlays.
   [[nodiscard]] std::span<const Segment> last_segments() const;

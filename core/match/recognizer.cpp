@@ -411,38 +411,35 @@ struct Recognizer::Impl {
     }
   }
 
-  Result Run(const ImageView& frame) {
+  /// Shared by Recognize() and TryEveryTriplet(): checks the frame, extracts the segments and
+  /// indexes the longest `search_segments` for the triplet search. False (with r.status /
+  /// r.reason set) when the frame cannot be searched.
+  bool PrepareFrame(const ImageView& frame, Result& r, std::int64_t t0) {
     ++frame_number;
-    Result r;
-    const std::int64_t t0 = clock.NowNs();
-    auto finish = [&](Result res) {
-      res.time_ns = clock.NowNs() - t0;
-      return res;
-    };
     if (!ok) {
       r.status = Status::kFault;
       r.reason = RejectReason::kBadImage;
-      return finish(r);
+      return false;
     }
     if (frame.empty()) {
       r.reason = RejectReason::kBadImage;
-      return finish(r);
+      return false;
     }
     if (frame.width != camera.width() || frame.height != camera.height()) {
       r.reason = RejectReason::kImageSize;
-      return finish(r);
+      return false;
     }
     const DetectStatus ds = detector.Detect(frame, segments);
     r.segments_ns = clock.NowNs() - t0;
     r.segments = static_cast<int>(segments.size());
     if (ds == DetectStatus::kEmptyImage || ds == DetectStatus::kImageTooLarge) {
       r.reason = RejectReason::kBadImage;
-      return finish(r);
+      return false;
     }
     const std::size_t ns = segments.size();
     if (ns < 3) {
       r.reason = RejectReason::kNoSegments;
-      return finish(r);
+      return false;
     }
     for (std::size_t i = 0; i < ns; ++i) {
       const Segment& s = segments[i];
@@ -460,6 +457,39 @@ struct Recognizer::Impl {
     for (std::size_t i = 0; i < k; ++i)
       search_lines[i] = all_lines[order[i]];
     search.SetSegments(std::span(search_lines.data(), k));
+    return true;
+  }
+
+  /// The best image triplets for the statistics of model triplet `t` (Eq. 1-3), costing at most
+  /// max_triplet_cost, best first; returns how many were written to `out`.
+  int SearchTriplet(std::uint32_t t, std::span<TripletMatch> out) {
+    return search.FindBest(StatsOf(model.triplets()[t]), cost, out, options.max_triplet_cost);
+  }
+
+  /// One hypothesis: initial pose, then verification.
+  Verified TryHypothesis(const ClassData& cd, const Hypothesis& h) {
+    return Verify(cd, InitialPose(cd, h));
+  }
+
+  /// The acceptance test of a verified pose.
+  bool Accepted(const ClassData& cd, const Verified& v) const {
+    return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
+           v.residual <= cd.max_residual_px &&
+           v.matched >= options.min_matched_share * v.visible_edges;
+  }
+
+  Result Run(const ImageView& frame) {
+    Result r;
+    const std::int64_t t0 = clock.NowNs();
+    auto finish = [&](Result res) {
+      res.time_ns = clock.NowNs() - t0;
+      return res;
+    };
+    if (!PrepareFrame(frame, r, t0)) {
+      num_pieces = 0;
+      num_last_matches = 0;
+      return finish(r);
+    }
 
     const std::int64_t budget_ns = static_cast<std::int64_t>(limits.time_budget_ms * 1e6);
     Verified best_v;
@@ -480,8 +510,7 @@ struct Recognizer::Impl {
           const std::uint32_t r = rep[ti];
           const std::size_t k = best.size();
           if (searched_frame[r] != frame_number) {
-            const int found =
-                search.FindBest(StatsOf(model.triplets()[r]), cost, best, options.max_triplet_cost);
+            const int found = SearchTriplet(r, best);
             std::copy(best.begin(), best.begin() + found,
                       cached.begin() + static_cast<std::ptrdiff_t>(r * k));
             cached_count[r] = static_cast<std::uint8_t>(found);
@@ -517,12 +546,8 @@ struct Recognizer::Impl {
         }
         ++r.hypotheses;
         const ClassData& cd = classes[batch[h].cls];
-        const Verified v = Verify(cd, InitialPose(cd, batch[h]));
-        if (!v.valid) continue;
-        const bool accepted = v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
-                              v.residual <= cd.max_residual_px &&
-                              v.matched >= options.min_matched_share * v.visible_edges;
-        if (accepted && v.explained > best_score) {
+        const Verified v = TryHypothesis(cd, batch[h]);
+        if (Accepted(cd, v) && v.explained > best_score) {
           best_score = v.explained;
           best_v = v;
           best_class = batch[h].cls;
@@ -555,6 +580,64 @@ struct Recognizer::Impl {
                                  : RejectReason::kNotVerified;
     return finish(r);
   }
+
+  int TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,
+                      std::span<TrialCandidate> each) {
+    const std::size_t nt = model.triplets().size();
+    if (!ok || k < 1 || k > kMaxTrialCandidates || out.size() < nt || frame.empty() ||
+        frame.width != camera.width() || frame.height != camera.height())
+      return -1;
+    const std::size_t ku = static_cast<std::size_t>(k);
+    const bool detail = each.size() >= nt * ku;
+    Result r;
+    const bool searchable = PrepareFrame(frame, r, clock.NowNs());
+    num_pieces = 0;
+    num_last_matches = 0;
+    std::array<TripletMatch, kMaxTrialCandidates> found_buf;
+    for (std::uint32_t ci = 0; ci < classes.size(); ++ci) {
+      const ClassData& cd = classes[ci];
+      const model::ViewClassRecord& vc = model.view_classes()[cd.index];
+      for (std::uint32_t j = 0; j < vc.triplet_count; ++j) {
+        const std::uint32_t ti = vc.triplet_begin + j;
+        TripletTrial& t = out[ti];
+        t = TripletTrial{};
+        t.object = cd.object;
+        t.view_class = cd.index - model.objects()[cd.object].view_class_begin;
+        t.triplet = ti;
+        t.rank = j;
+        if (detail)
+          std::fill_n(each.begin() + static_cast<std::ptrdiff_t>(ti * ku), ku, TrialCandidate{});
+        if (!searchable) continue;
+        const int found = SearchTriplet(ti, std::span(found_buf.data(), ku));
+        t.candidates = found;
+        for (int f = 0; f < found; ++f) {
+          const Hypothesis h{ci, ti, found_buf[static_cast<std::size_t>(f)]};
+          const Verified v = TryHypothesis(cd, h);
+          const bool accepted = Accepted(cd, v);
+          if (detail) {
+            TrialCandidate& c = each[ti * ku + static_cast<std::size_t>(f)];
+            c.cost = h.match.cost;
+            c.verified = accepted;
+            if (accepted) {
+              c.pose = v.pose;
+              c.score = static_cast<float>(v.explained);
+            }
+          }
+          if (!accepted) continue;
+          ++t.verified_count;
+          if (!t.verified || v.explained > t.score) {
+            t.verified = true;
+            t.pose = v.pose;
+            t.score = static_cast<float>(v.explained);
+            t.lines_matched = v.matched;
+            t.residual_px = static_cast<float>(v.residual);
+          }
+        }
+      }
+    }
+    num_pieces = 0;
+    return static_cast<int>(nt);
+  }
 };
 
 Recognizer::Recognizer(const model::ModelView& model, const Camera& camera,
@@ -572,6 +655,13 @@ const std::string& Recognizer::error() const {
 }
 Result Recognizer::Recognize(const ImageView& frame) {
   return impl_->Run(frame);
+}
+std::size_t Recognizer::triplet_count() const {
+  return impl_->model.triplets().size();
+}
+int Recognizer::TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,
+                                std::span<TrialCandidate> candidates) {
+  return impl_->TryEveryTriplet(frame, k, out, candidates);
 }
 std::span<const Segment> Recognizer::last_segments() const {
   return impl_->segments.span();
