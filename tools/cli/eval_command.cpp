@@ -1,12 +1,16 @@
 // `tribors eval`: grade recognition against reference poses; false accepts on negatives;
-// latency percentiles; an overlay contact sheet.
+// latency percentiles; an overlay contact sheet. `tribors eval --triplet-rates`: the paper's
+// synthetic-vs-real experiment (per model, the share of triplets whose best image triplets lead
+// to a verified, correct match), for several models side by side.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <opencv2/imgproc.hpp>
+#include <set>
 
 #include "core/model/model_view.hpp"
 #include "core/model/model_wireframe.hpp"
@@ -25,11 +29,14 @@ namespace tribors::tools {
 namespace {
 
 struct EvalArgs {
-  std::string model, camera, truth, symmetry = "auto", contact_sheet;
+  std::vector<std::string> models;  // one, except with --triplet-rates
+  std::string camera, truth, symmetry = "auto", contact_sheet;
   std::vector<std::string> images, negatives;
   double max_reprojection_px = 5.0;
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   bool json = false;
+  bool triplet_rates = false, verbose = false;
+  int triplet_k = 4;
 };
 
 struct FrameOutcome {
@@ -60,10 +67,11 @@ void RunEval(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
   const Camera camera = LoadCalibration(a.camera);
-  const MappedFile file(a.model);
+  const std::string& model_path = a.models.at(0);
+  const MappedFile file(model_path);
   model::ModelView model;
   std::string error;
-  if (!model.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
+  if (!model.Open(file.bytes(), &error)) throw InputError(Where(model_path, 0, error));
   std::map<int, Pose> truth;
   if (!a.truth.empty())
     for (const PoseRecord& p : ReadPoses(a.truth))
@@ -79,7 +87,7 @@ void RunEval(const EvalArgs& a) {
   limits.time_budget_ms = a.budget_ms;
   SteadyClock clock;
   Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
-  if (!rec.ok()) throw InputError(Where(a.model, 0, rec.error()));
+  if (!rec.ok()) throw InputError(Where(model_path, 0, rec.error()));
 
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
@@ -132,7 +140,7 @@ void RunEval(const EvalArgs& a) {
     false_accepts += f.result.status == Status::kMatch;
   }
   nlohmann::json out;
-  out["model"] = a.model;
+  out["model"] = model_path;
   out["frames"] = pos.size();
   out["graded"] = graded;
   out["matched"] = matched;
@@ -185,7 +193,7 @@ void RunEval(const EvalArgs& a) {
   }
   std::printf(
       "model %s, %zu frames (%d graded), symmetry %s, correct = max vertex error <= %.1f px\n",
-      a.model.c_str(), pos.size(), graded, out["symmetry"].get<std::string>().c_str(),
+      model_path.c_str(), pos.size(), graded, out["symmetry"].get<std::string>().c_str(),
       a.max_reprojection_px);
   std::printf("  correct          %d / %d (%.1f%%)   matched %d\n", correct, graded,
               graded > 0 ? 100.0 * correct / graded : 0.0, matched);
@@ -198,13 +206,395 @@ void RunEval(const EvalArgs& a) {
               Percentile(times, 90), Percentile(times, 99), Percentile(times, 100));
 }
 
+// ---------------------------------------------------------------------------------------------
+// --triplet-rates: the paper's synthetic-vs-real experiment (METHOD.md, "The paper's results").
+//
+// Per model and image, Recognizer::TryEveryTriplet(k): every model triplet's k best image
+// triplets are each verified as in Recognize(). A triplet *led to a match* on an image when one
+// of its verified candidates is correct (the `tribors eval` criterion: max vertex reprojection
+// error <= --max-error-px modulo symmetry) -- or, on an image without a reference pose, when one
+// was verified at all. Recognize() then runs normally on the image (with --budget-ms) for the
+// end-to-end numbers.
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v)
+    s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+/// Viewing direction of a pose: the camera centre seen from the object centre, model frame.
+Eigen::Vector3d ViewDirection(const Pose& camera_from_model, const Eigen::Vector3d& centre) {
+  return (camera_from_model.inverse().t - centre).normalized();
+}
+
+/// Angle [deg] between a view class centre's direction and a pose's, the least over the
+/// symmetries (a symmetric pose ref * S-about-centre sees the object from S^T d).
+double ViewAngleDeg(const Eigen::Vector3d& class_dir, const Eigen::Vector3d& dir,
+                    std::span<const Eigen::Matrix3d> symmetries) {
+  double best = 180;
+  for (const Eigen::Matrix3d& S : symmetries) {
+    const double c = std::clamp(class_dir.dot(S.transpose() * dir), -1.0, 1.0);
+    best = std::min(best, std::acos(c) * 180.0 / std::numbers::pi);
+  }
+  return best;
+}
+
+/// View classes whose centre direction lies within this of the nearest one count as nearest
+/// too (the classes of a symmetric object that are copies of each other).
+constexpr double kNearestTieDeg = 1.0;
+
+struct ImageRates {
+  std::string image;
+  int frame = -1;
+  bool graded = false;
+  std::vector<std::uint32_t> nearest;  // view classes (global index) nearest the reference
+  double nearest_deg = 0;
+  int led = 0, verified = 0, wrong = 0, tried = 0;  // triplets
+  int led_nearest = 0, triplets_nearest = 0;
+  double share = 0, share_nearest = 0;
+  std::vector<int> led_by_class;  // per global view class
+  Result result;
+  bool correct = false;
+};
+
+struct ModelRates {
+  std::string path;
+  Symmetry symmetry = Symmetry::kNone;
+  std::size_t triplets = 0;
+  std::vector<std::uint32_t> class_triplets;  // per global view class
+  std::vector<std::uint32_t> class_object, class_local;
+  std::vector<ImageRates> images;
+  int frames = 0, graded = 0, matched = 0, correct = 0;
+  double share = 0, share_nearest = 0, verified_share = 0;
+  int graded_with_nearest = 0;
+  std::vector<double> hypotheses, times_ms;
+  // Per class: the mean share of its own triplets leading to a match, over the images it is
+  // nearest to, and over all images.
+  std::vector<double> class_share_nearest, class_share_all;
+  std::vector<int> class_images_nearest;
+};
+
+ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& camera,
+                     const std::map<int, Pose>& truth, const std::vector<cv::Mat>& frames) {
+  ModelRates mr;
+  mr.path = path;
+  const MappedFile file(path);
+  model::ModelView model;
+  std::string error;
+  if (!model.Open(file.bytes(), &error)) throw InputError(Where(path, 0, error));
+  mr.symmetry = a.symmetry == "auto"
+                    ? (model.objects()[0].symmetry == 1 ? Symmetry::kCube : Symmetry::kNone)
+                    : ParseSymmetry(a.symmetry);
+  const std::vector<Eigen::Matrix3d> rotations = SymmetryRotations(mr.symmetry);
+  const Wireframe wire = model::ToWireframe(model, 0);
+  const Eigen::Vector3d centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
+
+  RecognizerLimits limits;
+  limits.time_budget_ms = a.budget_ms;
+  SteadyClock clock;
+  Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
+  if (!rec.ok()) throw InputError(Where(path, 0, rec.error()));
+
+  const std::size_t nc = model.view_classes().size();
+  mr.triplets = rec.triplet_count();
+  std::vector<Eigen::Vector3d> class_dir(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    const model::ViewClassRecord& vc = model.view_classes()[c];
+    mr.class_triplets.push_back(vc.triplet_count);
+    mr.class_object.push_back(vc.object);
+    mr.class_local.push_back(static_cast<std::uint32_t>(c) -
+                             model.objects()[vc.object].view_class_begin);
+    class_dir[c] = ViewDirection(
+        Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]}), centre);
+  }
+  mr.class_share_nearest.assign(nc, 0);
+  mr.class_share_all.assign(nc, 0);
+  mr.class_images_nearest.assign(nc, 0);
+
+  const std::size_t k = static_cast<std::size_t>(a.triplet_k);
+  std::vector<TripletTrial> trials(mr.triplets);
+  std::vector<TrialCandidate> candidates(mr.triplets * k);
+  auto correct_pose = [&](const Pose& p, const Pose& ref) {
+    return ComparePoses(p, ref, wire, camera, rotations, centre).max_reprojection_px <=
+           a.max_reprojection_px;
+  };
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    ImageRates ir;
+    ir.image = a.images[i];
+    ir.frame = FrameNumberOf(ir.image);
+    const auto it = truth.find(ir.frame);
+    ir.graded = it != truth.end();
+    const ImageView view = View(frames[i]);
+    // The end-to-end run first, as `tribors eval` does it.
+    ir.result = rec.Recognize(view);
+    if (ir.graded && ir.result.status == Status::kMatch && ir.result.object == 0)
+      ir.correct = correct_pose(ir.result.camera_from_model, it->second);
+    if (rec.TryEveryTriplet(view, a.triplet_k, trials, candidates) != static_cast<int>(mr.triplets))
+      throw InputError(Where(ir.image, 0, "the triplet trials could not run on this image"));
+    ir.led_by_class.assign(nc, 0);
+    for (const TripletTrial& t : trials) {
+      const std::uint32_t gc = model.objects()[t.object].view_class_begin + t.view_class;
+      ir.tried += t.candidates > 0;
+      ir.verified += t.verified;
+      bool led = t.verified;
+      if (ir.graded && t.verified) {
+        led = false;
+        for (std::size_t f = 0; f < k && !led; ++f) {
+          const TrialCandidate& c = candidates[t.triplet * k + f];
+          led = c.verified && t.object == 0 && correct_pose(c.pose, it->second);
+        }
+        ir.wrong += !led;
+      }
+      ir.led += led;
+      ir.led_by_class[gc] += led;
+    }
+    ir.share = mr.triplets > 0 ? static_cast<double>(ir.led) / mr.triplets : 0.0;
+    if (ir.graded && nc > 0) {
+      const Eigen::Vector3d d = ViewDirection(it->second, centre);
+      std::vector<double> ang(nc, 180);
+      for (std::size_t c = 0; c < nc; ++c)
+        if (mr.class_object[c] == 0) ang[c] = ViewAngleDeg(class_dir[c], d, rotations);
+      ir.nearest_deg = *std::min_element(ang.begin(), ang.end());
+      for (std::size_t c = 0; c < nc; ++c)
+        if (mr.class_object[c] == 0 && ang[c] <= ir.nearest_deg + kNearestTieDeg) {
+          ir.nearest.push_back(static_cast<std::uint32_t>(c));
+          ir.led_nearest += ir.led_by_class[c];
+          ir.triplets_nearest += static_cast<int>(mr.class_triplets[c]);
+        }
+      ir.share_nearest =
+          ir.triplets_nearest > 0 ? static_cast<double>(ir.led_nearest) / ir.triplets_nearest : 0.0;
+    }
+    mr.images.push_back(std::move(ir));
+  }
+
+  for (const ImageRates& ir : mr.images) {
+    ++mr.frames;
+    mr.matched += ir.result.status == Status::kMatch;
+    mr.times_ms.push_back(static_cast<double>(ir.result.time_ns) * 1e-6);
+    mr.share += ir.share;
+    mr.verified_share += mr.triplets > 0 ? static_cast<double>(ir.verified) / mr.triplets : 0.0;
+    for (std::size_t c = 0; c < nc; ++c)
+      mr.class_share_all[c] += mr.class_triplets[c] > 0
+                                   ? static_cast<double>(ir.led_by_class[c]) / mr.class_triplets[c]
+                                   : 0.0;
+    if (ir.graded) {
+      ++mr.graded;
+      mr.correct += ir.correct;
+      if (ir.correct) mr.hypotheses.push_back(ir.result.hypotheses);
+      if (ir.triplets_nearest > 0) {  // images whose nearest classes have no triplets: left out
+        ++mr.graded_with_nearest;
+        mr.share_nearest += ir.share_nearest;
+      }
+      for (std::uint32_t c : ir.nearest) {
+        ++mr.class_images_nearest[c];
+        if (mr.class_triplets[c] > 0)
+          mr.class_share_nearest[c] +=
+              static_cast<double>(ir.led_by_class[c]) / mr.class_triplets[c];
+      }
+    } else if (truth.empty() && ir.result.status == Status::kMatch) {
+      mr.hypotheses.push_back(ir.result.hypotheses);  // no truth: over matched frames
+    }
+  }
+  if (mr.frames > 0) {
+    mr.share /= mr.frames;
+    mr.verified_share /= mr.frames;
+    for (double& s : mr.class_share_all)
+      s /= mr.frames;
+  }
+  if (mr.graded_with_nearest > 0) mr.share_nearest /= mr.graded_with_nearest;
+  for (std::size_t c = 0; c < nc; ++c)
+    if (mr.class_images_nearest[c] > 0) mr.class_share_nearest[c] /= mr.class_images_nearest[c];
+  return mr;
+}
+
+void RunTripletRates(const EvalArgs& a) {
+  if (!(a.max_reprojection_px > 0))
+    BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
+  if (a.triplet_k < 1 || a.triplet_k > Recognizer::kMaxTrialCandidates)
+    BadOption("--triplet-k", std::to_string(a.triplet_k),
+              "1.." + std::to_string(Recognizer::kMaxTrialCandidates));
+  if (!a.negatives.empty())
+    BadOption("--negatives", a.negatives.front(), "no negatives with --triplet-rates");
+  const Camera camera = LoadCalibration(a.camera);
+  std::map<int, Pose> truth;
+  if (!a.truth.empty())
+    for (const PoseRecord& p : ReadPoses(a.truth))
+      truth[p.frame] = p.camera_from_model;
+  std::vector<cv::Mat> frames;
+  for (const auto& path : a.images) {
+    frames.push_back(ReadGrey(path));
+    const cv::Mat& img = frames.back();
+    if (img.cols != camera.width() || img.rows != camera.height())
+      throw InputError(Where(path, 0,
+                             "image is " + std::to_string(img.cols) + "x" +
+                                 std::to_string(img.rows) + ", the calibration expects " +
+                                 std::to_string(camera.width()) + "x" +
+                                 std::to_string(camera.height())));
+  }
+  std::vector<ModelRates> rates;
+  for (const auto& path : a.models)
+    rates.push_back(RateModel(a, path, camera, truth, frames));
+
+  auto class_name = [](const ModelRates& m, std::size_t c) {
+    return std::to_string(m.class_object[c]) + "/" + std::to_string(m.class_local[c]);
+  };
+  if (a.json) {
+    nlohmann::json out;
+    out["triplet_k"] = a.triplet_k;
+    out["max_error_px"] = a.max_reprojection_px;
+    out["graded_by_truth"] = !truth.empty();
+    nlohmann::json models = nlohmann::json::array();
+    for (const ModelRates& m : rates) {
+      nlohmann::json j{{"model", m.path},
+                       {"triplet_share", m.share},
+                       {"triplet_share_nearest_class", m.share_nearest},
+                       {"verified_share", m.verified_share},
+                       {"hypotheses_median", Percentile(m.hypotheses, 50)},
+                       {"hypotheses_mean", Mean(m.hypotheses)},
+                       {"hypotheses_p90", Percentile(m.hypotheses, 90)},
+                       {"time_ms_median", Percentile(m.times_ms, 50)},
+                       {"correct", m.correct},
+                       {"matched", m.matched},
+                       {"graded", m.graded},
+                       {"graded_with_nearest_share", m.graded_with_nearest},
+                       {"frames", m.frames},
+                       {"triplets", m.triplets},
+                       {"symmetry", m.symmetry == Symmetry::kCube ? "cube" : "none"}};
+      nlohmann::json classes = nlohmann::json::array();
+      for (std::size_t c = 0; c < m.class_triplets.size(); ++c)
+        classes.push_back(
+            {{"object", m.class_object[c]},
+             {"view_class", m.class_local[c]},
+             {"triplets", m.class_triplets[c]},
+             {"images_nearest", m.class_images_nearest[c]},
+             {"share_nearest", m.class_triplets[c] > 0 && m.class_images_nearest[c] > 0
+                                   ? nlohmann::json(m.class_share_nearest[c])
+                                   : nlohmann::json(nullptr)},
+             {"share_all", m.class_share_all[c]}});
+      j["per_class"] = classes;
+      nlohmann::json per = nlohmann::json::array();
+      for (const ImageRates& ir : m.images) {
+        nlohmann::json p{{"image", ir.image},
+                         {"frame", ir.frame},
+                         {"share", ir.share},
+                         {"led", ir.led},
+                         {"verified", ir.verified},
+                         {"status", ToString(ir.result.status)},
+                         {"hypotheses", ir.result.hypotheses},
+                         {"time_ms", static_cast<double>(ir.result.time_ns) * 1e-6}};
+        if (ir.graded) {
+          p["correct"] = ir.correct;
+          p["verified_wrong"] = ir.wrong;
+          p["nearest_classes"] = ir.nearest;
+          p["nearest_deg"] = ir.nearest_deg;
+          p["share_nearest"] =
+              ir.triplets_nearest > 0 ? nlohmann::json(ir.share_nearest) : nlohmann::json(nullptr);
+        }
+        per.push_back(p);
+      }
+      j["per_image"] = per;
+      models.push_back(j);
+    }
+    out["models"] = models;
+    std::printf("%s\n", out.dump().c_str());
+    return;
+  }
+
+  std::printf(
+      "triplet rates: each triplet's %d best image triplets verified; a triplet led to a "
+      "match when one of them verified%s\n",
+      a.triplet_k,
+      truth.empty() ? ""
+                    : (" with a correct pose (max vertex error <= " +
+                       std::to_string(a.max_reprojection_px).substr(0, 4) + " px)")
+                          .c_str());
+  std::printf("%-34s", "");
+  for (std::size_t i = 0; i < rates.size(); ++i)
+    std::printf("  %14s", ("model " + std::string(1, static_cast<char>('A' + i % 26))).c_str());
+  std::printf("\n");
+  auto row = [&](const char* name, auto value) {
+    std::printf("%-34s", name);
+    for (const ModelRates& m : rates)
+      std::printf("  %14s", value(m).c_str());
+    std::printf("\n");
+  };
+  auto pct = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.2f%%", 100 * v);
+    return std::string(b);
+  };
+  auto num = [](double v, const char* fmt) {
+    char b[32];
+    std::snprintf(b, sizeof b, fmt, v);
+    return std::string(b);
+  };
+  row("triplets", [&](const ModelRates& m) { return std::to_string(m.triplets); });
+  row("triplet share (all classes)", [&](const ModelRates& m) { return pct(m.share); });
+  row("triplet share (nearest class)", [&](const ModelRates& m) { return pct(m.share_nearest); });
+  row("verified share (any pose)", [&](const ModelRates& m) { return pct(m.verified_share); });
+  row("correct / graded", [&](const ModelRates& m) {
+    return std::to_string(m.correct) + "/" + std::to_string(m.graded);
+  });
+  row("matched / frames", [&](const ModelRates& m) {
+    return std::to_string(m.matched) + "/" + std::to_string(m.frames);
+  });
+  row("hypotheses median",
+      [&](const ModelRates& m) { return num(Percentile(m.hypotheses, 50), "%.1f"); });
+  row("hypotheses mean", [&](const ModelRates& m) { return num(Mean(m.hypotheses), "%.2f"); });
+  row("time median [ms]",
+      [&](const ModelRates& m) { return num(Percentile(m.times_ms, 50), "%.2f"); });
+  for (std::size_t i = 0; i < rates.size(); ++i) {
+    const ModelRates& m = rates[i];
+    std::printf("\nmodel %c: %s\n", static_cast<char>('A' + i % 26), m.path.c_str());
+    std::printf("  %-8s %8s %14s %16s %14s\n", "class", "triplets", "images nearest",
+                "share (nearest)", "share (all)");
+    for (std::size_t c = 0; c < m.class_triplets.size(); ++c)
+      std::printf("  %-8s %8u %14d %16s %14s\n", class_name(m, c).c_str(), m.class_triplets[c],
+                  m.class_images_nearest[c],
+                  m.class_images_nearest[c] > 0 && m.class_triplets[c] > 0
+                      ? pct(m.class_share_nearest[c]).c_str()
+                      : "-",
+                  pct(m.class_share_all[c]).c_str());
+    if (!a.verbose) continue;
+    std::printf("  %-6s %-12s %8s %8s %6s %6s %6s  %-8s %4s %8s\n", "frame", "nearest", "share",
+                "nearest", "led", "verif", "wrong", "status", "hyp", "time ms");
+    for (const ImageRates& ir : m.images) {
+      std::string near;
+      for (std::uint32_t c : ir.nearest)
+        near += (near.empty() ? "" : ",") + std::to_string(m.class_local[c]);
+      std::printf("  %-6d %-12s %8s %8s %6d %6d %6d  %-8s %4d %8.2f\n", ir.frame,
+                  ir.graded ? near.c_str() : "-", pct(ir.share).c_str(),
+                  ir.triplets_nearest > 0 ? pct(ir.share_nearest).c_str() : "-", ir.led,
+                  ir.verified, ir.wrong,
+                  ir.graded ? (ir.correct ? "correct" : ToString(ir.result.status))
+                            : ToString(ir.result.status),
+                  ir.result.hypotheses, static_cast<double>(ir.result.time_ns) * 1e-6);
+    }
+  }
+  std::printf(
+      "\ntriplet share (all classes): mean over images of the share of ALL the model's triplets "
+      "that led to a match.\ntriplet share (nearest class): mean over graded images of the share "
+      "of the triplets of the view class(es) whose centre viewing direction is nearest (within "
+      "%.0f deg, modulo symmetry) the reference pose's -- the paper's per-class table; images "
+      "whose nearest classes have no triplets are left out (%d of %d graded left out for model "
+      "A).\nverified share: as triplet share, counting every verified candidate whatever its "
+      "pose.\nhypotheses: Recognize()'s hypotheses verified until its result, over correctly "
+      "matched frames (matched frames without --truth); time: Recognize(), median over all "
+      "frames.\n",
+      kNearestTieDeg, rates[0].graded - rates[0].graded_with_nearest, rates[0].graded);
+}
+
 }  // namespace
 
 void AddEvalCommand(CLI::App& app) {
   auto a = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand(
       "eval", "Grade recognition against reference poses; false accepts; latency");
-  cmd->add_option("--model", a->model, "model file (.trbm)")->required();
+  cmd->add_option("--model", a->models,
+                  "model file (.trbm); with --triplet-rates repeat it to compare models")
+      ->required()
+      ->allow_extra_args(false);
   cmd->add_option("--camera", a->camera, "camera calibration (OpenCV YAML)")->required();
   cmd->add_option("--truth", a->truth,
                   "reference poses: `frame tx ty tz rx ry rz` lines (camera-from-model)");
@@ -220,8 +610,20 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
   cmd->add_option("--contact-sheet", a->contact_sheet, "write an overlay contact sheet (PNG)");
   cmd->add_flag("--json", a->json, "one JSON object");
+  cmd->add_flag("--triplet-rates", a->triplet_rates,
+                "per model, the share of triplets whose best image triplets lead to a verified "
+                "(and, with --truth, correct) match; hypotheses and time of Recognize()");
+  cmd->add_option("--triplet-k", a->triplet_k,
+                  "with --triplet-rates: image triplets tried per model triplet (default 4)");
+  cmd->add_flag("--verbose", a->verbose, "with --triplet-rates: a row per image");
   cmd->callback([a]() {
     if (a->symmetry != "auto") ParseSymmetry(a->symmetry);
+    if (a->triplet_rates) {
+      RunTripletRates(*a);
+      return;
+    }
+    if (a->models.size() != 1)
+      BadOption("--model", a->models.back(), "one model (several only with --triplet-rates)");
     RunEval(*a);
   });
 }
