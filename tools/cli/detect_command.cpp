@@ -1,4 +1,5 @@
 // `tribors detect`: recognize the model's object in images; one JSON object per image.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,13 +15,15 @@
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/refine/feature_log.hpp"
 #include "tools/render/view_options.hpp"
+#include "tools/train/model_builder.hpp"
 
 namespace tribors::tools {
 namespace {
 
 struct DetectArgs {
-  std::string model, camera, overlay;
+  std::string model, camera, overlay, features;
   std::vector<std::string> images;
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
@@ -66,6 +69,43 @@ void DrawOverlay(const std::string& path, const cv::Mat& grey, const Recognizer&
              DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match, label));
 }
 
+/// The feature-log record of a match: the longest kMaxLoggedSegments segments, longest first (as
+/// the trainer keeps them), and the matches remapped to them; a match to a segment beyond those
+/// is dropped and counted in `*dropped`.
+FeatureFrame LoggedFrame(const std::string& image, std::uint64_t frame_id, const Result& r,
+                         const Recognizer& rec, int* dropped) {
+  FeatureFrame f;
+  f.image = image;
+  f.frame_id = frame_id;
+  f.object = r.object;
+  f.view_class = r.view_class;
+  f.camera_from_model = r.camera_from_model;
+  f.score = r.score;
+  const std::span<const Segment> segments = rec.last_segments();
+  std::vector<std::uint32_t> order(segments.size());
+  for (std::size_t i = 0; i < order.size(); ++i)
+    order[i] = static_cast<std::uint32_t>(i);
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return segments[a].length() > segments[b].length();
+  });
+  order.resize(std::min<std::size_t>(order.size(), kMaxLoggedSegments));
+  constexpr std::uint32_t kNotLogged = 0xFFFFFFFFu;
+  std::vector<std::uint32_t> logged_index(segments.size(), kNotLogged);
+  f.segments.reserve(order.size());
+  for (std::uint32_t i : order) {
+    logged_index[i] = static_cast<std::uint32_t>(f.segments.size());
+    const Segment& s = segments[i];
+    f.segments.push_back({s.x1, s.y1, s.x2, s.y2});
+  }
+  for (const EdgeMatch& m : rec.last_matches()) {
+    if (m.segment < logged_index.size() && logged_index[m.segment] != kNotLogged)
+      f.matches.push_back({m.edge, logged_index[m.segment]});
+    else
+      ++*dropped;
+  }
+  return f;
+}
+
 void RunDetect(const DetectArgs& a) {
   if (!(a.budget_ms >= 0))
     BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
@@ -93,8 +133,19 @@ void RunDetect(const DetectArgs& a) {
     if (!std::filesystem::is_directory(a.overlay))
       throw InputError(Where(a.overlay, 0, "cannot create the overlay directory"));
   }
+  std::unique_ptr<FeatureLogWriter> features;
+  if (!a.features.empty()) {
+    FeatureLogInfo info;
+    HashFile(a.model, &info.model_crc, &info.model_bytes);
+    info.model_name = std::filesystem::path(a.model).filename().string();
+    info.image_width = camera.width();
+    info.image_height = camera.height();
+    features = std::make_unique<FeatureLogWriter>(a.features, info);
+  }
+  int dropped_matches = 0;
   bool any_error = false;
-  for (const std::string& path : a.images) {
+  for (std::size_t index = 0; index < a.images.size(); ++index) {
+    const std::string& path = a.images[index];
     cv::Mat img;
     try {
       img = ReadGrey(path);
@@ -122,9 +173,21 @@ void RunDetect(const DetectArgs& a) {
                     .dump()
                     .c_str());
     std::fflush(stdout);
+    if (features && r.status == Status::kMatch)
+      features->Append(LoggedFrame(path, index, r, rec, &dropped_matches));
     if (!a.overlay.empty())
       DrawOverlay(a.overlay + "/" + std::filesystem::path(path).stem().string() + ".png", img, rec,
                   r);
+  }
+  if (features) {
+    features->Close();
+    std::fprintf(stderr, "features: %llu frame%s -> %s",
+                 static_cast<unsigned long long>(features->count()),
+                 features->count() == 1 ? "" : "s", a.features.c_str());
+    if (dropped_matches > 0)
+      std::fprintf(stderr, " (%d matches to segments beyond the %d longest not logged)",
+                   dropped_matches, kMaxLoggedSegments);
+    std::fprintf(stderr, "\n");
   }
   if (any_error) SetExitCode(kExitData);
 }
@@ -139,6 +202,9 @@ void AddDetectCommand(CLI::App& app) {
   cmd->add_option("--camera", a->camera, "camera calibration (OpenCV YAML)")->required();
   cmd->add_option("images", a->images, "grey images (PGM/PNG/...)")->required();
   cmd->add_option("--overlay", a->overlay, "directory for overlays with the found wireframe");
+  cmd->add_option("--features", a->features,
+                  "feature log (.trfl) of the matched frames, for `tribors refine`; frame id = "
+                  "the image's index in the argument list");
   cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
   cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
   cmd->add_option("--min-matched", a->min_matched,

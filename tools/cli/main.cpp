@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   AddEvalCommand(app);
   AddCaptureCommand(app);
   AddRecordingCommand(app);
+  AddFeaturesCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

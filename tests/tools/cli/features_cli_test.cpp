@@ -1,0 +1,229 @@
+// `tribors detect --features` and `tribors features info` on real ViSP cube frames with a small
+// model trained by the CLI: one logged frame per "match" line, stdout unchanged by logging.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/support/test_paths.hpp"
+#include "tools/refine/feature_log.hpp"
+#include "tools/train/model_builder.hpp"
+
+namespace {
+
+using ::testing::HasSubstr;
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+CliRun Tribors(const std::string& args) {
+  const std::string err_file = tribors::test::TempDir() + "/stderr.txt";
+  const std::string cmd = std::string(TRIBORS_CLI) + " " + args + " 2>" + err_file;
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0)
+    r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream f(err_file);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  r.err = ss.str();
+  return r;
+}
+
+std::vector<nlohmann::json> JsonLines(const std::string& out) {
+  std::istringstream in(out);
+  std::string line;
+  std::vector<nlohmann::json> objs;
+  while (std::getline(in, line))
+    objs.push_back(nlohmann::json::parse(line));
+  return objs;
+}
+
+int Lines(const std::string& s) {
+  int n = 0;
+  for (char c : s)
+    n += (c == '\n');
+  return n;
+}
+
+/// The model trained once for all tests of this file (~10 s at --views 40 --renders 4).
+const std::string& CubeModel() {
+  static const std::string model = [] {
+    const std::string path = tribors::test::TempDir() + "/cube.trbm";
+    const CliRun t = Tribors("train " + tribors::test::VispPath("mbt/cube.cao") + " -o " + path +
+                             " --camera " + tribors::test::DataPath("visp-cube/camera.yaml") +
+                             " --distance 0.4:0.65 --views 40 --renders 4 --seed 3 --quiet");
+    EXPECT_EQ(t.exit_code, 0) << t.err;
+    return path;
+  }();
+  return model;
+}
+
+std::string Images() {
+  std::string images;
+  for (int i : {0, 1, 2, 40, 80, 120, 160, 200}) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "mbt/cube/image%04d.pgm", i);
+    images += " " + tribors::test::VispPath(name);
+  }
+  return images;
+}
+
+TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
+  const std::string& model = CubeModel();
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string log = tribors::test::TempDir() + "/run.trfl";
+  const std::string detect = "detect --model " + model + " --camera " + cam + Images();
+
+  const CliRun plain = Tribors(detect);
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  const CliRun logged = Tribors(detect + " --features " + log);
+  ASSERT_EQ(logged.exit_code, 0) << logged.err;
+
+  // Same JSON lines, apart from the measured times.
+  std::vector<nlohmann::json> a = JsonLines(plain.out), b = JsonLines(logged.out);
+  ASSERT_EQ(a.size(), 8u);
+  ASSERT_EQ(b.size(), a.size());
+  int matches = 0;
+  std::map<int, int> per_class;
+  std::vector<std::string> matched_images;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    a[i].erase("time_ms");
+    b[i].erase("time_ms");
+    EXPECT_EQ(a[i], b[i]) << i;
+    if (b[i]["status"] == "match") {
+      ++matches;
+      ++per_class[b[i]["view_class"].get<int>()];
+      matched_images.push_back(b[i]["image"]);
+    }
+  }
+  ASSERT_GT(matches, 0) << "no frame matched; the test proves nothing";
+  EXPECT_EQ(logged.err, "features: " + std::to_string(matches) + " frame" +
+                            (matches == 1 ? "" : "s") + " -> " + log + "\n");
+
+  // The log itself: one record per match line, in order, with the model's identity.
+  std::vector<std::string> notes;
+  const tribors::tools::FeatureLog fl = tribors::tools::LoadFeatureLog(log, false, &notes);
+  EXPECT_TRUE(notes.empty());
+  ASSERT_EQ(fl.frames.size(), static_cast<std::size_t>(matches));
+  std::uint32_t crc = 0;
+  std::uint64_t bytes = 0;
+  tribors::tools::HashFile(model, &crc, &bytes);
+  EXPECT_EQ(fl.info.model_crc, crc);
+  EXPECT_EQ(fl.info.model_bytes, bytes);
+  EXPECT_EQ(fl.info.model_name, "cube.trbm");
+  EXPECT_EQ(fl.info.image_width, 640);
+  EXPECT_EQ(fl.info.image_height, 480);
+  for (std::size_t k = 0; k < fl.frames.size(); ++k) {
+    const auto& f = fl.frames[k];
+    EXPECT_EQ(f.image, matched_images[k]);
+    // frame id = index in the argument list
+    const nlohmann::json& line = b[f.frame_id];
+    EXPECT_EQ(line["image"], f.image);
+    EXPECT_EQ(line["view_class"].get<std::uint32_t>(), f.view_class);
+    EXPECT_EQ(line["lines_matched"].get<std::size_t>(), f.matches.size());
+    EXPECT_NEAR(line["pose"]["t"][2].get<double>(), f.camera_from_model.t[2], 1e-8);
+    EXPECT_GE(f.segments.size(), f.matches.size());
+    EXPECT_LE(f.segments.size(), static_cast<std::size_t>(tribors::tools::kMaxLoggedSegments));
+    for (std::size_t i = 1; i < f.segments.size(); ++i) {  // longest first
+      const auto len = [](const tribors::Line2& s) { return std::hypot(s.x2 - s.x1, s.y2 - s.y1); };
+      EXPECT_GE(len(f.segments[i - 1]) + 1e-4, len(f.segments[i]));
+    }
+  }
+
+  // features info --json reports them.
+  const CliRun info = Tribors("features info --json " + log);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  const auto j = nlohmann::json::parse(info.out);
+  EXPECT_EQ(j["frames"], matches);
+  EXPECT_EQ(j["model"]["name"], "cube.trbm");
+  EXPECT_EQ(j["model"]["crc32"], crc);
+  EXPECT_EQ(j["model"]["bytes"], bytes);
+  int listed = 0;
+  for (const auto& c : j["view_classes"]) {
+    EXPECT_EQ(c["frames"], per_class[c["view_class"].get<int>()]);
+    listed += c["frames"].get<int>();
+  }
+  EXPECT_EQ(listed, matches);
+  EXPECT_GT(j["mean_matches"].get<double>(), 3.0);
+  EXPECT_GE(j["mean_segments"].get<double>(), j["mean_matches"].get<double>());
+
+  // Two logs of the same model combine; the text form names the model.
+  const CliRun two = Tribors("features info " + log + " " + log);
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  EXPECT_THAT(two.out, HasSubstr("frames:   " + std::to_string(2 * matches)));
+  EXPECT_THAT(two.out, HasSubstr("cube.trbm"));
+
+  // A cut-off log: a note by default, an error with --strict.
+  const std::string cut = tribors::test::TempDir() + "/cut.trfl";
+  std::filesystem::copy_file(log, cut, std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::resize_file(cut, std::filesystem::file_size(log) - 10);
+  const CliRun noted = Tribors("features info --json " + cut);
+  ASSERT_EQ(noted.exit_code, 0) << noted.err;
+  EXPECT_EQ(nlohmann::json::parse(noted.out)["frames"], matches - 1);
+  EXPECT_THAT(noted.err, HasSubstr("note: " + cut + ": record " + std::to_string(matches - 1)));
+  const CliRun strict = Tribors("features info --strict " + cut);
+  EXPECT_EQ(strict.exit_code, 3);
+  EXPECT_EQ(Lines(strict.err), 1) << strict.err;
+  EXPECT_THAT(strict.err, HasSubstr(cut + ": record " + std::to_string(matches - 1) + " at byte"));
+}
+
+TEST(FeaturesCli, LogsOfDifferentModelsAreAnError) {
+  const std::string a = tribors::test::TempDir() + "/model-a.trfl";
+  const std::string b = tribors::test::TempDir() + "/model-b.trfl";
+  tribors::tools::FeatureLogInfo info;
+  info.model_crc = 0x11111111u;
+  info.model_name = "a.trbm";
+  info.image_width = 640;
+  info.image_height = 480;
+  tribors::tools::FeatureLogWriter(a, info).Close();
+  info.model_crc = 0x22222222u;
+  info.model_name = "b.trbm";
+  tribors::tools::FeatureLogWriter(b, info).Close();
+  const CliRun r = Tribors("features info " + a + " " + b);
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr(a));
+  EXPECT_THAT(r.err, HasSubstr(b));
+  EXPECT_THAT(r.err, HasSubstr("a.trbm"));
+  EXPECT_THAT(r.err, HasSubstr("b.trbm"));
+  // An empty log is valid: 0 frames.
+  const CliRun e = Tribors("features info --json " + a);
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  EXPECT_EQ(nlohmann::json::parse(e.out)["frames"], 0);
+  // Not a log.
+  const CliRun bad = Tribors("features info " + tribors::test::DataPath("visp-cube/camera.yaml"));
+  EXPECT_EQ(bad.exit_code, 3);
+  EXPECT_THAT(bad.err, HasSubstr("camera.yaml: not a tribors feature log"));
+}
+
+TEST(FeaturesCli, DetectFeaturesToAnUnwritablePathIsAnError) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const CliRun r = Tribors("detect --model " + CubeModel() + " --camera " + cam +
+                           " --features /nonexistent-dir/run.trfl " +
+                           tribors::test::VispPath("mbt/cube/image0000.pgm"));
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("/nonexistent-dir/run.trfl"));
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+}  // namespace

@@ -1,0 +1,403 @@
+#include "tools/refine/feature_log.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+
+#include "core/util/crc32.hpp"
+#include "tools/common/error.hpp"
+#include "tools/common/mapped_file.hpp"
+
+namespace tribors::tools {
+namespace {
+
+constexpr std::size_t kHeaderCrcBytes = offsetof(FeatureLogHeader, header_crc);
+constexpr std::size_t kRecordCrcBytes = offsetof(FeatureRecordHeader, header_crc);
+/// Max deviation of R^T R from the identity in a logged pose.
+constexpr double kOrthonormalTolerance = 1e-6;
+
+std::string Errno(int e) {
+  return std::strerror(e);
+}
+
+/// 0 or -errno; loops over short writes. offset < 0: write() at the file position.
+int WriteAll(int fd, const void* data, std::size_t size, off_t offset) {
+  const auto* p = static_cast<const std::uint8_t*>(data);
+  while (size > 0) {
+    const ssize_t n = offset < 0 ? ::write(fd, p, size) : ::pwrite(fd, p, size, offset);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return -errno;
+    }
+    if (n == 0) return -EIO;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+    if (offset >= 0) offset += n;
+  }
+  return 0;
+}
+
+/// Copies `src` into a NUL-padded field of `size` bytes, keeping at most size - 1 bytes. A
+/// longer string keeps its end behind "..." when `keep_tail` (file names are at the end of
+/// paths), its start otherwise; never cuts a UTF-8 sequence.
+void CopyField(char* dst, std::size_t size, const std::string& src, bool keep_tail) {
+  std::memset(dst, 0, size);
+  const std::size_t room = size - 1;
+  if (src.size() <= room) {
+    std::memcpy(dst, src.data(), src.size());
+    return;
+  }
+  auto continuation = [&](std::size_t i) {
+    return (static_cast<unsigned char>(src[i]) & 0xC0u) == 0x80u;
+  };
+  if (keep_tail) {
+    std::size_t from = src.size() - (room - 3);
+    while (from < src.size() && continuation(from))
+      ++from;
+    std::memcpy(dst, "...", 3);
+    std::memcpy(dst + 3, src.data() + from, src.size() - from);
+  } else {
+    std::size_t n = room;
+    while (n > 0 && continuation(n))
+      --n;
+    std::memcpy(dst, src.data(), n);
+  }
+}
+
+/// The NUL-terminated string of a fixed field, or false when it has no NUL.
+bool ReadField(const char* field, std::size_t size, std::string* out) {
+  const std::size_t n = ::strnlen(field, size);
+  if (n == size) return false;
+  out->assign(field, n);
+  return true;
+}
+
+std::string Hex32(std::uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "0x%08x", v);
+  return buf;
+}
+
+std::string At(std::uint64_t index, std::uint64_t offset) {
+  return "record " + std::to_string(index) + " at byte " + std::to_string(offset) + ": ";
+}
+
+}  // namespace
+
+std::string FeatureFrameError(const FeatureFrame& frame) {
+  if (frame.segments.size() > static_cast<std::size_t>(kMaxLoggedSegments))
+    return std::to_string(frame.segments.size()) + " segments, more than " +
+           std::to_string(kMaxLoggedSegments);
+  if (frame.matches.size() > frame.segments.size())
+    return std::to_string(frame.matches.size()) + " matches for " +
+           std::to_string(frame.segments.size()) + " segments";
+  const Pose& p = frame.camera_from_model;
+  if (!p.R.allFinite() || !p.t.allFinite()) return "pose is not finite";
+  if (!((p.R.transpose() * p.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() <=
+            kOrthonormalTolerance &&
+        p.R.determinant() > 0))
+    return "pose rotation is not orthonormal";
+  if (!std::isfinite(frame.score)) return "score is not finite";
+  constexpr double kFloatMax = std::numeric_limits<float>::max();
+  for (std::size_t i = 0; i < frame.segments.size(); ++i) {
+    const Line2& s = frame.segments[i];
+    for (double v : {s.x1, s.y1, s.x2, s.y2})
+      if (!(std::abs(v) <= kFloatMax))
+        return "segment " + std::to_string(i) + " has a non-finite end point";
+  }
+  std::vector<bool> edge_seen, segment_seen(frame.segments.size(), false);
+  for (std::size_t i = 0; i < frame.matches.size(); ++i) {
+    const FeatureFrame::Match& m = frame.matches[i];
+    const std::string which = "match " + std::to_string(i) + ": ";
+    if (m.edge >= kMaxLoggedEdgeId)
+      return which + "edge id " + std::to_string(m.edge) + " out of range (< " +
+             std::to_string(kMaxLoggedEdgeId) + ")";
+    if (m.segment >= frame.segments.size())
+      return which + "segment index " + std::to_string(m.segment) + " out of range (" +
+             std::to_string(frame.segments.size()) + " segments)";
+    if (m.edge >= edge_seen.size()) edge_seen.resize(m.edge + 1, false);
+    if (edge_seen[m.edge]) return which + "edge " + std::to_string(m.edge) + " matched twice";
+    if (segment_seen[m.segment])
+      return which + "segment " + std::to_string(m.segment) + " matched twice";
+    edge_seen[m.edge] = true;
+    segment_seen[m.segment] = true;
+  }
+  return {};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writer
+
+FeatureLogWriter::FeatureLogWriter(const std::string& path, const FeatureLogInfo& info)
+    : path_(path) {
+  if (info.image_width <= 0 || info.image_height <= 0 || info.image_width > 65535 ||
+      info.image_height > 65535)
+    throw InputError(Where(path, 0,
+                           "image size " + std::to_string(info.image_width) + "x" +
+                               std::to_string(info.image_height) + " out of range 1..65535"));
+  std::memset(&header_, 0, sizeof(header_));
+  std::memcpy(header_.magic, kFeatureLogMagic, sizeof(kFeatureLogMagic));
+  header_.version = kFeatureLogVersion;
+  header_.header_bytes = sizeof(FeatureLogHeader);
+  header_.record_header_bytes = sizeof(FeatureRecordHeader);
+  header_.model_crc = info.model_crc;
+  header_.model_bytes = info.model_bytes;
+  CopyField(header_.model_name, sizeof(header_.model_name), info.model_name, false);
+  header_.image_width = static_cast<std::uint32_t>(info.image_width);
+  header_.image_height = static_cast<std::uint32_t>(info.image_height);
+  header_.record_count = 0;
+  header_.header_crc = Crc32(&header_, kHeaderCrcBytes);
+
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw InputError(Where(path, 0, "cannot create: " + Errno(errno)));
+  if (const int rc = WriteAll(fd_, &header_, sizeof(header_), -1); rc < 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(Where(path, 0, "cannot write the header: " + Errno(-rc)));
+  }
+  buffer_.reserve(FeatureRecordBytes(kMaxLoggedSegments, kMaxLoggedSegments));
+}
+
+FeatureLogWriter::~FeatureLogWriter() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void FeatureLogWriter::Close() {
+  if (fd_ < 0) return;
+  const int rc = ::close(fd_);
+  fd_ = -1;
+  if (rc != 0) throw InputError(Where(path_, 0, "close: " + Errno(errno)));
+}
+
+void FeatureLogWriter::Append(const FeatureFrame& frame) {
+  if (fd_ < 0) throw InputError(Where(path_, 0, "feature log is not open"));
+  if (const std::string error = FeatureFrameError(frame); !error.empty())
+    throw InputError(Where(
+        path_, 0, "frame " + std::to_string(frame.frame_id) + " (" + frame.image + "): " + error));
+  const std::size_t ns = frame.segments.size(), nm = frame.matches.size();
+  const std::size_t bytes = FeatureRecordBytes(ns, nm);
+  buffer_.assign(bytes, 0);  // capacity reserved for the largest record: no reallocation
+
+  FeatureRecordHeader rh;
+  std::memset(&rh, 0, sizeof(rh));
+  rh.magic = kFeatureRecordMagic;
+  rh.record_bytes = static_cast<std::uint32_t>(bytes);
+  rh.frame_id = frame.frame_id;
+  CopyField(rh.image, sizeof(rh.image), frame.image, true);
+  rh.object = frame.object;
+  rh.view_class = frame.view_class;
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b)
+      rh.R[3 * a + b] = frame.camera_from_model.R(a, b);
+    rh.t[a] = frame.camera_from_model.t[a];
+  }
+  rh.score = frame.score;
+  rh.segment_count = static_cast<std::uint32_t>(ns);
+  rh.match_count = static_cast<std::uint32_t>(nm);
+
+  std::uint8_t* payload = buffer_.data() + sizeof(FeatureRecordHeader);
+  for (std::size_t i = 0; i < ns; ++i) {
+    const Line2& l = frame.segments[i];
+    const FeatureLogSegment s{static_cast<float>(l.x1), static_cast<float>(l.y1),
+                              static_cast<float>(l.x2), static_cast<float>(l.y2)};
+    std::memcpy(payload + i * sizeof(s), &s, sizeof(s));
+  }
+  std::uint8_t* match_bytes = payload + ns * sizeof(FeatureLogSegment);
+  for (std::size_t i = 0; i < nm; ++i) {
+    const FeatureLogMatch m{frame.matches[i].edge, frame.matches[i].segment};
+    std::memcpy(match_bytes + i * sizeof(m), &m, sizeof(m));
+  }
+  rh.payload_crc = Crc32(payload, bytes - sizeof(FeatureRecordHeader));
+  rh.header_crc = Crc32(&rh, kRecordCrcBytes);
+  std::memcpy(buffer_.data(), &rh, sizeof(rh));
+
+  if (const int rc = WriteAll(fd_, buffer_.data(), bytes, -1); rc < 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(
+        Where(path_, 0, "cannot write record " + std::to_string(count_) + ": " + Errno(-rc)));
+  }
+  // The record is complete (in the page cache) before the count says so. Count, reserved word
+  // and header CRC are the header's last 16 bytes: one pwrite.
+  FeatureLogHeader updated = header_;
+  updated.record_count = count_ + 1;
+  updated.header_crc = Crc32(&updated, kHeaderCrcBytes);
+  constexpr std::size_t kTail = offsetof(FeatureLogHeader, record_count);
+  if (const int rc = WriteAll(fd_, reinterpret_cast<const std::uint8_t*>(&updated) + kTail,
+                              sizeof(updated) - kTail, static_cast<off_t>(kTail));
+      rc < 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(Where(path_, 0, "cannot update the record count: " + Errno(-rc)));
+  }
+  header_ = updated;
+  ++count_;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reader
+
+FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail,
+                          std::vector<std::string>* notes) {
+  const MappedFile file(path);
+  const std::span<const std::uint8_t> bytes = file.bytes();
+  const std::uint64_t size = bytes.size();
+  auto fail = [&](const std::string& message) { throw InputError(Where(path, 0, message)); };
+  auto note = [&](const std::string& message) {
+    if (notes != nullptr) notes->push_back(Where(path, 0, message));
+  };
+
+  // Header.
+  if (size == 0) fail("empty file (not a tribors feature log)");
+  if (std::memcmp(bytes.data(), kFeatureLogMagic, std::min<std::uint64_t>(size, 8)) != 0)
+    fail("not a tribors feature log (bad magic)");
+  if (size < sizeof(FeatureLogHeader))
+    fail("truncated header (" + std::to_string(size) + " bytes, the header is " +
+         std::to_string(sizeof(FeatureLogHeader)) + ")");
+  FeatureLogHeader h;
+  std::memcpy(&h, bytes.data(), sizeof(h));
+  if (h.version > kFeatureLogVersion)
+    fail("unsupported version " + std::to_string(h.version) + " (this build reads " +
+         std::to_string(kFeatureLogVersion) + ")");
+  if (h.version == 0) fail("bad version 0");
+  if (Crc32(&h, kHeaderCrcBytes) != h.header_crc)
+    fail("header at byte 0: header CRC mismatch (corrupted header)");
+  FeatureLog log;
+  if (h.header_bytes != sizeof(FeatureLogHeader) ||
+      h.record_header_bytes != sizeof(FeatureRecordHeader))
+    fail("inconsistent header (header " + std::to_string(h.header_bytes) +
+         " bytes, record header " + std::to_string(h.record_header_bytes) +
+         " bytes; version 1 has " + std::to_string(sizeof(FeatureLogHeader)) + " and " +
+         std::to_string(sizeof(FeatureRecordHeader)) + ")");
+  if (!ReadField(h.model_name, sizeof(h.model_name), &log.info.model_name))
+    fail("header: model name is not NUL-terminated");
+  if (h.image_width == 0 || h.image_height == 0 || h.image_width > 65535 || h.image_height > 65535)
+    fail("header: image size " + std::to_string(h.image_width) + "x" +
+         std::to_string(h.image_height) + " out of range 1..65535");
+  log.info.model_crc = h.model_crc;
+  log.info.model_bytes = h.model_bytes;
+  log.info.image_width = static_cast<int>(h.image_width);
+  log.info.image_height = static_cast<int>(h.image_height);
+
+  // Records, as many as the file size holds.
+  std::uint64_t offset = sizeof(FeatureLogHeader);
+  std::uint64_t index = 0;
+  bool truncated = false;
+  auto truncated_tail = [&](const std::string& what) {
+    const std::string before =
+        std::to_string(index) + " complete record" + (index == 1 ? "" : "s") + " before it";
+    if (!allow_truncated_tail) fail(At(index, offset) + what + " (" + before + ")");
+    note(At(index, offset) + what + "; ignored, read the " + before);
+    truncated = true;
+  };
+  while (offset < size) {
+    const std::uint64_t remaining = size - offset;
+    const std::uint8_t* p = bytes.data() + offset;
+    if (remaining < sizeof(FeatureRecordHeader)) {
+      const std::uint32_t magic = kFeatureRecordMagic;
+      if (std::memcmp(p, &magic, std::min<std::uint64_t>(remaining, sizeof(magic))) != 0)
+        fail(At(index, offset) + "bad record magic");
+      truncated_tail("truncated (" + std::to_string(remaining) + " of at least " +
+                     std::to_string(sizeof(FeatureRecordHeader)) + " bytes)");
+      break;
+    }
+    FeatureRecordHeader rh;
+    std::memcpy(&rh, p, sizeof(rh));
+    if (rh.magic != kFeatureRecordMagic) fail(At(index, offset) + "bad record magic");
+    if (Crc32(&rh, kRecordCrcBytes) != rh.header_crc)
+      fail(At(index, offset) + "record header CRC mismatch");
+    if (rh.segment_count > static_cast<std::uint32_t>(kMaxLoggedSegments))
+      fail(At(index, offset) + std::to_string(rh.segment_count) + " segments, more than " +
+           std::to_string(kMaxLoggedSegments));
+    if (rh.match_count > rh.segment_count)
+      fail(At(index, offset) + std::to_string(rh.match_count) + " matches for " +
+           std::to_string(rh.segment_count) + " segments");
+    if (rh.record_bytes != FeatureRecordBytes(rh.segment_count, rh.match_count))
+      fail(At(index, offset) + "record size " + std::to_string(rh.record_bytes) + " does not fit " +
+           std::to_string(rh.segment_count) + " segments and " + std::to_string(rh.match_count) +
+           " matches");
+    if (rh.record_bytes > remaining) {
+      truncated_tail("truncated (" + std::to_string(remaining) + " of " +
+                     std::to_string(rh.record_bytes) + " bytes)");
+      break;
+    }
+    const std::uint8_t* payload = p + sizeof(FeatureRecordHeader);
+    if (Crc32(payload, rh.record_bytes - sizeof(FeatureRecordHeader)) != rh.payload_crc)
+      fail(At(index, offset) + "payload CRC mismatch");
+
+    FeatureFrame f;
+    if (!ReadField(rh.image, sizeof(rh.image), &f.image))
+      fail(At(index, offset) + "image name is not NUL-terminated");
+    f.frame_id = rh.frame_id;
+    f.object = rh.object;
+    f.view_class = rh.view_class;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b)
+        f.camera_from_model.R(a, b) = rh.R[3 * a + b];
+      f.camera_from_model.t[a] = rh.t[a];
+    }
+    f.score = rh.score;
+    f.segments.resize(rh.segment_count);
+    for (std::uint32_t i = 0; i < rh.segment_count; ++i) {
+      FeatureLogSegment s;
+      std::memcpy(&s, payload + i * sizeof(s), sizeof(s));
+      f.segments[i] = {s.x1, s.y1, s.x2, s.y2};
+    }
+    const std::uint8_t* match_bytes = payload + rh.segment_count * sizeof(FeatureLogSegment);
+    f.matches.resize(rh.match_count);
+    for (std::uint32_t i = 0; i < rh.match_count; ++i) {
+      FeatureLogMatch m;
+      std::memcpy(&m, match_bytes + i * sizeof(m), sizeof(m));
+      f.matches[i] = {m.edge, m.segment};
+    }
+    if (const std::string error = FeatureFrameError(f); !error.empty())
+      fail(At(index, offset) + error);
+    log.frames.push_back(std::move(f));
+    offset += rh.record_bytes;
+    ++index;
+  }
+
+  if (!truncated && h.record_count > index) {
+    // The file ends at a record boundary, but the header counted more: records were cut off.
+    truncated_tail("missing (the header counts " + std::to_string(h.record_count) +
+                   " records, the file ends after " + std::to_string(index) + ")");
+  } else if (h.record_count < index) {
+    note("the header counts " + std::to_string(h.record_count) + " records, the file holds " +
+         std::to_string(index) + " (the writer stopped before updating the count)");
+  }
+  return log;
+}
+
+std::vector<FeatureLog> LoadFeatureLogs(const std::vector<std::string>& paths,
+                                        bool allow_truncated_tail,
+                                        std::vector<std::string>* notes) {
+  std::vector<FeatureLog> logs;
+  logs.reserve(paths.size());
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    logs.push_back(LoadFeatureLog(paths[i], allow_truncated_tail, notes));
+    const FeatureLogInfo& a = logs.front().info;
+    const FeatureLogInfo& b = logs.back().info;
+    if (a.model_crc != b.model_crc || a.model_bytes != b.model_bytes)
+      throw InputError(Where(paths[i], 0,
+                             "made with model " + b.model_name + " (CRC-32 " + Hex32(b.model_crc) +
+                                 ", " + std::to_string(b.model_bytes) + " bytes), but " +
+                                 paths.front() + " with model " + a.model_name + " (CRC-32 " +
+                                 Hex32(a.model_crc) + ", " + std::to_string(a.model_bytes) +
+                                 " bytes): logs of different models cannot be " + "combined"));
+    if (a.image_width != b.image_width || a.image_height != b.image_height)
+      throw InputError(Where(paths[i], 0,
+                             "image size " + std::to_string(b.image_width) + "x" +
+                                 std::to_string(b.image_height) + " differs from " + paths.front() +
+                                 "'s " + std::to_string(a.image_width) + "x" +
+                                 std::to_string(a.image_height)));
+  }
+  return logs;
+}
+
+}  // namespace tribors::tools
