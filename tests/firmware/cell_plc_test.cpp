@@ -20,6 +20,7 @@
 
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
+#include "tests/support/run_command.hpp"
 
 namespace tribors::cell {
 namespace {
@@ -37,22 +38,14 @@ std::string Slurp(const std::string& path) {
   return ss.str();
 }
 
+/// Runs `cmd`; stdout and stderr together in `out`.
 struct ShellRun {
   int exit_code = -1;
   std::string out;
 };
-
 ShellRun Shell(const std::string& cmd) {
-  ShellRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0)
-    r.out.append(buf, n);
-  const int st = pclose(p);
-  r.exit_code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  const test::CommandRun r = test::RunCommand(cmd);
+  return {r.exit_code, r.out + r.err};
 }
 
 int FreePort() {
@@ -157,7 +150,7 @@ TEST(CellPlc, HundredHandshakesEqualDetectOnTheSameFrames) {
 
   const ShellRun plc =
       Shell("/usr/bin/python3 " + test::SourceDir() + "/tools/plc/tribors_plc.py --port " +
-            std::to_string(port) + " --cycles " + std::to_string(kCycles) + " --json 2>&1");
+            std::to_string(port) + " --cycles " + std::to_string(kCycles) + " --json ");
   ASSERT_EQ(plc.exit_code, 0) << plc.out << cell.log();
 
   std::string frames;
@@ -165,9 +158,10 @@ TEST(CellPlc, HundredHandshakesEqualDetectOnTheSameFrames) {
     frames += ' ';
     frames += test::CubeFramePath(f);
   }
-  const ShellRun det = Shell(std::string(TRIBORS_CLI) + " detect --budget-ms 0 --model " + model +
-                             " --camera " + test::DataPath("visp-cube/camera.yaml") + frames);
-  ASSERT_EQ(det.exit_code, 0) << det.out;
+  const test::CommandRun det =
+      test::RunCommand(std::string(TRIBORS_CLI) + " detect --budget-ms 0 --model " + model +
+                       " --camera " + test::DataPath("visp-cube/camera.yaml") + frames);
+  ASSERT_EQ(det.exit_code, 0) << det.out << det.err;
 
   std::vector<nlohmann::json> results, detects;
   std::istringstream a(plc.out), b(det.out);
@@ -239,12 +233,12 @@ TEST(CellPlc, ConfigAndModelErrorsAreRefusedWithTheirExitCodes) {
     EXPECT_THAT(cell.log(), HasSubstr("/nonexistent/m.trbm"));
   }
   {
-    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config /nonexistent/cell.toml 2>&1");
+    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config /nonexistent/cell.toml");
     EXPECT_EQ(r.exit_code, kExitConfig);
     EXPECT_THAT(r.out, HasSubstr("/nonexistent/cell.toml"));
   }
   {
-    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " 2>&1");
+    const ShellRun r = Shell(TRIBORS_CELL);
     EXPECT_EQ(r.exit_code, kExitConfig);
     EXPECT_THAT(r.out, HasSubstr("--config"));
   }

@@ -11,34 +11,13 @@
 #include <sstream>
 #include <string>
 
+#include "tests/support/run_command.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
-CliRun Tribors(const std::string& args) {
-  const std::string err_file = tribors::test::TempDir() + "/stderr.txt";
-  const std::string cmd = std::string(TRIBORS_CLI) + " " + args + " 2>" + err_file;
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0)
-    r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream f(err_file);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  r.err = ss.str();
-  return r;
-}
+using CliRun = tribors::test::CommandRun;
+using tribors::test::Tribors;
 
 void ExpectShare(const nlohmann::json& v, const std::string& what) {
   ASSERT_TRUE(v.is_number()) << what;

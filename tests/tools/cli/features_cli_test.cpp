@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/run_command.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/refine/feature_log.hpp"
 #include "tools/train/model_builder.hpp"
@@ -23,30 +24,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
-CliRun Tribors(const std::string& args) {
-  const std::string err_file = tribors::test::TempDir() + "/stderr.txt";
-  const std::string cmd = std::string(TRIBORS_CLI) + " " + args + " 2>" + err_file;
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0)
-    r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream f(err_file);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  r.err = ss.str();
-  return r;
-}
+using CliRun = tribors::test::CommandRun;
+using tribors::test::Tribors;
 
 std::vector<nlohmann::json> JsonLines(const std::string& out) {
   std::istringstream in(out);
