@@ -26,6 +26,24 @@ void SetName(ObjectRecord* object, const std::string& name) {
   std::memcpy(object->name, name.data(), std::min<std::size_t>(name.size(), kNameBytes - 1));
 }
 
+ModelData ToModelData(const ModelView& v) {
+  ModelData d;
+  auto copy = [](auto span, auto* out) { out->assign(span.begin(), span.end()); };
+  copy(v.objects(), &d.objects);
+  copy(v.vertices(), &d.vertices);
+  copy(v.edges(), &d.edges);
+  copy(v.faces(), &d.faces);
+  copy(v.face_vertices(), &d.face_vertices);
+  copy(v.triangles(), &d.triangles);
+  d.camera = v.camera();
+  copy(v.view_classes(), &d.view_classes);
+  copy(v.triplets(), &d.triplets);
+  copy(v.edge_stats(), &d.edge_stats);
+  d.metadata.assign(v.metadata().begin(), v.metadata().end());
+  copy(v.view_members(), &d.view_members);
+  return d;
+}
+
 SerializedModel Serialize(const ModelData& d) {
   const PendingSection sections[] = {
       {SectionKind::kObjects, sizeof(ObjectRecord), d.objects.data(), d.objects.size()},

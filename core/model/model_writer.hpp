@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/model/model_format.hpp"
+#include "core/model/model_view.hpp"
 
 namespace tribors::model {
 
@@ -38,6 +39,11 @@ struct SerializedModel {
 };
 
 SerializedModel Serialize(const ModelData& data);
+
+/// Every record of an open view, copied into owned arrays (to change a model and write it
+/// again, e.g. `tribors refine`). For a file written by Serialize(), Serialize(ToModelData(view))
+/// reproduces its bytes exactly.
+ModelData ToModelData(const ModelView& view);
 
 /// Sets an object's name (truncated to kNameBytes - 1 bytes, NUL-padded).
 void SetName(ObjectRecord* object, const std::string& name);

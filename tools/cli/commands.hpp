@@ -15,6 +15,7 @@ void AddDetectCommand(CLI::App& app);     // tools/cli/detect_command.cpp
 void AddEvalCommand(CLI::App& app);       // tools/cli/eval_command.cpp
 void AddCaptureCommand(CLI::App& app);    // tools/capture/capture_command.cpp
 void AddRecordingCommand(CLI::App& app);  // tools/capture/recording_command.cpp (info, export)
+void AddRefineCommand(CLI::App& app);     // tools/cli/refine_command.cpp
 void AddFeaturesCommand(CLI::App& app);   // tools/cli/features_command.cpp (info)
 
 /// Set by a command whose job ran but failed (exit kExitFailure).

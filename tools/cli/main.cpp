@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   AddEvalCommand(app);
   AddCaptureCommand(app);
   AddRecordingCommand(app);
+  AddRefineCommand(app);
   AddFeaturesCommand(app);
   try {
     app.parse(argc, argv);

@@ -11,6 +11,35 @@
 
 namespace tribors::tools {
 
+void AppendClassStatistics(const ClassStatistics& statistics, model::ModelData* data,
+                           model::ViewClassRecord* vc) {
+  using namespace model;
+  ModelData& d = *data;
+  vc->triplet_begin = static_cast<std::uint32_t>(d.triplets.size());
+  vc->triplet_count = static_cast<std::uint32_t>(statistics.triplets.size());
+  vc->edge_stat_begin = static_cast<std::uint32_t>(d.edge_stats.size());
+  for (const TrainedTriplet& t : statistics.triplets) {
+    TripletRecord rec{};
+    for (int i = 0; i < 3; ++i)
+      rec.edge[i] = t.edges[i];
+    rec.rank = t.rank;
+    for (int p = 0; p < kNumTripletParams; ++p) {
+      rec.mu[p] = static_cast<float>(t.stats.mu[p]);
+      rec.sigma[p] = static_cast<float>(t.stats.sigma[p]);
+    }
+    for (int p = 0; p < 5; ++p)
+      rec.mu_abs[p] = static_cast<float>(t.stats.mu_abs[p]);
+    rec.p_t = static_cast<float>(t.p_t);
+    rec.distinctiveness = static_cast<float>(t.distinctiveness);
+    d.triplets.push_back(rec);
+  }
+  const auto& rates = statistics.edge_rates;
+  for (std::size_t e = 0; e < rates.size(); ++e)
+    if (rates[e] > 0)
+      d.edge_stats.push_back({static_cast<std::uint32_t>(e), static_cast<float>(rates[e])});
+  vc->edge_stat_count = static_cast<std::uint32_t>(d.edge_stats.size()) - vc->edge_stat_begin;
+}
+
 model::ModelData BuildModelData(const Wireframe& w, const Camera& camera, const TrainOptions& o,
                                 const TrainResult& r, const ModelProvenance& prov,
                                 std::uint32_t symmetry) {
@@ -70,29 +99,7 @@ model::ModelData BuildModelData(const Wireframe& w, const Camera& camera, const 
       vc.rvec[i] = rv[i];
       vc.t[i] = centre.t[i];
     }
-    vc.triplet_begin = static_cast<std::uint32_t>(d.triplets.size());
-    vc.triplet_count = static_cast<std::uint32_t>(tc.statistics.triplets.size());
-    vc.edge_stat_begin = static_cast<std::uint32_t>(d.edge_stats.size());
-    for (const TrainedTriplet& t : tc.statistics.triplets) {
-      TripletRecord rec{};
-      for (int i = 0; i < 3; ++i)
-        rec.edge[i] = t.edges[i];
-      rec.rank = t.rank;
-      for (int p = 0; p < kNumTripletParams; ++p) {
-        rec.mu[p] = static_cast<float>(t.stats.mu[p]);
-        rec.sigma[p] = static_cast<float>(t.stats.sigma[p]);
-      }
-      for (int p = 0; p < 5; ++p)
-        rec.mu_abs[p] = static_cast<float>(t.stats.mu_abs[p]);
-      rec.p_t = static_cast<float>(t.p_t);
-      rec.distinctiveness = static_cast<float>(t.distinctiveness);
-      d.triplets.push_back(rec);
-    }
-    const auto& rates = tc.statistics.edge_rates;
-    for (std::size_t e = 0; e < rates.size(); ++e)
-      if (rates[e] > 0)
-        d.edge_stats.push_back({static_cast<std::uint32_t>(e), static_cast<float>(rates[e])});
-    vc.edge_stat_count = static_cast<std::uint32_t>(d.edge_stats.size()) - vc.edge_stat_begin;
+    AppendClassStatistics(tc.statistics, &d, &vc);
     for (const ViewAngles& m : tc.members)
       d.view_members.push_back(
           {classes, static_cast<float>(m.azimuth_deg), static_cast<float>(m.elevation_deg), 0});

@@ -22,6 +22,12 @@ model::ModelData BuildModelData(const Wireframe& model, const Camera& camera,
                                 const TrainOptions& options, const TrainResult& result,
                                 const ModelProvenance& provenance, std::uint32_t symmetry = 0);
 
+/// Appends one class's triplets (ranked) and its per-edge detection rates (edges with a rate > 0)
+/// to `data`, and sets the class's triplet and edge statistics ranges to them. What
+/// BuildModelData does per class; `tribors refine` writes its classes the same way.
+void AppendClassStatistics(const ClassStatistics& statistics, model::ModelData* data,
+                           model::ViewClassRecord* view_class);
+
 /// Writes the serialized model to `path` atomically (temporary file + rename). Throws
 /// InputError when it cannot be written.
 void WriteModelFile(const std::string& path, const model::ModelData& data);

@@ -75,6 +75,19 @@ void ParameterStatistics(int param, std::span<const double> values, double* mean
   *sigma = std::sqrt(q / n);
 }
 
+void RankTriplets(std::vector<TrainedTriplet>* triplets, int max_triplets) {
+  std::vector<TrainedTriplet>& t = *triplets;
+  // Rank: likely to be seen, unlikely to be confused. Ties broken by edge ids (deterministic).
+  std::sort(t.begin(), t.end(), [](const TrainedTriplet& x, const TrainedTriplet& y) {
+    const double sx = x.p_t / (1.0 + x.distinctiveness), sy = y.p_t / (1.0 + y.distinctiveness);
+    if (sx != sy) return sx > sy;
+    return x.edges < y.edges;
+  });
+  if (static_cast<int>(t.size()) > max_triplets) t.resize(static_cast<std::size_t>(max_triplets));
+  for (std::size_t r = 0; r < t.size(); ++r)
+    t[r].rank = static_cast<std::uint32_t>(r);
+}
+
 ClassStatistics BuildClassStatistics(std::span<const ImageObservations> images, int num_edges,
                                      const StatisticsOptions& o) {
   ClassStatistics out;
@@ -199,16 +212,7 @@ ClassStatistics BuildClassStatistics(std::span<const ImageObservations> images, 
     kept[t].distinctiveness = seen[t] > 0 ? false_sum[t] / seen[t] : 0.0;
     if (seen[t] > 0 && kept[t].distinctiveness <= o.max_distinctiveness) pruned.push_back(kept[t]);
   }
-  // Rank: likely to be seen, unlikely to be confused. Ties broken by edge ids (deterministic).
-  std::sort(pruned.begin(), pruned.end(), [](const TrainedTriplet& x, const TrainedTriplet& y) {
-    const double sx = x.p_t / (1.0 + x.distinctiveness), sy = y.p_t / (1.0 + y.distinctiveness);
-    if (sx != sy) return sx > sy;
-    return x.edges < y.edges;
-  });
-  if (static_cast<int>(pruned.size()) > o.max_triplets)
-    pruned.resize(static_cast<std::size_t>(o.max_triplets));
-  for (std::size_t r = 0; r < pruned.size(); ++r)
-    pruned[r].rank = static_cast<std::uint32_t>(r);
+  RankTriplets(&pruned, o.max_triplets);
   out.kept_after_distinctiveness = static_cast<int>(pruned.size());
   out.triplets = std::move(pruned);
   return out;

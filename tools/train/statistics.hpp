@@ -63,6 +63,10 @@ struct ClassStatistics {
 /// (circular mean for angles).
 void ParameterStatistics(int param, std::span<const double> values, double* mean, double* sigma);
 
+/// Sorts triplets best first (by p_T / (1 + distinctiveness), ties by edge ids), keeps at most
+/// `max_triplets` and numbers their ranks: the last step of BuildClassStatistics.
+void RankTriplets(std::vector<TrainedTriplet>* triplets, int max_triplets);
+
 /// The full pipeline for one view class with `num_edges` model edges.
 ClassStatistics BuildClassStatistics(std::span<const ImageObservations> images, int num_edges,
                                      const StatisticsOptions& options);

@@ -12,11 +12,8 @@
 #include "tools/render/renderer.hpp"
 
 namespace tribors::tools {
-namespace {
 
-
-/// Domain randomization of one training render.
-SceneParams RandomScene(Rng& rng) {
+SceneParams RandomTrainingScene(Rng& rng) {
   SceneParams s;
   s.seed = rng.Next();
   s.random_lights = rng.UniformInt(1, 3);
@@ -37,9 +34,6 @@ SceneParams RandomScene(Rng& rng) {
   return s;
 }
 
-/// A pose inside the class: a member direction jittered by up to half the view spacing, random
-/// roll and distance, and a small pan/tilt that moves the part off the image centre where it
-/// still fits.
 Pose RandomPoseInClass(const ViewClasses& vcs, const ViewClass& c, const ViewRange& range,
                        const Camera& camera, double radius, Rng& rng) {
   ViewAngles v = vcs.views[c.members[rng.UniformInt(0, static_cast<int>(c.members.size()) - 1)]];
@@ -63,21 +57,54 @@ Pose RandomPoseInClass(const ViewClasses& vcs, const ViewClass& c, const ViewRan
   return pose;
 }
 
-struct Worker {
-  Worker(const Wireframe& model, const Camera& camera, const TrainOptions& o)
-      : renderer(model, camera),
-        detector(o.lines),
-        segments(static_cast<std::size_t>(o.lines.max_segments)),
-        matcher(static_cast<int>(model.edges.size()), o.max_image_segments),
-        matches(model.edges.size()) {}
-  Renderer renderer;
-  SegmentDetector detector;
-  FixedVector<Segment> segments;
-  EdgeMatcher matcher;
-  std::vector<EdgeMatch> matches;
-};
+RenderObserver::RenderObserver(const Wireframe& model, const Camera& camera, const TrainOptions& o)
+    : options_(o),
+      renderer_(model, camera),
+      detector_(o.lines),
+      segments_(static_cast<std::size_t>(o.lines.max_segments)),
+      matcher_(static_cast<int>(model.edges.size()), o.max_image_segments),
+      matches_(model.edges.size()) {}
 
-TrainedClass TrainClass(Worker& w, const Wireframe& model, const Camera& camera,
+ImageObservations RenderObserver::Observe(const Pose& pose, const SceneParams& scene,
+                                          Quality* quality) {
+  const cv::Mat& image = renderer_.Render(pose, scene);
+  return ObserveImage(image, pose, quality);
+}
+
+ImageObservations RenderObserver::ObserveImage(const cv::Mat& image, const Pose& pose,
+                                               Quality* quality) {
+  const TrainOptions& o = options_;
+  detector_.Detect(View(image), segments_);
+  // The longest segments, as the runtime matcher sees them.
+  std::sort(segments_.begin(), segments_.end(),
+            [](const Segment& a, const Segment& b) { return a.length() > b.length(); });
+  ImageObservations obs;
+  const std::size_t keep =
+      std::min<std::size_t>(segments_.size(), static_cast<std::size_t>(o.max_image_segments));
+  obs.segments.reserve(keep);
+  for (std::size_t i = 0; i < keep; ++i) {
+    const Segment& s = segments_[i];
+    obs.segments.push_back({s.x1, s.y1, s.x2, s.y2});
+  }
+  const std::span<const VisiblePiece> pieces = renderer_.VisibleEdges(pose);
+  const int n = matcher_.Match(pieces, obs.segments, o.correspondence, matches_);
+  num_matches_ = n;
+  Quality q;
+  for (const VisiblePiece& p : pieces)
+    if (p.kind != EdgeKind::kFlat && (p.p1 - p.p0).norm() >= o.correspondence.min_piece_px)
+      q.visible_px += (p.p1 - p.p0).norm();
+  for (int i = 0; i < n; ++i) {
+    obs.matches.push_back({matches_[i].edge, matches_[i].segment});
+    q.covered_px += matches_[i].overlap_px;
+  }
+  q.matched = n;
+  if (quality) *quality = q;
+  return obs;
+}
+
+namespace {
+
+TrainedClass TrainClass(RenderObserver& w, const Wireframe& model, const Camera& camera,
                         const ViewClasses& vcs, std::size_t class_index, const TrainOptions& o) {
   const ViewClass& c = vcs.classes[class_index];
   TrainedClass out;
@@ -91,35 +118,15 @@ TrainedClass TrainClass(Worker& w, const Wireframe& model, const Camera& camera,
   int distance_n = 0;
   for (int r = 0; r < o.renders_per_class; ++r) {
     Rng rng(MixSeed(MixSeed(o.seed, class_index), static_cast<std::uint64_t>(r)));
-    const Pose pose = RandomPoseInClass(vcs, c, o.range, camera, w.renderer.model_radius(), rng);
-    const cv::Mat& image = w.renderer.Render(pose, RandomScene(rng));
-    w.detector.Detect(View(image), w.segments);
-    // The longest segments, as the runtime matcher sees them.
-    std::sort(w.segments.begin(), w.segments.end(),
-              [](const Segment& a, const Segment& b) { return a.length() > b.length(); });
-    ImageObservations obs;
-    const std::size_t keep =
-        std::min<std::size_t>(w.segments.size(), static_cast<std::size_t>(o.max_image_segments));
-    obs.segments.reserve(keep);
-    for (std::size_t i = 0; i < keep; ++i) {
-      const Segment& s = w.segments[i];
-      obs.segments.push_back({s.x1, s.y1, s.x2, s.y2});
-    }
-    const std::span<const VisiblePiece> pieces = w.renderer.VisibleEdges(pose);
-    const int n = w.matcher.Match(pieces, obs.segments, o.correspondence, w.matches);
-    double visible = 0, covered = 0;
-    for (const VisiblePiece& p : pieces)
-      if (p.kind != EdgeKind::kFlat && (p.p1 - p.p0).norm() >= o.correspondence.min_piece_px)
-        visible += (p.p1 - p.p0).norm();
-    for (int i = 0; i < n; ++i) {
-      obs.matches.push_back({w.matches[i].edge, w.matches[i].segment});
-      covered += w.matches[i].overlap_px;
-      distance_sum += w.matches[i].distance_px;
+    const Pose pose = RandomPoseInClass(vcs, c, o.range, camera, w.renderer().model_radius(), rng);
+    RenderObserver::Quality q;
+    images.push_back(w.Observe(pose, RandomTrainingScene(rng), &q));
+    for (const EdgeMatch& m : w.last_matches()) {
+      distance_sum += m.distance_px;
       ++distance_n;
     }
-    matched_sum += n;
-    explained_sum += visible > 0 ? covered / visible : 0.0;
-    images.push_back(std::move(obs));
+    matched_sum += q.matched;
+    explained_sum += q.visible_px > 0 ? q.covered_px / q.visible_px : 0.0;
   }
   const double nr = std::max(1, o.renders_per_class);
   out.mean_matched_edges = matched_sum / nr;
@@ -147,7 +154,7 @@ TrainResult Train(const Wireframe& model, const Camera& camera, const TrainOptio
   std::exception_ptr failure;
   auto work = [&]() {
     try {
-      Worker w(model, camera, o);
+      RenderObserver w(model, camera, o);
       for (std::size_t i = next++; i < n; i = next++) {
         result.classes[i] = TrainClass(w, model, camera, vcs, i, o);
         const int d = ++done;

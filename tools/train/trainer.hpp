@@ -19,6 +19,8 @@
 #include "core/lines/segment_detector.hpp"
 #include "core/match/edge_matcher.hpp"
 #include "core/wireframe/wireframe.hpp"
+#include "tools/render/random.hpp"
+#include "tools/render/renderer.hpp"
 #include "tools/render/view_sampling.hpp"
 #include "tools/train/statistics.hpp"
 #include "tools/train/view_classes.hpp"
@@ -62,5 +64,52 @@ using TrainProgress = std::function<void(int, int)>;
 
 TrainResult Train(const Wireframe& model, const Camera& camera, const TrainOptions& options,
                   const TrainProgress& progress = {});
+
+/// What training sees of one image with a known pose (exposed so that `tribors refine`'s tests
+/// and experiments observe renders exactly as training does): the runtime extractor's segments,
+/// the longest `options.max_image_segments` of them, matched one-to-one to the visible edges at
+/// the pose (core EdgeMatcher, `options.correspondence`). One per thread; buffers are reused.
+class RenderObserver {
+ public:
+  RenderObserver(const Wireframe& model, const Camera& camera, const TrainOptions& options);
+
+  /// How well the render was explained (the per-class means of TrainedClass).
+  struct Quality {
+    int matched = 0;        ///< matched edges
+    double visible_px = 0;  ///< visible non-flat edge length (pieces >= min_piece_px)
+    double covered_px = 0;  ///< of which covered by matched segments
+  };
+
+  /// Renders `camera_from_model` under `scene` and observes the image.
+  ImageObservations Observe(const Pose& camera_from_model, const SceneParams& scene,
+                            Quality* quality = nullptr);
+  /// Observes a given grey image (CV_8UC1, the camera's size) taken at `camera_from_model`.
+  ImageObservations ObserveImage(const cv::Mat& image, const Pose& camera_from_model,
+                                 Quality* quality = nullptr);
+
+  /// The matches of the last observation (with overlaps and distances); valid until the next.
+  [[nodiscard]] std::span<const EdgeMatch> last_matches() const {
+    return {matches_.data(), static_cast<std::size_t>(num_matches_)};
+  }
+  [[nodiscard]] Renderer& renderer() { return renderer_; }
+
+ private:
+  TrainOptions options_;
+  Renderer renderer_;
+  SegmentDetector detector_;
+  FixedVector<Segment> segments_;
+  EdgeMatcher matcher_;
+  std::vector<EdgeMatch> matches_;
+  int num_matches_ = 0;
+};
+
+/// The domain randomization of one training render.
+SceneParams RandomTrainingScene(Rng& rng);
+
+/// A training pose inside class `c`: a member direction jittered by up to half the view spacing,
+/// random roll and distance within `range`, and a small pan/tilt that moves the part (bounding
+/// radius `radius` [m]) off the image centre where it still fits.
+Pose RandomPoseInClass(const ViewClasses& classes, const ViewClass& c, const ViewRange& range,
+                       const Camera& camera, double radius, Rng& rng);
 
 }  // namespace tribors::tools

@@ -126,6 +126,19 @@ TEST(ModelFile, RoundTrip) {
   EXPECT_FLOAT_EQ(v.view_members()[11].azimuth_deg, 10.0f);
 }
 
+TEST(ModelFile, ToModelDataReproducesTheFileByteForByte) {
+  const SerializedModel s = Serialize(SmallModel());
+  ModelView v;
+  std::string error;
+  ASSERT_TRUE(v.Open({s.data(), s.size_bytes}, &error)) << error;
+  const ModelData d = ToModelData(v);
+  EXPECT_EQ(d.triplets.size(), 4u);
+  EXPECT_EQ(d.metadata, SmallModel().metadata);
+  const SerializedModel again = Serialize(d);
+  ASSERT_EQ(again.size_bytes, s.size_bytes);
+  EXPECT_EQ(std::memcmp(again.data(), s.data(), s.size_bytes), 0);
+}
+
 TEST(ModelFile, EverySingleByteChangeIsRejectedOrHarmless) {
   const std::vector<std::uint8_t> good = Bytes(Serialize(SmallModel()));
   std::vector<std::uint64_t> storage;

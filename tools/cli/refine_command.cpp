@@ -1,0 +1,119 @@
+// `tribors refine`: a real probability model from feature logs of verified real frames
+// (METHOD.md, "Real probability models").
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "core/model/model_view.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/common/error.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/refine/feature_log.hpp"
+#include "tools/refine/refine.hpp"
+#include "tools/render/view_options.hpp"
+#include "tools/train/model_builder.hpp"
+
+namespace tribors::tools {
+namespace {
+
+struct RefineArgs {
+  std::string model, out;
+  std::vector<std::string> logs;
+  double blend = RefineOptions{}.blend;
+  int min_frames = RefineOptions{}.min_frames_per_class;
+  bool json = false;
+};
+
+bool SameFile(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  return std::filesystem::equivalent(a, b, ec) && !ec;
+}
+
+void RunRefine(const RefineArgs& a) {
+  if (!(a.blend >= 0 && a.blend <= 1) || !std::isfinite(a.blend))
+    BadOption("--blend", std::to_string(a.blend),
+              "a weight in [0, 1] (0 = real statistics only, 1 = synthetic)");
+  if (a.min_frames < 1 || a.min_frames > 1000000)
+    BadOption("--min-frames", std::to_string(a.min_frames), "a frame count >= 1");
+  if (a.out == a.model || SameFile(a.out, a.model))
+    BadOption("-o", a.out, "a file other than the --model it refines");
+  for (std::size_t i = 0; i < a.logs.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (a.logs[i] == a.logs[j] || SameFile(a.logs[i], a.logs[j]))
+        BadOption("--features", a.logs[i], "each log once (its frames would count twice)");
+
+  const MappedFile file(a.model);
+  model::ModelView view;
+  std::string error;
+  if (!view.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
+
+  std::vector<FeatureLog> logs;
+  std::vector<std::string> notes;
+  for (const std::string& path : a.logs)
+    logs.push_back(LoadFeatureLog(path, true, &notes));
+  for (const std::string& n : notes)
+    std::fprintf(stderr, "tribors: note: %s\n", n.c_str());
+
+  RefineOptions o;
+  o.blend = a.blend;
+  o.min_frames_per_class = a.min_frames;
+  o.command_line = CommandLine();
+  RefineReport r;
+  const model::ModelData data = RefineModel(view, logs, a.logs, a.model, o, &r);
+  WriteModelFile(a.out, data);
+  for (const std::string& n : r.notes)
+    std::fprintf(stderr, "tribors: note: %s\n", n.c_str());
+
+  if (a.json) {
+    const nlohmann::json out{{"model", a.model},
+                             {"output", a.out},
+                             {"logs", a.logs},
+                             {"frames", r.frames},
+                             {"frames_per_class", r.frames_per_class},
+                             {"blend", a.blend},
+                             {"min_frames", a.min_frames},
+                             {"classes_refined", r.classes_refined},
+                             {"classes_kept", r.classes_kept},
+                             {"triplets_before", r.triplets_before},
+                             {"triplets_after", r.triplets_after},
+                             {"notes", r.notes}};
+    std::printf("%s\n", out.dump().c_str());
+    return;
+  }
+  std::printf(
+      "refined %s with %d frames from %zu log%s: %d view class%s refined, %d kept synthetic "
+      "(fewer than %d frames), blend %.2f, %d -> %d triplets -> %s\n",
+      a.model.c_str(), r.frames, a.logs.size(), a.logs.size() == 1 ? "" : "s", r.classes_refined,
+      r.classes_refined == 1 ? "" : "es", r.classes_kept, a.min_frames, a.blend, r.triplets_before,
+      r.triplets_after, a.out.c_str());
+  std::printf("  frames per class:");
+  for (int n : r.frames_per_class)
+    std::printf(" %d", n);
+  std::printf("\n");
+}
+
+}  // namespace
+
+void AddRefineCommand(CLI::App& app) {
+  auto a = std::make_shared<RefineArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "refine", "Rebuild a model's triplet statistics from feature logs of real frames");
+  cmd->add_option("--model", a->model, "the synthetic model the logs were made with (.trbm)")
+      ->required();
+  cmd->add_option("--features", a->logs, "feature logs (.trfl) of verified frames")
+      ->required()
+      ->expected(1, -1);
+  cmd->add_option("-o,--output", a->out, "refined model file to write (.trbm)")->required();
+  cmd->add_option("--blend", a->blend,
+                  "weight of the synthetic statistics, 0..1 (0 = real only, the default)");
+  cmd->add_option("--min-frames", a->min_frames,
+                  "real frames a view class needs; fewer keep the synthetic model");
+  cmd->add_flag("--json", a->json, "one JSON object");
+  cmd->callback([a]() { RunRefine(*a); });
+}
+
+}  // namespace tribors::tools
