@@ -70,7 +70,7 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   const std::string& model = CubeModel();
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   const std::string log = tribors::test::TempDir() + "/run.trfl";
-  const std::string detect = "detect --model " + model + " --camera " + cam + Images();
+  const std::string detect = "detect --budget-ms 0 --model " + model + " --camera " + cam + Images();
 
   const CliRun plain = Tribors(detect);
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
