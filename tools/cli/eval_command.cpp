@@ -63,31 +63,48 @@ cv::Mat Thumb(const cv::Mat& grey, const Recognizer& rec, const Result& r, bool 
   return small;
 }
 
+/// A model opened for grading: its symmetry (--symmetry, or the model's own with "auto"), the
+/// symmetry rotations, the object's wireframe and centre, and a recognizer with --budget-ms.
+struct GradedModel {
+  GradedModel(const EvalArgs& a, const std::string& path, const Camera& camera) : file(path) {
+    std::string error;
+    if (!model.Open(file.bytes(), &error)) throw InputError(Where(path, 0, error));
+    symmetry = a.symmetry == "auto"
+                   ? (model.objects()[0].symmetry == 1 ? Symmetry::kCube : Symmetry::kNone)
+                   : ParseSymmetry(a.symmetry);
+    rotations = SymmetryRotations(symmetry);
+    wire = model::ToWireframe(model, 0);
+    centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
+    RecognizerLimits limits;
+    limits.time_budget_ms = a.budget_ms;
+    rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
+    if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
+  }
+  MappedFile file;
+  model::ModelView model;
+  Symmetry symmetry = Symmetry::kNone;
+  std::vector<Eigen::Matrix3d> rotations;
+  Wireframe wire;
+  Eigen::Vector3d centre;
+  SteadyClock clock;
+  std::unique_ptr<Recognizer> rec;
+};
+
 void RunEval(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
-  const MappedFile file(model_path);
-  model::ModelView model;
-  std::string error;
-  if (!model.Open(file.bytes(), &error)) throw InputError(Where(model_path, 0, error));
+  GradedModel gm(a, model_path, camera);
+  Recognizer& rec = *gm.rec;
+  const Symmetry sym = gm.symmetry;
+  const std::vector<Eigen::Matrix3d>& rotations = gm.rotations;
+  const Wireframe& wire = gm.wire;
+  const Eigen::Vector3d& centre = gm.centre;
   std::map<int, Pose> truth;
   if (!a.truth.empty())
     for (const PoseRecord& p : ReadPoses(a.truth))
       truth[p.frame] = p.camera_from_model;
-  const Symmetry sym = a.symmetry == "auto"
-                           ? (model.objects()[0].symmetry == 1 ? Symmetry::kCube : Symmetry::kNone)
-                           : ParseSymmetry(a.symmetry);
-  const std::vector<Eigen::Matrix3d> rotations = SymmetryRotations(sym);
-  const Wireframe wire = model::ToWireframe(model, 0);
-  const Eigen::Vector3d centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
-
-  RecognizerLimits limits;
-  limits.time_budget_ms = a.budget_ms;
-  SteadyClock clock;
-  Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
-  if (!rec.ok()) throw InputError(Where(model_path, 0, rec.error()));
 
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
@@ -279,22 +296,13 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
                      const std::map<int, Pose>& truth, const std::vector<cv::Mat>& frames) {
   ModelRates mr;
   mr.path = path;
-  const MappedFile file(path);
-  model::ModelView model;
-  std::string error;
-  if (!model.Open(file.bytes(), &error)) throw InputError(Where(path, 0, error));
-  mr.symmetry = a.symmetry == "auto"
-                    ? (model.objects()[0].symmetry == 1 ? Symmetry::kCube : Symmetry::kNone)
-                    : ParseSymmetry(a.symmetry);
-  const std::vector<Eigen::Matrix3d> rotations = SymmetryRotations(mr.symmetry);
-  const Wireframe wire = model::ToWireframe(model, 0);
-  const Eigen::Vector3d centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
-
-  RecognizerLimits limits;
-  limits.time_budget_ms = a.budget_ms;
-  SteadyClock clock;
-  Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
-  if (!rec.ok()) throw InputError(Where(path, 0, rec.error()));
+  GradedModel gm(a, path, camera);
+  const model::ModelView& model = gm.model;
+  Recognizer& rec = *gm.rec;
+  mr.symmetry = gm.symmetry;
+  const std::vector<Eigen::Matrix3d>& rotations = gm.rotations;
+  const Wireframe& wire = gm.wire;
+  const Eigen::Vector3d& centre = gm.centre;
 
   const std::size_t nc = model.view_classes().size();
   mr.triplets = rec.triplet_count();
