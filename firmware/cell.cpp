@@ -36,12 +36,6 @@ constexpr int kIdleWaitUs = 500;     // poll period while waiting for a trigger
 constexpr int kGrabSliceMs = 100;    // a grab waits at most this long per Step()
 constexpr int kFreeRunIdleMs = 100;  // pause of an ended / faulted source per Step()
 
-std::int64_t NowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
 void SleepUs(int us) {
   timespec ts{us / 1000000, static_cast<long>(us % 1000000) * 1000L};
   nanosleep(&ts, nullptr);
@@ -280,13 +274,13 @@ struct Cell::Impl {
     st.online = false;
     SetReady();
     SetError(why);
-    next_reconnect_ns = NowNs() + static_cast<std::int64_t>(reconnect_delay_ms) * 1000000LL;
+    next_reconnect_ns = clock.NowNs() + static_cast<std::int64_t>(reconnect_delay_ms) * 1000000LL;
   }
 
   void TryReconnect() {
-    if (NowNs() < next_reconnect_ns) {
-      SleepUs(
-          std::min<std::int64_t>((next_reconnect_ns - NowNs()) / 1000 + 1, kFreeRunIdleMs * 1000));
+    if (clock.NowNs() < next_reconnect_ns) {
+      SleepUs(std::min<std::int64_t>((next_reconnect_ns - clock.NowNs()) / 1000 + 1,
+                                     kFreeRunIdleMs * 1000));
       return;
     }
     const int rc = OpenCamera();
@@ -397,7 +391,7 @@ struct Cell::Impl {
     st.processing_us = r ? static_cast<std::uint32_t>(r->time_ns / 1000) : 0;
     SetReady();
     Publish();
-    counters.last_trigger_to_result_ns = trigger_pending ? NowNs() - trigger_ns : 0;
+    counters.last_trigger_to_result_ns = trigger_pending ? clock.NowNs() - trigger_ns : 0;
     trigger_pending = false;
     if (gpio) {
       gpio->Set(io::GpioOutput::kBusy, false);
@@ -456,12 +450,12 @@ struct Cell::Impl {
       }
     }
     const std::int64_t deadline =
-        NowNs() + static_cast<std::int64_t>(config.camera.timeout_ms) * 1000000LL;
+        clock.NowNs() + static_cast<std::int64_t>(config.camera.timeout_ms) * 1000000LL;
     for (;;) {
-      const std::int64_t left_ms = (deadline - NowNs()) / 1000000LL;
+      const std::int64_t left_ms = (deadline - clock.NowNs()) / 1000000LL;
       const int rc =
           source->grab(slot, static_cast<int>(std::clamp<std::int64_t>(left_ms, 0, kGrabSliceMs)));
-      if (rc == -ETIMEDOUT && NowNs() < deadline && !stop_requested) continue;
+      if (rc == -ETIMEDOUT && clock.NowNs() < deadline && !stop_requested) continue;
       return rc;
     }
   }
@@ -482,7 +476,7 @@ struct Cell::Impl {
         return;
       }
       trigger_pending = true;
-      trigger_ns = NowNs();
+      trigger_ns = clock.NowNs();
       BeginCycle();
     } else if (st.result_valid && !config.overwrite_unacknowledged &&
                config.trigger == TriggerSource::kFreeRun) {
@@ -534,7 +528,7 @@ struct Cell::Impl {
     const camera::FrameSlot& slot = frame->slot();
     if (!trigger_pending) {
       trigger_pending = true;  // free run: the frame is the trigger
-      trigger_ns = NowNs();
+      trigger_ns = clock.NowNs();
       BeginCycle();
     }
     if (st.error_code == io::ErrorCode::kCameraTimeout || st.error_code == io::ErrorCode::kBadFrame)
@@ -668,7 +662,7 @@ int Cell::Start(std::string* error) {
   m.SetError(m.st.error_code);
   m.SetReady();
   m.Publish();
-  m.rate_window_ns = NowNs();
+  m.rate_window_ns = m.clock.NowNs();
   return kExitOk;
 }
 
@@ -698,7 +692,7 @@ void Cell::Step() {
   } else {
     m.Cycle();
   }
-  const std::int64_t now = NowNs();
+  const std::int64_t now = m.clock.NowNs();
   if (now - m.rate_window_ns >= 1000000000LL) {
     m.fps = static_cast<double>(m.rate_window_cycles) * 1e9 /
             static_cast<double>(now - m.rate_window_ns);
