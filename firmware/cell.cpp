@@ -782,6 +782,9 @@ const CellCounters& Cell::counters() const {
 int Cell::modbus_port() const {
   return impl_->modbus ? impl_->modbus->port() : 0;
 }
+io::ModbusStats Cell::modbus_stats() const {
+  return impl_->modbus ? impl_->modbus->stats() : io::ModbusStats{};
+}
 const CellConfig& Cell::config() const {
   return impl_->config;
 }

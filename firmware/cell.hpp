@@ -31,6 +31,7 @@
 
 #include "drivers/camera/frame_source.hpp"
 #include "drivers/io/cell_state.hpp"
+#include "drivers/io/modbus_server.hpp"
 #include "firmware/cell_config.hpp"
 
 namespace tribors::cell {
@@ -89,6 +90,8 @@ class Cell {
   [[nodiscard]] io::CellStatus status() const;
   [[nodiscard]] const CellCounters& counters() const;
   [[nodiscard]] int modbus_port() const;  ///< bound port (config port 0 = ephemeral)
+  /// The Modbus server's counters (requests answered, exceptions, drops); zero when it is off.
+  [[nodiscard]] io::ModbusStats modbus_stats() const;
   [[nodiscard]] const CellConfig& config() const;
   /// One line for systemd's STATUS=: frame rate, last result, faults.
   void FormatStatus(char* out, std::size_t size) const;

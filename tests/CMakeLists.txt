@@ -78,4 +78,8 @@ foreach(bench_file IN LISTS TRIBORS_BENCH_FILES)
   add_executable(${bench_name} ${bench_file})
   target_link_libraries(${bench_name} PRIVATE tribors_tools tribors_firmware tribors_test_support
                         benchmark::benchmark)
+  # The soak counts heap allocations process-wide (as the *_alloc_test files do).
+  if(bench_name STREQUAL "cell_soak_bench")
+    target_sources(${bench_name} PRIVATE $<TARGET_OBJECTS:tribors_alloc_counter>)
+  endif()
 endforeach()

@@ -1,0 +1,39 @@
+// The short soak (tests/support/cell_soak.hpp; the 200,000-cycle run is tests/bench/
+// cell_soak_bench): 5,000 Modbus trigger handshakes on a fast looping replay while two more
+// clients poll the status at 1 kHz. Asserts the benchmark's criteria: RSS flat after warm-up
+// (within 1 MiB), no heap allocation in any thread during the measured cycles, every Modbus
+// request answered, exactly one result per trigger and no fault, and no latency drift between
+// the first and the last 500 cycles (generous: end <= 3 x start + 5 ms, the machine is shared).
+#include <gtest/gtest.h>
+
+#include "tests/support/cell_soak.hpp"
+
+namespace tribors::test {
+namespace {
+
+TEST(CellSoak, FiveThousandHandshakesFlatMemoryNoAllocationEveryRequestAnswered) {
+  ASSERT_TRUE(HaveVisp()) << "visp-images-data is not installed";
+  SoakOptions o;
+  o.cycles = 5000;
+  o.warmup_cycles = 500;
+  o.window = 500;
+  SoakReport r;
+  {
+    DiscardStdout quiet;  // the cell's result lines
+    r = RunSoak(o);
+  }
+  PrintSoak(stdout, o, r);
+  SoakCriteria k;
+  k.latency_ratio = 3.0;
+  k.latency_slack_ms = 5.0;
+  for (const std::string& failure : SoakFailures(o, r, k))
+    ADD_FAILURE() << failure;
+  EXPECT_EQ(r.cycles, o.cycles);
+  EXPECT_EQ(r.allocations, 0u);
+  EXPECT_EQ(r.requests_answered, r.requests_sent);
+  EXPECT_GT(r.poll_requests, 1000u);  // the pollers were really polling meanwhile
+  EXPECT_GT(r.matches, 300u);         // every 10th frame is a real cube frame, recognized
+}
+
+}  // namespace
+}  // namespace tribors::test
