@@ -20,6 +20,7 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, std::span<const Lin
   for (std::size_t pi = 0; pi < pieces.size(); ++pi) {
     const VisiblePiece& p = pieces[pi];
     if (o.skip_flat && p.kind == EdgeKind::kFlat) continue;
+    if (o.skip_coincident && p.coincident) continue;
     if (p.edge >= edge_used_.size()) continue;
     const double px = p.p0.x(), py = p.p0.y();
     const double dx = p.p1.x() - px, dy = p.p1.y() - py;

@@ -21,9 +21,10 @@ namespace tribors {
 struct EdgeMatchOptions {
   double max_angle_deg = 4.0;
   double max_distance_px = 2.5;
-  double min_overlap = 0.5;    ///< share of the segment's length that must lie on the piece
-  double min_piece_px = 10.0;  ///< [px] shorter visible pieces are not matched
-  bool skip_flat = true;       ///< coplanar-face edges are invisible in real images
+  double min_overlap = 0.5;     ///< share of the segment's length that must lie on the piece
+  double min_piece_px = 10.0;   ///< [px] shorter visible pieces are not matched
+  bool skip_flat = true;        ///< coplanar-face edges are invisible in real images
+  bool skip_coincident = true;  ///< pieces marked by MarkCoincident() are not matched
 };
 
 struct EdgeMatch {

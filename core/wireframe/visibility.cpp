@@ -256,6 +256,7 @@ int Visibility::Compute(const Pose& camera_from_model, const Camera& camera,
       piece.p0 = p0;
       piece.p1 = p1;
       piece.kind = kind;
+      piece.coincident = false;
       return true;
     };
     double cursor = lo;
@@ -267,6 +268,36 @@ int Visibility::Compute(const Pose& camera_from_model, const Camera& camera,
     if (hi > cursor + kMinParam && !emit(cursor, hi)) return -1;
   }
   return static_cast<int>(count);
+}
+
+void MarkCoincident(std::span<VisiblePiece> pieces, double max_distance_px, double max_angle_deg) {
+  const double sin_max = std::sin(max_angle_deg * std::numbers::pi / 180.0);
+  for (VisiblePiece& p : pieces)
+    p.coincident = false;
+  for (std::size_t i = 0; i < pieces.size(); ++i) {
+    VisiblePiece& p = pieces[i];
+    if (p.kind == EdgeKind::kFlat) continue;
+    const Eigen::Vector2d pd = p.p1 - p.p0;
+    const double plen = pd.norm();
+    if (!(plen > 0)) continue;
+    for (std::size_t j = 0; j < pieces.size() && !p.coincident; ++j) {
+      const VisiblePiece& q = pieces[j];
+      if (j == i || q.edge == p.edge || q.kind == EdgeKind::kFlat || q.coincident) continue;
+      const Eigen::Vector2d qd = q.p1 - q.p0;
+      const double qlen = qd.norm();
+      // The longer piece stays; equal lengths: the lower index stays.
+      if (qlen < plen || (qlen == plen && j > i)) continue;
+      const Eigen::Vector2d u = qd / qlen;
+      if (std::abs(u.x() * pd.y() - u.y() * pd.x()) > sin_max * plen) continue;
+      const Eigen::Vector2d a = p.p0 - q.p0, b = p.p1 - q.p0;
+      if (std::abs(u.x() * a.y() - u.y() * a.x()) > max_distance_px ||
+          std::abs(u.x() * b.y() - u.y() * b.x()) > max_distance_px)
+        continue;
+      const double t0 = u.dot(a), t1 = u.dot(b);
+      const double overlap = std::min(std::max(t0, t1), qlen) - std::max(std::min(t0, t1), 0.0);
+      p.coincident = overlap >= 0.5 * plen;
+    }
+  }
 }
 
 }  // namespace tribors

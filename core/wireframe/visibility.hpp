@@ -35,7 +35,17 @@ struct VisiblePiece {
   double s0 = 0, s1 = 1;   ///< visible range along the edge, 0 = vertex a, 1 = vertex b
   Eigen::Vector2d p0, p1;  ///< [px] Camera::Project of the piece's 3D end points
   EdgeKind kind = EdgeKind::kWire;
+  /// Lies on a longer visible piece of another edge (MarkCoincident): in an image the two are one
+  /// edge, e.g. the near and far edges of a face seen edge-on. Not matched or counted by itself.
+  bool coincident = false;
 };
+
+/// Marks each visible (not flat) piece whose end points both lie within `max_distance_px` of the
+/// line of a longer visible piece of another edge, nearly parallel to it (`max_angle_deg`) and
+/// overlapping it by at least half its own length: one image edge can only be matched once, so
+/// without this a face seen edge-on would count an edge that no segment can explain. Clears the
+/// mark on all other pieces. O(n^2), allocates nothing.
+void MarkCoincident(std::span<VisiblePiece> pieces, double max_distance_px, double max_angle_deg);
 
 class Visibility {
  public:

@@ -278,5 +278,68 @@ TEST(VisibilityTest, MaxPiecesBoundsARandomSweep) {
   EXPECT_GT(total, 200 * 6);
 }
 
+VisiblePiece Piece(std::uint32_t edge, Eigen::Vector2d a, Eigen::Vector2d b,
+                   EdgeKind kind = EdgeKind::kSilhouette) {
+  VisiblePiece p;
+  p.edge = edge;
+  p.p0 = a;
+  p.p1 = b;
+  p.kind = kind;
+  p.coincident = true;  // MarkCoincident must clear stale marks
+  return p;
+}
+
+TEST(MarkCoincidentTest, TheShorterOfTwoNearlyCollinearEdgesIsMarked) {
+  std::vector<VisiblePiece> pieces = {
+      Piece(0, {100, 100}, {200, 100}),      // long edge
+      Piece(1, {110, 101.5}, {190, 101.8}),  // 1.5-1.8 px beside it, shorter: coincident
+      Piece(2, {110, 105}, {190, 105}),      // 5 px away: its own edge
+      Piece(3, {150, 100}, {150, 160}),      // perpendicular
+      Piece(4, {180, 100.5}, {260, 100.5}),  // beside edge 0 over only 20 of its 80 px
+      Piece(0, {120, 100.2}, {140, 100.2}),  // a piece of the same edge is never coincident
+      Piece(5, {100, 99}, {200, 99}, EdgeKind::kFlat)};  // flat pieces neither mark nor are
+  MarkCoincident(pieces, 3.0, 4.0);
+  EXPECT_FALSE(pieces[0].coincident);
+  EXPECT_TRUE(pieces[1].coincident);
+  EXPECT_FALSE(pieces[2].coincident);
+  EXPECT_FALSE(pieces[3].coincident);
+  EXPECT_FALSE(pieces[4].coincident);
+  EXPECT_FALSE(pieces[5].coincident);
+  EXPECT_FALSE(pieces[6].coincident);
+  // A tighter distance keeps edge 1 apart; a tighter angle too.
+  MarkCoincident(pieces, 1.0, 4.0);
+  EXPECT_FALSE(pieces[1].coincident);
+  pieces[1].p1 = {190, 106};  // 4.3 degrees off
+  MarkCoincident(pieces, 3.0, 2.0);
+  EXPECT_FALSE(pieces[1].coincident);
+}
+
+TEST(MarkCoincidentTest, AFaceSeenEdgeOnLeavesOneEdgeWhereTwoProject) {
+  // The unit cube from the front, moved sideways until the camera centre lies 1 cm outside the
+  // plane of its face x = +0.5: that face is seen almost edge-on, its near (crease) and far
+  // (silhouette) vertical edges project 0.2 px apart.
+  const Wireframe cube = Box({-0.5, -0.5, -0.5}, {0.5, 0.5, 0.5});
+  Visibility vis(cube);
+  Pose pose;
+  pose.t = {-0.51, 0, 5};
+  std::vector<VisiblePiece> pieces(vis.MaxPieces());
+  const int n = vis.Compute(pose, TestCamera(), pieces);
+  ASSERT_GT(n, 0);
+  pieces.resize(static_cast<std::size_t>(n));
+  MarkCoincident(pieces, 3.0, 4.0);
+  int coincident = 0;
+  for (const VisiblePiece& p : pieces)
+    coincident += p.coincident;
+  EXPECT_GE(coincident, 1);
+  for (const VisiblePiece& p : pieces) {  // what is left shows no two edges on one line
+    if (p.coincident || p.kind == EdgeKind::kFlat) continue;
+    for (const VisiblePiece& q : pieces) {
+      if (&p == &q || q.coincident || q.kind == EdgeKind::kFlat || p.edge == q.edge) continue;
+      const bool same_line = (p.p0 - q.p0).norm() < 1.5 && (p.p1 - q.p1).norm() < 1.5;
+      EXPECT_FALSE(same_line) << "edges " << p.edge << " and " << q.edge;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tribors
