@@ -254,6 +254,7 @@ struct SegmentDetector::State {
 
   std::size_t max_anchors = 0, max_walk = 0, max_cands = 0;
   bool overflow = false;
+  bool smoothed_valid = false;  // `smooth` holds the current frame
   std::size_t num_cands = 0;
 
   // Current frame.
@@ -1141,8 +1142,16 @@ const SegmentDetectorOptions& SegmentDetector::options() const {
   return state_->opt;
 }
 
+SmoothedFrame SegmentDetector::smoothed() const {
+  const State& st = *state_;
+  if (!st.smoothed_valid) return {};
+  return {st.smooth.data(), st.w, st.h,
+          static_cast<float>(st.edge_thr) / static_cast<float>(kUnitsPerGrey[st.smoothing])};
+}
+
 DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment>& out) {
   out.clear();
+  state_->smoothed_valid = false;
   if (image.empty()) return DetectStatus::kEmptyImage;
   State& st = *state_;
   const SegmentDetectorOptions& o = st.opt;
@@ -1157,6 +1166,7 @@ DetectStatus SegmentDetector::Detect(const ImageView& image, FixedVector<Segment
   st.smoothing = o.smoothing;
   if (st.smoothing < 0) st.smoothing = st.RawNoiseMedian(image) >= kAutoSmoothRawMedian ? 2 : 0;
   st.GradientPass(image);
+  st.smoothed_valid = true;
   const float units = static_cast<float>(kUnitsPerGrey[st.smoothing]);
   const float noise = o.noise_factor * static_cast<float>(st.MedianMagnitude());
   st.edge_thr = std::max(1, static_cast<int>(std::max(units * o.min_gradient, noise) + 0.5f));

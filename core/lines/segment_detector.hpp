@@ -86,6 +86,16 @@ enum class DetectStatus : std::uint8_t {
 
 const char* ToString(DetectStatus s);
 
+/// The last Detect()'s smoothed frame (valid until the next Detect() on the same detector), for
+/// checks of edge evidence along predicted lines: `pixels[y * width + x]` is 16 x grey after the
+/// frame's smoothing. `edge_step_grey` is the frame's edge threshold as the grey-level step of an
+/// ideal sharp edge (options' min_gradient, or higher on noisy frames).
+struct SmoothedFrame {
+  const std::uint16_t* pixels = nullptr;
+  int width = 0, height = 0;
+  float edge_step_grey = 0;
+};
+
 class SegmentDetector {
  public:
   explicit SegmentDetector(const SegmentDetectorOptions& options);
@@ -98,6 +108,9 @@ class SegmentDetector {
   DetectStatus Detect(const ImageView& image, FixedVector<Segment>& out);
 
   [[nodiscard]] const SegmentDetectorOptions& options() const;
+
+  /// Empty (no pixels) before the first Detect() and after one that found no usable frame.
+  [[nodiscard]] SmoothedFrame smoothed() const;
 
  private:
   struct State;

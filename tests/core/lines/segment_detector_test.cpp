@@ -190,6 +190,25 @@ TEST(SegmentDetector, CleanRectanglesAreSubPixelAccurate) {
   RecordProperty("worst_endpoint_error_px", std::to_string(worst_end));
 }
 
+TEST(SegmentDetector, SmoothedFrameIsKeptForEvidenceChecks) {
+  constexpr int kW = 160, kH = 120;
+  SegmentDetector detector(Options(kW, kH));
+  FixedVector<Segment> segs(detector.options().max_segments);
+  EXPECT_EQ(detector.smoothed().pixels, nullptr);  // nothing before the first frame
+  const TestImage img = Render(kW, kH, {{Rectangle(80, 60, 60, 40, 0.3), 170.0}}, 90.0, 0.0, 1, 8);
+  ASSERT_EQ(detector.Detect(img.view(), segs), DetectStatus::kOk);
+  const SmoothedFrame f = detector.smoothed();
+  ASSERT_NE(f.pixels, nullptr);
+  EXPECT_EQ(f.width, kW);
+  EXPECT_EQ(f.height, kH);
+  EXPECT_GE(f.edge_step_grey, detector.options().min_gradient - 1e-3f);
+  // 16 x grey away from the edges: background at the corner, the rectangle at its centre.
+  EXPECT_NEAR(f.pixels[5 * kW + 5], 16 * 90, 16);
+  EXPECT_NEAR(f.pixels[60 * kW + 80], 16 * 170, 16);
+  EXPECT_EQ(detector.Detect(ImageView{}, segs), DetectStatus::kEmptyImage);
+  EXPECT_EQ(detector.smoothed().pixels, nullptr);  // a frame that was not searched
+}
+
 TEST(SegmentDetector, LongEdgesAtManyAnglesAndOffsets) {
   constexpr int kW = 200, kH = 200;
   SegmentDetector detector(Options(kW, kH));
