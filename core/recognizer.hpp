@@ -49,7 +49,7 @@ const char* ToString(RejectReason r);
 struct RecognizerLimits {
   int max_segments = 2048;      ///< extractor output capacity
   int search_segments = 80;     ///< the longest segments indexed for the triplet search
-  int max_hypotheses = 64;      ///< hypotheses verified per frame at most
+  int max_hypotheses = 128;     ///< hypotheses verified per frame at most
   int batch_triplets = 4;       ///< model triplets per class per batch
   int matches_per_triplet = 3;  ///< best image triplets kept per model triplet
   double time_budget_ms = 25;   ///< 0 = unlimited
@@ -64,10 +64,32 @@ struct RecognizerOptions {
   double round_tolerance_px[4] = {10.0, 6.0, 3.5, 2.5};
   double round_angle_deg[4] = {10.0, 6.0, 4.0, 3.0};
   LinePoseOptions pose;
+  /// [px] visible pieces this close to (and along) a longer one of another edge count as that
+  /// edge (MarkCoincident): a face seen edge-on shows one image edge, not two.
+  double coincident_px = 3.0;
+  /// Gradient evidence (moving-edge style): refinement rounds on lines fitted to the grey-level
+  /// steps found within +-evidence_search_px of the predicted edges, then the supported share of
+  /// samples within +-evidence_final_px. A step supports an edge when it is at least
+  /// evidence_step x the frame's edge threshold; a piece gets a fitted line when at least
+  /// evidence_fit_share of its samples are supported.
+  int evidence_rounds = 2;
+  double evidence_search_px = 3.0;
+  double evidence_final_px = 1.5;
+  double evidence_step = 0.5;
+  double evidence_fit_share = 0.4;
   /// Acceptance thresholds; negative = from the model's training statistics.
   double min_matched = -1;
   double min_explained = -1;
   double max_residual_px = -1;
+  /// The residual limit is at least this [px]: training renders give tight limits, but after the
+  /// refinement on gradient evidence, segments of real frames scatter about 1 px around it.
+  double min_residual_limit_px = 1.5;
+  /// Accept only when at least this share of the samples along the visible edges finds a
+  /// grey-level step (Result::evidence), and at most max_continuation of the samples beyond the
+  /// edges' vertex ends finds the same line going on (Result::continuation: grids and patterns
+  /// whose lines happen to outline the object continue, real edges end).
+  double min_evidence = 0.8;
+  double max_continuation = 0.6;
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
   double min_matched_share = 0.6;
@@ -81,7 +103,9 @@ struct Result {
   std::uint32_t view_class = 0;
   Pose camera_from_model;  ///< [m] x_cam = R x_model + t
   Mat6 covariance = Mat6::Zero();
-  float score = 0;  ///< [0, 1] share of the visible edge length explained by segments
+  float score = 0;         ///< [0, 1] share of the visible edge length explained by segments
+  float evidence = 0;      ///< [0, 1] share of samples along the visible edges on a grey-level step
+  float continuation = 0;  ///< [0, 1] share of samples beyond vertex ends where the edge goes on
   int lines_matched = 0;
   float residual_px = 0;         ///< RMS point-to-line residual of the matched edges
   int hypotheses = 0;            ///< hypotheses verified
@@ -152,6 +176,14 @@ class Recognizer {
   int TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,
                       std::span<TrialCandidate> candidates = {});
   static constexpr int kMaxTrialCandidates = 64;
+
+  /// Offline analysis and tests: one hypothesis given as a pose. Extracts the segments of
+  /// `frame`, then verifies `start` (camera_from_model of `object`) exactly as Recognize() verifies
+  /// a triplet hypothesis (same rounds, refinement and acceptance test, with the thresholds of the
+  /// view class whose centre direction is nearest to the start pose's). A match carries the
+  /// refined pose; a reject has reason not_verified (or the frame's reason). Allocates nothing
+  /// beyond what Recognize() uses.
+  Result VerifyFrom(const ImageView& frame, std::uint32_t object, const Pose& start);
 
   /// The segments of the last frame (valid until the next call), e.g. for overlays.
   [[nodiscard]] std::span<const Segment> last_segments() const;

@@ -75,13 +75,13 @@ enum class TriggerSource : std::uint8_t {
 const char* ToString(TriggerSource source);
 
 struct CameraSettings {
-  std::string uri;              ///< FrameSource URI (replay:, images:, v4l2:, gige:)
-  double exposure_us = -1;      ///< < 0: leave the camera's setting
-  double gain_db = -1;          ///< < 0: leave the camera's setting
-  double frame_rate_hz = 0;     ///< 0: the camera's default
-  int trigger_line = 0;         ///< for TriggerSource::kCamera
-  int buffer_count = 4;         ///< 2..64
-  int timeout_ms = 1000;        ///< grab timeout -> camera_timeout fault, 1..60000
+  std::string uri;           ///< FrameSource URI (replay:, images:, v4l2:, gige:)
+  double exposure_us = -1;   ///< < 0: leave the camera's setting
+  double gain_db = -1;       ///< < 0: leave the camera's setting
+  double frame_rate_hz = 0;  ///< 0: the camera's default
+  int trigger_line = 0;      ///< for TriggerSource::kCamera
+  int buffer_count = 4;      ///< 2..64
+  int timeout_ms = 1000;     ///< grab timeout -> camera_timeout fault, 1..60000
   int reconnect_initial_ms = 200;
   int reconnect_max_ms = 5000;
 };
@@ -89,7 +89,7 @@ struct CameraSettings {
 struct RecognitionSettings {
   double time_budget_ms = 25;  ///< 0 = unlimited
   int search_segments = 80;
-  int max_hypotheses = 64;
+  int max_hypotheses = 128;
   int batch_triplets = 4;
   int matches_per_triplet = 3;
   int max_segments = 2048;
@@ -119,7 +119,7 @@ struct CellConfig {
   io::ModbusServerOptions modbus;  ///< job_count is set from model_files
   io::GpioOptions gpio;
   std::array<double, 9> camera_to_cell_R = {1, 0, 0, 0, 1, 0, 0, 0, 1};  ///< row-major
-  std::array<double, 3> camera_to_cell_t = {0, 0, 0};                     ///< [m]
+  std::array<double, 3> camera_to_cell_t = {0, 0, 0};                    ///< [m]
   RealtimeSettings realtime;
   std::string log_level = "info";
   bool log_results = true;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <numbers>
 #include <vector>
 
 #include "core/fixed_vector.hpp"
@@ -123,6 +124,7 @@ struct Recognizer::Impl {
   EdgeMatcher matcher;
   std::vector<EdgeMatch> matches;
   std::vector<LineCorrespondence> correspondences;
+  std::vector<LineCorrespondence> edge_fits;  // per visible piece: line fitted to gradient maxima
   std::vector<Hypothesis> batch;
   std::vector<TripletMatch> best;
   // Triplets of different view classes with the same statistics (symmetric objects: the cube's
@@ -185,6 +187,7 @@ struct Recognizer::Impl {
       max_pieces = std::max(max_pieces, visibility.back().MaxPieces());
     }
     pieces.resize(max_pieces);
+    edge_fits.resize(max_pieces);
     matches.resize(max_edges);
     correspondences.resize(max_edges);
     best.resize(static_cast<std::size_t>(limits.matches_per_triplet));
@@ -274,7 +277,7 @@ struct Recognizer::Impl {
     Pose pose;
     Mat6 covariance = Mat6::Zero();
     int matched = 0, visible_edges = 0;
-    double explained = 0, residual = 0;
+    double explained = 0, residual = 0, evidence = 0, continuation = 0;
     bool valid = false;
   };
 
@@ -285,6 +288,8 @@ struct Recognizer::Impl {
     EdgeMatchOptions mo;
     mo.max_distance_px = tol_px;
     mo.max_angle_deg = tol_deg;
+    MarkCoincident(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)),
+                   options.coincident_px, mo.max_angle_deg);
     const std::span<const Line2> lines(all_lines.data(), segments.size());
     const int n = matcher.Match(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)),
                                 lines, mo, matches);
@@ -294,7 +299,7 @@ struct Recognizer::Impl {
     for (int i = 0; i < num_pieces; ++i) {
       const VisiblePiece& p = pieces[i];
       const double len = (p.p1 - p.p0).norm();
-      if (p.kind != EdgeKind::kFlat && len >= mo.min_piece_px) {
+      if (p.kind != EdgeKind::kFlat && !p.coincident && len >= mo.min_piece_px) {
         visible += len;
         edges += p.edge != last_edge;  // pieces of one edge are consecutive
         last_edge = p.edge;
@@ -317,6 +322,133 @@ struct Recognizer::Impl {
     }
     *explained = visible > 0 ? std::min(1.0, covered / visible) : 0.0;
     return n;
+  }
+
+  /// Bilinear sample of the smoothed frame (16 x grey); false outside the frame.
+  static bool Sample(const SmoothedFrame& f, double x, double y, double* v) {
+    if (!(x >= 0 && y >= 0 && x < f.width - 1 && y < f.height - 1)) return false;
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const double ax = x - ix, ay = y - iy;
+    const std::uint16_t* p = f.pixels + static_cast<std::size_t>(iy) * f.width + ix;
+    *v = (1 - ay) * ((1 - ax) * p[0] + ax * p[1]) +
+         ay * ((1 - ax) * p[f.width] + ax * p[f.width + 1]);
+    return true;
+  }
+
+  /// The strongest grey-level step across direction `n` at `c`, within +-K half-pixel steps
+  /// (bilinear on the smoothed frame `f`, sub-pixel by a parabola): true when it is at least
+  /// `thr` and steeper than the step along the edge direction `u`; *at is its position.
+  static bool StepAt(const SmoothedFrame& f, const Eigen::Vector2d& c, const Eigen::Vector2d& n,
+                     const Eigen::Vector2d& u, int K, double thr, Eigen::Vector2d* at) {
+    constexpr int kMaxK = 16;
+    K = std::min(K, kMaxK);
+    std::array<double, 2 * kMaxK + 3> v{};
+    for (int j = -K - 1; j <= K + 1; ++j) {
+      const Eigen::Vector2d q = c + (0.5 * j) * n;
+      if (!Sample(f, q.x(), q.y(), &v[static_cast<std::size_t>(j + K + 1)])) return false;
+    }
+    auto step = [&](int k) {  // |difference over 1 px| centred at half-step k
+      return std::abs(v[static_cast<std::size_t>(k + K + 2)] - v[static_cast<std::size_t>(k + K)]);
+    };
+    int best = 0;
+    double best_abs = -1;
+    for (int k = -K; k <= K; ++k) {
+      const double dk = step(k);
+      if (dk > best_abs || (dk == best_abs && std::abs(k) < std::abs(best))) {
+        best_abs = dk;
+        best = k;
+      }
+    }
+    if (best_abs < thr) return false;
+    double offset = 0.5 * best;
+    if (best > -K && best < K) {  // parabola through the neighbours
+      const double a = step(best - 1), b = step(best + 1);
+      const double den = a - 2 * best_abs + b;
+      if (den < 0) offset += 0.5 * std::clamp(0.5 * (a - b) / den, -0.5, 0.5);
+    }
+    const Eigen::Vector2d e = c + offset * n;
+    double ta = 0, tb = 0;
+    if (!Sample(f, e.x() + 0.5 * u.x(), e.y() + 0.5 * u.y(), &ta) ||
+        !Sample(f, e.x() - 0.5 * u.x(), e.y() - 0.5 * u.y(), &tb) || std::abs(ta - tb) >= best_abs)
+      return false;
+    *at = e;
+    return true;
+  }
+
+  struct Evidence {
+    double share = 0;         ///< supported share of the samples along the visible edges
+    double continuation = 0;  ///< share of samples beyond vertex ends that find the edge going on
+  };
+
+  /// Gradient evidence along pieces[0..num_pieces) (the visible edges of the last MatchAt()):
+  /// every visible, not coincident piece of at least min_piece_px is sampled every 2 px; a sample
+  /// supports the edge when StepAt() finds a step of at least options.evidence_step x the frame's
+  /// edge threshold within +-search_px. Writes, per piece with enough support, the line fitted
+  /// through its supported points as a correspondence to edge_fits, and returns their count.
+  /// Beyond each end of a piece that is a model vertex (not cut by occlusion), samples at 3..12 px
+  /// along the edge test whether the same line goes on: real edges stop at their vertices, lines
+  /// of a grid or a pattern that happen to outline the model do not. Allocates nothing.
+  int GradientEvidence(std::uint32_t object, double search_px, Evidence* ev) {
+    *ev = Evidence{};
+    const SmoothedFrame f = detector.smoothed();
+    if (f.pixels == nullptr) return 0;
+    const double thr = 16.0 * options.evidence_step * std::max(1.0f, f.edge_step_grey);
+    const int K = static_cast<int>(std::ceil(2 * search_px));
+    const Wireframe& w = wireframes[object];
+    int total = 0, supported = 0, fits = 0, beyond = 0, continued = 0;
+    for (int i = 0; i < num_pieces; ++i) {
+      const VisiblePiece& p = pieces[i];
+      if (p.kind == EdgeKind::kFlat || p.coincident) continue;
+      const Eigen::Vector2d d = p.p1 - p.p0;
+      const double len = d.norm();
+      if (len < EdgeMatchOptions{}.min_piece_px) continue;
+      const Eigen::Vector2d u = d / len, n(-u.y(), u.x());
+      double m0 = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0;
+      int samples = 0;
+      for (double t = 1.5; t <= len - 1.5; t += 2.0) {
+        ++samples;
+        Eigen::Vector2d e;
+        if (!StepAt(f, p.p0 + t * u, n, u, K, thr, &e)) continue;
+        ++supported;
+        m0 += 1;
+        mx += e.x();
+        my += e.y();
+        mxx += e.x() * e.x();
+        mxy += e.x() * e.y();
+        myy += e.y() * e.y();
+      }
+      total += samples;
+      constexpr double kVertexEnd = 1e-6;
+      for (int end = 0; end < 2; ++end) {
+        if (end == 0 ? p.s0 > kVertexEnd : p.s1 < 1 - kVertexEnd) continue;
+        const Eigen::Vector2d o = end == 0 ? p.p0 : p.p1;
+        const Eigen::Vector2d out = end == 0 ? Eigen::Vector2d(-u) : u;
+        for (double t = 4.0; t <= 12.0; t += 2.0) {
+          Eigen::Vector2d e;
+          const Eigen::Vector2d c = o + t * out;
+          if (!(c.x() >= 1 && c.y() >= 1 && c.x() < f.width - 2 && c.y() < f.height - 2)) continue;
+          ++beyond;
+          continued += StepAt(f, c, n, u, 3, thr, &e);
+        }
+      }
+      if (m0 < std::max(3.0, options.evidence_fit_share * samples)) continue;
+      // Total least squares line through the supported points.
+      const double cx = mx / m0, cy = my / m0;
+      const double sxx = mxx / m0 - cx * cx, sxy = mxy / m0 - cx * cy, syy = myy / m0 - cy * cy;
+      const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+      const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
+      if (std::abs(dir.dot(u)) < std::cos(options.round_angle_deg[0] * std::numbers::pi / 180))
+        continue;
+      const Eigen::Vector2d centre(cx, cy);
+      const WireEdge& we = w.edges[p.edge];
+      const Eigen::Vector3d A = w.vertices[we.a], B = w.vertices[we.b];
+      edge_fits[static_cast<std::size_t>(fits++)] = {
+          A + p.s0 * (B - A), A + p.s1 * (B - A), centre + dir * dir.dot(p.p0 - centre),
+          centre + dir * dir.dot(p.p1 - centre), p.kind == EdgeKind::kSilhouette ? 1.0 : 0.8};
+    }
+    ev->share = total > 0 ? static_cast<double>(supported) / total : 0.0;
+    ev->continuation = beyond > 0 ? static_cast<double>(continued) / beyond : 0.0;
+    return fits;
   }
 
   Verified Verify(const ClassData& cd, const Pose& start) {
@@ -350,6 +482,21 @@ struct Recognizer::Impl {
                     &explained, &v.visible_edges);
       }
     }
+    // Refinement on the lines fitted to the gradient maxima along the predicted edges (robust
+    // to broken or merged segments, sub-pixel), then the evidence share at the final pose.
+    Evidence evidence;
+    for (int round = 0; round < options.evidence_rounds && n >= 3; ++round) {
+      const int fits = GradientEvidence(cd.object, options.evidence_search_px, &evidence);
+      if (fits < 3) break;
+      const LinePoseResult g = RefineLinePose(
+          pose, std::span(edge_fits.data(), static_cast<std::size_t>(fits)), camera, options.pose);
+      if (!g.converged) break;
+      pose = g.camera_from_model;
+      refined = g;
+      n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
+                  &explained, &v.visible_edges);
+    }
+    GradientEvidence(cd.object, options.evidence_final_px, &evidence);
     // Outside the trained distance range (with a margin) a pose is not trusted: a part seen
     // nearly frontally leaves depth weakly constrained.
     const double depth = pose.apply(object_centre[cd.object]).z();
@@ -358,6 +505,8 @@ struct Recognizer::Impl {
     v.pose = pose;
     v.matched = n;
     v.explained = explained;
+    v.evidence = evidence.share;
+    v.continuation = evidence.continuation;
     v.residual =
         n >= 3 ? LineResidualRms(
                      pose, std::span(correspondences.data(), static_cast<std::size_t>(n)), camera)
@@ -474,8 +623,9 @@ struct Recognizer::Impl {
   /// The acceptance test of a verified pose.
   bool Accepted(const ClassData& cd, const Verified& v) const {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
-           v.residual <= cd.max_residual_px &&
-           v.matched >= options.min_matched_share * v.visible_edges;
+           v.residual <= std::max(cd.max_residual_px, options.min_residual_limit_px) &&
+           v.matched >= options.min_matched_share * v.visible_edges &&
+           v.evidence >= options.min_evidence && v.continuation <= options.max_continuation;
   }
 
   Result Run(const ImageView& frame) {
@@ -495,7 +645,7 @@ struct Recognizer::Impl {
     Verified best_v;
     std::uint32_t best_class = 0;
     double best_score = -1;
-    bool any_hypothesis = false, timed_out = false;
+    bool any_hypothesis = false, timed_out = false, confident = false;
     std::uint32_t max_triplets = 0;
     for (const auto& vc : model.view_classes())
       max_triplets = std::max(max_triplets, vc.triplet_count);
@@ -547,30 +697,22 @@ struct Recognizer::Impl {
         ++r.hypotheses;
         const ClassData& cd = classes[batch[h].cls];
         const Verified v = TryHypothesis(cd, batch[h]);
-        if (Accepted(cd, v) && v.explained > best_score) {
-          best_score = v.explained;
+        // Accepted hypotheses compete on segment and gradient evidence together: a pose that
+        // puts an edge on texture instead of the real edge explains about as much segment
+        // length but finds fewer grey-level steps along its edges.
+        const double score = 0.5 * (v.explained + v.evidence);
+        if (Accepted(cd, v) && score > best_score) {
+          best_score = score;
           best_v = v;
           best_class = batch[h].cls;
-          if (v.explained >= options.confident_score) break;
+          confident = v.explained >= options.confident_score;
+          if (confident) break;
         }
       }
-      if (best_score >= options.confident_score || r.hypotheses >= limits.max_hypotheses) break;
+      if (confident || r.hypotheses >= limits.max_hypotheses) break;
     }
     if (best_score >= 0) {
-      const ClassData& cd = classes[best_class];
-      r.status = Status::kMatch;
-      r.object = cd.object;
-      r.view_class = cd.index - model.objects()[cd.object].view_class_begin;
-      r.camera_from_model = best_v.pose;
-      r.covariance = best_v.covariance;
-      r.score = static_cast<float>(best_v.explained);
-      r.lines_matched = best_v.matched;
-      r.residual_px = static_cast<float>(best_v.residual);
-      // The final one-to-one matches at the accepted pose (the same tolerances as the last
-      // verification round, so their count is lines_matched); also fills the visible pieces.
-      double explained = 0;
-      num_last_matches = MatchAt(cd.object, best_v.pose, options.round_tolerance_px[3],
-                                 options.round_angle_deg[3], &explained);
+      Publish(r, best_class, best_v);
       return finish(r);
     }
     num_pieces = 0;
@@ -579,6 +721,73 @@ struct Recognizer::Impl {
                : !any_hypothesis ? RejectReason::kNoHypothesis
                                  : RejectReason::kNotVerified;
     return finish(r);
+  }
+
+  /// The view class of `object` whose centre viewing direction is nearest to that of `pose`.
+  std::uint32_t NearestClass(std::uint32_t object, const Pose& pose) const {
+    const Eigen::Vector3d c = object_centre[object];
+    const Eigen::Vector3d dir = (-(pose.R.transpose() * pose.t) - c).normalized();
+    std::uint32_t best_ci = 0;
+    double best_dot = -2;
+    for (std::uint32_t ci = 0; ci < classes.size(); ++ci) {
+      const ClassData& cd = classes[ci];
+      if (cd.object != object) continue;
+      const Eigen::Vector3d d = (-(cd.centre.R.transpose() * cd.centre.t) - c).normalized();
+      if (d.dot(dir) > best_dot) {
+        best_dot = d.dot(dir);
+        best_ci = ci;
+      }
+    }
+    return best_ci;
+  }
+
+  Result VerifyFrom(const ImageView& frame, std::uint32_t object, const Pose& start) {
+    Result r;
+    const std::int64_t t0 = clock.NowNs();
+    num_pieces = 0;
+    num_last_matches = 0;
+    if (ok && object >= wireframes.size()) {
+      r.reason = RejectReason::kNotVerified;
+    } else if (PrepareFrame(frame, r, t0)) {
+      const std::uint32_t ci = NearestClass(object, start);
+      const ClassData& cd = classes[ci];
+      const Verified v = Verify(cd, start);
+      r.hypotheses = 1;
+      if (Accepted(cd, v)) {
+        Publish(r, ci, v);
+      } else {
+        num_pieces = 0;
+        r.reason = RejectReason::kNotVerified;
+        r.score = static_cast<float>(v.explained);
+        r.evidence = static_cast<float>(v.evidence);
+        r.continuation = static_cast<float>(v.continuation);
+        r.lines_matched = v.matched;
+        r.residual_px = static_cast<float>(v.residual);
+      }
+    }
+    r.time_ns = clock.NowNs() - t0;
+    return r;
+  }
+
+  /// Fills a match result from an accepted verification; the final one-to-one matches at the
+  /// accepted pose (the same tolerances as the last verification round, so their count is
+  /// lines_matched) and the visible pieces are kept for last_matches() / last_visible().
+  void Publish(Result& r, std::uint32_t ci, const Verified& v) {
+    const ClassData& cd = classes[ci];
+    r.status = Status::kMatch;
+    r.reason = RejectReason::kNone;
+    r.object = cd.object;
+    r.view_class = cd.index - model.objects()[cd.object].view_class_begin;
+    r.camera_from_model = v.pose;
+    r.covariance = v.covariance;
+    r.score = static_cast<float>(v.explained);
+    r.evidence = static_cast<float>(v.evidence);
+    r.continuation = static_cast<float>(v.continuation);
+    r.lines_matched = v.matched;
+    r.residual_px = static_cast<float>(v.residual);
+    double explained = 0;
+    num_last_matches = MatchAt(cd.object, v.pose, options.round_tolerance_px[3],
+                               options.round_angle_deg[3], &explained);
   }
 
   int TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,
@@ -658,6 +867,9 @@ Result Recognizer::Recognize(const ImageView& frame) {
 }
 std::size_t Recognizer::triplet_count() const {
   return impl_->model.triplets().size();
+}
+Result Recognizer::VerifyFrom(const ImageView& frame, std::uint32_t object, const Pose& start) {
+  return impl_->VerifyFrom(frame, object, start);
 }
 int Recognizer::TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,
                                 std::span<TrialCandidate> candidates) {

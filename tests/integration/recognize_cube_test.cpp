@@ -4,6 +4,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
 
 #include "core/model/model_view.hpp"
 #include "core/model/model_wireframe.hpp"
@@ -22,48 +26,151 @@
 namespace tribors::tools {
 namespace {
 
-TEST(RecognizeCube, RealFramesTrainedOnRendersOnly) {
-  const test::CubeModel m = test::TrainCubeModel(0.8, 200, 16);
-  const Wireframe& cube = m.cube;
-  const Camera& cam = m.camera;
-  const model::SerializedModel& bytes = m.bytes;
-  if (const char* keep = std::getenv("TRIBORS_KEEP_MODEL"))  // for manual profiling runs
-    WriteModelFile(keep, BuildModelData(cube, cam, m.options, m.trained, {}, 1));
-  model::ModelView view;
-  std::string error;
-  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
-
-  SteadyClock clock;
-  RecognizerLimits limits;
-  limits.time_budget_ms = 0;
-  Recognizer rec(view, cam, limits, {}, clock);
-  ASSERT_TRUE(rec.ok()) << rec.error();
-  std::map<int, Pose> truth;
-  for (const auto& p : ReadPoses(test::DataPath("visp-cube/reference_poses.txt")))
-    truth[p.frame] = p.camera_from_model;
-  const auto syms = SymmetryRotations(Symmetry::kCube);
-  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  int correct = 0, n = 0;
-  for (int f = 0; f <= 185; f += 5) {
+/// One cube model (trained once for the suite) and the reference poses of the real sequence.
+class RecognizeCube : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    model_ = new test::CubeModel(test::TrainCubeModel(0.8, 200, 16));
+    if (const char* keep = std::getenv("TRIBORS_KEEP_MODEL"))  // for manual profiling runs
+      WriteModelFile(keep, BuildModelData(model_->cube, model_->camera, model_->options,
+                                          model_->trained, {}, 1));
+    truth_ = new std::map<int, Pose>;
+    for (const auto& p : ReadPoses(test::DataPath("visp-cube/reference_poses.txt")))
+      (*truth_)[p.frame] = p.camera_from_model;
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    delete truth_;
+  }
+  void SetUp() override {
+    std::string error;
+    ASSERT_TRUE(view_.Open({model_->bytes.data(), model_->bytes.size_bytes}, &error)) << error;
+  }
+  std::unique_ptr<Recognizer> MakeRecognizer(
+      int max_hypotheses = RecognizerLimits{}.max_hypotheses) {
+    RecognizerLimits limits;
+    limits.time_budget_ms = 0;
+    limits.max_hypotheses = max_hypotheses;
+    auto rec =
+        std::make_unique<Recognizer>(view_, model_->camera, limits, RecognizerOptions{}, clock_);
+    EXPECT_TRUE(rec->ok()) << rec->error();
+    return rec;
+  }
+  static cv::Mat Frame(int f) {
     char name[64];
     std::snprintf(name, sizeof name, "mbt/cube/image%04d.pgm", f);
-    const cv::Mat img = ReadGrey(test::VispPath(name));
-    const Result res = rec.Recognize(View(img));
+    return ReadGrey(test::VispPath(name));
+  }
+  /// Maximum vertex reprojection error against the reference, modulo the cube's rotations.
+  static double Error(const Pose& estimate, int frame) {
+    const Wireframe& cube = model_->cube;
+    const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+    return ComparePoses(estimate, truth_->at(frame), cube, model_->camera,
+                        SymmetryRotations(Symmetry::kCube), centre)
+        .max_reprojection_px;
+  }
+
+  static test::CubeModel* model_;
+  static std::map<int, Pose>* truth_;
+  model::ModelView view_;
+  SteadyClock clock_;
+};
+test::CubeModel* RecognizeCube::model_ = nullptr;
+std::map<int, Pose>* RecognizeCube::truth_ = nullptr;
+
+TEST_F(RecognizeCube, RealFramesTrainedOnRendersOnly) {
+  auto rec = MakeRecognizer();
+  int correct = 0, n = 0;
+  for (int f = 0; f <= 185; f += 5) {
+    const Result res = rec->Recognize(View(Frame(f)));
     ++n;
     double err = -1;
     if (res.status == Status::kMatch) {
-      err = ComparePoses(res.camera_from_model, truth.at(f), cube, cam, syms, centre)
-                .max_reprojection_px;
+      err = Error(res.camera_from_model, f);
       correct += err <= 5.0;
     }
     std::printf(
-        "frame %3d: %s %s score %.2f lines %d hyp %d err %.1f px, %.1f ms (segments %d, %.1f ms)\n",
-        f, ToString(res.status), ToString(res.reason), res.score, res.lines_matched, res.hypotheses,
-        err, res.time_ns * 1e-6, res.segments, res.segments_ns * 1e-6);
+        "frame %3d: %s %s score %.2f evidence %.2f lines %d hyp %d err %.1f px, %.1f ms "
+        "(segments %d, %.1f ms)\n",
+        f, ToString(res.status), ToString(res.reason), res.score, res.evidence, res.lines_matched,
+        res.hypotheses, err, res.time_ns * 1e-6, res.segments, res.segments_ns * 1e-6);
   }
   std::printf("correct %d / %d\n", correct, n);
-  // Regression gate, below the 95% target (see README for the full-sequence figure).
-  EXPECT_GE(correct, n * 85 / 100);
+  // Regression gate, a little below the measured share (see README for the full sequence).
+  EXPECT_GE(correct, n * 92 / 100);
+}
+
+// Verification started at the reference pose keeps it (within the reference's own accuracy).
+TEST_F(RecognizeCube, VerifyFromTheReferencePoseConfirmsIt) {
+  auto rec = MakeRecognizer();
+  for (int f : {0, 40, 80, 120, 160}) {
+    const Result res = rec->VerifyFrom(View(Frame(f)), 0, truth_->at(f));
+    ASSERT_EQ(res.status, Status::kMatch) << "frame " << f << ": " << ToString(res.reason);
+    EXPECT_EQ(res.hypotheses, 1);
+    EXPECT_LE(Error(res.camera_from_model, f), 3.0) << "frame " << f;
+    EXPECT_GE(res.evidence, 0.8f) << "frame " << f;
+    EXPECT_FALSE(rec->last_matches().empty());
+  }
+}
+
+// Wrong-but-close hypotheses: the reference pose moved by half a cube edge, or turned by 30
+// degrees about the cube's centre. Verification may pull such a start back onto the cube, but
+// it must never accept a pose that is off.
+TEST_F(RecognizeCube, VerifierNeverAcceptsAWrongButCloseHypothesis) {
+  auto rec = MakeRecognizer();
+  const Eigen::Vector3d centre = 0.5 * (model_->cube.BoundsMin() + model_->cube.BoundsMax());
+  int rejected = 0, tried = 0;
+  for (int f : {10, 60, 110, 150}) {
+    const cv::Mat img = Frame(f);
+    const Pose ref = truth_->at(f);
+    std::vector<Pose> starts;
+    for (const Eigen::Vector3d& shift : {Eigen::Vector3d(0.042, 0, 0), Eigen::Vector3d(0, 0.042, 0),
+                                         Eigen::Vector3d(-0.042, 0.042, 0)}) {
+      Pose p = ref;
+      p.t += shift;
+      starts.push_back(p);
+    }
+    for (const Eigen::Vector3d& axis : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0)}) {
+      const Eigen::Matrix3d turn = Eigen::AngleAxisd(30 * M_PI / 180, axis).toRotationMatrix();
+      Pose p;
+      p.R = ref.R * turn;  // about the cube's centre
+      p.t = ref.apply(centre) - p.R * centre;
+      starts.push_back(p);
+    }
+    for (const Pose& start : starts) {
+      const Result res = rec->VerifyFrom(View(img), 0, start);
+      ++tried;
+      if (res.status != Status::kMatch) {
+        ++rejected;
+        EXPECT_EQ(res.reason, RejectReason::kNotVerified);
+        continue;
+      }
+      EXPECT_LE(Error(res.camera_from_model, f), 5.0) << "frame " << f << ": accepted a wrong pose";
+    }
+  }
+  std::printf("%d of %d wrong starts rejected, the others refined back onto the cube\n", rejected,
+              tried);
+}
+
+// Real frames of other scenes. The AprilTag benchmark's checkerboard floor outlines cube-like
+// hexagons (lines that run on past the would-be vertices), the calibration grid and the castle
+// scenes hold squares and boxes. Many hypotheses, no time limit: still no match.
+TEST_F(RecognizeCube, NoMatchOnFramesWithoutTheCube) {
+  auto rec = MakeRecognizer(512);
+  const std::vector<std::string> negatives = {"AprilTag/benchmark/640x480/tag36_11_640x480.png",
+                                              "AprilTag/AprilTag.pgm",
+                                              "calibration/grid36-01.pgm",
+                                              "calibration/grid36-03.pgm",
+                                              "mbt-depth/castel/castel/image_0000.pgm",
+                                              "mbt-depth/castel/castel/image_0005.pgm",
+                                              "mbt-depth/castel/castel/image_0015.pgm",
+                                              "mbt-depth/castel/castel/image_0025.pgm"};
+  for (const std::string& name : negatives) {
+    const Result res = rec->Recognize(View(ReadGrey(test::VispPath(name))));
+    EXPECT_EQ(res.status, Status::kReject) << name << ": score " << res.score << " evidence "
+                                           << res.evidence << " continuation " << res.continuation;
+    EXPECT_TRUE(rec->last_matches().empty());
+  }
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -15,15 +16,17 @@
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/eval/pose_eval.hpp"
 #include "tools/refine/feature_log.hpp"
 #include "tools/render/view_options.hpp"
+#include "tools/render/view_sampling.hpp"
 #include "tools/train/model_builder.hpp"
 
 namespace tribors::tools {
 namespace {
 
 struct DetectArgs {
-  std::string model, camera, overlay, features;
+  std::string model, camera, overlay, features, verify_from;
   std::vector<std::string> images;
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
@@ -49,10 +52,19 @@ nlohmann::json ResultJson(const std::string& image, const Result& r, std::string
       t.push_back(Round(r.camera_from_model.t[a], 1e-9));
     j["pose"] = {{"R", R}, {"t", t}};
     j["score"] = Round(r.score, 1e-4);
+    j["evidence"] = Round(r.evidence, 1e-4);
+    j["continuation"] = Round(r.continuation, 1e-4);
     j["lines_matched"] = r.lines_matched;
     j["residual_px"] = Round(r.residual_px, 1e-3);
   } else {
     j["reason"] = ToString(r.reason);
+    if (r.hypotheses > 0 && r.lines_matched > 0) {  // what the best rejected hypothesis reached
+      j["score"] = Round(r.score, 1e-4);
+      j["evidence"] = Round(r.evidence, 1e-4);
+      j["continuation"] = Round(r.continuation, 1e-4);
+      j["lines_matched"] = r.lines_matched;
+      j["residual_px"] = Round(r.residual_px, 1e-3);
+    }
   }
   j["hypotheses"] = r.hypotheses;
   j["segments"] = r.segments;
@@ -142,6 +154,10 @@ void RunDetect(const DetectArgs& a) {
     info.image_height = camera.height();
     features = std::make_unique<FeatureLogWriter>(a.features, info);
   }
+  std::map<int, Pose> start_poses;
+  if (!a.verify_from.empty())
+    for (const PoseRecord& p : ReadPoses(a.verify_from))
+      start_poses[p.frame] = p.camera_from_model;
   int dropped_matches = 0;
   bool any_error = false;
   for (std::size_t index = 0; index < a.images.size(); ++index) {
@@ -167,7 +183,22 @@ void RunDetect(const DetectArgs& a) {
       any_error = true;
       continue;
     }
-    const Result r = rec.Recognize(View(img));
+    Result r;
+    if (a.verify_from.empty()) {
+      r = rec.Recognize(View(img));
+    } else {
+      const auto it = start_poses.find(FrameNumberOf(path));
+      if (it == start_poses.end()) {
+        const std::string msg = path + ": " + a.verify_from + " has no pose for frame " +
+                                std::to_string(FrameNumberOf(path));
+        std::printf(
+            "%s\n",
+            nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}.dump().c_str());
+        any_error = true;
+        continue;
+      }
+      r = rec.VerifyFrom(View(img), 0, it->second);
+    }
     std::printf("%s\n",
                 ResultJson(path, r, r.status == Status::kMatch ? model.ObjectName(r.object) : "")
                     .dump()
@@ -205,6 +236,9 @@ void AddDetectCommand(CLI::App& app) {
   cmd->add_option("--features", a->features,
                   "feature log (.trfl) of the matched frames, for `tribors refine`; frame id = "
                   "the image's index in the argument list");
+  cmd->add_option("--verify-from", a->verify_from,
+                  "instead of searching, verify the pose of each image's frame number in this "
+                  "poses file (`frame tx ty tz rx ry rz`; checks reference poses, debugging)");
   cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
   cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
   cmd->add_option("--min-matched", a->min_matched,

@@ -34,6 +34,7 @@ struct EvalArgs {
   std::vector<std::string> images, negatives;
   double max_reprojection_px = 5.0;
   double budget_ms = RecognizerLimits{}.time_budget_ms;
+  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   bool json = false;
   bool triplet_rates = false, verbose = false;
   int triplet_k = 4;
@@ -77,6 +78,7 @@ struct GradedModel {
     centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
     RecognizerLimits limits;
     limits.time_budget_ms = a.budget_ms;
+    limits.max_hypotheses = a.max_hypotheses;
     rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
   }
@@ -93,6 +95,8 @@ struct GradedModel {
 void RunEval(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
+  if (a.max_hypotheses < 1)
+    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
   GradedModel gm(a, model_path, camera);
@@ -616,6 +620,7 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--max-error-px", a->max_reprojection_px,
                   "correct: max vertex reprojection error [px]");
   cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
+  cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
   cmd->add_option("--contact-sheet", a->contact_sheet, "write an overlay contact sheet (PNG)");
   cmd->add_flag("--json", a->json, "one JSON object");
   cmd->add_flag("--triplet-rates", a->triplet_rates,
