@@ -628,12 +628,18 @@ int Cell::Start(std::string* error) {
 
   if (!c.record_frames.empty()) {
     camera::RecordingMetadata meta{};
-    if (m.recorder.open(c.record_frames, m.brain.camera.width(), m.brain.camera.height(),
-                        camera::PixelFormat::kGrey8, meta) < 0) {
+    const int rc_rec = m.recorder.open(c.record_frames, m.brain.camera.width(),
+                                       m.brain.camera.height(), camera::PixelFormat::kGrey8, meta);
+    if (rc_rec == -ENOSPC || rc_rec == -EDQUOT || rc_rec == -EFBIG) {
+      // A full disk is a runtime condition, not a config error: the cell runs without its
+      // diagnostics recording (as when the disk fills up while recording).
+      LogWarn("recording not started: %s", m.recorder.reason());
+    } else if (rc_rec < 0) {
       *error = c.path + ": recording.frames: " + m.recorder.reason();
       return kExitConfig;
+    } else {
+      m.recording = true;
     }
-    m.recording = true;
   }
   if (!c.overlay_dir.empty()) {
     std::error_code ec;
