@@ -66,6 +66,11 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
   # GTEST_SKIP (a stand-in device is absent) shows as "skipped" in ctest, not as a pass.
   set_tests_properties(${test_name} PROPERTIES LABELS ${area} TIMEOUT 600
                        SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  # Aravis' fake GigE camera binds 127.0.0.1:3956: tests using it must not run concurrently.
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${test_file} test_source)
+  if(test_source MATCHES "tests/support/fake_gige.hpp")
+    set_tests_properties(${test_name} PROPERTIES RESOURCE_LOCK gige_fake_camera)
+  endif()
 endforeach()
 
 # Benchmarks: built, not run by ctest (they print ratios; see README).

@@ -1,6 +1,7 @@
 // End to end over GigE Vision: Aravis' fake camera on 127.0.0.1 feeding real cube frames ->
 // tribors-cell's loop (software trigger per Modbus trigger) -> results over Modbus TCP, each
-// equal to the recognizer's on the frame the camera sent.
+// equal to the recognizer's on the frame the camera sent; the camera stopped and started again
+// under the running cell (faults while it is away, results again once it is back).
 #include <gtest/gtest.h>
 #include <modbus.h>
 #include <unistd.h>
@@ -14,6 +15,7 @@
 #include "drivers/io/modbus_server.hpp"
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
+#include "tests/support/cell_handshake.hpp"
 #include "tests/support/fake_gige.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/mapped_file.hpp"
@@ -109,6 +111,98 @@ TEST(CellGige, FakeCameraToModbusResults) {
   modbus_free(ctx);
   stop = true;
   loop.join();
+}
+
+TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  test::Pattern pattern;
+  for (int i = 0; i < test::kImages; ++i)
+    pattern.images.push_back(test::LoadCube(i));
+  const std::string serial = "TRBSTOP" + std::to_string(getpid() % 10000);
+  auto fake = std::make_unique<test::FakeCamera>(serial, &pattern);
+  ASSERT_TRUE(fake->running()) << "the fake camera could not bind 127.0.0.1:3956";
+
+  CellConfig c;
+  c.path = "gige.toml";
+  c.camera.uri = "gige:" + serial;
+  c.camera.timeout_ms = 1000;
+  c.camera.reconnect_initial_ms = 200;
+  c.camera.reconnect_max_ms = 1000;
+  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
+  c.model_files = {test::CachedCubeModel()};
+  c.recognition.time_budget_ms = 0;
+  c.trigger = TriggerSource::kModbus;
+  c.modbus.port = 0;
+  c.log_results = false;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(cell.status().online);
+  test::CellLoop loop(cell);
+  test::PlcClient plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  using namespace io::reg;
+  constexpr auto kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+  for (int k = 0; k < 3; ++k) {
+    const test::Handshake h = plc.Trigger(10000);
+    ASSERT_TRUE(h.ok) << h.what;
+    EXPECT_TRUE(h.one_result);
+    EXPECT_NE(h.code, kFault) << "error " << h.error;
+  }
+
+  // The camera goes away. Every trigger the cell still takes (READY) ends in one fault result
+  // (no frame: camera_timeout; the control channel lost: camera_lost) until it goes offline.
+  loop.TakeLongestStepMs();
+  fake.reset();
+  int faults = 0;
+  std::uint16_t regs[46];
+  const auto lost_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  bool offline = false;
+  while (!offline && std::chrono::steady_clock::now() < lost_deadline) {
+    ASSERT_TRUE(plc.Read(regs));
+    offline = (regs[kStatus] & kStOnline) == 0;
+    if (offline || (regs[kStatus] & kStReady) == 0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    const test::Handshake h = plc.Trigger(30000);  // a fault can take 12 s (see below)
+    if (!h.ok) continue;  // went offline between READY and the trigger: counted as missed
+    EXPECT_TRUE(h.one_result);
+    EXPECT_EQ(h.code, kFault);
+    EXPECT_TRUE(h.error == static_cast<std::uint16_t>(io::ErrorCode::kCameraTimeout) ||
+                h.error == static_cast<std::uint16_t>(io::ErrorCode::kCameraLost))
+        << "error " << h.error;
+    ++faults;
+  }
+  ASSERT_TRUE(offline) << "the cell never noticed the camera was gone";
+  // Measured, not asserted: Aravis' GVCP commands to a vanished camera (software trigger,
+  // acquisition stop, reopen) each wait 5 x 500 ms inside Step(), so single steps take up to
+  // ~12 s here; HEARTBEAT and the systemd watchdog (WatchdogSec=5s) stall that long.
+  const double stall_ms = loop.TakeLongestStepMs();
+  EXPECT_GE(faults, 1);
+  ASSERT_TRUE(plc.WaitStatus(kStError, kStError, regs, 5000));
+  EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kCameraLost));
+  EXPECT_EQ(regs[kStatus] & kStReady, 0);
+
+  // Back, same serial: the cell reconnects by itself and delivers results again.
+  fake = std::make_unique<test::FakeCamera>(serial, &pattern);
+  ASSERT_TRUE(fake->running());
+  ASSERT_TRUE(plc.WaitStatus(kStOnline | kStReady, kStOnline | kStReady, regs, 60000))
+      << "not back online: status 0x" << std::hex << regs[kStatus] << std::dec << ", error "
+      << regs[kErrorCode] << ", missed triggers " << test::PlcClient::U32(regs, kMissedTriggers);
+  EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kNone));
+  EXPECT_GE(loop.reconnects(), 1u);
+  const std::uint64_t cycles_before = loop.cycles();
+  for (int k = 0; k < 3; ++k) {
+    const test::Handshake h = plc.Trigger(10000);
+    ASSERT_TRUE(h.ok) << h.what;
+    EXPECT_TRUE(h.one_result);
+    EXPECT_NE(h.code, kFault) << "error " << h.error;
+  }
+  loop.Stop();
+  EXPECT_EQ(loop.cycles(), cycles_before + 3);
+  std::printf("camera away: %d fault results; longest Step() %.0f ms while it was away\n", faults,
+              stall_ms);
 }
 
 }  // namespace

@@ -1,0 +1,944 @@
+// Fault injection on the cell (issue 8), each asserting what the cell does:
+//  * GVSP packet loss (1 %, 5 %, 10 %) from Aravis' fake camera under the Modbus trigger: every
+//    trigger ends in exactly one result (match/reject, or a camera_timeout fault for a frame that
+//    never arrived whole), the frames it did recognize are bit-exact (the cell's own recording of
+//    them is compared with the images the camera sent) and give the recognizer's result, and
+//    their trigger-to-result time stays that of the loss-free run in the same test (ratio).
+//  * 10 Modbus clients polling at 1 kHz plus one client sending garbage (random bytes, oversize
+//    and undersize MBAP lengths, truncated frames, unknown functions, bad quantities, random
+//    PDUs): every well-formed request is answered, every garbage connection is closed or
+//    answered with an exception as config/modbus-registers.md says, and the loop's trigger-to-
+//    result p50/p99 stay within a ratio of the no-load run in the same test.
+//  * The disk filling up while recording (tribors-cell as a child process): a tmpfs of 2 MiB in a
+//    private mount namespace (ENOSPC; skipped where mounting is not permitted), and RLIMIT_FSIZE
+//    with SIGXFSZ ignored (EFBIG; always runs). The cell keeps answering triggers, logs the
+//    recording fault, and the recording plays up to its last complete frame.
+//  * tribors-cell killed while writing a recording: SIGKILL sent the moment the file size shows a
+//    frame record half written, several times, and a process killed by SIGXFSZ inside a record
+//    write: every file plays (RecordingReader, `tribors recording info`, the replay source) up to
+//    its last complete frame, each of those frames bit-exact.
+// Timing is never asserted absolutely: latencies are compared with a reference run in the same
+// test with generous ratios, and timeouts are seconds (a loaded 2-core machine must not flake).
+#include <fcntl.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <modbus.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "drivers/camera/frame_source.hpp"
+#include "drivers/camera/recording.hpp"
+#include "drivers/camera/uri.hpp"
+#include "drivers/io/modbus_server.hpp"
+#include "firmware/cell.hpp"
+#include "tests/drivers/modbus/modbus_test_support.hpp"
+#include "tests/support/cell_fixture.hpp"
+#include "tests/support/cell_handshake.hpp"
+#include "tests/support/cell_soak.hpp"
+#include "tests/support/fake_gige.hpp"
+#include "tests/support/run_command.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/common/steady_clock.hpp"
+
+namespace tribors::cell {
+namespace {
+
+using test::CellLoop;
+using test::Handshake;
+using test::Percentile;
+using test::PlcClient;
+using ::testing::HasSubstr;
+
+constexpr std::uint16_t kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+constexpr std::uint16_t kMatch = static_cast<std::uint16_t>(io::ResultCode::kMatch);
+
+/// The recognizer the cell builds, for comparing results (no time budget: deterministic).
+struct DirectRecognizer {
+  Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  tools::MappedFile file{test::CachedCubeModel()};
+  model::ModelView view;
+  tools::SteadyClock clock;
+  std::unique_ptr<Recognizer> recognizer;
+  DirectRecognizer() {
+    std::string error;
+    if (!view.Open(file.bytes(), &error)) return;
+    RecognizerLimits limits;
+    limits.time_budget_ms = 0;
+    recognizer = std::make_unique<Recognizer>(view, camera, limits, RecognizerOptions{}, clock);
+  }
+};
+
+// ---------------------------------------------------------------------------------------------
+// GVSP packet loss
+
+struct LossRun {
+  int triggers = 0, delivered = 0, faults = 0;
+  int not_one_result = 0;     // triggers whose result id did not advance by exactly one
+  int failed_handshakes = 0;  // READY or the result never came
+  int other_fault_codes = 0;  // faults with an error other than camera_timeout / bad_frame
+  std::vector<std::uint16_t> delivered_codes;  // result code of each recognized frame, in order
+  std::vector<double> latency_ms;              // cell trigger -> result of the recognized frames
+  std::string failure;
+};
+
+/// The cell on the fake camera losing `lost_ratio` of its GVSP packets, Modbus trigger and
+/// software trigger, recording what it recognizes into `record`. Triggers until `want` frames
+/// were recognized or `max_triggers` were sent.
+LossRun RunWithPacketLoss(double lost_ratio, const std::string& serial, test::Pattern* pattern,
+                          const std::string& record, int want, int max_triggers) {
+  LossRun run;
+  test::FakeCamera fake(serial, pattern, lost_ratio);
+  if (!fake.running()) {
+    run.failure = "the fake camera could not bind 127.0.0.1:3956";
+    return run;
+  }
+  CellConfig c;
+  c.path = "loss.toml";
+  // 16 KiB packets: 19 per 640x480 frame, so 10 % loss still lets some frames arrive whole.
+  c.camera.uri = "gige:" + serial + "?packet_size=16384";
+  c.camera.timeout_ms = 600;
+  c.camera.reconnect_initial_ms = 200;
+  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
+  c.model_files = {test::CachedCubeModel()};
+  c.recognition.time_budget_ms = 0;
+  c.trigger = TriggerSource::kModbus;
+  c.modbus.port = 0;
+  c.log_results = false;
+  c.record_frames = record;
+  Cell cell(c);
+  std::string error;
+  if (cell.Start(&error) != kExitOk || !cell.status().online) {
+    run.failure = "start: " + error + (cell.status().online ? "" : " (camera offline)");
+    return run;
+  }
+  CellLoop loop(cell);
+  PlcClient plc(cell.modbus_port());
+  if (!plc.ok()) {
+    run.failure = "the PLC cannot connect";
+    return run;
+  }
+  while (run.delivered < want && run.triggers < max_triggers) {
+    const Handshake h = plc.Trigger(10000);
+    ++run.triggers;
+    if (!h.ok) {
+      ++run.failed_handshakes;
+      run.failure = h.what;
+      break;
+    }
+    if (!h.one_result) ++run.not_one_result;
+    if (h.code == kFault) {
+      ++run.faults;
+      if (h.error != static_cast<std::uint16_t>(io::ErrorCode::kCameraTimeout) &&
+          h.error != static_cast<std::uint16_t>(io::ErrorCode::kBadFrame))
+        ++run.other_fault_codes;
+      continue;
+    }
+    ++run.delivered;
+    run.delivered_codes.push_back(h.code);
+  }
+  loop.Stop();
+  run.latency_ms = loop.TakeLatencies();
+  cell.Shutdown();  // closes the recording
+  return run;
+}
+
+TEST(CellFaults, GvspPacketLossEveryTriggerOneResultDeliveredFramesBitExact) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  test::Pattern pattern;
+  for (int i = 0; i < test::kImages; ++i) {
+    pattern.images.push_back(test::LoadCube(i));
+    ASSERT_EQ(pattern.images.back().size(), static_cast<std::size_t>(test::kW * test::kH));
+  }
+  DirectRecognizer direct;
+  ASSERT_NE(direct.recognizer, nullptr);
+  const std::string base = "TRBL" + std::to_string(getpid() % 100000);
+
+  LossRun reference;
+  for (const double ratio : {0.0, 0.01, 0.05, 0.10}) {
+    const int percent = static_cast<int>(ratio * 100 + 0.5);
+    SCOPED_TRACE(std::to_string(percent) + " % GVSP packet loss");
+    const std::string record = test::TempDir() + "/loss_" + std::to_string(percent) + ".trrec";
+    // Until 3 frames were recognized; at 10 % loss 5-10 % of the frames arrive whole (measured),
+    // so 150 triggers leave a chance below 1e-3 for none.
+    const LossRun run = RunWithPacketLoss(ratio, base + "_" + std::to_string(percent), &pattern,
+                                          record, ratio == 0.0 ? 8 : 3, ratio == 0.0 ? 8 : 150);
+    ASSERT_TRUE(run.failure.empty()) << run.failure;
+    std::printf(
+        "loss %2d %%: %d triggers -> %d recognized, %d camera_timeout faults; recognized "
+        "trigger->result p50 %.1f ms, max %.1f ms\n",
+        percent, run.triggers, run.delivered, run.faults, Percentile(run.latency_ms, 0.5),
+        Percentile(run.latency_ms, 1.0));
+    EXPECT_EQ(run.not_one_result, 0) << "a trigger did not end in exactly one result";
+    EXPECT_EQ(run.failed_handshakes, 0);
+    EXPECT_EQ(run.triggers, run.delivered + run.faults);
+    EXPECT_EQ(run.other_fault_codes, 0) << "faults other than camera_timeout / bad_frame";
+    EXPECT_GE(run.delivered, 1);
+    if (ratio == 0.0) {
+      EXPECT_EQ(run.faults, 0) << "frames lost without packet loss";
+    }
+    ASSERT_EQ(run.latency_ms.size(), static_cast<std::size_t>(run.delivered));
+
+    // What the cell recognized, as it recorded it: whole frames, bit-exact, and the recognizer's
+    // result on exactly those pixels.
+    camera::RecordingReader reader;
+    ASSERT_EQ(reader.open(record), 0) << reader.reason();
+    ASSERT_EQ(reader.complete_records(), static_cast<std::uint64_t>(run.delivered));
+    for (std::uint64_t i = 0; i < reader.complete_records(); ++i) {
+      const camera::RecordedFrame f = reader.frame(i);
+      ASSERT_EQ(f.status, camera::FrameStatus::kOk) << "recorded frame " << i;
+      const std::vector<std::uint8_t>& want = test::Expected(pattern, f.frame_id);
+      EXPECT_EQ(std::memcmp(f.pixels, want.data(), want.size()), 0)
+          << "frame " << f.frame_id << " is not the image the camera sent";
+      const Result r = direct.recognizer->Recognize({f.pixels, test::kW, test::kH, test::kW});
+      EXPECT_EQ(run.delivered_codes[i] == kMatch, r.status == Status::kMatch)
+          << "frame " << f.frame_id;
+    }
+    std::remove(record.c_str());
+
+    // A recognized frame never waits out a lost one, and its latency is the loss-free one's.
+    EXPECT_LT(Percentile(run.latency_ms, 1.0), 600.0) << "a delivered frame took a timeout";
+    if (ratio == 0.0) {
+      reference = run;
+    } else {
+      const double ref = Percentile(reference.latency_ms, 0.5);
+      EXPECT_LE(Percentile(run.latency_ms, 0.5), 3.0 * ref + 50.0) << "reference p50 " << ref;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Modbus load and garbage
+
+/// A client polling inputs 0-45 / the holding mirror at `period_us` while `on`, counting
+/// requests and replies.
+struct Poller {
+  std::atomic<std::uint64_t> sent{0}, answered{0};
+  std::atomic<bool> connected{false};
+  void Run(int port, int period_us, const std::atomic<bool>& on, const std::atomic<bool>& stop) {
+    io::test::ModbusClient c = io::test::Connect(port);
+    connected = c != nullptr;
+    if (!c) return;
+    modbus_set_response_timeout(c.get(), 2, 0);
+    std::uint16_t regs[46];
+    auto next = std::chrono::steady_clock::now();
+    bool mirror = false;
+    while (!stop.load()) {
+      if (!on.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        next = std::chrono::steady_clock::now();
+        continue;
+      }
+      const int n = mirror ? modbus_read_registers(c.get(), io::reg::kHoldingMirrorBase, 46, regs)
+                           : modbus_read_input_registers(c.get(), 0, 46, regs);
+      mirror = !mirror;
+      ++sent;
+      if (n == 46) ++answered;
+      next += std::chrono::microseconds(period_us);
+      const auto now = std::chrono::steady_clock::now();
+      if (next < now) next = now;  // behind: no burst to catch up
+      std::this_thread::sleep_until(next);
+    }
+  }
+};
+
+enum class Garbage {
+  kRandomBytes,    // random bytes whose protocol id field is not 0 -> closed
+  kOversize,       // MBAP length 255..65535 -> closed
+  kUndersize,      // MBAP length 0 or 1 -> closed
+  kTruncated,      // a request cut short, then the client vanishes -> no reply, others unharmed
+  kCompletedLate,  // a request sent in pieces 20 ms apart -> answered normally
+  kBadFunction,    // well-framed, function 0x5A -> exception 01
+  kBadQuantity,    // read of 0 or 126+ registers -> exception 03
+  kRandomPdu,      // well-framed, random PDU (no writes) -> a reply or an exception, not a close
+  kCount,
+};
+const char* Name(Garbage g) {
+  static const char* kNames[] = {"random bytes", "oversize length", "undersize length",
+                                 "truncated",    "completed late",  "bad function",
+                                 "bad quantity", "random pdu"};
+  return kNames[static_cast<int>(g)];
+}
+
+struct GarbageStats {
+  int sent[static_cast<int>(Garbage::kCount)] = {};
+  int as_expected[static_cast<int>(Garbage::kCount)] = {};
+  std::vector<std::string> unexpected;
+};
+
+/// A reply to transaction `tid`: the whole ADU as the MBAP length says, or empty.
+std::vector<std::uint8_t> ReadReply(const io::test::RawSocket& s, int timeout_ms) {
+  std::vector<std::uint8_t> head = s.Receive(7, timeout_ms);
+  if (head.size() < 7) return {};
+  const std::size_t length = (static_cast<std::size_t>(head[4]) << 8) | head[5];
+  std::vector<std::uint8_t> rest = s.Receive(length - 1, timeout_ms);
+  head.insert(head.end(), rest.begin(), rest.end());
+  return head;
+}
+
+/// One garbage exchange on a fresh connection. Returns whether the server did what the register
+/// map says it does for this kind of input.
+bool SendGarbage(int port, Garbage g, std::mt19937& rng, std::string* what) {
+  using io::test::Adu;
+  using io::test::Pdu;
+  io::test::RawSocket s(port);
+  if (s.fd() < 0) {
+    *what = "connect failed";
+    return false;
+  }
+  const auto byte = [&] { return static_cast<std::uint8_t>(rng() & 0xFF); };
+  const auto tid = static_cast<std::uint16_t>(rng() & 0xFFFF);
+  constexpr int kWaitMs = 3000;
+  switch (g) {
+    case Garbage::kRandomBytes: {
+      std::vector<std::uint8_t> b(7 + rng() % 250);
+      for (auto& x : b)
+        x = byte();
+      if (b[2] == 0 && b[3] == 0) b[3] = 1;  // protocol id != 0
+      s.Send(b);
+      if (!s.WaitClosed(kWaitMs)) return *what = "not closed", false;
+      return true;
+    }
+    case Garbage::kOversize: {
+      std::vector<std::uint8_t> b = Adu(tid, 255, Pdu(4, 0, 46));
+      const auto length = static_cast<std::uint16_t>(255 + rng() % (65536 - 255));
+      b[4] = static_cast<std::uint8_t>(length >> 8);
+      b[5] = static_cast<std::uint8_t>(length & 0xFF);
+      for (int i = 0; i < 100; ++i)
+        b.push_back(byte());
+      s.Send(b);
+      if (!s.WaitClosed(kWaitMs)) return *what = "not closed", false;
+      return true;
+    }
+    case Garbage::kUndersize: {
+      std::vector<std::uint8_t> b = Adu(tid, 255, Pdu(4, 0, 46));
+      b[4] = 0;
+      b[5] = static_cast<std::uint8_t>(rng() % 2);
+      s.Send(b);
+      if (!s.WaitClosed(kWaitMs)) return *what = "not closed", false;
+      return true;
+    }
+    case Garbage::kTruncated: {
+      std::vector<std::uint8_t> b = Adu(tid, 255, Pdu(4, 0, 46));
+      b.resize(1 + rng() % (b.size() - 1));
+      s.Send(b);
+      // Nothing comes back for half a request; then the client goes away mid-request.
+      if (!s.Receive(1, 50).empty()) return *what = "a reply to half a request", false;
+      return true;
+    }
+    case Garbage::kCompletedLate: {
+      const std::vector<std::uint8_t> b = Adu(tid, 255, Pdu(4, 0, 46));
+      const std::size_t cut = 1 + rng() % (b.size() - 1);
+      s.Send({b.begin(), b.begin() + static_cast<std::ptrdiff_t>(cut)});
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      s.Send({b.begin() + static_cast<std::ptrdiff_t>(cut), b.end()});
+      const std::vector<std::uint8_t> r = ReadReply(s, kWaitMs);
+      if (r.size() != 9 + 92 || r[7] != 4) return *what = "no normal reply", false;
+      return true;
+    }
+    case Garbage::kBadFunction:
+    case Garbage::kBadQuantity: {
+      const bool function = g == Garbage::kBadFunction;
+      const std::uint16_t quantity = rng() % 2 ? 0 : static_cast<std::uint16_t>(126 + rng() % 900);
+      s.Send(Adu(tid, 255, function ? Pdu(0x5A, 0, 1) : Pdu(4, 0, quantity)));
+      const std::vector<std::uint8_t> r = ReadReply(s, kWaitMs);
+      const std::uint8_t fc = function ? 0x5A : 4, code = function ? 1 : 3;
+      if (r.size() != 9 || r[7] != (fc | 0x80) || r[8] != code)
+        return *what = "no exception " + std::to_string(code), false;
+      if (r[0] != tid >> 8 || r[1] != (tid & 0xFF)) return *what = "wrong transaction id", false;
+      return true;
+    }
+    case Garbage::kRandomPdu: {
+      std::vector<std::uint8_t> pdu(1 + rng() % 252);
+      for (auto& x : pdu)
+        x = byte();
+      // No writes: the PLC's handshake owns the control register.
+      if (pdu[0] == 6 || pdu[0] == 16 || pdu[0] == 23 || pdu[0] == 5 || pdu[0] == 15) pdu[0] = 0x41;
+      s.Send(Adu(tid, 255, pdu));
+      const std::vector<std::uint8_t> r = ReadReply(s, kWaitMs);
+      if (r.size() < 9) return *what = "no reply to function " + std::to_string(pdu[0]), false;
+      if ((r[7] | 0x80) != (pdu[0] | 0x80)) return *what = "reply to another function", false;
+      return true;
+    }
+    case Garbage::kCount:
+      break;
+  }
+  return false;
+}
+
+/// Handshakes until `n` results; the cell's trigger->result times [ms] of the recognized ones.
+std::vector<double> RunHandshakes(PlcClient& plc, CellLoop& loop, int n, int* bad) {
+  loop.TakeLatencies();
+  for (int k = 0; k < n; ++k) {
+    const Handshake h = plc.Trigger(10000);
+    if (!h.ok || !h.one_result || h.code == kFault) ++*bad;
+    if (!h.ok) break;
+  }
+  return loop.TakeLatencies();
+}
+
+TEST(CellFaults, TenPollersAtOneKilohertzAndAGarbageClientKeepTheLoopLatency) {
+  const std::string rec = test::CubeRecording(0, 40);
+  ASSERT_FALSE(rec.empty());
+  CellConfig c;
+  c.path = "load.toml";
+  c.camera.uri = "replay:" + rec + "?pace=fast&loop=1";
+  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
+  c.model_files = {test::CachedCubeModel()};
+  c.recognition.time_budget_ms = 0;
+  c.trigger = TriggerSource::kModbus;
+  c.modbus.port = 0;
+  c.modbus.max_clients = 32;
+  c.modbus.idle_timeout_ms = 0;
+  c.log_results = false;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  CellLoop loop(cell);
+  PlcClient plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  int bad = 0;
+  RunHandshakes(plc, loop, 20, &bad);  // warm-up
+  ASSERT_EQ(bad, 0);
+
+  // 10 pollers at 1 kHz and the garbage client, switched on and off: rounds of handshakes
+  // without and with the load alternate, so a change in the machine's other load hits both.
+  const std::uint64_t answered_before = cell.modbus_stats().requests;
+  std::atomic<bool> stop{false}, on{false};
+  constexpr int kPollers = 10;
+  std::vector<std::unique_ptr<Poller>> pollers;
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kPollers; ++i) {
+    pollers.push_back(std::make_unique<Poller>());
+    threads.emplace_back([&stop, &on, p = pollers.back().get(), port = cell.modbus_port()] {
+      p->Run(port, 1000, on, stop);
+    });
+  }
+  GarbageStats garbage;
+  threads.emplace_back([&] {
+    std::mt19937 rng(8);  // seeded: the same garbage every run
+    for (int i = 0; !stop.load();) {
+      if (!on.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      const auto g = static_cast<Garbage>(i++ % static_cast<int>(Garbage::kCount));
+      std::string what;
+      ++garbage.sent[static_cast<int>(g)];
+      if (SendGarbage(cell.modbus_port(), g, rng, &what))
+        ++garbage.as_expected[static_cast<int>(g)];
+      else
+        garbage.unexpected.push_back(std::string(Name(g)) + ": " + what);
+    }
+  });
+  constexpr int kRounds = 4, kPerRound = 40;
+  std::vector<double> quiet, loaded;
+  double loaded_s = 0;
+  for (int round = 0; round < kRounds; ++round) {
+    const std::vector<double> q = RunHandshakes(plc, loop, kPerRound, &bad);
+    quiet.insert(quiet.end(), q.begin(), q.end());
+    on = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // every client polling
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<double> l = RunHandshakes(plc, loop, kPerRound, &bad);
+    loaded_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    on = false;
+    loaded.insert(loaded.end(), l.begin(), l.end());
+  }
+  stop = true;
+  for (std::thread& t : threads)
+    t.join();
+
+  EXPECT_EQ(bad, 0) << "handshakes without exactly one result under load";
+  std::uint64_t sent = 0, answered = 0;
+  for (const auto& p : pollers) {
+    EXPECT_TRUE(p->connected);
+    sent += p->sent;
+    answered += p->answered;
+  }
+  EXPECT_EQ(answered, sent) << "well-formed requests unanswered";
+  EXPECT_GT(sent, static_cast<std::uint64_t>(kPollers) * 100);
+  EXPECT_GE(cell.modbus_stats().requests - answered_before, sent);
+  int garbage_total = 0;
+  for (int g = 0; g < static_cast<int>(Garbage::kCount); ++g) {
+    EXPECT_GE(garbage.sent[g], 1) << Name(static_cast<Garbage>(g));
+    EXPECT_EQ(garbage.as_expected[g], garbage.sent[g]) << Name(static_cast<Garbage>(g));
+    garbage_total += garbage.sent[g];
+  }
+  for (const std::string& u : garbage.unexpected)
+    ADD_FAILURE() << "garbage: " << u;
+  EXPECT_GT(cell.modbus_stats().malformed, 0u);
+  // The cell is still the PLC's: one more handshake.
+  EXPECT_TRUE(plc.Trigger(10000).ok);
+
+  const double q50 = Percentile(quiet, 0.5), q99 = Percentile(quiet, 0.99);
+  const double l50 = Percentile(loaded, 0.5), l99 = Percentile(loaded, 0.99);
+  std::printf(
+      "no load: trigger->result p50 %.2f ms p99 %.2f ms | 10 pollers (%.0f requests/s) + "
+      "garbage (%d connections): p50 %.2f ms p99 %.2f ms (ratios %.2f, %.2f)\n",
+      q50, q99, static_cast<double>(sent) / loaded_s, garbage_total, l50, l99, l50 / q50,
+      l99 / q99);
+  EXPECT_EQ(quiet.size(), static_cast<std::size_t>(kRounds * kPerRound));
+  EXPECT_EQ(loaded.size(), static_cast<std::size_t>(kRounds * kPerRound));
+  // Generous: on two cores the 10,000 requests/s take CPU from the loop (normal scheduling
+  // here; a cell pins the loop with SCHED_FIFO). A loop blocked by the server, or the server by
+  // a client, would be far beyond this or time out.
+  EXPECT_LE(l50, 4.0 * q50 + 5.0);
+  EXPECT_LE(l99, 4.0 * q99 + 10.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// tribors-cell as a child process: disk full, killed while recording
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+struct ChildOptions {
+  std::vector<std::string> prefix;  ///< argv before tribors-cell (e.g. unshare ... sh -c ...)
+  long long fsize_limit = -1;       ///< RLIMIT_FSIZE [bytes]; < 0: unlimited
+  bool ignore_sigxfsz = true;       ///< SIG_IGN (writes fail with EFBIG) or the default (killed)
+};
+
+/// tribors-cell --config CONFIG as a child. Its stdout and stderr go through a pipe (so that
+/// RLIMIT_FSIZE does not cut them) into TempDir()/tag.log.
+class CellChild {
+ public:
+  CellChild(const std::string& config, const std::string& tag, const ChildOptions& o = {}) {
+    log_ = test::TempDir() + "/" + tag + ".log";
+    std::vector<std::string> args = o.prefix;
+    for (const char* a : {TRIBORS_CELL, "--config"})
+      args.emplace_back(a);
+    args.push_back(config);
+    std::vector<char*> argv;
+    for (std::string& a : args)
+      argv.push_back(a.data());
+    argv.push_back(nullptr);
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) return;
+    pid_ = fork();  // only async-signal-safe calls below in the child
+    if (pid_ == 0) {
+      dup2(fds[1], 1);
+      dup2(fds[1], 2);
+      if (o.fsize_limit >= 0) {
+        const rlimit r{static_cast<rlim_t>(o.fsize_limit), static_cast<rlim_t>(o.fsize_limit)};
+        setrlimit(RLIMIT_FSIZE, &r);
+      }
+      signal(SIGXFSZ, o.ignore_sigxfsz ? SIG_IGN : SIG_DFL);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    ::close(fds[1]);
+    reader_ = std::thread([this, fd = fds[0]] {
+      char buf[4096];
+      for (;;) {
+        const ssize_t n = ::read(fd, buf, sizeof buf);
+        if (n <= 0) break;
+        std::lock_guard<std::mutex> lock(mutex_);
+        text_.append(buf, static_cast<std::size_t>(n));
+      }
+      ::close(fd);
+    });
+  }
+  ~CellChild() {
+    if (pid_ > 0 && !exited_) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (reader_.joinable()) reader_.join();  // EOF once the child (and its children) are gone
+    std::ofstream(log_) << text_;
+  }
+  CellChild(const CellChild&) = delete;
+  CellChild& operator=(const CellChild&) = delete;
+
+  /// Waits up to `timeout_ms`; true once it has exited (exit_code(), term_signal()).
+  bool Wait(int timeout_ms) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    while (!exited_ && std::chrono::steady_clock::now() < end) {
+      if (waitpid(pid_, &status_, WNOHANG) == pid_) exited_ = true;
+      if (!exited_) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return exited_;
+  }
+  [[nodiscard]] bool running() {
+    if (!exited_ && waitpid(pid_, &status_, WNOHANG) == pid_) exited_ = true;
+    return !exited_;
+  }
+  [[nodiscard]] int exit_code() const { return WIFEXITED(status_) ? WEXITSTATUS(status_) : -1; }
+  [[nodiscard]] int term_signal() const { return WIFSIGNALED(status_) ? WTERMSIG(status_) : 0; }
+  void Signal(int sig) const { kill(pid_, sig); }
+  [[nodiscard]] pid_t pid() const { return pid_; }
+  /// Its output so far.
+  [[nodiscard]] std::string log() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return text_;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  int status_ = 0;
+  std::string log_;
+  std::mutex mutex_;
+  std::string text_;
+  std::thread reader_;
+};
+
+std::string CellConfigText(const std::string& uri, const std::string& trigger, int port,
+                           const std::string& record) {
+  std::ostringstream o;
+  o << "[camera]\nuri = \"" << uri << "\"\ntimeout_ms = 3000\n"
+    << "[calibration]\nfile = \"" << test::DataPath("visp-cube/camera.yaml") << "\"\n"
+    << "[model]\nfiles = [\"" << test::CachedCubeModel() << "\"]\n"
+    << "[trigger]\nmode = \"" << trigger << "\"\n"
+    << (trigger == "free_run" ? "overwrite_unacknowledged = true\n" : "") << "[modbus]\n"
+    << (port > 0 ? "listen_address = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n"
+                 : "enabled = false\n")
+    << "[gpio]\nbackend = \"none\"\n"
+    << "[realtime]\nlock_memory = false\n"
+    << "[logging]\nresults = false\n"
+    << "[recording]\nframes = \"" << record << "\"\n";
+  return o.str();
+}
+
+/// What a recording left behind holds: every complete record is a good frame equal to the
+/// source recording's frame of the same id; only a cut-off last record may be bad.
+struct RecordingCheck {
+  std::uint64_t complete = 0, frames = 0, good = 0, exact = 0;
+  bool partial_tail = false, count_stale = false, only_tail_bad = true;
+  std::string error;
+};
+RecordingCheck CheckRecording(const std::string& path, const std::string& source_path) {
+  RecordingCheck k;
+  camera::RecordingReader r, source;
+  if (r.open(path) != 0) return k.error = r.reason(), k;
+  if (source.open(source_path) != 0) return k.error = source.reason(), k;
+  k.complete = r.complete_records();
+  k.frames = r.frame_count();
+  k.count_stale = r.count_stale();
+  for (std::uint64_t i = 0; i < r.frame_count(); ++i) {
+    const camera::RecordedFrame f = r.frame(i);
+    if (f.status != camera::FrameStatus::kOk) {
+      const bool tail = i + 1 == r.frame_count() && i == k.complete &&
+                        f.status == camera::FrameStatus::kTruncated;
+      k.partial_tail = k.partial_tail || tail;
+      if (!tail) k.only_tail_bad = false;
+      continue;
+    }
+    ++k.good;
+    const camera::RecordedFrame s = source.frame(f.frame_id);
+    if (s.status == camera::FrameStatus::kOk &&
+        std::memcmp(f.pixels, s.pixels, source.frame_bytes()) == 0)
+      ++k.exact;
+  }
+  return k;
+}
+
+/// The replay source plays `path` to its end: the good frames, then a bad-frame error for a
+/// cut-off tail, then the end.
+int PlayedFrames(const std::string& path, int* bad_frames) {
+  std::string error;
+  std::unique_ptr<camera::FrameSource> src =
+      camera::CreateFrameSource("replay:" + path + "?pace=fast", &error);
+  if (!src || src->open() != 0) return -1;
+  camera::StreamConfig sc;
+  if (src->configure(sc, nullptr) != 0 || src->start() != 0) return -1;
+  camera::OwnedFrame frame(src->frame_bytes());
+  int played = 0;
+  *bad_frames = 0;
+  for (;;) {
+    const int rc = src->grab(frame.slot(), 1000);
+    if (rc == 0) {
+      ++played;
+    } else if (rc == -EBADMSG) {
+      ++*bad_frames;
+    } else {
+      return rc == -ENODATA ? played : -1;
+    }
+  }
+}
+
+/// `tribors recording info`: "good: N" and whether it lists the cut-off frame.
+struct InfoRun {
+  int exit_code = -1;
+  long good = -1;
+  bool lists_truncated = false;
+  std::string out;
+};
+InfoRun RecordingInfo(const std::string& path) {
+  const test::CommandRun r = test::Tribors("recording info " + path);
+  InfoRun i;
+  i.exit_code = r.exit_code;
+  i.out = r.out + r.err;
+  const std::size_t at = r.out.find("good:");
+  if (at != std::string::npos) i.good = std::strtol(r.out.c_str() + at + 5, nullptr, 10);
+  i.lists_truncated = r.out.find(": truncated") != std::string::npos;
+  return i;
+}
+
+bool WaitPortOpen(int port, CellChild& child, int timeout_ms) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (std::chrono::steady_clock::now() < end && child.running()) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    const bool ok = connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    close(fd);
+    if (ok) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+constexpr std::uint64_t kRecordBytes = camera::RecordBytes(640 * 480);
+
+/// The disk-full run shared by the two ways of filling it: `visible(pid)` is where this process
+/// reads the recording that the child `pid` writes to `record`.
+void DiskFullWhileRecording(const std::string& tag, const ChildOptions& o,
+                            const std::string& record,
+                            const std::function<std::string(pid_t)>& visible,
+                            std::uint64_t expect_complete, const char* expect_error) {
+  const std::string source = test::CubeRecording(0, 20);
+  ASSERT_FALSE(source.empty());
+  const int port = FreePort();
+  const std::string config = test::WriteTextFile(
+      tag + ".toml",
+      CellConfigText("replay:" + source + "?pace=fast&loop=1", "modbus", port, record));
+  CellChild cell(config, tag, o);
+  ASSERT_TRUE(WaitPortOpen(port, cell, 60000)) << cell.log();
+  PlcClient plc(port);
+  ASSERT_TRUE(plc.ok());
+  // Cycle until the recording fails, then 10 more: each trigger gets its result.
+  int after_fault = -1, handshakes = 0;
+  while (after_fault < 10 && handshakes < 100) {
+    const Handshake h = plc.Trigger(10000);
+    ++handshakes;
+    ASSERT_TRUE(h.ok) << "handshake " << handshakes << ": " << h.what << "\n" << cell.log();
+    EXPECT_TRUE(h.one_result);
+    EXPECT_NE(h.code, kFault);
+    if (after_fault >= 0)
+      ++after_fault;
+    else if (cell.log().find("recording stopped") != std::string::npos)
+      after_fault = 0;
+  }
+  ASSERT_EQ(after_fault, 10) << "the recording never failed after " << handshakes << " frames\n"
+                             << cell.log();
+  EXPECT_TRUE(cell.running());
+  const std::string log = cell.log();
+  EXPECT_THAT(log, HasSubstr("recording stopped"));
+  EXPECT_THAT(log, HasSubstr(expect_error));
+
+  // Readable up to its last complete frame, while the cell keeps running.
+  const std::string visible_record = visible(cell.pid());
+  const RecordingCheck k = CheckRecording(visible_record, source);
+  ASSERT_TRUE(k.error.empty()) << k.error;
+  EXPECT_EQ(k.complete, expect_complete);
+  EXPECT_EQ(k.good, k.complete);
+  EXPECT_EQ(k.exact, k.good) << "recorded frames differ from the replayed ones";
+  EXPECT_TRUE(k.partial_tail) << "the failed record should be a cut-off tail";
+  EXPECT_TRUE(k.only_tail_bad);
+  EXPECT_FALSE(k.count_stale) << "the count covers every complete record";
+  const InfoRun info = RecordingInfo(visible_record);
+  EXPECT_EQ(info.good, static_cast<long>(k.complete)) << info.out;
+  EXPECT_TRUE(info.lists_truncated) << info.out;
+  int bad = 0;
+  EXPECT_EQ(PlayedFrames(visible_record, &bad), static_cast<int>(k.complete));
+  EXPECT_EQ(bad, 1);
+
+  cell.Signal(SIGTERM);
+  ASSERT_TRUE(cell.Wait(10000));
+  EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
+}
+
+TEST(CellFaults, DiskFullWhileRecordingOnASmallTmpfs) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  const std::string dir = test::TempDir() + "/full";
+  std::filesystem::create_directories(dir);
+  // A 2 MiB tmpfs in a private mount namespace of the child only (nothing is mounted here).
+  const std::string probe =
+      "unshare --mount --propagation private sh -c 'mount -t tmpfs -o size=1m tribors-probe " +
+      dir + "' >/dev/null 2>&1";
+  if (std::system(probe.c_str()) != 0)
+    GTEST_SKIP() << "mounting a tmpfs in a private mount namespace is not permitted here";
+  ChildOptions o;
+  o.prefix = {"/usr/bin/unshare",
+              "--mount",
+              "--propagation",
+              "private",
+              "/bin/sh",
+              "-c",
+              "mount -t tmpfs -o size=2m tribors-full \"$0\" && exec \"$@\"",
+              dir};
+  // (2 MiB - 256 B header) / 307232 B per record: 6 complete records, the 7th cut off. This
+  // process sees the child's tmpfs through /proc/<pid>/root.
+  const std::string record = dir + "/frames.trrec";
+  DiskFullWhileRecording(
+      "tmpfs", o, record,
+      [&](pid_t pid) { return "/proc/" + std::to_string(pid) + "/root" + record; },
+      (2u * 1024 * 1024 - 256) / kRecordBytes, "No space left on device");
+}
+
+TEST(CellFaults, FileSizeLimitWhileRecording) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  // RLIMIT_FSIZE with SIGXFSZ ignored: the write that crosses the limit is cut short there, the
+  // next fails with EFBIG (what a full disk does with ENOSPC). 5 records and 1000 bytes.
+  ChildOptions o;
+  o.fsize_limit = 256 + 5 * static_cast<long long>(kRecordBytes) + 1000;
+  const std::string record = test::TempDir() + "/fsize.trrec";
+  DiskFullWhileRecording(
+      "fsize", o, record, [&](pid_t) { return record; }, 5, "File too large");
+}
+
+TEST(CellFaults, KilledWhileWritingARecordingPlaysToItsLastCompleteFrame) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  // Mostly empty-scene frames: ~1 ms cycles, so a good share of the time is the record write.
+  const std::string source = test::soak::SoakRecording(101, 10);
+  ASSERT_FALSE(source.empty());
+  constexpr int kKills = 8;
+  int mid_record = 0, stale = 0;
+  for (int attempt = 0; attempt < kKills; ++attempt) {
+    SCOPED_TRACE("kill " + std::to_string(attempt));
+    const std::string record = test::TempDir() + "/killed_" + std::to_string(attempt) + ".trrec";
+    const std::string config = test::WriteTextFile(
+        "killed.toml",
+        CellConfigText("replay:" + source + "?pace=fast&loop=1", "free_run", 0, record));
+    CellChild cell(config, "killed_" + std::to_string(attempt));
+    // SIGKILL the moment the file's size shows a record half written, after a few frames.
+    int fd = -1;
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    bool killed = false;
+    while (!killed && std::chrono::steady_clock::now() < end && cell.running()) {
+      if (fd < 0) fd = ::open(record.c_str(), O_RDONLY | O_CLOEXEC);
+      struct stat st {};
+      if (fd < 0 || fstat(fd, &st) != 0) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      const auto body = static_cast<std::uint64_t>(std::max<off_t>(st.st_size - 256, 0));
+      if (body >= (3 + attempt) * kRecordBytes && body % kRecordBytes != 0) {
+        cell.Signal(SIGKILL);
+        killed = true;
+      }
+    }
+    if (fd >= 0) ::close(fd);
+    ASSERT_TRUE(killed) << "no record write seen within 60 s\n" << cell.log();
+    ASSERT_TRUE(cell.Wait(10000));
+    EXPECT_EQ(cell.term_signal(), SIGKILL);
+
+    const RecordingCheck k = CheckRecording(record, source);
+    ASSERT_TRUE(k.error.empty()) << k.error;
+    EXPECT_GE(k.complete, 3u + static_cast<unsigned>(attempt));
+    EXPECT_EQ(k.good, k.complete);
+    EXPECT_EQ(k.exact, k.good) << "recorded frames differ from the replayed ones";
+    EXPECT_TRUE(k.only_tail_bad);
+    mid_record += k.partial_tail ? 1 : 0;
+    stale += k.count_stale ? 1 : 0;
+    const InfoRun info = RecordingInfo(record);
+    EXPECT_EQ(info.good, static_cast<long>(k.complete)) << info.out;
+    EXPECT_EQ(info.lists_truncated, k.partial_tail) << info.out;
+    EXPECT_EQ(info.exit_code, k.partial_tail ? 1 : 0) << info.out;  // 1: it lists a bad frame
+    int bad = 0;
+    EXPECT_EQ(PlayedFrames(record, &bad), static_cast<int>(k.complete));
+    EXPECT_EQ(bad, k.partial_tail ? 1 : 0);
+    std::remove(record.c_str());
+  }
+  std::printf("%d SIGKILLs: %d left a cut-off record, %d a stale frame count, %d a clean file\n",
+              kKills, mid_record, stale, kKills - mid_record - stale);
+  EXPECT_GE(mid_record, 1) << "no SIGKILL landed inside a record write";
+}
+
+TEST(CellFaults, KilledBySigxfszInsideARecordWritePlaysToItsLastCompleteFrame) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  // RLIMIT_FSIZE with SIGXFSZ's default action: the record write that reaches the limit is cut
+  // there and the process dies by the signal inside that write (deterministically mid-record).
+  const std::string source = test::CubeRecording(0, 20);
+  ASSERT_FALSE(source.empty());
+  const std::string record = test::TempDir() + "/sigxfsz.trrec";
+  const std::string config = test::WriteTextFile(
+      "sigxfsz.toml",
+      CellConfigText("replay:" + source + "?pace=fast&loop=1", "free_run", 0, record));
+  ChildOptions o;
+  o.fsize_limit = 256 + 4 * static_cast<long long>(kRecordBytes) + 4096;
+  o.ignore_sigxfsz = false;
+  CellChild cell(config, "sigxfsz", o);
+  ASSERT_TRUE(cell.Wait(60000)) << cell.log();
+  EXPECT_EQ(cell.term_signal(), SIGXFSZ) << cell.log();
+  const RecordingCheck k = CheckRecording(record, source);
+  ASSERT_TRUE(k.error.empty()) << k.error;
+  EXPECT_EQ(k.complete, 4u);
+  EXPECT_EQ(k.good, 4u);
+  EXPECT_EQ(k.exact, 4u);
+  EXPECT_TRUE(k.partial_tail);
+  EXPECT_TRUE(k.only_tail_bad);
+  const InfoRun info = RecordingInfo(record);
+  EXPECT_EQ(info.good, 4) << info.out;
+  EXPECT_TRUE(info.lists_truncated) << info.out;
+  int bad = 0;
+  EXPECT_EQ(PlayedFrames(record, &bad), 4);
+  EXPECT_EQ(bad, 1);
+}
+
+TEST(CellFaults, StartsWithoutItsRecordingWhenTheDiskIsAlreadyFull) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  // Restarted (or rebooted) onto the disk it filled: not even the 256-byte header fits. A full
+  // disk is a runtime condition, not a config error: the cell runs, without recording, and says
+  // so (a config error would be exit 2, which systemd does not restart).
+  const std::string source = test::CubeRecording(0, 20);
+  ASSERT_FALSE(source.empty());
+  const int port = FreePort();
+  const std::string record = test::TempDir() + "/full_at_start.trrec";
+  const std::string config = test::WriteTextFile(
+      "full_at_start.toml",
+      CellConfigText("replay:" + source + "?pace=fast&loop=1", "modbus", port, record));
+  ChildOptions o;
+  o.fsize_limit = 100;
+  CellChild cell(config, "full_at_start", o);
+  ASSERT_TRUE(WaitPortOpen(port, cell, 60000)) << "exit " << cell.exit_code() << "\n" << cell.log();
+  PlcClient plc(port);
+  ASSERT_TRUE(plc.ok());
+  for (int k = 0; k < 5; ++k) {
+    const Handshake h = plc.Trigger(10000);
+    ASSERT_TRUE(h.ok) << h.what << "\n" << cell.log();
+    EXPECT_TRUE(h.one_result);
+    EXPECT_NE(h.code, kFault);
+  }
+  EXPECT_THAT(cell.log(), HasSubstr("recording not started"));
+  EXPECT_THAT(cell.log(), HasSubstr("File too large"));
+  cell.Signal(SIGTERM);
+  ASSERT_TRUE(cell.Wait(10000));
+  EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
+}
+
+}  // namespace
+}  // namespace tribors::cell
