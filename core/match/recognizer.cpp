@@ -484,8 +484,12 @@ struct Recognizer::Impl {
     }
     // Refinement on the lines fitted to the gradient maxima along the predicted edges (robust
     // to broken or merged segments, sub-pixel), then the evidence share at the final pose.
+    // Only hypotheses the segments already support pay for the gradient rounds (most wrong
+    // hypotheses end here; the final test repeats these conditions).
     Evidence evidence;
-    for (int round = 0; round < options.evidence_rounds && n >= 3; ++round) {
+    const bool promising = n >= cd.min_matched && explained >= 0.7 * cd.min_explained &&
+                           n >= 0.8 * options.min_matched_share * v.visible_edges;
+    for (int round = 0; promising && round < options.evidence_rounds && n >= 3; ++round) {
       const int fits = GradientEvidence(cd.object, options.evidence_search_px, &evidence);
       if (fits < 3) break;
       const LinePoseResult g = RefineLinePose(
@@ -496,7 +500,7 @@ struct Recognizer::Impl {
       n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
                   &explained, &v.visible_edges);
     }
-    GradientEvidence(cd.object, options.evidence_final_px, &evidence);
+    if (promising) GradientEvidence(cd.object, options.evidence_final_px, &evidence);
     // Outside the trained distance range (with a margin) a pose is not trusted: a part seen
     // nearly frontally leaves depth weakly constrained.
     const double depth = pose.apply(object_centre[cd.object]).z();

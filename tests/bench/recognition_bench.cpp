@@ -1,0 +1,149 @@
+// Whole recognition per frame against OpenCV's LSD on the same frames, in the same run.
+//
+// The real ViSP cube frames 0-185 (640x480): for every frame, interleaved, cv::LineSegmentDetector
+// (LSD_REFINE_STD, what OpenCV users reach for) finds lines, and tribors' Recognizer runs the
+// whole recognition (segments, triplet search, hypotheses, pose, verification) with no time
+// budget. Prints the latency percentiles of both, their ratio, and how many frames were matched
+// and correct against the reference poses (max vertex error <= 5 px modulo the cube's rotations).
+// The aim: complete recognition in less time than LSD needs just to find lines.
+//
+//   recognition_bench [--model M.trbm] [--reps R] [--frames N]
+//
+// Without --model the cube is trained in-process with `tribors train`'s defaults and
+// --distance 0.4:0.8 (the README's model).
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/model/model_view.hpp"
+#include "core/model/model_wireframe.hpp"
+#include "core/recognizer.hpp"
+#include "tests/support/cube_model.hpp"
+#include "tests/support/test_paths.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/mapped_file.hpp"
+#include "tools/common/steady_clock.hpp"
+#include "tools/eval/pose_eval.hpp"
+#include "tools/render/view_sampling.hpp"
+
+namespace {
+
+using WallClock = std::chrono::steady_clock;
+
+double Ms(WallClock::duration d) {
+  return std::chrono::duration<double, std::milli>(d).count();
+}
+
+int Usage() {
+  std::fprintf(stderr, "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N]\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace tribors;
+  std::string model_path;
+  int reps = 3, frames = 186;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (i + 1 >= argc) return Usage();
+    if (a == "--model") {
+      model_path = argv[++i];
+    } else if (a == "--reps") {
+      reps = std::max(1, std::atoi(argv[++i]));
+    } else if (a == "--frames") {
+      frames = std::clamp(std::atoi(argv[++i]), 1, 186);
+    } else {
+      return Usage();
+    }
+  }
+  cv::setNumThreads(1);  // one thread each, as the cell runs recognition
+
+  model::SerializedModel trained;
+  std::unique_ptr<tools::MappedFile> file;
+  std::span<const unsigned char> bytes;
+  if (model_path.empty()) {
+    const tools::TrainOptions defaults;
+    std::printf("training the cube (defaults, 0.4..0.8 m) ...\n");
+    test::CubeModel m =
+        test::TrainCubeModel(0.8, defaults.classes.views, defaults.renders_per_class);
+    trained = std::move(m.bytes);
+    bytes = {trained.data(), trained.size_bytes};
+  } else {
+    file = std::make_unique<tools::MappedFile>(model_path);
+    bytes = file->bytes();
+  }
+  model::ModelView model;
+  std::string error;
+  if (!model.Open(bytes, &error)) {
+    std::fprintf(stderr, "recognition_bench: %s: %s\n", model_path.c_str(), error.c_str());
+    return 3;
+  }
+  const Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  tools::SteadyClock clock;
+  Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
+  if (!rec.ok()) {
+    std::fprintf(stderr, "recognition_bench: %s\n", rec.error().c_str());
+    return 3;
+  }
+  std::map<int, Pose> truth;
+  for (const auto& p : tools::ReadPoses(test::DataPath("visp-cube/reference_poses.txt")))
+    truth[p.frame] = p.camera_from_model;
+  const Wireframe cube = model::ToWireframe(model, 0);
+  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  const auto syms = tools::SymmetryRotations(tools::Symmetry::kCube);
+
+  std::vector<cv::Mat> imgs;
+  for (int f = 0; f < frames; ++f) {
+    char name[64];
+    std::snprintf(name, sizeof name, "mbt/cube/image%04d.pgm", f);
+    imgs.push_back(tools::ReadGrey(test::VispPath(name)));
+  }
+  auto lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
+  std::vector<cv::Vec4f> lines;
+  std::vector<double> t_rec, t_seg, t_lsd;
+  int matched = 0, correct = 0;
+  for (int r = 0; r < reps; ++r) {
+    for (int f = 0; f < frames; ++f) {
+      const cv::Mat& img = imgs[static_cast<std::size_t>(f)];
+      const auto l0 = WallClock::now();
+      lsd->detect(img, lines);
+      t_lsd.push_back(Ms(WallClock::now() - l0));
+      const Result res = rec.Recognize(tools::View(img));
+      t_rec.push_back(static_cast<double>(res.time_ns) * 1e-6);
+      t_seg.push_back(static_cast<double>(res.segments_ns) * 1e-6);
+      if (r == 0 && res.status == Status::kMatch) {
+        ++matched;
+        const auto it = truth.find(f);
+        if (it != truth.end())
+          correct +=
+              tools::ComparePoses(res.camera_from_model, it->second, cube, camera, syms, centre)
+                  .max_reprojection_px <= 5.0;
+      }
+    }
+  }
+  auto pct = [](const std::vector<double>& v, double p) { return tools::Percentile(v, p); };
+  std::printf("%d frames x %d repetitions, one thread each, interleaved per frame\n", frames, reps);
+  std::printf("%-34s %8s %8s %8s %8s\n", "", "p50 ms", "p90 ms", "p99 ms", "max ms");
+  std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "tribors recognition (whole)", pct(t_rec, 50),
+              pct(t_rec, 90), pct(t_rec, 99), pct(t_rec, 100));
+  std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "  of which line segments", pct(t_seg, 50),
+              pct(t_seg, 90), pct(t_seg, 99), pct(t_seg, 100));
+  std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "OpenCV LSD (lines only, baseline)",
+              pct(t_lsd, 50), pct(t_lsd, 90), pct(t_lsd, 99), pct(t_lsd, 100));
+  std::printf("ratio recognition / LSD: p50 %.3f, p99 %.3f\n", pct(t_rec, 50) / pct(t_lsd, 50),
+              pct(t_rec, 99) / pct(t_lsd, 99));
+  std::printf("matched %d / %d, correct %d (max vertex error <= 5 px)\n", matched, frames, correct);
+  const bool ok = pct(t_rec, 50) <= 10.0 && pct(t_rec, 99) <= 25.0;
+  std::printf("targets (p50 <= 10 ms, p99 <= 25 ms): %s\n", ok ? "met" : "NOT met");
+  return 0;
+}
