@@ -55,7 +55,8 @@ struct RenderOptions {
   double scale = 1.0;
   std::string format = "png";
   bool clutter = false, texture = false, no_shadows = false;
-  int lights = 1, aa = SceneParams{}.samples, threads = 1;
+  int lights = 1, aa = SceneParams{}.samples, threads = 1, occluders = 0;
+  double occluder_size = SceneParams{}.occluder_size;
   double blur = SceneParams{}.blur_sigma_px;
   double noise = SceneParams{}.noise_sigma;
   double min_edge_px = 0.5;
@@ -118,6 +119,10 @@ void RunRender(const RenderOptions& o) {
   if (!(o.blur >= 0 && o.blur <= 20)) BadOption("--blur", Str(o.blur), "0..20 pixels");
   if (!(o.noise >= 0 && o.noise <= 100)) BadOption("--noise", Str(o.noise), "0..100 grey levels");
   if (o.threads < 1 || o.threads > 256) BadOption("--threads", std::to_string(o.threads), "1..256");
+  if (o.occluders < 0 || o.occluders > 16)
+    BadOption("--occluders", std::to_string(o.occluders), "0..16");
+  if (!(o.occluder_size > 0 && o.occluder_size <= 2))
+    BadOption("--occluder-size", Str(o.occluder_size), "a size in (0, 2]");
   if (!(o.min_edge_px >= 0 && std::isfinite(o.min_edge_px)))
     BadOption("--min-edge", Str(o.min_edge_px), "a length >= 0 pixels");
   const bool sampled = o.views_option && o.views_option->count() > 0;
@@ -162,6 +167,8 @@ void RunRender(const RenderOptions& o) {
   base.blur_sigma_px = o.blur;
   base.noise_sigma = o.noise;
   if (o.noise == 0) base.noise_gain = 0;
+  base.occluders = o.occluders;
+  base.occluder_size = o.occluder_size;
 
   // Workers: one Renderer each; image i depends on (seed, i) only, not on the thread.
   cv::setNumThreads(0);
@@ -180,7 +187,7 @@ void RunRender(const RenderOptions& o) {
         const std::string image = std::string(name) + "." + o.format;
         WriteImage(o.out + "/" + image, renderer.Render(poses[i], scene));
         const auto gt = GroundTruth(image, static_cast<int>(i), scene.seed, poses[i], camera,
-                                    renderer.VisibleEdges(poses[i], o.min_edge_px));
+                                    renderer.OccludedEdges(poses[i], o.min_edge_px));
         const std::string json_path = o.out + "/" + name + ".json";
         std::ofstream(json_path) << gt.dump() << '\n';
         if (!std::ifstream(json_path)) throw InputError(Where(json_path, 0, "cannot write"));
@@ -238,6 +245,11 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--blur", opt->blur, "Gaussian blur sigma [px]");
   cmd->add_option("--noise", opt->noise, "sensor noise sigma [grey levels] (0 = none)");
   cmd->add_option("--min-edge", opt->min_edge_px, "shortest ground-truth edge piece [px]");
+  cmd->add_option("--occluders", opt->occluders,
+                  "random grey quadrilaterals in front of the part, each over part of its outline "
+                  "(0..16; the ground truth leaves out what they cover)");
+  cmd->add_option("--occluder-size", opt->occluder_size,
+                  "occluder size relative to the part's image radius (0, 2], default 0.35");
   cmd->add_option("--threads", opt->threads, "worker threads (default 1)");
   cmd->callback([opt] { RunRender(*opt); });
 }

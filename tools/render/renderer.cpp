@@ -345,6 +345,9 @@ bool SceneParams::IsValid(std::string* error) const {
   if (samples != 1 && samples != 4 && samples != 8 && samples != 16)
     return fail("samples: expected 1, 4, 8 or 16");
   if (clutter_items < 0 || clutter_items > 1000) return fail("clutter_items: expected 0..1000");
+  if (occluders < 0 || occluders > 16) return fail("occluders: expected 0..16");
+  if (!(std::isfinite(occluder_size) && occluder_size > 0 && occluder_size <= 2))
+    return fail("occluder_size: expected (0, 2] (relative to the model's image radius)");
   if (!unit(background)) return fail("background: expected 0..1");
   if (!unit(background_gradient)) return fail("background_gradient: expected 0..1");
   if (!(std::isfinite(blur_sigma_px) && blur_sigma_px >= 0 && blur_sigma_px <= 20))
@@ -411,6 +414,7 @@ struct Renderer::Impl {
   double diameter = 2e-3;
   Visibility visibility;
   std::vector<VisiblePiece> pieces;
+  std::vector<std::array<std::uint32_t, 2>> edge_vertices;  // per model edge: a, b
 
   // Per-image scratch, sized once and reused.
   std::vector<Eigen::Vector3d> cam_vertices;
@@ -423,11 +427,14 @@ struct Renderer::Impl {
   std::vector<FacePlane> planes;  // per screen triangle
   std::vector<float> zbuf;
   std::vector<std::int32_t> sample_ids;  // per pixel, one face id per AA sample (interleaved)
-  cv::Mat accum;               // CV_32FC2 canvas: (sum of sample radiance [grey], covered samples)
-  cv::Mat accum_img;           // accum remapped into the image (distortion only)
-  cv::Mat background;          // CV_8UC1 image
-  cv::Mat image_f, blurred_f;  // CV_32FC1 image
-  cv::Mat out;                 // CV_8UC1 result
+  cv::Mat accum;          // CV_32FC2 canvas: (sum of sample radiance [grey], covered samples)
+  cv::Mat accum_img;      // accum remapped into the image (distortion only)
+  cv::Mat background;     // CV_8UC1 image
+  cv::Mat occluder_mask;  // CV_8UC1 coverage of one occluder
+  std::vector<Renderer::Quad> quads;          // occluders of the last image
+  std::vector<VisiblePiece> occluded_pieces;  // OccludedEdges() output
+  cv::Mat image_f, blurred_f;                 // CV_32FC1 image
+  cv::Mat out;                                // CV_8UC1 result
 
   Impl(const Wireframe& model, const Camera& cam) : camera(cam), visibility(model) {
     std::string why;
@@ -435,6 +442,8 @@ struct Renderer::Impl {
     PrepareModel(model);
     PrepareCanvas();
     pieces.resize(visibility.MaxPieces());
+    for (const WireEdge& e : model.edges)
+      edge_vertices.push_back({e.a, e.b});
     zbuf.assign(static_cast<std::size_t>(cw) * ch, 0.0f);
     accum = cv::Mat::zeros(ch, cw, CV_32FC2);
     background.create(camera.height(), camera.width(), CV_8UC1);
@@ -905,6 +914,47 @@ struct Renderer::Impl {
     }
   }
 
+  /// Random grey quadrilaterals over image_f, each centred near the model's image outline
+  /// (anti-aliased coverage from an 8-bit mask drawn with 4 bits of sub-pixel precision).
+  void DrawOccluders(const Pose& camera_from_model, const SceneParams& scene) {
+    quads.clear();
+    if (scene.occluders <= 0) return;
+    const Eigen::Vector3d c = camera_from_model.apply(centre);
+    if (!(c.z() > 1e-3)) return;
+    const Eigen::Vector2d cp = camera.Project(c);
+    const double r = camera.fx() * radius / c.z();
+    Rng rng(MixSeed(scene.seed, 5));
+    if (occluder_mask.size() != image_f.size()) occluder_mask.create(image_f.size(), CV_8UC1);
+    constexpr int kShift = 4;
+    for (int k = 0; k < scene.occluders; ++k) {
+      const double a = rng.Uniform(0.0, 2 * kPi);
+      const Eigen::Vector2d q =
+          cp + rng.Uniform(0.5, 1.0) * r * Eigen::Vector2d(std::cos(a), std::sin(a));
+      const double size = scene.occluder_size * r * rng.Uniform(0.7, 1.3);
+      const double rot = rng.Uniform(0.0, 2 * kPi);
+      Renderer::Quad quad;
+      std::array<cv::Point, 4> pts;
+      for (int i = 0; i < 4; ++i) {
+        const double t = rot + i * kPi / 2 + rng.Uniform(-0.3, 0.3);
+        quad[static_cast<std::size_t>(i)] =
+            q + size * rng.Uniform(0.7, 1.2) * Eigen::Vector2d(std::cos(t), std::sin(t));
+        pts[static_cast<std::size_t>(i)] = {
+            static_cast<int>(std::lround(quad[static_cast<std::size_t>(i)].x() * (1 << kShift))),
+            static_cast<int>(std::lround(quad[static_cast<std::size_t>(i)].y() * (1 << kShift)))};
+      }
+      const float grey = static_cast<float>(255 * rng.Uniform(0.1, 0.9));
+      occluder_mask.setTo(0);
+      cv::fillConvexPoly(occluder_mask, pts.data(), 4, cv::Scalar(255), cv::LINE_AA, kShift);
+      for (int y = 0; y < image_f.rows; ++y) {
+        const std::uint8_t* m = occluder_mask.ptr<std::uint8_t>(y);
+        float* d = image_f.ptr<float>(y);
+        for (int x = 0; x < image_f.cols; ++x)
+          if (m[x]) d[x] += (grey - d[x]) * (m[x] * (1.0f / 255.0f));
+      }
+      quads.push_back(quad);
+    }
+  }
+
   const cv::Mat& Render(const Pose& pose, const SceneParams& scene) {
     std::string why;
     if (!scene.IsValid(&why)) throw std::invalid_argument("scene: " + why);
@@ -1025,6 +1075,7 @@ struct Renderer::Impl {
     if (!all.empty())
       accum(cv::Rect(all.x0, all.y0, all.x1 - all.x0 + 1, all.y1 - all.y0 + 1))
           .setTo(cv::Scalar(0, 0));
+    DrawOccluders(pose, scene);
     const cv::Mat* src = &image_f;
     if (scene.blur_sigma_px > 0) {
       cv::GaussianBlur(image_f, blurred_f, cv::Size(0, 0), scene.blur_sigma_px, scene.blur_sigma_px,
@@ -1076,6 +1127,93 @@ std::span<const VisiblePiece> Renderer::VisibleEdges(const Pose& camera_from_mod
   int n = impl_->visibility.Compute(camera_from_model, impl_->camera, pieces, min_length_px);
   if (n < 0) n = static_cast<int>(pieces.size());
   return {pieces.data(), static_cast<std::size_t>(n)};
+}
+
+std::span<const Renderer::Quad> Renderer::occluders() const {
+  return impl_->quads;
+}
+
+namespace {
+
+/// Parameter range [t0, t1] of the segment p + t (q - p), t in [0, 1], inside convex `quad`
+/// (Cyrus-Beck); false when it misses.
+bool InsideRange(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Renderer::Quad& quad,
+                 double* t0, double* t1) {
+  double lo = 0, hi = 1;
+  double area = 0;  // orientation of the quad
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d& a = quad[static_cast<std::size_t>(i)];
+    const Eigen::Vector2d& b = quad[static_cast<std::size_t>((i + 1) % 4)];
+    area += a.x() * b.y() - a.y() * b.x();
+  }
+  const double sign = area >= 0 ? 1 : -1;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d& a = quad[static_cast<std::size_t>(i)];
+    const Eigen::Vector2d& b = quad[static_cast<std::size_t>((i + 1) % 4)];
+    const Eigen::Vector2d e = b - a;
+    auto side = [&](const Eigen::Vector2d& x) {
+      return sign * (e.x() * (x.y() - a.y()) - e.y() * (x.x() - a.x()));
+    };
+    const double fp = side(p), fq = side(q);  // inside: >= 0
+    if (fp < 0 && fq < 0) return false;
+    if (fp >= 0 && fq >= 0) continue;
+    const double t = fp / (fp - fq);
+    if (fp < 0)
+      lo = std::max(lo, t);
+    else
+      hi = std::min(hi, t);
+  }
+  if (hi <= lo) return false;
+  *t0 = lo;
+  *t1 = hi;
+  return true;
+}
+
+}  // namespace
+
+std::span<const VisiblePiece> Renderer::OccludedEdges(const Pose& camera_from_model,
+                                                      double min_length_px) {
+  const std::span<const VisiblePiece> visible = VisibleEdges(camera_from_model, min_length_px);
+  auto& out = impl_->occluded_pieces;
+  out.assign(visible.begin(), visible.end());
+  const Camera& cam = impl_->camera;
+  for (const Quad& quad : impl_->quads) {
+    std::vector<VisiblePiece> next;
+    for (const VisiblePiece& p : out) {
+      double t0 = 0, t1 = 0;
+      if (!InsideRange(p.p0, p.p1, quad, &t0, &t1)) {
+        next.push_back(p);
+        continue;
+      }
+      // Image parameter -> edge parameter: the projection is monotonic along the piece.
+      const auto& e = impl_->edge_vertices[p.edge];
+      const Eigen::Vector3d A = camera_from_model.apply(impl_->vertices[e[0]]);
+      const Eigen::Vector3d B = camera_from_model.apply(impl_->vertices[e[1]]);
+      const Eigen::Vector2d d = p.p1 - p.p0;
+      const double dd = d.squaredNorm();
+      auto edge_param = [&](double t) {
+        double lo = p.s0, hi = p.s1;
+        for (int it = 0; it < 60; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          const double tm = (cam.Project(A + mid * (B - A)) - p.p0).dot(d) / dd;
+          (tm < t ? lo : hi) = mid;
+        }
+        return 0.5 * (lo + hi);
+      };
+      auto piece = [&](double ta, double tb) {
+        VisiblePiece q = p;
+        q.s0 = ta <= 0 ? p.s0 : edge_param(ta);
+        q.s1 = tb >= 1 ? p.s1 : edge_param(tb);
+        q.p0 = p.p0 + ta * d;
+        q.p1 = p.p0 + tb * d;
+        if ((q.p1 - q.p0).norm() >= min_length_px) next.push_back(q);
+      };
+      if (t0 > 0) piece(0, t0);
+      if (t1 < 1) piece(t1, 1);
+    }
+    out.swap(next);
+  }
+  return out;
 }
 
 const Camera& Renderer::camera() const {

@@ -37,6 +37,7 @@
 /// a seed gives bit-identical images, also between g++ and clang builds on the same libraries.
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -99,6 +100,11 @@ struct SceneParams {
   double background = 0.35;        ///< [0, 1] grey level without clutter
   double background_gradient = 0;  ///< [0, 1] amplitude of a random linear gradient (no clutter)
 
+  // Occlusion: random flat quadrilaterals of random grey in front of the model, each centred
+  // near the model's image outline so that it covers part of the model (partial occlusion).
+  int occluders = 0;            ///< 0..16
+  double occluder_size = 0.35;  ///< (0, 2] their size relative to the model's image radius
+
   // Sensor.
   double blur_sigma_px = 0.6;  ///< [px] Gaussian blur (0 = none)
   double noise_sigma = 2.0;    ///< [grey levels] additive Gaussian noise
@@ -128,9 +134,18 @@ class Renderer {
 
   /// Ground truth: the visible pieces of the model's edges (core Visibility, hidden lines removed
   /// against the model's own faces; the ground plane and clutter do not occlude). Valid until
-  /// the next call.
+  /// the next call. Occluders are not applied here: see OccludedEdges().
   std::span<const VisiblePiece> VisibleEdges(const Pose& camera_from_model,
                                              double min_length_px = 0.5);
+
+  /// The occluders of the last Render() (image polygons, pixels; empty without occluders).
+  using Quad = std::array<Eigen::Vector2d, 4>;
+  [[nodiscard]] std::span<const Quad> occluders() const;
+
+  /// VisibleEdges() with the parts covered by the last Render()'s occluders removed (a piece
+  /// may split in two; s0/s1 stay exact along the model edge). Valid until the next call.
+  std::span<const VisiblePiece> OccludedEdges(const Pose& camera_from_model,
+                                              double min_length_px = 0.5);
 
   [[nodiscard]] const Camera& camera() const;
   /// Centre [m] (of the bounding box) and radius [m] (largest vertex distance to the centre) of

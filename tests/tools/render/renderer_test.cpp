@@ -345,6 +345,62 @@ TEST(RendererTest, ArbitraryPosesInsideAndAroundTheModelAreSafe) {
   }
 }
 
+/// Whether image point x lies inside the convex quad (either orientation).
+bool InQuad(const Renderer::Quad& q, const Eigen::Vector2d& x) {
+  int sign = 0;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector2d a = q[static_cast<std::size_t>(i)],
+                          b = q[static_cast<std::size_t>((i + 1) % 4)];
+    const double c = (b - a).x() * (x - a).y() - (b - a).y() * (x - a).x();
+    const int sc = c > 0 ? 1 : -1;
+    if (sign == 0) sign = sc;
+    if (sc != sign) return false;
+  }
+  return true;
+}
+
+TEST(RendererTest, OccludersCoverPartOfTheModelAndLeaveTheGroundTruth) {
+  const Wireframe box = Box({0.05, 0.04, 0.03});
+  const Camera cam = TestCamera();
+  const Pose pose = Pose::LookAt({0.3, -0.25, 0.35}, {0, 0, 0}, {0, 0, 1});
+  Renderer r(box, cam);
+  SceneParams s = CleanScene(Directional({-0.3, -0.5, -1}, 0.7));
+  const cv::Mat plain = r.Render(pose, s).clone();
+  EXPECT_TRUE(r.occluders().empty());
+  EXPECT_EQ(r.OccludedEdges(pose).size(), r.VisibleEdges(pose).size());
+  s.occluders = 3;
+  s.occluder_size = 0.5;
+  int split_or_shortened = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    s.seed = seed;
+    const cv::Mat occluded = r.Render(pose, s).clone();
+    ASSERT_EQ(r.occluders().size(), 3u);
+    EXPECT_GT(cv::norm(occluded, plain, cv::NORM_L1), 0.0);
+    EXPECT_EQ(cv::norm(occluded, r.Render(pose, s), cv::NORM_L1), 0.0);  // deterministic
+    double visible = 0, left = 0;
+    for (const VisiblePiece& p : r.VisibleEdges(pose))
+      visible += (p.p1 - p.p0).norm();
+    const std::span<const VisiblePiece> occ = r.OccludedEdges(pose);
+    const std::vector<VisiblePiece> pieces(occ.begin(), occ.end());
+    for (const VisiblePiece& p : pieces) {
+      left += (p.p1 - p.p0).norm();
+      // What is left lies outside every occluder, and s0/s1 still give its image end points.
+      for (double t : {0.1, 0.5, 0.9})
+        for (const Renderer::Quad& q : r.occluders())
+          EXPECT_FALSE(InQuad(q, p.p0 + t * (p.p1 - p.p0))) << "seed " << seed;
+      const WireEdge& e = box.edges[p.edge];
+      const Eigen::Vector3d A = pose.apply(box.vertices[e.a]), B = pose.apply(box.vertices[e.b]);
+      EXPECT_LT((cam.Project(A + p.s0 * (B - A)) - p.p0).norm(), 1e-3);
+      EXPECT_LT((cam.Project(A + p.s1 * (B - A)) - p.p1).norm(), 1e-3);
+    }
+    EXPECT_LE(left, visible + 1e-9);
+    split_or_shortened += left < visible - 1.0;
+  }
+  EXPECT_GE(split_or_shortened, 4);  // occluders centred near the outline do cover edges
+  s.occluders = 17;
+  EXPECT_THROW(r.Render(pose, s), std::invalid_argument);
+}
+
 TEST(RendererTest, InvalidSceneAndCameraThrow) {
   const Wireframe box = Box({0.05, 0.05, 0.05});
   Renderer r(box, TestCamera());
