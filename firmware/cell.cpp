@@ -59,6 +59,8 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.max_residual_px = s.max_residual_px;
   o.min_matched_share = s.min_matched_share;
   o.confident_score = s.confident_score;
+  o.min_evidence = s.min_evidence;
+  o.max_continuation = s.max_continuation;
   return o;
 }
 

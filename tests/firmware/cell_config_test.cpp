@@ -76,6 +76,8 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.max_residual_px, -1);
   EXPECT_EQ(c.recognition.min_matched_share, 0.6);
   EXPECT_EQ(c.recognition.confident_score, 0.65);
+  EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
+  EXPECT_EQ(c.recognition.max_continuation, RecognizerOptions{}.max_continuation);
   EXPECT_EQ(c.trigger, TriggerSource::kFreeRun);
   EXPECT_FALSE(c.overwrite_unacknowledged);
   EXPECT_TRUE(c.modbus_enabled);
@@ -335,6 +337,10 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.time_budget_ms: -3 is out of range (0..10000)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_matched_share = 1.5\n"),
             "t.toml:8: recognition.min_matched_share: 1.5 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence = -0.1\n"),
+            "t.toml:8: recognition.min_evidence: -0.1 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),
+            "t.toml:8: recognition.max_continuation: 2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_explained = -0.5\n"),
             "t.toml:8: recognition.min_explained: -0.5 is out of range (-1 = from the model, or "
             "0..1)");
