@@ -17,7 +17,7 @@ struct Segment {
 
   [[nodiscard]] float dx() const { return x2 - x1; }
   [[nodiscard]] float dy() const { return y2 - y1; }
-  [[nodiscard]] float length() const { return std::hypot(dx(), dy()); }
+  [[nodiscard]] float length() const { return std::sqrt(dx() * dx() + dy() * dy()); }
   [[nodiscard]] float mid_x() const { return 0.5f * (x1 + x2); }
   [[nodiscard]] float mid_y() const { return 0.5f * (y1 + y2); }
 };

@@ -24,20 +24,22 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, std::span<const Lin
     if (p.edge >= edge_used_.size()) continue;
     const double px = p.p0.x(), py = p.p0.y();
     const double dx = p.p1.x() - px, dy = p.p1.y() - py;
-    const double len = std::hypot(dx, dy);
+    const double len = std::sqrt(dx * dx + dy * dy);
     if (len < o.min_piece_px) continue;
     const double ux = dx / len, uy = dy / len;
     for (std::size_t s = 0; s < nseg; ++s) {
       const Line2& l = segments[s];
+      // Perpendicular distances of both end points to the piece's line first: they reject
+      // almost every segment without a square root.
+      const double d1 = std::abs((l.x1 - px) * uy - (l.y1 - py) * ux);
+      if (d1 > o.max_distance_px) continue;
+      const double d2 = std::abs((l.x2 - px) * uy - (l.y2 - py) * ux);
+      if (d2 > o.max_distance_px) continue;
       const double sx = l.x2 - l.x1, sy = l.y2 - l.y1;
-      const double slen = std::hypot(sx, sy);
+      const double slen = std::sqrt(sx * sx + sy * sy);
       if (slen <= 0) continue;
       const double cosang = std::abs(sx * ux + sy * uy) / slen;
       if (cosang < cos_max) continue;
-      // Perpendicular distances of both end points to the piece's line.
-      const double d1 = std::abs((l.x1 - px) * uy - (l.y1 - py) * ux);
-      const double d2 = std::abs((l.x2 - px) * uy - (l.y2 - py) * ux);
-      if (d1 > o.max_distance_px || d2 > o.max_distance_px) continue;
       // Overlap of the segment's projection with [0, len].
       const double t1 = (l.x1 - px) * ux + (l.y1 - py) * uy;
       const double t2 = (l.x2 - px) * ux + (l.y2 - py) * uy;

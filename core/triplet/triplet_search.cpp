@@ -40,14 +40,14 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
     Seg& s = segs_[i];
     s.mx = 0.5 * (l.x1 + l.x2);
     s.my = 0.5 * (l.y1 + l.y2);
-    s.len = std::hypot(l.x2 - l.x1, l.y2 - l.y1);
+    s.len = std::sqrt((l.x2 - l.x1) * (l.x2 - l.x1) + (l.y2 - l.y1) * (l.y2 - l.y1));
     s.phi = PositiveMod(std::atan2(l.y2 - l.y1, l.x2 - l.x1), kPi);
   }
   for (int a = 0; a < n_; ++a) {
     for (int b = 0; b < n_; ++b) {
       Pair& p = pairs_[a * max_ + b];
       const double vx = segs_[b].mx - segs_[a].mx, vy = segs_[b].my - segs_[a].my;
-      p.dist = static_cast<float>(std::hypot(vx, vy));
+      p.dist = static_cast<float>(std::sqrt(vx * vx + vy * vy));
       p.alpha = static_cast<float>(std::atan2(vy, vx));
       const double g = PositiveMod(segs_[b].phi - segs_[a].phi, kPi);
       p.gamma = static_cast<float>(g > 0.0 ? g - kPi : 0.0);
