@@ -9,10 +9,7 @@
 //    PDUs): every well-formed request is answered, every garbage connection is closed or
 //    answered with an exception as config/modbus-registers.md says, and the loop's trigger-to-
 //    result p50/p99 stay within a ratio of the no-load run in the same test.
-//  * The disk filling up while recording (tribors-cell as a child process): a tmpfs of 2 MiB in a
-//    private mount namespace (ENOSPC; skipped where mounting is not permitted), and RLIMIT_FSIZE
-//    with SIGXFSZ ignored (EFBIG; always runs). The cell keeps answering triggers, logs the
-//    recording fault, and the recording plays up to its last complete frame.
+//  * (The disk filling up while recording: tests/firmware/cell_disk_full_test.cpp.)
 //  * tribors-cell killed while writing a recording: SIGKILL sent the moment the file size shows a
 //    frame record half written, several times, and a process killed by SIGXFSZ inside a record
 //    write: every file plays (RecordingReader, `tribors recording info`, the replay source) up to
@@ -53,6 +50,7 @@
 #include "drivers/io/modbus_server.hpp"
 #include "firmware/cell.hpp"
 #include "tests/drivers/modbus/modbus_test_support.hpp"
+#include "tests/support/cell_child.hpp"
 #include "tests/support/cell_fixture.hpp"
 #include "tests/support/cell_handshake.hpp"
 #include "tests/support/cell_soak.hpp"
@@ -509,316 +507,17 @@ TEST(CellFaults, TenPollersAtOneKilohertzAndAGarbageClientKeepTheLoopLatency) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// tribors-cell as a child process: disk full, killed while recording
+// tribors-cell killed while writing a recording (tests/support/cell_child.hpp)
 
-int FreePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
-}
-
-struct ChildOptions {
-  std::vector<std::string> prefix;  ///< argv before tribors-cell (e.g. unshare ... sh -c ...)
-  long long fsize_limit = -1;       ///< RLIMIT_FSIZE [bytes]; < 0: unlimited
-  bool ignore_sigxfsz = true;       ///< SIG_IGN (writes fail with EFBIG) or the default (killed)
-};
-
-/// tribors-cell --config CONFIG as a child. Its stdout and stderr go through a pipe (so that
-/// RLIMIT_FSIZE does not cut them) into TempDir()/tag.log.
-class CellChild {
- public:
-  CellChild(const std::string& config, const std::string& tag, const ChildOptions& o = {}) {
-    log_ = test::TempDir() + "/" + tag + ".log";
-    std::vector<std::string> args = o.prefix;
-    for (const char* a : {TRIBORS_CELL, "--config"})
-      args.emplace_back(a);
-    args.push_back(config);
-    std::vector<char*> argv;
-    for (std::string& a : args)
-      argv.push_back(a.data());
-    argv.push_back(nullptr);
-    int fds[2];
-    if (pipe2(fds, O_CLOEXEC) != 0) return;
-    pid_ = fork();  // only async-signal-safe calls below in the child
-    if (pid_ == 0) {
-      dup2(fds[1], 1);
-      dup2(fds[1], 2);
-      if (o.fsize_limit >= 0) {
-        const rlimit r{static_cast<rlim_t>(o.fsize_limit), static_cast<rlim_t>(o.fsize_limit)};
-        setrlimit(RLIMIT_FSIZE, &r);
-      }
-      signal(SIGXFSZ, o.ignore_sigxfsz ? SIG_IGN : SIG_DFL);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    ::close(fds[1]);
-    reader_ = std::thread([this, fd = fds[0]] {
-      char buf[4096];
-      for (;;) {
-        const ssize_t n = ::read(fd, buf, sizeof buf);
-        if (n <= 0) break;
-        std::lock_guard<std::mutex> lock(mutex_);
-        text_.append(buf, static_cast<std::size_t>(n));
-      }
-      ::close(fd);
-    });
-  }
-  ~CellChild() {
-    if (pid_ > 0 && !exited_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (reader_.joinable()) reader_.join();  // EOF once the child (and its children) are gone
-    std::ofstream(log_) << text_;
-  }
-  CellChild(const CellChild&) = delete;
-  CellChild& operator=(const CellChild&) = delete;
-
-  /// Waits up to `timeout_ms`; true once it has exited (exit_code(), term_signal()).
-  bool Wait(int timeout_ms) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-    while (!exited_ && std::chrono::steady_clock::now() < end) {
-      if (waitpid(pid_, &status_, WNOHANG) == pid_) exited_ = true;
-      if (!exited_) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    return exited_;
-  }
-  [[nodiscard]] bool running() {
-    if (!exited_ && waitpid(pid_, &status_, WNOHANG) == pid_) exited_ = true;
-    return !exited_;
-  }
-  [[nodiscard]] int exit_code() const { return WIFEXITED(status_) ? WEXITSTATUS(status_) : -1; }
-  [[nodiscard]] int term_signal() const { return WIFSIGNALED(status_) ? WTERMSIG(status_) : 0; }
-  void Signal(int sig) const { kill(pid_, sig); }
-  [[nodiscard]] pid_t pid() const { return pid_; }
-  /// Its output so far.
-  [[nodiscard]] std::string log() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return text_;
-  }
-
- private:
-  pid_t pid_ = -1;
-  bool exited_ = false;
-  int status_ = 0;
-  std::string log_;
-  std::mutex mutex_;
-  std::string text_;
-  std::thread reader_;
-};
-
-std::string CellConfigText(const std::string& uri, const std::string& trigger, int port,
-                           const std::string& record) {
-  std::ostringstream o;
-  o << "[camera]\nuri = \"" << uri << "\"\ntimeout_ms = 3000\n"
-    << "[calibration]\nfile = \"" << test::DataPath("visp-cube/camera.yaml") << "\"\n"
-    << "[model]\nfiles = [\"" << test::CachedCubeModel() << "\"]\n"
-    << "[trigger]\nmode = \"" << trigger << "\"\n"
-    << (trigger == "free_run" ? "overwrite_unacknowledged = true\n" : "") << "[modbus]\n"
-    << (port > 0 ? "listen_address = \"127.0.0.1\"\nport = " + std::to_string(port) + "\n"
-                 : "enabled = false\n")
-    << "[gpio]\nbackend = \"none\"\n"
-    << "[realtime]\nlock_memory = false\n"
-    << "[logging]\nresults = false\n"
-    << "[recording]\nframes = \"" << record << "\"\n";
-  return o.str();
-}
-
-/// What a recording left behind holds: every complete record is a good frame equal to the
-/// source recording's frame of the same id; only a cut-off last record may be bad.
-struct RecordingCheck {
-  std::uint64_t complete = 0, frames = 0, good = 0, exact = 0;
-  bool partial_tail = false, count_stale = false, only_tail_bad = true;
-  std::string error;
-};
-RecordingCheck CheckRecording(const std::string& path, const std::string& source_path) {
-  RecordingCheck k;
-  camera::RecordingReader r, source;
-  if (r.open(path) != 0) return k.error = r.reason(), k;
-  if (source.open(source_path) != 0) return k.error = source.reason(), k;
-  k.complete = r.complete_records();
-  k.frames = r.frame_count();
-  k.count_stale = r.count_stale();
-  for (std::uint64_t i = 0; i < r.frame_count(); ++i) {
-    const camera::RecordedFrame f = r.frame(i);
-    if (f.status != camera::FrameStatus::kOk) {
-      const bool tail = i + 1 == r.frame_count() && i == k.complete &&
-                        f.status == camera::FrameStatus::kTruncated;
-      k.partial_tail = k.partial_tail || tail;
-      if (!tail) k.only_tail_bad = false;
-      continue;
-    }
-    ++k.good;
-    const camera::RecordedFrame s = source.frame(f.frame_id);
-    if (s.status == camera::FrameStatus::kOk &&
-        std::memcmp(f.pixels, s.pixels, source.frame_bytes()) == 0)
-      ++k.exact;
-  }
-  return k;
-}
-
-/// The replay source plays `path` to its end: the good frames, then a bad-frame error for a
-/// cut-off tail, then the end.
-int PlayedFrames(const std::string& path, int* bad_frames) {
-  std::string error;
-  std::unique_ptr<camera::FrameSource> src =
-      camera::CreateFrameSource("replay:" + path + "?pace=fast", &error);
-  if (!src || src->open() != 0) return -1;
-  camera::StreamConfig sc;
-  if (src->configure(sc, nullptr) != 0 || src->start() != 0) return -1;
-  camera::OwnedFrame frame(src->frame_bytes());
-  int played = 0;
-  *bad_frames = 0;
-  for (;;) {
-    const int rc = src->grab(frame.slot(), 1000);
-    if (rc == 0) {
-      ++played;
-    } else if (rc == -EBADMSG) {
-      ++*bad_frames;
-    } else {
-      return rc == -ENODATA ? played : -1;
-    }
-  }
-}
-
-/// `tribors recording info`: "good: N" and whether it lists the cut-off frame.
-struct InfoRun {
-  int exit_code = -1;
-  long good = -1;
-  bool lists_truncated = false;
-  std::string out;
-};
-InfoRun RecordingInfo(const std::string& path) {
-  const test::CommandRun r = test::Tribors("recording info " + path);
-  InfoRun i;
-  i.exit_code = r.exit_code;
-  i.out = r.out + r.err;
-  const std::size_t at = r.out.find("good:");
-  if (at != std::string::npos) i.good = std::strtol(r.out.c_str() + at + 5, nullptr, 10);
-  i.lists_truncated = r.out.find(": truncated") != std::string::npos;
-  return i;
-}
-
-bool WaitPortOpen(int port, CellChild& child, int timeout_ms) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (std::chrono::steady_clock::now() < end && child.running()) {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    const bool ok = connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    close(fd);
-    if (ok) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return false;
-}
-
-constexpr std::uint64_t kRecordBytes = camera::RecordBytes(640 * 480);
-
-/// The disk-full run shared by the two ways of filling it: `visible(pid)` is where this process
-/// reads the recording that the child `pid` writes to `record`.
-void DiskFullWhileRecording(const std::string& tag, const ChildOptions& o,
-                            const std::string& record,
-                            const std::function<std::string(pid_t)>& visible,
-                            std::uint64_t expect_complete, const char* expect_error) {
-  const std::string source = test::CubeRecording(0, 20);
-  ASSERT_FALSE(source.empty());
-  const int port = FreePort();
-  const std::string config = test::WriteTextFile(
-      tag + ".toml",
-      CellConfigText("replay:" + source + "?pace=fast&loop=1", "modbus", port, record));
-  CellChild cell(config, tag, o);
-  ASSERT_TRUE(WaitPortOpen(port, cell, 60000)) << cell.log();
-  PlcClient plc(port);
-  ASSERT_TRUE(plc.ok());
-  // Cycle until the recording fails, then 10 more: each trigger gets its result.
-  int after_fault = -1, handshakes = 0;
-  while (after_fault < 10 && handshakes < 100) {
-    const Handshake h = plc.Trigger(10000);
-    ++handshakes;
-    ASSERT_TRUE(h.ok) << "handshake " << handshakes << ": " << h.what << "\n" << cell.log();
-    EXPECT_TRUE(h.one_result);
-    EXPECT_NE(h.code, kFault);
-    if (after_fault >= 0)
-      ++after_fault;
-    else if (cell.log().find("recording stopped") != std::string::npos)
-      after_fault = 0;
-  }
-  ASSERT_EQ(after_fault, 10) << "the recording never failed after " << handshakes << " frames\n"
-                             << cell.log();
-  EXPECT_TRUE(cell.running());
-  const std::string log = cell.log();
-  EXPECT_THAT(log, HasSubstr("recording stopped"));
-  EXPECT_THAT(log, HasSubstr(expect_error));
-
-  // Readable up to its last complete frame, while the cell keeps running.
-  const std::string visible_record = visible(cell.pid());
-  const RecordingCheck k = CheckRecording(visible_record, source);
-  ASSERT_TRUE(k.error.empty()) << k.error;
-  EXPECT_EQ(k.complete, expect_complete);
-  EXPECT_EQ(k.good, k.complete);
-  EXPECT_EQ(k.exact, k.good) << "recorded frames differ from the replayed ones";
-  EXPECT_TRUE(k.partial_tail) << "the failed record should be a cut-off tail";
-  EXPECT_TRUE(k.only_tail_bad);
-  EXPECT_FALSE(k.count_stale) << "the count covers every complete record";
-  const InfoRun info = RecordingInfo(visible_record);
-  EXPECT_EQ(info.good, static_cast<long>(k.complete)) << info.out;
-  EXPECT_TRUE(info.lists_truncated) << info.out;
-  int bad = 0;
-  EXPECT_EQ(PlayedFrames(visible_record, &bad), static_cast<int>(k.complete));
-  EXPECT_EQ(bad, 1);
-
-  cell.Signal(SIGTERM);
-  ASSERT_TRUE(cell.Wait(10000));
-  EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
-}
-
-TEST(CellFaults, DiskFullWhileRecordingOnASmallTmpfs) {
-  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
-  const std::string dir = test::TempDir() + "/full";
-  std::filesystem::create_directories(dir);
-  // A 2 MiB tmpfs in a private mount namespace of the child only (nothing is mounted here).
-  const std::string probe =
-      "unshare --mount --propagation private sh -c 'mount -t tmpfs -o size=1m tribors-probe " +
-      dir + "' >/dev/null 2>&1";
-  if (std::system(probe.c_str()) != 0)
-    GTEST_SKIP() << "mounting a tmpfs in a private mount namespace is not permitted here";
-  ChildOptions o;
-  o.prefix = {"/usr/bin/unshare",
-              "--mount",
-              "--propagation",
-              "private",
-              "/bin/sh",
-              "-c",
-              "mount -t tmpfs -o size=2m tribors-full \"$0\" && exec \"$@\"",
-              dir};
-  // (2 MiB - 256 B header) / 307232 B per record: 6 complete records, the 7th cut off. This
-  // process sees the child's tmpfs through /proc/<pid>/root.
-  const std::string record = dir + "/frames.trrec";
-  DiskFullWhileRecording(
-      "tmpfs", o, record,
-      [&](pid_t pid) { return "/proc/" + std::to_string(pid) + "/root" + record; },
-      (2u * 1024 * 1024 - 256) / kRecordBytes, "No space left on device");
-}
-
-TEST(CellFaults, FileSizeLimitWhileRecording) {
-  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
-  // RLIMIT_FSIZE with SIGXFSZ ignored: the write that crosses the limit is cut short there, the
-  // next fails with EFBIG (what a full disk does with ENOSPC). 5 records and 1000 bytes.
-  ChildOptions o;
-  o.fsize_limit = 256 + 5 * static_cast<long long>(kRecordBytes) + 1000;
-  const std::string record = test::TempDir() + "/fsize.trrec";
-  DiskFullWhileRecording(
-      "fsize", o, record, [&](pid_t) { return record; }, 5, "File too large");
-}
+using test::CellChild;
+using test::CellConfigText;
+using test::CheckRecording;
+using test::ChildOptions;
+using test::InfoRun;
+using test::kRecordBytes;
+using test::PlayedFrames;
+using test::RecordingCheck;
+using test::RecordingInfo;
 
 TEST(CellFaults, KilledWhileWritingARecordingPlaysToItsLastCompleteFrame) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
@@ -907,37 +606,6 @@ TEST(CellFaults, KilledBySigxfszInsideARecordWritePlaysToItsLastCompleteFrame) {
   int bad = 0;
   EXPECT_EQ(PlayedFrames(record, &bad), 4);
   EXPECT_EQ(bad, 1);
-}
-
-TEST(CellFaults, StartsWithoutItsRecordingWhenTheDiskIsAlreadyFull) {
-  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
-  // Restarted (or rebooted) onto the disk it filled: not even the 256-byte header fits. A full
-  // disk is a runtime condition, not a config error: the cell runs, without recording, and says
-  // so (a config error would be exit 2, which systemd does not restart).
-  const std::string source = test::CubeRecording(0, 20);
-  ASSERT_FALSE(source.empty());
-  const int port = FreePort();
-  const std::string record = test::TempDir() + "/full_at_start.trrec";
-  const std::string config = test::WriteTextFile(
-      "full_at_start.toml",
-      CellConfigText("replay:" + source + "?pace=fast&loop=1", "modbus", port, record));
-  ChildOptions o;
-  o.fsize_limit = 100;
-  CellChild cell(config, "full_at_start", o);
-  ASSERT_TRUE(WaitPortOpen(port, cell, 60000)) << "exit " << cell.exit_code() << "\n" << cell.log();
-  PlcClient plc(port);
-  ASSERT_TRUE(plc.ok());
-  for (int k = 0; k < 5; ++k) {
-    const Handshake h = plc.Trigger(10000);
-    ASSERT_TRUE(h.ok) << h.what << "\n" << cell.log();
-    EXPECT_TRUE(h.one_result);
-    EXPECT_NE(h.code, kFault);
-  }
-  EXPECT_THAT(cell.log(), HasSubstr("recording not started"));
-  EXPECT_THAT(cell.log(), HasSubstr("File too large"));
-  cell.Signal(SIGTERM);
-  ASSERT_TRUE(cell.Wait(10000));
-  EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
 }
 
 }  // namespace
