@@ -13,6 +13,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(TRIBORS_WERROR "Treat warnings as errors" ON)
 option(TRIBORS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TRIBORS_SANITIZE_THREAD "Build with ThreadSanitizer (preset tsan, tools/run-tsan.sh)" OFF)
 option(TRIBORS_BUILD_TESTS "Build unit tests" ON)
 option(TRIBORS_BUILD_BENCHMARKS "Build the benchmarks (tests/bench)" ON)
 
@@ -23,6 +24,13 @@ endif()
 if(TRIBORS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(TRIBORS_SANITIZE_THREAD)
+  if(TRIBORS_SANITIZE)
+    message(FATAL_ERROR "TRIBORS_SANITIZE_THREAD cannot be combined with TRIBORS_SANITIZE (ASan)")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 # Eigen in the hot path: fixed-size types only, no alignment surprises across TUs.

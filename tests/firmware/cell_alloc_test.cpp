@@ -36,6 +36,9 @@ TEST(CellAlloc, CyclesAllocateNothingAfterWarmUp) {
   // A PLC polling status and writing the control register as fast as it can.
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", cell.modbus_port());
   ASSERT_NE(ctx, nullptr);
+  // 2 s, not libmodbus' 0.5 s: one late reply (ThreadSanitizer stalls every thread now and then)
+  // would leave this client reading each reply to the request before it, failing ever after.
+  modbus_set_response_timeout(ctx, 2, 0);
   ASSERT_EQ(modbus_connect(ctx), 0);
   std::atomic<bool> stop{false};
   std::atomic<long> polls{0}, failures{0};

@@ -15,10 +15,12 @@ void* __libc_memalign(std::size_t, std::size_t);
 void __libc_free(void*);
 }
 
-#if defined(__SANITIZE_ADDRESS__)
+// ASan and TSan own malloc: wrapping it past them would hide frees from TSan, whose shadow
+// memory then reports a reused block as a race.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define TRIBORS_NO_MALLOC_HOOK 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
 #define TRIBORS_NO_MALLOC_HOOK 1
 #endif
 #endif
@@ -49,7 +51,7 @@ AllocStats StopCountingAllocations() {
 }  // namespace tribors::test
 
 #if !defined(TRIBORS_NO_MALLOC_HOOK)
-// Under ASan the sanitizer owns malloc; only operator new is replaced there.
+// Under ASan and TSan the sanitizer owns malloc; only operator new is replaced there.
 extern "C" {
 void* malloc(std::size_t n) {
   Count(n);

@@ -5,6 +5,7 @@
 
 #include <arv.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -21,7 +22,10 @@ inline constexpr int kImages = 4;
 
 struct Pattern {
   std::vector<std::vector<std::uint8_t>> images;  // 8-bit, kW x kH
-  ArvFakeCamera* camera = nullptr;                // for the payload size of the fill buffer
+  // For the payload size of the fill buffer. Set after the fake camera's thread has started and
+  // read by Fill() on that thread: atomic (the handover through Aravis' GMutex is invisible to
+  // ThreadSanitizer).
+  std::atomic<ArvFakeCamera*> camera{nullptr};
 };
 
 // The expected 8-bit frame for a GVSP frame id.
@@ -34,7 +38,8 @@ inline void Fill(ArvBuffer* buffer, void* data, guint32, guint32, ArvPixelFormat
   // arv_buffer_get_data() reports the received size (0 while filling): the buffer holds the
   // fake camera's payload.
   auto* out = static_cast<std::uint8_t*>(const_cast<void*>(arv_buffer_get_data(buffer, nullptr)));
-  const std::size_t size = p->camera ? arv_fake_camera_get_payload(p->camera) : 0;
+  ArvFakeCamera* const camera = p->camera.load(std::memory_order_acquire);
+  const std::size_t size = camera ? arv_fake_camera_get_payload(camera) : 0;
   const int w = arv_buffer_get_image_width(buffer);
   const int h = arv_buffer_get_image_height(buffer);
   if (out == nullptr || w != kW || h != kH) return;
@@ -71,8 +76,9 @@ class FakeCamera {
  public:
   FakeCamera(const std::string& serial, Pattern* pattern, double lost_ratio = 0.0) {
     fake_ = arv_gv_fake_camera_new("127.0.0.1", serial.c_str());
-    pattern->camera = arv_gv_fake_camera_get_fake_camera(fake_);
-    arv_fake_camera_set_fill_pattern(pattern->camera, &Fill, pattern);
+    ArvFakeCamera* const camera = arv_gv_fake_camera_get_fake_camera(fake_);
+    pattern->camera.store(camera, std::memory_order_release);
+    arv_fake_camera_set_fill_pattern(camera, &Fill, pattern);
     if (lost_ratio > 0.0) g_object_set(fake_, "gvsp-lost-ratio", lost_ratio, nullptr);
   }
   ~FakeCamera() { g_object_unref(fake_); }  // pattern->camera dangles until the next camera
