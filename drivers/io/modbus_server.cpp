@@ -7,6 +7,8 @@
 // checks (function 01 -> quantity/PDU length 03 -> address 02 -> value 03), so libmodbus is only
 // handed requests it will answer normally (its own exception paths may sleep and flush the
 // socket) -> writes are applied to the PLC inbox -> the register image is refreshed -> reply.
+// Everything after the recv() is ModbusRequestHandler (no sockets of its own, no thread), which
+// the fuzz target drives directly.
 //
 // SIGPIPE: libmodbus 3.1.6 sends with send(fd, ..., MSG_NOSIGNAL) on Linux (checked in the
 // shipped libmodbus.so.5: flags 0x4000), and this file writes to no socket itself, so a vanished
@@ -41,6 +43,7 @@ constexpr int kAcceptPauseMs = 100;  ///< [ms] stop polling the listener after E
 constexpr std::size_t kMbapLength = 7;   ///< transaction id, protocol id, length, unit id
 constexpr unsigned kMinLengthField = 2;  ///< unit id + function code
 constexpr unsigned kMaxLengthField = MODBUS_TCP_MAX_ADU_LENGTH - 6;  ///< 254
+static_assert(ModbusRequestHandler::kMaxAduBytes == MODBUS_TCP_MAX_ADU_LENGTH);
 
 constexpr int kFcReadHolding = MODBUS_FC_READ_HOLDING_REGISTERS;
 constexpr int kFcReadInput = MODBUS_FC_READ_INPUT_REGISTERS;
@@ -190,15 +193,10 @@ bool ModbusServerOptions::IsValid(std::string* error) const {
   return true;
 }
 
-struct ModbusServer::Impl {
-  /// One connection. `buffer` holds at most one incomplete ADU between two reads.
-  struct Client {
-    int fd = -1;
-    std::size_t length = 0;       ///< [bytes] buffered
-    std::int64_t last_rx_ms = 0;  ///< [ms, steady clock] accept or last received byte
-    std::uint8_t buffer[MODBUS_TCP_MAX_ADU_LENGTH] = {};
-  };
+// ---------------------------------------------------------------------------------------------
+// The request path (ModbusRequestHandler)
 
+struct ModbusRequestHandler::Impl {
   /// A request that passed Check(). Only the fields of its function code are set.
   struct Request {
     int function = 0;
@@ -209,101 +207,33 @@ struct ModbusServer::Impl {
 
   Impl(const ModbusServerOptions& o, CellState& s) : options(o), state(s) {}
 
-  int Fail(int error, std::string message) {
-    reason = std::move(message);
-    Teardown();
-    return -error;
-  }
-  /// Fail() with errno: "<what><detail>: <strerror>". Reads errno before anything else runs.
-  int FailErrno(const char* what, const std::string& detail) {
-    const int error = errno;
-    return Fail(error, what + detail + ": " + ErrnoText(error));
-  }
-
-  int Start() {
-    if (thread.joinable()) {
-      reason = "modbus: already started";
-      return -EBUSY;
-    }
-    std::string error;
-    if (!options.IsValid(&error)) {
-      reason = error;
-      return -EINVAL;
-    }
-    reason.clear();
-    allow.clear();
-    allow.reserve(options.allowed_clients.size());
-    for (const std::string& entry : options.allowed_clients) {
-      AllowRule rule;
-      ParseAllowRule(entry, &rule);  // validated by IsValid()
-      allow.push_back(rule);
-    }
-    for (auto* counter : {&requests, &exceptions, &malformed, &connections, &refused, &dropped})
+  int Init(int port, std::string* reason) {
+    Release();
+    for (auto* counter : {&requests_, &exceptions_, &malformed_})
       counter->store(0);
-    clients_now.store(0);
-
-    const std::string where = options.listen_address + ":" + std::to_string(options.port);
-    wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    if (wake_fd < 0) return FailErrno("modbus: eventfd", "");
-    listen_fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    if (listen_fd < 0) return FailErrno("modbus: socket", "");
-    const int one = 1;
-    if (setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0)
-      return FailErrno("modbus: SO_REUSEADDR on ", where);
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_port = htons(static_cast<std::uint16_t>(options.port));
-    inet_pton(AF_INET, options.listen_address.c_str(), &address.sin_addr);
-    if (bind(listen_fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0)
-      return FailErrno("modbus: cannot bind ", where);
-    if (listen(listen_fd, SOMAXCONN) != 0) return FailErrno("modbus: cannot listen on ", where);
-    socklen_t address_length = sizeof address;
-    if (getsockname(listen_fd, reinterpret_cast<sockaddr*>(&address), &address_length) != 0)
-      return FailErrno("modbus: getsockname on ", where);
-    bound_port = ntohs(address.sin_port);
-
-    ctx = modbus_new_tcp(options.listen_address.c_str(), bound_port);
-    if (!ctx) return FailErrno("modbus: modbus_new_tcp for ", where);
+    ctx = modbus_new_tcp(options.listen_address.c_str(), port);
+    if (!ctx) {
+      const int error = errno;
+      *reason = "modbus: modbus_new_tcp for " + options.listen_address + ":" +
+                std::to_string(port) + ": " + ErrnoText(error);
+      return -error;
+    }
     mapping =
         modbus_mapping_new_start_address(0, 0, 0, 0, 0, reg::kHoldingCount, 0, reg::kInputCount);
-    if (!mapping) return FailErrno("modbus: modbus_mapping_new_start_address", "");
-
-    clients.assign(static_cast<std::size_t>(options.max_clients), Client{});
-    pollfds.assign(clients.size() + 2, pollfd{});
-    pollfds[0] = {wake_fd, POLLIN, 0};
+    if (!mapping) {
+      const int error = errno;
+      *reason = "modbus: modbus_mapping_new_start_address: " + ErrnoText(error);
+      Release();
+      return -error;
+    }
     control = 0;
     job = state.control.job.load(std::memory_order_relaxed);
     mapping->tab_registers[reg::kControl] = control;
     mapping->tab_registers[reg::kJobSelect] = job;
-    accept_paused_until_ms = 0;
-    stop.store(false);
-    try {
-      thread = std::thread([this] { Run(); });
-    } catch (const std::system_error& e) {
-      return Fail(e.code().value(), std::string("modbus: cannot start the thread: ") + e.what());
-    }
-    pthread_setname_np(thread.native_handle(), "modbus");
     return 0;
   }
 
-  void Stop() {
-    if (thread.joinable()) {
-      stop.store(true);
-      const std::uint64_t one = 1;
-      // A full eventfd counter (EAGAIN) still wakes poll(); the thread also checks every 50 ms.
-      [[maybe_unused]] const ssize_t written = write(wake_fd, &one, sizeof one);
-      thread.join();
-    }
-    Teardown();
-  }
-
-  /// Closes every socket and frees the libmodbus objects. Only with the thread stopped.
-  void Teardown() {
-    for (std::size_t i = 0; i < clients.size(); ++i)
-      if (clients[i].fd >= 0) CloseClient(i, false);
-    if (listen_fd >= 0) close(listen_fd);
-    if (wake_fd >= 0) close(wake_fd);
-    listen_fd = wake_fd = -1;
+  void Release() {
     if (ctx) {
       modbus_set_socket(ctx, -1);  // the sockets are ours; libmodbus must not close them
       modbus_free(ctx);
@@ -313,118 +243,31 @@ struct ModbusServer::Impl {
     mapping = nullptr;
   }
 
-  void Run() {
-    while (!stop.load(std::memory_order_acquire)) {
-      const std::int64_t before = NowMs();
-      pollfds[1] = {before < accept_paused_until_ms ? -1 : listen_fd, POLLIN, 0};
-      for (std::size_t i = 0; i < clients.size(); ++i)
-        pollfds[i + 2] = {clients[i].fd, POLLIN, 0};
-      const int ready = poll(pollfds.data(), pollfds.size(), kPollTimeoutMs);
-      if (ready < 0 && errno != EINTR) {
-        // Only ENOMEM is possible here: retry after one poll period instead of spinning.
-        std::this_thread::sleep_for(std::chrono::milliseconds(kPollTimeoutMs));
-        continue;
-      }
-      const std::int64_t now = NowMs();
-      if (ready > 0) {
-        if (pollfds[0].revents & POLLIN) {
-          std::uint64_t count = 0;
-          [[maybe_unused]] const ssize_t n = read(wake_fd, &count, sizeof count);
-        }
-        // Clients first: a slot freed here is only reused by an accept below, whose socket
-        // has not been polled yet.
-        for (std::size_t i = 0; i < clients.size(); ++i)
-          if (clients[i].fd >= 0 && pollfds[i + 2].revents != 0) Service(i, now);
-        if (pollfds[1].revents & POLLIN) AcceptAll(now);
-      }
-      if (options.idle_timeout_ms > 0) {
-        for (std::size_t i = 0; i < clients.size(); ++i)
-          if (clients[i].fd >= 0 && now - clients[i].last_rx_ms >= options.idle_timeout_ms)
-            CloseClient(i, true);
-      }
-    }
-  }
-
-  [[nodiscard]] bool Allowed(std::uint32_t peer) const {
-    if (allow.empty()) return true;
-    for (const AllowRule& rule : allow)
-      if ((peer & rule.mask) == rule.network) return true;
-    return false;
-  }
-
-  void AcceptAll(std::int64_t now) {
-    for (;;) {
-      sockaddr_in peer{};
-      socklen_t peer_length = sizeof peer;
-      const int fd = accept4(listen_fd, reinterpret_cast<sockaddr*>(&peer), &peer_length,
-                             SOCK_NONBLOCK | SOCK_CLOEXEC);
-      if (fd < 0) {
-        if (errno == EINTR || errno == ECONNABORTED) continue;
-        // EMFILE, ENFILE, ENOBUFS, ENOMEM leave the connection pending and the listener
-        // readable: pause it briefly instead of spinning.
-        if (errno != EAGAIN && errno != EWOULDBLOCK) accept_paused_until_ms = now + kAcceptPauseMs;
-        return;
-      }
-      std::size_t slot = clients.size();
-      for (std::size_t i = 0; i < clients.size() && slot == clients.size(); ++i)
-        if (clients[i].fd < 0) slot = i;
-      if (!Allowed(ntohl(peer.sin_addr.s_addr)) || slot == clients.size()) {
-        refused.fetch_add(1, std::memory_order_relaxed);  // before the peer can see the close
-        close(fd);
-        continue;
-      }
-      const int one = 1;
-      setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-      Client& client = clients[slot];
-      client.fd = fd;
-      client.length = 0;
-      client.last_rx_ms = now;
-      connections.fetch_add(1, std::memory_order_relaxed);
-      clients_now.fetch_add(1, std::memory_order_relaxed);
-    }
-  }
-
-  /// `by_us`: counted as dropped (malformed, reply not sendable, idle), not a peer close.
-  /// The counters change before the close, so a peer that sees the close sees them too.
-  void CloseClient(std::size_t slot, bool by_us) {
-    if (by_us) dropped.fetch_add(1, std::memory_order_relaxed);
-    clients_now.fetch_sub(1, std::memory_order_relaxed);
-    close(clients[slot].fd);
-    clients[slot].fd = -1;
-    clients[slot].length = 0;
-  }
-
-  /// One recv() and every complete ADU in the buffer answered, in order.
-  void Service(std::size_t slot, std::int64_t now) {
-    Client& client = clients[slot];
-    const ssize_t n =
-        recv(client.fd, client.buffer + client.length, sizeof client.buffer - client.length, 0);
-    if (n == 0) return CloseClient(slot, false);
-    if (n < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return;
-      return CloseClient(slot, false);
-    }
-    client.length += static_cast<std::size_t>(n);
-    client.last_rx_ms = now;
+  Outcome Consume(int fd, std::uint8_t* buffer, std::size_t* length) {
     std::size_t offset = 0;
-    while (client.length - offset >= kMbapLength) {
-      const std::uint8_t* adu = client.buffer + offset;
+    Outcome outcome = Outcome::kOk;
+    while (*length - offset >= kMbapLength) {
+      const std::uint8_t* adu = buffer + offset;
       const unsigned protocol = U16(adu + 2);
-      const unsigned length = U16(adu + 4);
-      if (protocol != 0 || length < kMinLengthField || length > kMaxLengthField) {
-        malformed.fetch_add(1, std::memory_order_relaxed);
-        return CloseClient(slot, true);
+      const unsigned field = U16(adu + 4);
+      if (protocol != 0 || field < kMinLengthField || field > kMaxLengthField) {
+        malformed_.fetch_add(1, std::memory_order_relaxed);
+        outcome = Outcome::kMalformed;
+        break;
       }
-      const std::size_t adu_length = 6 + length;
-      if (client.length - offset < adu_length) break;
-      if (!Answer(client.fd, adu, adu_length)) return CloseClient(slot, true);
+      const std::size_t adu_length = 6 + field;
+      if (*length - offset < adu_length) break;
+      if (!Answer(fd, adu, adu_length)) {
+        outcome = Outcome::kReplyFailed;
+        break;
+      }
       offset += adu_length;
     }
-    // The rest is less than one ADU (< 260 bytes), so the buffer always has room for more.
     if (offset > 0) {
-      std::memmove(client.buffer, client.buffer + offset, client.length - offset);
-      client.length -= offset;
+      std::memmove(buffer, buffer + offset, *length - offset);
+      *length -= offset;
     }
+    return outcome;
   }
 
   /// 0 when libmodbus may answer `adu` normally, else the exception code to reply.
@@ -541,14 +384,258 @@ struct ModbusServer::Impl {
     const int exception = Check(adu, adu_length, &request);
     modbus_set_socket(ctx, fd);
     // Counted before the send, so a client that has its reply sees it in stats().
-    requests.fetch_add(1, std::memory_order_relaxed);
+    requests_.fetch_add(1, std::memory_order_relaxed);
     if (exception != 0) {
-      exceptions.fetch_add(1, std::memory_order_relaxed);
+      exceptions_.fetch_add(1, std::memory_order_relaxed);
       return modbus_reply_exception(ctx, adu, static_cast<unsigned>(exception)) > 0;
     }
     if (request.write_count > 0) ApplyWrite(request);  // 23: the write happens before the read
     if (request.function != kFcWriteSingle && request.function != kFcWriteMultiple) RefreshImage();
     return modbus_reply(ctx, adu, static_cast<int>(adu_length), mapping) > 0;
+  }
+
+  const ModbusServerOptions options;
+  CellState& state;
+  modbus_t* ctx = nullptr;
+  modbus_mapping_t* mapping = nullptr;
+  std::uint16_t control = 0;  ///< last value written to holding kControl
+  std::uint16_t job = 0;      ///< last value written to holding kJobSelect
+  std::atomic<std::uint64_t> requests_{0}, exceptions_{0}, malformed_{0};
+};
+
+ModbusRequestHandler::ModbusRequestHandler(const ModbusServerOptions& options, CellState& state)
+    : impl_(std::make_unique<Impl>(options, state)) {}
+
+ModbusRequestHandler::~ModbusRequestHandler() {
+  impl_->Release();
+}
+
+int ModbusRequestHandler::Init(int port, std::string* reason) {
+  return impl_->Init(port, reason);
+}
+
+void ModbusRequestHandler::Release() {
+  impl_->Release();
+}
+
+ModbusRequestHandler::Outcome ModbusRequestHandler::Consume(int fd, std::uint8_t* buffer,
+                                                            std::size_t* length) {
+  return impl_->Consume(fd, buffer, length);
+}
+
+std::uint64_t ModbusRequestHandler::requests() const {
+  return impl_->requests_.load(std::memory_order_relaxed);
+}
+
+std::uint64_t ModbusRequestHandler::exceptions() const {
+  return impl_->exceptions_.load(std::memory_order_relaxed);
+}
+
+std::uint64_t ModbusRequestHandler::malformed() const {
+  return impl_->malformed_.load(std::memory_order_relaxed);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The server: sockets, poll loop, thread
+
+struct ModbusServer::Impl {
+  /// One connection. `buffer` holds at most one incomplete ADU between two reads.
+  struct Client {
+    int fd = -1;
+    std::size_t length = 0;       ///< [bytes] buffered
+    std::int64_t last_rx_ms = 0;  ///< [ms, steady clock] accept or last received byte
+    std::uint8_t buffer[ModbusRequestHandler::kMaxAduBytes] = {};
+  };
+
+  Impl(const ModbusServerOptions& o, CellState& s) : options(o), state(s), handler(options, s) {}
+
+  int Fail(int error, std::string message) {
+    reason = std::move(message);
+    Teardown();
+    return -error;
+  }
+  /// Fail() with errno: "<what><detail>: <strerror>". Reads errno before anything else runs.
+  int FailErrno(const char* what, const std::string& detail) {
+    const int error = errno;
+    return Fail(error, what + detail + ": " + ErrnoText(error));
+  }
+
+  int Start() {
+    if (thread.joinable()) {
+      reason = "modbus: already started";
+      return -EBUSY;
+    }
+    std::string error;
+    if (!options.IsValid(&error)) {
+      reason = error;
+      return -EINVAL;
+    }
+    reason.clear();
+    allow.clear();
+    allow.reserve(options.allowed_clients.size());
+    for (const std::string& entry : options.allowed_clients) {
+      AllowRule rule;
+      ParseAllowRule(entry, &rule);  // validated by IsValid()
+      allow.push_back(rule);
+    }
+    for (auto* counter : {&connections, &refused, &dropped})
+      counter->store(0);
+    clients_now.store(0);
+
+    const std::string where = options.listen_address + ":" + std::to_string(options.port);
+    wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    if (wake_fd < 0) return FailErrno("modbus: eventfd", "");
+    listen_fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    if (listen_fd < 0) return FailErrno("modbus: socket", "");
+    const int one = 1;
+    if (setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0)
+      return FailErrno("modbus: SO_REUSEADDR on ", where);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(options.port));
+    inet_pton(AF_INET, options.listen_address.c_str(), &address.sin_addr);
+    if (bind(listen_fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0)
+      return FailErrno("modbus: cannot bind ", where);
+    if (listen(listen_fd, SOMAXCONN) != 0) return FailErrno("modbus: cannot listen on ", where);
+    socklen_t address_length = sizeof address;
+    if (getsockname(listen_fd, reinterpret_cast<sockaddr*>(&address), &address_length) != 0)
+      return FailErrno("modbus: getsockname on ", where);
+    bound_port = ntohs(address.sin_port);
+
+    if (const int rc = handler.Init(bound_port, &error); rc != 0) return Fail(-rc, error);
+
+    clients.assign(static_cast<std::size_t>(options.max_clients), Client{});
+    pollfds.assign(clients.size() + 2, pollfd{});
+    pollfds[0] = {wake_fd, POLLIN, 0};
+    accept_paused_until_ms = 0;
+    stop.store(false);
+    try {
+      thread = std::thread([this] { Run(); });
+    } catch (const std::system_error& e) {
+      return Fail(e.code().value(), std::string("modbus: cannot start the thread: ") + e.what());
+    }
+    pthread_setname_np(thread.native_handle(), "modbus");
+    return 0;
+  }
+
+  void Stop() {
+    if (thread.joinable()) {
+      stop.store(true);
+      const std::uint64_t one = 1;
+      // A full eventfd counter (EAGAIN) still wakes poll(); the thread also checks every 50 ms.
+      [[maybe_unused]] const ssize_t written = write(wake_fd, &one, sizeof one);
+      thread.join();
+    }
+    Teardown();
+  }
+
+  /// Closes every socket and frees the libmodbus objects. Only with the thread stopped.
+  void Teardown() {
+    for (std::size_t i = 0; i < clients.size(); ++i)
+      if (clients[i].fd >= 0) CloseClient(i, false);
+    if (listen_fd >= 0) close(listen_fd);
+    if (wake_fd >= 0) close(wake_fd);
+    listen_fd = wake_fd = -1;
+    handler.Release();
+  }
+
+  void Run() {
+    while (!stop.load(std::memory_order_acquire)) {
+      const std::int64_t before = NowMs();
+      pollfds[1] = {before < accept_paused_until_ms ? -1 : listen_fd, POLLIN, 0};
+      for (std::size_t i = 0; i < clients.size(); ++i)
+        pollfds[i + 2] = {clients[i].fd, POLLIN, 0};
+      const int ready = poll(pollfds.data(), pollfds.size(), kPollTimeoutMs);
+      if (ready < 0 && errno != EINTR) {
+        // Only ENOMEM is possible here: retry after one poll period instead of spinning.
+        std::this_thread::sleep_for(std::chrono::milliseconds(kPollTimeoutMs));
+        continue;
+      }
+      const std::int64_t now = NowMs();
+      if (ready > 0) {
+        if (pollfds[0].revents & POLLIN) {
+          std::uint64_t count = 0;
+          [[maybe_unused]] const ssize_t n = read(wake_fd, &count, sizeof count);
+        }
+        // Clients first: a slot freed here is only reused by an accept below, whose socket
+        // has not been polled yet.
+        for (std::size_t i = 0; i < clients.size(); ++i)
+          if (clients[i].fd >= 0 && pollfds[i + 2].revents != 0) Service(i, now);
+        if (pollfds[1].revents & POLLIN) AcceptAll(now);
+      }
+      if (options.idle_timeout_ms > 0) {
+        for (std::size_t i = 0; i < clients.size(); ++i)
+          if (clients[i].fd >= 0 && now - clients[i].last_rx_ms >= options.idle_timeout_ms)
+            CloseClient(i, true);
+      }
+    }
+  }
+
+  [[nodiscard]] bool Allowed(std::uint32_t peer) const {
+    if (allow.empty()) return true;
+    for (const AllowRule& rule : allow)
+      if ((peer & rule.mask) == rule.network) return true;
+    return false;
+  }
+
+  void AcceptAll(std::int64_t now) {
+    for (;;) {
+      sockaddr_in peer{};
+      socklen_t peer_length = sizeof peer;
+      const int fd = accept4(listen_fd, reinterpret_cast<sockaddr*>(&peer), &peer_length,
+                             SOCK_NONBLOCK | SOCK_CLOEXEC);
+      if (fd < 0) {
+        if (errno == EINTR || errno == ECONNABORTED) continue;
+        // EMFILE, ENFILE, ENOBUFS, ENOMEM leave the connection pending and the listener
+        // readable: pause it briefly instead of spinning.
+        if (errno != EAGAIN && errno != EWOULDBLOCK) accept_paused_until_ms = now + kAcceptPauseMs;
+        return;
+      }
+      std::size_t slot = clients.size();
+      for (std::size_t i = 0; i < clients.size() && slot == clients.size(); ++i)
+        if (clients[i].fd < 0) slot = i;
+      if (!Allowed(ntohl(peer.sin_addr.s_addr)) || slot == clients.size()) {
+        refused.fetch_add(1, std::memory_order_relaxed);  // before the peer can see the close
+        close(fd);
+        continue;
+      }
+      const int one = 1;
+      setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+      Client& client = clients[slot];
+      client.fd = fd;
+      client.length = 0;
+      client.last_rx_ms = now;
+      connections.fetch_add(1, std::memory_order_relaxed);
+      clients_now.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
+  /// `by_us`: counted as dropped (malformed, reply not sendable, idle), not a peer close.
+  /// The counters change before the close, so a peer that sees the close sees them too.
+  void CloseClient(std::size_t slot, bool by_us) {
+    if (by_us) dropped.fetch_add(1, std::memory_order_relaxed);
+    clients_now.fetch_sub(1, std::memory_order_relaxed);
+    close(clients[slot].fd);
+    clients[slot].fd = -1;
+    clients[slot].length = 0;
+  }
+
+  /// One recv() and every complete ADU in the buffer answered, in order.
+  void Service(std::size_t slot, std::int64_t now) {
+    Client& client = clients[slot];
+    const ssize_t n =
+        recv(client.fd, client.buffer + client.length, sizeof client.buffer - client.length, 0);
+    if (n == 0) return CloseClient(slot, false);
+    if (n < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return;
+      return CloseClient(slot, false);
+    }
+    client.length += static_cast<std::size_t>(n);
+    client.last_rx_ms = now;
+    // The rest is less than one ADU (< 260 bytes), so the buffer always has room for more.
+    if (handler.Consume(client.fd, client.buffer, &client.length) !=
+        ModbusRequestHandler::Outcome::kOk)
+      CloseClient(slot, true);
   }
 
   ModbusServerOptions options;
@@ -560,10 +647,7 @@ struct ModbusServer::Impl {
   std::vector<Client> clients;
   std::vector<pollfd> pollfds;  ///< [0] wake eventfd, [1] listener, [2 + i] clients[i]
   std::int64_t accept_paused_until_ms = 0;
-  modbus_t* ctx = nullptr;
-  modbus_mapping_t* mapping = nullptr;
-  std::uint16_t control = 0;  ///< last value written to holding kControl
-  std::uint16_t job = 0;      ///< last value written to holding kJobSelect
+  ModbusRequestHandler handler;  ///< the request path: libmodbus context, register image
 
   int listen_fd = -1;
   int wake_fd = -1;
@@ -571,8 +655,7 @@ struct ModbusServer::Impl {
   std::thread thread;
   std::atomic<bool> stop{false};
 
-  std::atomic<std::uint64_t> requests{0}, exceptions{0}, malformed{0}, connections{0}, refused{0},
-      dropped{0};
+  std::atomic<std::uint64_t> connections{0}, refused{0}, dropped{0};
   std::atomic<int> clients_now{0};
 };
 
@@ -601,9 +684,9 @@ int ModbusServer::port() const {
 
 ModbusStats ModbusServer::stats() const {
   ModbusStats s;
-  s.requests = impl_->requests.load(std::memory_order_relaxed);
-  s.exceptions = impl_->exceptions.load(std::memory_order_relaxed);
-  s.malformed = impl_->malformed.load(std::memory_order_relaxed);
+  s.requests = impl_->handler.requests();
+  s.exceptions = impl_->handler.exceptions();
+  s.malformed = impl_->handler.malformed();
   s.connections = impl_->connections.load(std::memory_order_relaxed);
   s.refused = impl_->refused.load(std::memory_order_relaxed);
   s.dropped = impl_->dropped.load(std::memory_order_relaxed);

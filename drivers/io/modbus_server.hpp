@@ -110,7 +110,7 @@ struct ModbusServerOptions {
   /// IPv4 addresses or CIDR blocks ("192.168.0.10", "10.0.0.0/24"); empty = everyone.
   std::vector<std::string> allowed_clients;
   WordOrder word_order = WordOrder::kHighFirst;
-  int unit_id = 255;  ///< 0-255; 255 or 0 in a request are always accepted (TCP habit)
+  int unit_id = 255;            ///< 0-255; 255 or 0 in a request are always accepted (TCP habit)
   int idle_timeout_ms = 60000;  ///< close a connection silent this long; 0 = never
   int job_count = 1;            ///< valid job select values are 0 .. job_count-1
   bool IsValid(std::string* error) const;
@@ -118,13 +118,58 @@ struct ModbusServerOptions {
 
 /// Counters since Start(), readable from any thread.
 struct ModbusStats {
-  std::uint64_t requests = 0;            ///< complete requests answered (incl. exceptions)
-  std::uint64_t exceptions = 0;          ///< exception replies sent
-  std::uint64_t malformed = 0;           ///< frames dropped as malformed (connection closed)
-  std::uint64_t connections = 0;         ///< connections accepted
-  std::uint64_t refused = 0;             ///< connections refused (limit or allowlist)
-  std::uint64_t dropped = 0;             ///< connections closed by us (malformed, stuck, idle)
-  int clients = 0;                       ///< connected now
+  std::uint64_t requests = 0;     ///< complete requests answered (incl. exceptions)
+  std::uint64_t exceptions = 0;   ///< exception replies sent
+  std::uint64_t malformed = 0;    ///< frames dropped as malformed (connection closed)
+  std::uint64_t connections = 0;  ///< connections accepted
+  std::uint64_t refused = 0;      ///< connections refused (limit or allowlist)
+  std::uint64_t dropped = 0;      ///< connections closed by us (malformed, stuck, idle)
+  int clients = 0;                ///< connected now
+};
+
+/// The request path of one connection, without the server's sockets, poll loop and thread: MBAP
+/// framing of the bytes a client sent, the checks (exception codes in the Modbus spec's order),
+/// the writes to the PLC inbox, the register image and the replies (libmodbus, sent on `fd`, a
+/// connected stream socket). ModbusServer runs one of these on its thread; tests and the fuzz
+/// target (tests/fuzz/modbus_fuzz.cpp) drive it directly over a socketpair. Not thread-safe.
+/// Nothing is allocated per request after Init().
+class ModbusRequestHandler {
+ public:
+  /// What Consume() did with a connection's bytes.
+  enum class Outcome : std::uint8_t {
+    kOk,           ///< every complete ADU answered; the rest (if any) waits for more bytes
+    kMalformed,    ///< an MBAP header with protocol id != 0 or length outside 2..254: drop
+    kReplyFailed,  ///< a reply could not be sent (the socket is full or gone): drop
+  };
+  /// Largest Modbus TCP ADU [bytes]: the per-connection buffer size Consume() needs.
+  static constexpr std::size_t kMaxAduBytes = 260;
+
+  /// `options` are copied and used as given (validate them first); `state` must outlive the
+  /// handler.
+  ModbusRequestHandler(const ModbusServerOptions& options, CellState& state);
+  ~ModbusRequestHandler();
+  ModbusRequestHandler(const ModbusRequestHandler&) = delete;
+  ModbusRequestHandler& operator=(const ModbusRequestHandler&) = delete;
+
+  /// Allocates the libmodbus context (`port` only names it) and the register mapping, resets the
+  /// control state and the counters. 0 or -errno with `reason` set.
+  int Init(int port, std::string* reason);
+  /// Frees what Init() allocated (does not close `fd`s passed to Consume()). Idempotent.
+  void Release();
+
+  /// Answers, in order, every complete ADU at the start of `buffer[0, *length)` (writing each
+  /// reply to `fd`) and moves the incomplete rest to the front (*length becomes its size, less
+  /// than one ADU). `buffer` holds at most kMaxAduBytes bytes.
+  Outcome Consume(int fd, std::uint8_t* buffer, std::size_t* length);
+
+  /// Counters since Init() (ModbusStats' meaning), readable from any thread.
+  [[nodiscard]] std::uint64_t requests() const;
+  [[nodiscard]] std::uint64_t exceptions() const;
+  [[nodiscard]] std::uint64_t malformed() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 class ModbusServer {
