@@ -16,6 +16,18 @@ option(TRIBORS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(TRIBORS_SANITIZE_THREAD "Build with ThreadSanitizer (preset tsan, tools/run-tsan.sh)" OFF)
 option(TRIBORS_BUILD_TESTS "Build unit tests" ON)
 option(TRIBORS_BUILD_BENCHMARKS "Build the benchmarks (tests/bench)" ON)
+option(TRIBORS_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; implies TRIBORS_SANITIZE)"
+       OFF)
+
+if(TRIBORS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TRIBORS_FUZZ needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}: "
+                        "configure with -DCMAKE_CXX_COMPILER=clang++-14 (presets fuzz, clang-asan)")
+  endif()
+  # Fuzzing without ASan + UBSan finds only the crashes that happen to segfault. Our libraries
+  # get the coverage instrumentation (-fsanitize=fuzzer-no-link, cmake/TriborsLibrary.cmake).
+  set(TRIBORS_SANITIZE ON)
+endif()
 
 add_compile_options(-Wall -Wextra)
 if(TRIBORS_WERROR)
@@ -56,4 +68,9 @@ if(TRIBORS_BUILD_TESTS)
   find_package(GTest REQUIRED)
   find_package(benchmark REQUIRED)
   add_subdirectory(tests)
+endif()
+# Fuzz targets: their replay tests (label fuzz) in every build with tests, the libFuzzer binaries
+# with TRIBORS_FUZZ (tools/run-fuzz.sh).
+if(TRIBORS_BUILD_TESTS OR TRIBORS_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -2,6 +2,7 @@
 # One static library per source folder (core/lines -> tribors_lines, tools/cad -> tribors_cad),
 # from the folder's *.cpp files. A folder without sources yet becomes an INTERFACE library, so
 # dependents can name it before it has code. Includes name the path from the repository root.
+# With TRIBORS_FUZZ the libraries carry libFuzzer's coverage instrumentation.
 function(tribors_library target)
   cmake_parse_arguments(ARG "" "DIR" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${ARG_DIR}/*.cpp)
@@ -11,6 +12,9 @@ function(tribors_library target)
     target_include_directories(${target} PUBLIC ${TRIBORS_ROOT})
     target_link_libraries(${target} PUBLIC ${ARG_DEPS})
     set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    if(TRIBORS_FUZZ)  # coverage instrumentation for libFuzzer, without its main()
+      target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+    endif()
   else()
     add_library(${target} INTERFACE)
     target_include_directories(${target} INTERFACE ${TRIBORS_ROOT})
