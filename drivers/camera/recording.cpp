@@ -248,7 +248,8 @@ int RecordingReader::open(const std::string& path) {
   const std::uint64_t body = size - std::min<std::size_t>(size, header_.header_size);
   complete_ = body / header_.record_bytes;
   const std::uint64_t with_tail = complete_ + ((body % header_.record_bytes) != 0 ? 1 : 0);
-  frames_ = std::max<std::uint64_t>(with_tail, header_.frame_count);
+  frames_ = std::max<std::uint64_t>(
+      with_tail, std::min<std::uint64_t>(header_.frame_count, with_tail + kMaxMissingFrames));
   return 0;
 }
 

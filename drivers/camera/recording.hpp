@@ -19,7 +19,9 @@
 /// is one short; a process killed inside the record write leaves a partial last record. The
 /// reader therefore scans the records the file size allows (not the count): every complete
 /// record with valid CRCs is playable, a partial tail is reported as one truncated frame, and a
-/// count larger than what the file holds reports the missing frames as truncated.
+/// count larger than what the file holds reports the missing frames as truncated, at most
+/// kMaxMissingFrames of them (the count is not covered by a CRC: a damaged one must not make a
+/// reader walk 2^64 frames).
 
 #include <cstddef>
 #include <cstdint>
@@ -34,6 +36,8 @@ namespace tribors::camera {
 inline constexpr char kRecordingMagic[8] = {'T', 'R', 'R', 'E', 'C', '\r', '\n', '\x1a'};
 inline constexpr std::uint32_t kRecordingVersion = 1;
 inline constexpr std::uint32_t kFrameMagic = 0x52465254u;  // "TRFR" in file order
+/// [frames] a header count beyond the records in the file adds at most this many truncated ones.
+inline constexpr std::uint64_t kMaxMissingFrames = 4096;
 
 /// Camera metadata stored with a recording (informational; strings are NUL-terminated).
 struct RecordingMetadata {
@@ -157,7 +161,8 @@ class RecordingReader {
     return static_cast<PixelFormat>(header_.pixel_format);
   }
   [[nodiscard]] std::size_t frame_bytes() const { return header_.frame_bytes; }
-  /// Frames to play: max(header count, records the file size holds incl. a partial tail).
+  /// Frames to play: the records the file size holds incl. a partial tail, or the header's count
+  /// when larger, but no more than kMaxMissingFrames beyond them.
   [[nodiscard]] std::uint64_t frame_count() const { return frames_; }
   /// Complete records present in the file.
   [[nodiscard]] std::uint64_t complete_records() const { return complete_; }
