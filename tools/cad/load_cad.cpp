@@ -69,7 +69,8 @@ bool LineReader::Next(std::string_view* line) {
   if (end == std::string_view::npos) end = text_.size();
   std::string_view l = text_.substr(pos_, end - pos_);
   if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
-  pos_ = end + 1;
+  // Past the terminator; a last line without one ends at the end (position() <= size).
+  pos_ = end < text_.size() ? end + 1 : end;
   ++line_;
   *line = l;
   return true;
