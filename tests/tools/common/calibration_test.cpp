@@ -62,5 +62,24 @@ TEST(Calibration, BadFilesGiveOneLineErrorsNamingFileAndField) {
   }
 }
 
+// Inputs found by fuzzing (tests/fuzz/README.md): each was a crash (an exception escaping
+// LoadCalibration, OpenCV allocating rows x cols from a bad size, OpenCV 4.6 dereferencing NULL
+// on binary garbage) and must be a one-line InputError naming the file.
+TEST(Calibration, FuzzFoundFilesAreInputErrors) {
+  struct Case {
+    const char* file;
+    const char* what;
+  };
+  for (const Case& c : {Case{"calib/fuzz_top_level_not_a_mapping.yaml", "not an OpenCV"},
+                        Case{"calib/fuzz_opencv_length_error.yaml", "not an OpenCV"},
+                        Case{"calib/fuzz_rows_not_a_number.xml", "camera_matrix"},
+                        Case{"calib/fuzz_nul_bytes_opencv_segv.yaml", "control character"}}) {
+    const std::string msg = ErrorOf(DataPath(c.file));
+    EXPECT_NE(msg.find(c.file), std::string::npos) << msg;
+    EXPECT_NE(msg.find(c.what), std::string::npos) << c.file << ": " << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+}
+
 }  // namespace
 }  // namespace tribors::tools
