@@ -24,6 +24,18 @@ std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> CubeEdges() {
   return out;
 }
 
+/// N draws of `dist` into a vector, the last component first. The test data used to come from
+/// `Vector2d(n(rng), n(rng))`, whose arguments C++ evaluates in an unspecified order: g++ (right
+/// to left) and clang made different data, and the tolerances below were set on g++'s. This
+/// keeps g++'s data for both compilers.
+template <int N, typename Dist>
+Eigen::Matrix<double, N, 1> Draw(Dist& dist, std::mt19937_64& rng) {
+  Eigen::Matrix<double, N, 1> v;
+  for (int i = N - 1; i >= 0; --i)
+    v[i] = dist(rng);
+  return v;
+}
+
 /// Image segments of the edges at `truth`, shortened/broken (a random sub-interval of each edge)
 /// and perturbed by `noise_px`.
 std::vector<LineCorrespondence> Observe(const Pose& truth, const Camera& cam, double noise_px,
@@ -36,8 +48,8 @@ std::vector<LineCorrespondence> Observe(const Pose& truth, const Camera& cam, do
     const double s0 = lo(rng), s1 = hi(rng);
     Eigen::Vector2d p = cam.Project(truth.apply(a + s0 * (b - a)));
     Eigen::Vector2d q = cam.Project(truth.apply(a + s1 * (b - a)));
-    p += Eigen::Vector2d(n(rng), n(rng));
-    q += Eigen::Vector2d(n(rng), n(rng));
+    p += Draw<2>(n, rng);
+    q += Draw<2>(n, rng);
     out.push_back({a, b, p, q, 1.0});
   }
   return out;
@@ -50,11 +62,11 @@ Pose Truth() {
 Pose Perturb(const Pose& p, double rot_deg, double trans_m, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+  Eigen::Vector3d axis = Draw<3>(n, rng);
   axis.normalize();
   Pose q = p;
   q.R = Eigen::AngleAxisd(rot_deg * M_PI / 180, axis).toRotationMatrix() * p.R;
-  q.t += trans_m * Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  q.t += trans_m * Draw<3>(n, rng).normalized();
   return q;
 }
 
