@@ -3,7 +3,7 @@
 //    trigger ends in exactly one result (match/reject, or a camera_timeout fault for a frame that
 //    never arrived whole), the frames it did recognize are bit-exact (the cell's own recording of
 //    them is compared with the images the camera sent) and give the recognizer's result, and
-//    their trigger-to-result time stays that of the loss-free run in the same test (ratio).
+//    their time from trigger to frame stays that of the loss-free run in the same test (ratio).
 //  * 10 Modbus clients polling at 1 kHz plus one client sending garbage (random bytes, oversize
 //    and undersize MBAP lengths, truncated frames, unknown functions, bad quantities, random
 //    PDUs): every well-formed request is answered, every garbage connection is closed or
@@ -98,6 +98,14 @@ struct LossRun {
   int other_fault_codes = 0;  // faults with an error other than camera_timeout / bad_frame
   std::vector<std::uint16_t> delivered_codes;  // result code of each recognized frame, in order
   std::vector<double> latency_ms;              // cell trigger -> result of the recognized frames
+  std::vector<double> processing_ms;           // their PROCESSING TIME (recognition)
+  // Trigger -> frame in the slot: latency minus recognition, what packet loss can delay.
+  [[nodiscard]] std::vector<double> AcquisitionMs() const {
+    std::vector<double> out;
+    for (std::size_t i = 0; i < latency_ms.size() && i < processing_ms.size(); ++i)
+      out.push_back(latency_ms[i] - processing_ms[i]);
+    return out;
+  }
   std::string failure;
 };
 
@@ -155,6 +163,7 @@ LossRun RunWithPacketLoss(double lost_ratio, const std::string& serial, test::Pa
     }
     ++run.delivered;
     run.delivered_codes.push_back(h.code);
+    run.processing_ms.push_back(static_cast<double>(h.processing_us) * 1e-3);
   }
   loop.Stop();
   run.latency_ms = loop.TakeLatencies();
@@ -183,11 +192,12 @@ TEST(CellFaults, GvspPacketLossEveryTriggerOneResultDeliveredFramesBitExact) {
     const LossRun run = RunWithPacketLoss(ratio, base + "_" + std::to_string(percent), &pattern,
                                           record, ratio == 0.0 ? 8 : 3, ratio == 0.0 ? 8 : 150);
     ASSERT_TRUE(run.failure.empty()) << run.failure;
+    const std::vector<double> acquisition = run.AcquisitionMs();
     std::printf(
-        "loss %2d %%: %d triggers -> %d recognized, %d camera_timeout faults; recognized "
-        "trigger->result p50 %.1f ms, max %.1f ms\n",
+        "loss %2d %%: %d triggers -> %d recognized, %d camera_timeout faults; recognized: "
+        "trigger->result p50 %.1f ms, of it trigger->frame p50 %.1f ms max %.1f ms\n",
         percent, run.triggers, run.delivered, run.faults, Percentile(run.latency_ms, 0.5),
-        Percentile(run.latency_ms, 1.0));
+        Percentile(acquisition, 0.5), Percentile(acquisition, 1.0));
     EXPECT_EQ(run.not_one_result, 0) << "a trigger did not end in exactly one result";
     EXPECT_EQ(run.failed_handshakes, 0);
     EXPECT_EQ(run.triggers, run.delivered + run.faults);
@@ -197,6 +207,7 @@ TEST(CellFaults, GvspPacketLossEveryTriggerOneResultDeliveredFramesBitExact) {
       EXPECT_EQ(run.faults, 0) << "frames lost without packet loss";
     }
     ASSERT_EQ(run.latency_ms.size(), static_cast<std::size_t>(run.delivered));
+    ASSERT_EQ(run.processing_ms.size(), static_cast<std::size_t>(run.delivered));
 
     // What the cell recognized, as it recorded it: whole frames, bit-exact, and the recognizer's
     // result on exactly those pixels.
@@ -215,13 +226,15 @@ TEST(CellFaults, GvspPacketLossEveryTriggerOneResultDeliveredFramesBitExact) {
     }
     std::remove(record.c_str());
 
-    // A recognized frame never waits out a lost one, and its latency is the loss-free one's.
-    EXPECT_LT(Percentile(run.latency_ms, 1.0), 600.0) << "a delivered frame took a timeout";
+    // A recognized frame never waited out a lost one (the grab timeout), and the time from the
+    // trigger to its frame is the loss-free run's (recognition time is left out: it depends on
+    // the image and, under a sanitizer, on nothing the camera does).
+    EXPECT_LT(Percentile(acquisition, 1.0), 600.0) << "a delivered frame took a timeout";
     if (ratio == 0.0) {
       reference = run;
     } else {
-      const double ref = Percentile(reference.latency_ms, 0.5);
-      EXPECT_LE(Percentile(run.latency_ms, 0.5), 3.0 * ref + 50.0) << "reference p50 " << ref;
+      const double ref = Percentile(reference.AcquisitionMs(), 0.5);
+      EXPECT_LE(Percentile(acquisition, 0.5), 3.0 * ref + 50.0) << "reference p50 " << ref;
     }
   }
 }

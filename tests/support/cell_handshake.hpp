@@ -87,7 +87,8 @@ struct Handshake {
   std::uint16_t code = 0;   ///< io::ResultCode
   std::uint16_t error = 0;  ///< io::ErrorCode with the result
   std::uint32_t result_id = 0;
-  std::string what;  ///< what failed
+  std::uint32_t processing_us = 0;  ///< [us] PROCESSING TIME: grab end to result (recognition)
+  std::string what;                 ///< what failed
 };
 
 /// The PLC side over libmodbus (2 s response timeout).
@@ -144,6 +145,7 @@ class PlcClient {
     h.one_result = h.result_id == before + 1;
     h.code = regs[kResultCode];
     h.error = regs[kErrorCode];
+    h.processing_us = U32(regs, kProcessingUs);
     if (!Control(kCtlTriggerEnable | kCtlResultAck)) return Fail(h, "ack write");
     if (!WaitStatus(kStResultValid, 0, regs, timeout_ms)) return Fail(h, "RESULT VALID stayed");
     if (!Control(kCtlTriggerEnable)) return Fail(h, "enable write");
