@@ -103,7 +103,9 @@ class Writer {
     std::size_t start = 0;
     for (std::size_t nl; (nl = text_.find('\n', start)) != std::string::npos; start = nl + 1) {
       const std::string line = text_.substr(start, nl - start);
-      seq += (line.rfind("   ", 0) == 0 ? "  " : "- ") + line + "\n";
+      seq += line.rfind("   ", 0) == 0 ? "  " : "- ";  // (no `const char* + string`: g++ 12
+      seq += line;                                     // -Wrestrict false positive at -O3)
+      seq += '\n';
     }
     return seq;
   }
@@ -136,8 +138,10 @@ std::string Generate(const std::uint8_t* data, std::size_t size) {
         break;
       case 3: {
         std::string values;
-        for (int i = in.U8() % 20; i > 0; --i)
-          values += (values.empty() ? "" : " ") + Real(in.F64());
+        for (int i = in.U8() % 20; i > 0; --i) {
+          if (!values.empty()) values += ' ';
+          values += Real(in.F64());
+        }
         w.Sequence(name, values.empty() ? "0." : values);
         break;
       }
@@ -150,8 +154,10 @@ std::string Generate(const std::uint8_t* data, std::size_t size) {
         const int channels = dt[0] >= '2' && dt[0] <= '9' ? dt[0] - '0' : 1;
         const int delta = static_cast<int>(in.U8() % 5) - 2;  // data count - rows*cols*cn
         std::string values;
-        for (int i = std::max(0, rows * cols * channels + delta); i > 0; --i)
-          values += (values.empty() ? "" : " ") + Real(in.F64());
+        for (int i = std::max(0, rows * cols * channels + delta); i > 0; --i) {
+          if (!values.empty()) values += ' ';
+          values += Real(in.F64());
+        }
         w.Matrix(name, rows, cols, dt, values);
         break;
       }
