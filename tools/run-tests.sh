@@ -1,26 +1,44 @@
 #!/usr/bin/env bash
-# Sets everything up on a fresh Debian 12 machine and runs all tests: a Release build (g++) with
-# every test, then the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer,
-# then a clang-14 build to keep both compilers warning-free.
-# Usage: tools/run-tests.sh [--quick]   (--quick: Release build and tests only)
+# Sets everything up on a fresh Debian 12 machine and runs all tests (CI runs exactly this):
+#   1. release (g++): Release build, the whole ctest suite;
+#   2. clang-asan (clang 14, AddressSanitizer + UndefinedBehaviorSanitizer, RelWithDebInfo, tests
+#      on, benchmarks off, warnings are errors): the whole suite again (detect_leaks=1,
+#      halt_on_error=1), then every libFuzzer target of tests/fuzz, built in the same tree, run for
+#      FUZZ_SECONDS (default 60) each (tools/run-fuzz.sh);
+#   3. ThreadSanitizer on the threaded tests (see the marked place below).
+# Usage: tools/run-tests.sh [--quick]   (--quick: step 1 only)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup-debian.sh
 JOBS=$(nproc)
+FUZZ_SECONDS=${FUZZ_SECONDS:-60}
+begin=$SECONDS
+step_start=$SECONDS
+step() {
+  echo "== $1"
+  step_start=$SECONDS
+}
+done_step() { echo "== $1 took $((SECONDS - step_start)) s"; }
 
-echo "== release (g++)"
+step "release (g++)"
 cmake --preset release -G Ninja >/dev/null
 cmake --build --preset release -j "$JOBS"
 ctest --preset release -j "$JOBS"
+done_step release
 
 if [ "${1:-}" = "--quick" ]; then exit 0; fi
 
-echo "== asan + ubsan (g++)"
-cmake --preset asan -G Ninja >/dev/null
-cmake --build --preset asan -j "$JOBS"
-ctest --preset asan -j "$JOBS"
+step "clang-asan: clang 14, ASan + UBSan, the whole suite (warnings are errors)"
+cmake --preset clang-asan -G Ninja >/dev/null
+cmake --build --preset clang-asan -j "$JOBS"
+ctest --preset clang-asan -j "$JOBS"
+done_step "clang-asan build and tests"
 
-echo "== clang 14 build (warnings are errors)"
-cmake --preset clang -G Ninja -DTRIBORS_BUILD_TESTS=ON >/dev/null
-cmake --build --preset clang -j "$JOBS"
-echo "all tests passed"
+step "clang-asan: fuzz targets, ${FUZZ_SECONDS} s each"
+tools/run-fuzz.sh --preset clang-asan "$FUZZ_SECONDS"
+done_step "fuzzing"
+
+# ---- TSan step goes here: ThreadSanitizer on the threaded tests (preset `tsan`, its own label),
+# ---- added separately; keep it after the sanitizer step above.
+
+echo "all tests passed in $((SECONDS - begin)) s"
