@@ -9,9 +9,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
+#include "core/model/model_view.hpp"
+#include "core/model/model_writer.hpp"
+#include "tests/support/cell_fixture.hpp"
 #include "tests/support/run_command.hpp"
 #include "tests/support/test_paths.hpp"
+#include "tools/common/mapped_file.hpp"
 
 namespace {
 
@@ -190,6 +195,157 @@ TEST(Cli, CaptureRecordingInfoAndExport) {
   EXPECT_TRUE(std::ifstream(dir + "/frame000011.pgm").good());
   ExpectOneLineError(Tribors("capture --camera bogus:xyz --frames 3 -o " + rec), "bogus");
   ExpectOneLineError(Tribors("recording info /nonexistent.trrec"), "/nonexistent.trrec");
+}
+
+}  // namespace
+
+namespace {
+
+/// Exactly `code`, one line on stderr that contains `must_name`.
+void ExpectExit(const CliRun& r, int code, const std::string& must_name) {
+  EXPECT_EQ(r.exit_code, code) << r.err;
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find(must_name), std::string::npos) << "stderr: " << r.err;
+}
+
+std::vector<nlohmann::json> JsonLines(const std::string& out) {
+  std::istringstream in(out);
+  std::vector<nlohmann::json> objs;
+  for (std::string line; std::getline(in, line);)
+    objs.push_back(nlohmann::json::parse(line));
+  return objs;
+}
+
+/// A 320x240 grey PGM (the calibration and the model are 640x480).
+std::string SmallPgm() {
+  const std::string path = tribors::test::TempDir() + "/small_320x240.pgm";
+  std::ofstream(path, std::ios::binary) << "P5\n320 240\n255\n" << std::string(320 * 240, '\x80');
+  return path;
+}
+
+/// PNG signature followed by garbage.
+std::string CorruptPng() {
+  const std::string path = tribors::test::TempDir() + "/corrupt.png";
+  std::ofstream(path, std::ios::binary) << "\x89PNG\r\n\x1a\n" << std::string(64, 'x');
+  return path;
+}
+
+// README: exit 2 for a bad command line, 3 for a bad input file (`tribors: ` + one line).
+TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string part = tribors::test::SourceDir() + "/config/parts/bracket.cao";
+  // Command line: 2.
+  ExpectExit(Tribors("frobnicate"), 2, "tribors: unknown subcommand 'frobnicate' (see --help)");
+  ExpectExit(Tribors("lines --no-such-option x.pgm"), 2, "--no-such-option");
+  ExpectExit(Tribors("detect --camera " + cam + " x.pgm"), 2, "tribors: --model is required");
+  ExpectExit(Tribors("lines --min-length abc x.pgm"), 2, "tribors: --min-length: Value abc");
+  ExpectExit(Tribors("render " + part + " --camera " + cam + " -o " + tribors::test::TempDir() +
+                     "/r --views 2 --distance 0.5:0.2"),
+             2, "--distance: expected MIN:MAX metres with A <= B, got '0.5:0.2'");
+  // Input files: 3, the message starts with the file's name.
+  ExpectExit(Tribors("lines --json /nonexistent/frame.pgm"), 3,
+             "tribors: /nonexistent/frame.pgm: no such image file");
+  const std::string junk = tribors::test::TempDir() + "/exit_junk.pgm";
+  std::ofstream(junk) << "P5\n640 480\n255\nshort";
+  ExpectExit(Tribors("lines --json " + junk), 3, "tribors: " + junk + ": not a readable image");
+  // A corrupt PNG: the same message and exit code, after libpng's own lines on stderr (OpenCV's
+  // PNG decoder lets libpng print them; they cannot be silenced without closing stderr).
+  const std::string png = CorruptPng();
+  const CliRun p = Tribors("lines --json " + png);
+  EXPECT_EQ(p.exit_code, 3) << p.err;
+  EXPECT_NE(p.err.find("\ntribors: " + png + ": not a readable image (expected PGM/PNG/JPEG...)\n"),
+            std::string::npos)
+      << p.err;
+  ExpectExit(Tribors("model info " + cam), 3,
+             "tribors: " + cam + ": not a tribors model file (bad magic)");
+  const std::string bad_cao = tribors::test::TempDir() + "/exit_bad.cao";
+  std::ofstream(bad_cao) << "V1\n3\n0 0 0\n1 0 0\n";
+  ExpectExit(Tribors("cad info " + bad_cao), 3, "tribors: " + bad_cao + ":4: ");
+  const std::string foreign = tribors::test::TempDir() + "/foreign.trrec";
+  std::ofstream(foreign, std::ios::binary) << std::string(300, 'x');
+  ExpectExit(Tribors("recording info " + foreign), 3, "not a tribors recording");
+  // `capture` checks its options when it runs: bad values are input errors (3).
+  const std::string rec = tribors::test::TempDir() + "/exit.trrec";
+  ExpectExit(Tribors("capture --camera bogus:xyz --frames 3 -o " + rec), 3,
+             "tribors: --camera: camera URI 'bogus:xyz': unknown scheme 'bogus'");
+  ExpectExit(Tribors("capture --camera images:/x/%04d.pgm --frames 0 -o " + rec), 3,
+             "tribors: --frames: expected a frame count > 0");
+}
+
+TEST(Cli, DetectReportsEachBadImageOnItsOwnLineAndExitsThree) {
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string small = SmallPgm(), png = CorruptPng();
+  const std::string good = tribors::test::VispPath("mbt/cube/image0000.pgm");
+  const CliRun r = Tribors("detect --model " + model + " --camera " + cam +
+                           " /nonexistent/frame.pgm " + small + " " + png + " " + good);
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  const std::vector<nlohmann::json> lines = JsonLines(r.out);
+  ASSERT_EQ(lines.size(), 4u) << r.out;
+  const std::pair<std::string, std::string> errors[] = {
+      {"/nonexistent/frame.pgm", "/nonexistent/frame.pgm: no such image file"},
+      {small, small + ": image is 320x240, the calibration expects 640x480"},
+      {png, png + ": not a readable image"}};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(lines[i]["image"], errors[i].first);
+    EXPECT_EQ(lines[i]["status"], "error") << lines[i];
+    EXPECT_NE(lines[i]["error"].get<std::string>().find(errors[i].second), std::string::npos)
+        << lines[i];
+  }
+  // The good image after them is still recognized.
+  EXPECT_EQ(lines[3]["image"], good);
+  EXPECT_TRUE(lines[3]["status"] == "match" || lines[3]["status"] == "reject") << lines[3];
+
+  // A calibration whose image size is not the model's: nothing runs.
+  const std::string cam320 = tribors::test::TempDir() + "/camera_320x240.yaml";
+  std::ofstream(cam320) << "%YAML:1.0\n---\nimage_width: 320\nimage_height: 240\n"
+                        << "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                        << "   data: [ 274., 0., 160., 0., 271., 117., 0., 0., 1. ]\n";
+  const CliRun m = Tribors("detect --model " + model + " --camera " + cam320 + " " + good);
+  ExpectExit(m, 3,
+             "tribors: " + model + ": camera: image size 320x240 differs from the model's " +
+                 "640x480 (calibration " + cam320 + ")");
+  EXPECT_TRUE(m.out.empty()) << m.out;
+}
+
+TEST(Cli, EvalStopsAtABadTruthFileOrImage) {
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string good = tribors::test::VispPath("mbt/cube/image0000.pgm");
+  const std::string truth = tribors::test::TempDir() + "/bad_truth.txt";
+  std::ofstream(truth) << "0 0 0 0.5 0 0 0\n1 0 0 0.5 0\n";
+  ExpectExit(
+      Tribors("eval --model " + model + " --camera " + cam + " --truth " + truth + " " + good), 3,
+      "tribors: " + truth + ":2: expected `tx ty tz rx ry rz`");
+  ExpectExit(
+      Tribors("eval --model " + model + " --camera " + cam + " --truth /nonexistent/p.txt " + good),
+      3, "tribors: /nonexistent/p.txt: cannot open the poses file");
+  const std::string small = SmallPgm();
+  ExpectExit(Tribors("eval --model " + model + " --camera " + cam + " " + good + " " + small), 3,
+             "tribors: " + small + ": image is 320x240, the calibration expects 640x480");
+  ExpectExit(Tribors("eval --model " + model + " --camera " + cam + " --symmetry sphere " + good),
+             2, "tribors: --symmetry: expected none or cube, got 'sphere'");
+}
+
+// tribors reads no JSON file; the only JSON it parses is the metadata block inside a model (under
+// the model's CRC). A block that is not JSON is shown as {} by `model info`.
+TEST(Cli, ModelMetadataThatIsNotJsonIsShownEmpty) {
+  const tribors::tools::MappedFile file(tribors::test::CachedCubeModel());
+  tribors::model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open(file.bytes(), &error)) << error;
+  tribors::model::ModelData data = tribors::model::ToModelData(view);
+  data.metadata = "{\"tool\": not json";
+  const tribors::model::SerializedModel bytes = tribors::model::Serialize(data);
+  const std::string path = tribors::test::TempDir() + "/bad_metadata.trbm";
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size_bytes));
+  const CliRun r = Tribors("model info --json " + path);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["metadata"], nlohmann::json::object());
+  EXPECT_EQ(j["objects"][0]["name"], "cube");
 }
 
 }  // namespace

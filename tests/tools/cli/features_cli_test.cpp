@@ -70,7 +70,8 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   const std::string& model = CubeModel();
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   const std::string log = tribors::test::TempDir() + "/run.trfl";
-  const std::string detect = "detect --budget-ms 0 --model " + model + " --camera " + cam + Images();
+  const std::string detect =
+      "detect --budget-ms 0 --model " + model + " --camera " + cam + Images();
 
   const CliRun plain = Tribors(detect);
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
@@ -203,6 +204,31 @@ TEST(FeaturesCli, DetectFeaturesToAnUnwritablePathIsAnError) {
   EXPECT_EQ(Lines(r.err), 1) << r.err;
   EXPECT_THAT(r.err, HasSubstr("/nonexistent-dir/run.trfl"));
   EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+// `tribors refine` checks its options before it reads the model or a log: exit 2 naming them.
+TEST(FeaturesCli, RefineRefusesBadOptionsBeforeReadingAnything) {
+  const std::string log = tribors::test::TempDir() + "/opts.trfl";
+  const std::string base = "refine --model /nonexistent/m.trbm --features " + log;
+  struct Case {
+    std::string args, says;
+  };
+  for (const Case& c :
+       {Case{base + " -o out.trbm --blend 1.5", "--blend: expected a weight in [0, 1]"},
+        Case{base + " -o out.trbm --min-frames 0", "--min-frames"},
+        Case{base + " -o /nonexistent/m.trbm",
+             "-o: expected a file other than the --model it refines"},
+        Case{base + " --features " + log + " -o out.trbm", "--features: expected each log once"}}) {
+    const CliRun r = Tribors(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << ": " << r.err;
+    EXPECT_EQ(Lines(r.err), 1) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(c.says)) << c.args;
+  }
+  // Then the files: a model that is not one is a bad input file (3).
+  const CliRun m = Tribors("refine --model " + tribors::test::DataPath("visp-cube/camera.yaml") +
+                           " --features " + log + " -o " + tribors::test::TempDir() + "/o.trbm");
+  EXPECT_EQ(m.exit_code, 3) << m.err;
+  EXPECT_THAT(m.err, HasSubstr("camera.yaml: "));
 }
 
 }  // namespace
