@@ -4,17 +4,20 @@
 #include <gtest/gtest.h>
 #include <modbus.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <thread>
+#include <vector>
 
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
 #include "drivers/io/modbus_server.hpp"
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
+#include "tests/support/cell_handshake.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
@@ -452,6 +455,168 @@ TEST(Cell, RecordsTheFramesItProcesses) {
   EXPECT_EQ(f.frame_id, 3u);
   const cv::Mat img = tools::ReadGrey(test::CubeFramePath(3));
   EXPECT_EQ(std::memcmp(f.pixels, img.data, img.total()), 0);
+}
+
+}  // namespace
+}  // namespace tribors::cell
+
+namespace tribors::cell {
+namespace {
+
+TEST(Cell, StartRefusesACalibrationOfAnotherImageSizeThanTheModel) {
+  CellConfig c = BaseConfig("replay:/x.trrec");
+  c.calibration_file =
+      test::WriteTextFile("camera_320x240.yaml",
+                          "%YAML:1.0\n---\nimage_width: 320\nimage_height: 240\n"
+                          "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                          "   data: [ 274., 0., 160., 0., 271., 117., 0., 0., 1. ]\n");
+  Cell cell(c);
+  std::string error;
+  EXPECT_EQ(cell.Start(&error), kExitData);
+  EXPECT_THAT(error, HasSubstr(test::CachedCubeModel() +
+                               ": camera: image size 320x240 differs from the model's 640x480"));
+  EXPECT_THAT(error, HasSubstr("camera_320x240.yaml"));
+}
+
+TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
+  // A 320x240 recording against the 640x480 calibration: the replay can only deliver its size.
+  const std::string rec = test::TempDir() + "/small_320x240.trrec";
+  {
+    camera::RecordingWriter w;
+    ASSERT_EQ(w.open(rec, 320, 240, camera::PixelFormat::kGrey8, camera::RecordingMetadata{}), 0)
+        << w.reason();
+    const std::vector<std::uint8_t> px(320 * 240, 128);
+    for (int i = 0; i < 3; ++i)
+      ASSERT_EQ(w.write(px.data(), 320, static_cast<std::uint64_t>(i), i * 40000000LL), 0);
+    w.close();
+  }
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 20;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;  // a runtime fault, not a start failure
+  EXPECT_FALSE(cell.status().online);
+  EXPECT_TRUE(cell.status().error);
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
+  // It keeps retrying with backoff and never recognizes a frame of the wrong size.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+  while (std::chrono::steady_clock::now() < end)
+    cell.Step();
+  EXPECT_EQ(cell.counters().cycles, 0u);
+  EXPECT_FALSE(cell.status().online);
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
+}
+
+/// A camera whose grabs the test scripts: frames, nothing within the timeout, or one corrupt
+/// frame (-EBADMSG, what a replay with a bad CRC or an unreadable image gives).
+class ScriptedCamera final : public camera::FrameSource {
+ public:
+  enum Mode { kFrames, kTimeOut, kCorruptOnce };
+  ScriptedCamera(cv::Mat frame, std::atomic<int>* mode) : frame_(std::move(frame)), mode_(mode) {
+    info_.kind = "scripted";
+    info_.finite = true;  // nothing queued to drain before a trigger
+  }
+  int open() override {
+    state_ = camera::SourceState::kOpen;
+    return 0;
+  }
+  int configure(camera::StreamConfig& config, std::vector<std::string>*) override {
+    if (int rc = BeginConfigure(config); rc != 0) return rc;
+    config.width = frame_.cols;
+    config.height = frame_.rows;
+    config.trigger = camera::TriggerMode::kFreeRun;
+    config_ = config;
+    state_ = camera::SourceState::kConfigured;
+    return 0;
+  }
+  int start() override {
+    state_ = camera::SourceState::kRunning;
+    return 0;
+  }
+  int grab(camera::FrameSlot& slot, int timeout_ms) override {
+    if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "scripted: not running");
+    ++grabs_;
+    if (mode_->load() == kTimeOut) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
+      ++stats_.timeouts;
+      return -ETIMEDOUT;
+    }
+    if (mode_->exchange(kFrames) == kCorruptOnce) {
+      ++stats_.bad;
+      return Fail(-EBADMSG, "scripted: frame %d: payload CRC mismatch", grabs_);
+    }
+    if (!PrepareSlot(slot)) return Fail(-ENOSPC, "scripted: slot too small");
+    for (int y = 0; y < frame_.rows; ++y)
+      std::memcpy(slot.data + y * slot.stride, frame_.ptr(y),
+                  static_cast<std::size_t>(frame_.cols));
+    slot.frame_id = static_cast<std::uint64_t>(grabs_);
+    return 0;
+  }
+  int stop() override {
+    if (state_ == camera::SourceState::kRunning) state_ = camera::SourceState::kConfigured;
+    return 0;
+  }
+  void close() override { state_ = camera::SourceState::kClosed; }
+
+ private:
+  cv::Mat frame_;
+  std::atomic<int>* mode_;
+  int grabs_ = 0;
+};
+
+TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt) {
+  CellConfig c = BaseConfig("scripted:");
+  c.camera.timeout_ms = 200;
+  c.trigger = TriggerSource::kModbus;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  std::atomic<int> mode{ScriptedCamera::kFrames};
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<ScriptedCamera>(frame, &mode);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  test::CellLoop loop(cell);
+  test::PlcClient plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  constexpr auto kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+  constexpr auto kNone = static_cast<std::uint16_t>(io::ErrorCode::kNone);
+
+  test::Handshake h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_NE(h.code, kFault);
+  EXPECT_EQ(h.error, kNone);
+
+  // No frame within camera.timeout_ms: one FAULT result with camera_timeout; still online.
+  mode = ScriptedCamera::kTimeOut;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_TRUE(h.one_result);
+  EXPECT_EQ(h.code, kFault);
+  EXPECT_EQ(h.error, static_cast<std::uint16_t>(io::ErrorCode::kCameraTimeout));
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_NE(regs[io::reg::kStatus] & io::reg::kStOnline, 0);
+
+  // A corrupt frame: one FAULT result with bad_frame.
+  mode = ScriptedCamera::kCorruptOnce;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_TRUE(h.one_result);
+  EXPECT_EQ(h.code, kFault);
+  EXPECT_EQ(h.error, static_cast<std::uint16_t>(io::ErrorCode::kBadFrame));
+
+  // The next good frame is recognized and clears the error by itself.
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_TRUE(h.one_result);
+  EXPECT_NE(h.code, kFault);
+  EXPECT_EQ(h.error, kNone);
+  loop.Stop();
 }
 
 }  // namespace
