@@ -20,6 +20,7 @@
 
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
+#include "tests/support/cell_handshake.hpp"
 #include "tests/support/run_command.hpp"
 
 namespace tribors::cell {
@@ -241,6 +242,151 @@ TEST(CellPlc, ConfigAndModelErrorsAreRefusedWithTheirExitCodes) {
     const ShellRun r = Shell(TRIBORS_CELL);
     EXPECT_EQ(r.exit_code, kExitConfig);
     EXPECT_THAT(r.out, HasSubstr("--config"));
+  }
+}
+
+/// Waits up to `timeout_ms` until the cell's log contains `text`.
+bool WaitForLog(CellProcess& cell, const std::string& text, int timeout_ms) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (std::chrono::steady_clock::now() < end) {
+    if (cell.log().find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+/// Occurrences of `text` in `s`.
+int Count(const std::string& s, const std::string& text) {
+  int n = 0;
+  for (std::size_t at = s.find(text); at != std::string::npos; at = s.find(text, at + 1))
+    ++n;
+  return n;
+}
+
+TEST(CellPlc, SighupWithAnInvalidConfigOrModelKeepsTheRunningOne) {
+  const std::string model = test::CachedCubeModel();
+  const std::string rec = test::CubeRecording(0, 20);
+  ASSERT_FALSE(rec.empty());
+  const int port = FreePort();
+  const std::string uri = "replay:" + rec + "?pace=fast&loop=1";
+  const std::string good = Config(uri, port, model);
+  const std::string config = test::WriteTextFile("reload.toml", good);
+  CellProcess cell(config, "reload");
+  for (int i = 0; i < 400 && !PortOpen(port); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  ASSERT_TRUE(PortOpen(port)) << cell.log();
+  test::PlcClient plc(port);
+  ASSERT_TRUE(plc.ok());
+  constexpr auto kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+  constexpr auto kNone = static_cast<std::uint16_t>(io::ErrorCode::kNone);
+  constexpr auto kReloadFailed = static_cast<std::uint16_t>(io::ErrorCode::kReloadFailed);
+  test::Handshake h = plc.Trigger(10000);
+  ASSERT_TRUE(h.ok) << h.what << cell.log();
+  EXPECT_NE(h.code, kFault);
+
+  // A config that does not parse: logged with file:line, the running config stays. The cell
+  // itself is not told (main() keeps the old CellConfig), so the error code is unchanged.
+  test::WriteTextFile("reload.toml", good + "[recogniton]\ntime_budget_ms = 5\n");
+  cell.Signal(SIGHUP);
+  ASSERT_TRUE(WaitForLog(cell, "reload failed, keeping the running config: " + config + ":", 5000))
+      << cell.log();
+  EXPECT_THAT(cell.log(), HasSubstr("recogniton: unknown table"));
+  EXPECT_EQ(cell.Wait(0), -1) << "tribors-cell exited on SIGHUP";
+  h = plc.Trigger(10000);
+  ASSERT_TRUE(h.ok) << h.what << cell.log();
+  EXPECT_NE(h.code, kFault);
+  EXPECT_EQ(h.error, kNone);
+
+  // A config that parses but names a model that does not load: the running models stay and the
+  // PLC sees error code reload_failed; triggers are still served.
+  test::WriteTextFile("reload.toml", Config(uri, port, "/nonexistent/m.trbm"));
+  cell.Signal(SIGHUP);
+  ASSERT_TRUE(WaitForLog(cell, "/nonexistent/m.trbm", 5000)) << cell.log();
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.WaitStatus(io::reg::kStError, io::reg::kStError, regs, 5000));
+  EXPECT_EQ(regs[io::reg::kErrorCode], kReloadFailed);
+  EXPECT_EQ(Count(cell.log(), "reload failed, keeping the running config"), 2) << cell.log();
+  h = plc.Trigger(10000);
+  ASSERT_TRUE(h.ok) << h.what << cell.log();
+  EXPECT_NE(h.code, kFault);
+
+  // The good config again: reloaded, the error clears.
+  test::WriteTextFile("reload.toml", good);
+  cell.Signal(SIGHUP);
+  ASSERT_TRUE(WaitForLog(cell, "reload: 1 model(s)", 5000)) << cell.log();
+  ASSERT_TRUE(plc.WaitStatus(io::reg::kStError, 0, regs, 5000));
+  EXPECT_EQ(regs[io::reg::kErrorCode], kNone);
+
+  // SIGINT stops it cleanly, as SIGTERM does.
+  cell.Signal(SIGINT);
+  EXPECT_EQ(cell.Wait(1000), kExitOk) << cell.log();
+}
+
+TEST(CellPlc, CheckModeAndStartFailuresExitWithTheirCodes) {
+  const std::string model = test::CachedCubeModel();
+  {
+    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config x.toml --no-such-option");
+    EXPECT_EQ(r.exit_code, kExitConfig);
+    EXPECT_THAT(r.out, HasSubstr("--no-such-option"));
+  }
+  {
+    // --check: config, calibration and models; neither the camera nor the network.
+    const std::string ok =
+        test::WriteTextFile("check.toml", Config("replay:/nonexistent.trrec", 1, model));
+    const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config " + ok + " --check");
+    EXPECT_EQ(r.exit_code, kExitOk) << r.out;
+    EXPECT_THAT(r.out, HasSubstr(ok + ": ok (1 model(s), camera replay:/nonexistent.trrec)"));
+    std::string text = Config("replay:/nonexistent.trrec", 1, model);
+    const std::string cal = test::DataPath("visp-cube/camera.yaml");
+    text.replace(text.find(cal), cal.size(), test::DataPath("calib/negative_focal.yaml"));
+    const std::string bad = test::WriteTextFile("check_calib.toml", text);
+    const ShellRun c = Shell(std::string(TRIBORS_CELL) + " --config " + bad + " --check");
+    EXPECT_EQ(c.exit_code, kExitData) << c.out;
+    EXPECT_THAT(c.out, HasSubstr("negative_focal.yaml"));
+  }
+  {
+    // The Modbus port is taken: a runtime failure (exit 1) naming the address.
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(listen(fd, 1), 0);
+    socklen_t len = sizeof a;
+    getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    const int port = ntohs(a.sin_port);
+    const std::string taken =
+        test::WriteTextFile("port_taken.toml", Config("replay:/nonexistent.trrec", port, model));
+    CellProcess cell(taken, "port_taken");
+    EXPECT_EQ(cell.Wait(10000), kExitFailure);
+    EXPECT_THAT(cell.log(), HasSubstr("modbus: cannot bind 127.0.0.1:" + std::to_string(port)));
+    close(fd);
+  }
+  {
+    // A recording that cannot be created (no such directory) is a config error (exit 2); a full
+    // disk is not (cell_disk_full_test).
+    const std::string bad_rec = test::WriteTextFile(
+        "bad_recording.toml", Config("replay:/nonexistent.trrec", FreePort(), model,
+                                     "[recording]\nframes = \"/nonexistent-dir/r.trrec\"\n"));
+    CellProcess cell(bad_rec, "bad_recording");
+    EXPECT_EQ(cell.Wait(10000), kExitConfig);
+    EXPECT_THAT(cell.log(), HasSubstr("recording.frames: "));
+    EXPECT_THAT(cell.log(), HasSubstr("/nonexistent-dir/r.trrec"));
+  }
+  {
+    // A GPIO chip that is not there: exit 1 naming it.
+    std::string text = Config("replay:/nonexistent.trrec", FreePort(), model);
+    const std::string none = "[gpio]\nbackend = \"none\"\n";
+    text.replace(text.find(none), none.size(),
+                 "[gpio]\nbackend = \"gpiod\"\nchip = \"/dev/tribors-no-such-gpiochip\"\nready = { "
+                 "offset = 0 }\n");
+    const std::string no_chip = test::WriteTextFile("no_chip.toml", text);
+    CellProcess cell(no_chip, "no_chip");
+    EXPECT_EQ(cell.Wait(10000), kExitFailure);
+    EXPECT_THAT(
+        cell.log(),
+        HasSubstr("gpio: chip \"/dev/tribors-no-such-gpiochip\": No such file or directory"));
   }
 }
 
