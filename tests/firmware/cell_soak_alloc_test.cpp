@@ -1,12 +1,14 @@
 // The short soak (tests/support/cell_soak.hpp; the 200,000-cycle run is tests/bench/
-// cell_soak_bench): 5,000 (under TSan 1,000) Modbus trigger handshakes on a fast looping replay
-// while two more clients poll the status at 1 kHz. Asserts the benchmark's criteria: RSS flat after
-// warm-up (within 1 MiB), no heap allocation in any thread during the measured cycles, every Modbus
-// request answered, exactly one result per trigger and no fault, and no latency drift between
-// the first and the last 500 cycles (generous: end <= 3 x start + 5 ms, the machine is shared).
+// cell_soak_bench): 5,000 (under a sanitizer 1,000) Modbus trigger handshakes on a fast looping
+// replay while two more clients poll the status at 1 kHz. Asserts the benchmark's criteria: RSS
+// flat after warm-up (within 1 MiB), no heap allocation in any thread during the measured cycles,
+// every Modbus request answered, exactly one result per trigger and no fault, and no latency drift
+// between the first and the last 500 cycles (generous: end <= 3 x start + 5 ms, the machine is
+// shared).
 #include <gtest/gtest.h>
 
 #include "tests/support/cell_soak.hpp"
+#include "tests/support/sanitizers.hpp"
 
 namespace tribors::test {
 namespace {
@@ -14,11 +16,17 @@ namespace {
 TEST(CellSoak, FiveThousandHandshakesFlatMemoryNoAllocationEveryRequestAnswered) {
   ASSERT_TRUE(HaveVisp()) << "visp-images-data is not installed";
   SoakOptions o;
-#if defined(__SANITIZE_THREAD__)
-  // Under ThreadSanitizer a cycle is ~10x slower and the races are what matters: 1,000 cycles.
+#if defined(TRIBORS_UNDER_SANITIZER)
+  // Under a sanitizer a cycle is 5-10x slower and the races or memory errors are what matters:
+  // 1,000 cycles.
   o.cycles = 1000;
   o.warmup_cycles = 200;
   o.window = 200;
+#if defined(TRIBORS_UNDER_ASAN)
+  // ASan makes recognition ~5x slower: the production budget of 25 ms would end every real frame
+  // in a timeout. 10x the budget keeps the match count meaningful.
+  o.time_budget_ms = 250;
+#endif
 #else
   o.cycles = 5000;
   o.warmup_cycles = 500;
@@ -39,7 +47,7 @@ TEST(CellSoak, FiveThousandHandshakesFlatMemoryNoAllocationEveryRequestAnswered)
   EXPECT_EQ(r.allocations, 0u);
   EXPECT_EQ(r.requests_answered, r.requests_sent);
   EXPECT_GT(r.poll_requests, 1000u);  // the pollers were really polling meanwhile
-#if !defined(__SANITIZE_THREAD__)     // (under TSan the 25 ms budget runs out on every real frame)
+#if !defined(TRIBORS_UNDER_TSAN)      // (under TSan the 25 ms budget runs out on every real frame)
   EXPECT_GT(r.matches, static_cast<std::uint64_t>(o.cycles / 20));  // every 10th frame is real
 #endif
 }

@@ -2,6 +2,7 @@
 // malloc itself is wrapped through glibc's __libc_malloc so that C code (and libstdc++'s own
 // operator new, were it not replaced) is counted as well.
 #include "tests/support/alloc_counter.hpp"
+#include "tests/support/sanitizers.hpp"
 
 #include <atomic>
 #include <cstdlib>
@@ -17,12 +18,8 @@ void __libc_free(void*);
 
 // ASan and TSan own malloc: wrapping it past them would hide frees from TSan, whose shadow
 // memory then reports a reused block as a race.
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#if defined(TRIBORS_UNDER_SANITIZER)
 #define TRIBORS_NO_MALLOC_HOOK 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-#define TRIBORS_NO_MALLOC_HOOK 1
-#endif
 #endif
 
 namespace {
