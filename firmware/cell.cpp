@@ -6,12 +6,16 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 #include <opencv2/core.hpp>
+#include <thread>
 #include <vector>
 
 #include "core/model/model_view.hpp"
@@ -176,8 +180,33 @@ struct Cell::Impl {
   bool camera_running = false;
   bool software_trigger = false;  // the source accepted TriggerMode::kSoftware
   std::unique_ptr<camera::OwnedFrame> frame;
-  std::int64_t next_reconnect_ns = 0;
-  int reconnect_delay_ms = 0;
+  bool source_ended = false;  // a finite source that ended stays ended
+
+  // --- camera recovery, off the loop thread ---
+  // Reopening a camera that went away blocks: Aravis' discovery and its GVCP commands to a
+  // vanished GigE camera (acquisition stop, control release, open) wait 5 x 500 ms each, longer
+  // together than WatchdogSec. So while the camera is down the loop hands `source` to this thread
+  // and keeps ticking (heartbeat, watchdog, PLC inputs, status); it takes the source back once it
+  // runs again. Only the owner touches `source`: the loop, unless recovery_active.
+  struct CameraSetup {  // copied at Start (Reload never changes it): the thread reads only this
+    CameraSettings camera;
+    camera::TriggerMode trigger = camera::TriggerMode::kFreeRun;
+    int width = 0, height = 0;  // the calibrated image size
+    std::string calibration_file;
+  } setup;
+  std::thread recovery_thread;
+  std::mutex recovery_mu;
+  std::condition_variable recovery_cv;
+  // Guarded by recovery_mu:
+  bool recovery_exit = false;
+  bool recovery_active = false;  // the recovery thread owns `source`
+  bool recovery_done = false;    // the source runs again: the loop takes it back
+  bool recovered_software_trigger = false;
+  int recovery_delay_ms = 0;
+  std::uint64_t recovery_failures = 0;                  // failed reopen attempts
+  io::ErrorCode recovery_error = io::ErrorCode::kNone;  // of the last failed attempt
+  // The loop's own:
+  std::uint64_t seen_recovery_failures = 0;
 
   camera::RecordingWriter recorder;
   bool recording = false;
@@ -210,55 +239,59 @@ struct Cell::Impl {
 
   // --- camera ---------------------------------------------------------------------------
 
-  /// open + configure + start. 0 or a negative code (logged).
-  int OpenCamera() {
+  /// open + configure + start, by whoever owns `source`; touches nothing but `source` and the
+  /// constant `setup`. 0 (and *software_trigger) or a negative code (logged).
+  int OpenCamera(bool* software_trigger_out) {
     if (!source) return -ENODEV;
+    const char* uri = setup.camera.uri.c_str();
     source->close();
     int rc = source->open();
     if (rc < 0) {
-      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      LogWarn("camera %s: %s", uri, source->reason());
       return rc;
     }
     camera::StreamConfig sc;
-    sc.width =
-        brain.camera.width();  // the calibrated image size (a ROI where the sensor is larger)
-    sc.height = brain.camera.height();
+    sc.width = setup.width;  // the calibrated image size (a ROI where the sensor is larger)
+    sc.height = setup.height;
     sc.pixel_format = camera::PixelFormat::kGrey8;
-    sc.exposure_us = config.camera.exposure_us;
-    sc.gain_db = config.camera.gain_db;
-    sc.frame_rate_hz = config.camera.frame_rate_hz;
-    sc.trigger = CameraTriggerOf(config.trigger);
-    sc.trigger_line = config.camera.trigger_line;
-    sc.buffer_count = config.camera.buffer_count;
+    sc.exposure_us = setup.camera.exposure_us;
+    sc.gain_db = setup.camera.gain_db;
+    sc.frame_rate_hz = setup.camera.frame_rate_hz;
+    sc.trigger = setup.trigger;
+    sc.trigger_line = setup.camera.trigger_line;
+    sc.buffer_count = setup.camera.buffer_count;
     std::vector<std::string> adjustments;
     rc = source->configure(sc, &adjustments);
     for (const std::string& a : adjustments)
-      LogInfo("camera %s: %s", config.camera.uri.c_str(), a.c_str());
+      LogInfo("camera %s: %s", uri, a.c_str());
     if (rc < 0) {
-      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      LogWarn("camera %s: %s", uri, source->reason());
       return rc;
     }
-    software_trigger = sc.trigger == camera::TriggerMode::kSoftware;
-    if (sc.width != brain.camera.width() || sc.height != brain.camera.height()) {
-      LogWarn("camera %s: delivers %dx%d, the calibration %s expects %dx%d",
-              config.camera.uri.c_str(), sc.width, sc.height, config.calibration_file.c_str(),
-              brain.camera.width(), brain.camera.height());
+    if (sc.width != setup.width || sc.height != setup.height) {
+      LogWarn("camera %s: delivers %dx%d, the calibration %s expects %dx%d", uri, sc.width,
+              sc.height, setup.calibration_file.c_str(), setup.width, setup.height);
       source->close();
       return -EINVAL;
     }
-    if (!frame || frame->slot().capacity < source->frame_bytes())
-      frame = std::make_unique<camera::OwnedFrame>(source->frame_bytes());
     rc = source->start();
     if (rc < 0) {
-      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      LogWarn("camera %s: %s", uri, source->reason());
       return rc;
     }
+    *software_trigger_out = sc.trigger == camera::TriggerMode::kSoftware;
     return 0;
+  }
+
+  /// The loop, owning a running source: a frame slot large enough for it (allocates only when
+  /// the camera delivers more bytes than any camera before).
+  void EnsureFrame() {
+    if (!frame || frame->slot().capacity < source->frame_bytes())
+      frame = std::make_unique<camera::OwnedFrame>(source->frame_bytes());
   }
 
   void CameraUp() {
     camera_running = true;
-    reconnect_delay_ms = config.camera.reconnect_initial_ms;
     st.online = true;
     SetReady();
     if (st.error_code == io::ErrorCode::kCameraLost ||
@@ -267,35 +300,105 @@ struct Cell::Impl {
       SetError(io::ErrorCode::kNone);
   }
 
+  /// The loop gives the source up to the recovery thread (which closes it first).
   void CameraDown(io::ErrorCode why, int rc) {
-    LogWarn("camera %s: %s; reconnecting in %d ms", config.camera.uri.c_str(),
+    LogWarn("camera %s: %s; reconnecting in %d ms", setup.camera.uri.c_str(),
             source && source->reason()[0] ? source->reason() : std::strerror(-rc),
-            reconnect_delay_ms);
-    if (source) source->close();
+            setup.camera.reconnect_initial_ms);
     camera_running = false;
     st.online = false;
     SetReady();
     SetError(why);
-    next_reconnect_ns = clock.NowNs() + static_cast<std::int64_t>(reconnect_delay_ms) * 1000000LL;
+    if (!source) return;
+    {
+      std::lock_guard<std::mutex> lock(recovery_mu);
+      recovery_active = true;
+      recovery_done = false;
+      recovery_delay_ms = setup.camera.reconnect_initial_ms;
+      seen_recovery_failures = recovery_failures;
+    }
+    recovery_cv.notify_all();
   }
 
-  void TryReconnect() {
-    if (clock.NowNs() < next_reconnect_ns) {
-      SleepUs(std::min<std::int64_t>((next_reconnect_ns - clock.NowNs()) / 1000 + 1,
-                                     kFreeRunIdleMs * 1000));
-      return;
+  /// The recovery thread: closes the source it was handed, then reopens it with backoff.
+  void RecoveryMain() {
+    std::unique_lock<std::mutex> lock(recovery_mu);
+    for (;;) {
+      recovery_cv.wait(lock, [&] { return recovery_exit || (recovery_active && !recovery_done); });
+      if (recovery_exit) return;
+      const int delay_ms = recovery_delay_ms;
+      lock.unlock();
+      source->close();
+      lock.lock();
+      if (recovery_cv.wait_for(lock, std::chrono::milliseconds(delay_ms),
+                               [&] { return recovery_exit; }))
+        return;
+      lock.unlock();
+      bool software = false;
+      const int rc = OpenCamera(&software);
+      lock.lock();
+      if (rc == 0) {
+        recovery_done = true;
+        recovered_software_trigger = software;
+        lock.unlock();
+        recovery_cv.notify_all();
+        lock.lock();
+        continue;
+      }
+      recovery_error = rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost;
+      ++recovery_failures;
+      recovery_delay_ms = std::min(delay_ms * 2, setup.camera.reconnect_max_ms);
+      LogWarn("camera %s: reconnect attempt failed; next in %d ms", setup.camera.uri.c_str(),
+              recovery_delay_ms);
     }
-    const int rc = OpenCamera();
-    if (rc == 0) {
+  }
+
+  /// The loop while the camera is down: takes the source back once the recovery thread has it
+  /// running again; meanwhile publishes the error of each failed attempt. Waits at most
+  /// kFreeRunIdleMs.
+  void TryReconnect() {
+    if (hooks.alive) hooks.alive();
+    bool done = false, software = false;
+    std::uint64_t failures = 0;
+    io::ErrorCode error = io::ErrorCode::kNone;
+    {
+      std::unique_lock<std::mutex> lock(recovery_mu);
+      recovery_cv.wait_for(lock, std::chrono::milliseconds(kFreeRunIdleMs), [&] {
+        return recovery_done || stop_requested.load(std::memory_order_relaxed);
+      });
+      done = recovery_active && recovery_done;
+      if (done) {
+        recovery_active = false;
+        recovery_done = false;
+        software = recovered_software_trigger;
+      }
+      failures = recovery_failures;
+      error = recovery_error;
+    }
+    if (done) {
+      software_trigger = software;
+      EnsureFrame();
       ++counters.reconnects;
-      LogInfo("camera %s: running again", config.camera.uri.c_str());
+      LogInfo("camera %s: running again", setup.camera.uri.c_str());
       CameraUp();
       Publish();
       return;
     }
-    reconnect_delay_ms = std::min(reconnect_delay_ms * 2, config.camera.reconnect_max_ms);
-    CameraDown(rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost, rc);
-    Publish();
+    if (failures != seen_recovery_failures) {
+      seen_recovery_failures = failures;
+      SetError(error);
+      Publish();
+    }
+  }
+
+  void StopRecovery() {
+    {
+      std::lock_guard<std::mutex> lock(recovery_mu);
+      recovery_exit = true;
+    }
+    recovery_cv.notify_all();
+    if (recovery_thread.joinable()) recovery_thread.join();
+    recovery_active = false;  // the loop owns the source again
   }
 
   // --- PLC inputs -----------------------------------------------------------------------
@@ -455,6 +558,8 @@ struct Cell::Impl {
         clock.NowNs() + static_cast<std::int64_t>(config.camera.timeout_ms) * 1000000LL;
     for (;;) {
       const std::int64_t left_ms = (deadline - clock.NowNs()) / 1000000LL;
+      state.heartbeat.fetch_add(1, std::memory_order_relaxed);  // alive while it waits
+      if (hooks.alive) hooks.alive();
       const int rc =
           source->grab(slot, static_cast<int>(std::clamp<std::int64_t>(left_ms, 0, kGrabSliceMs)));
       if (rc == -ETIMEDOUT && clock.NowNs() < deadline && !stop_requested) continue;
@@ -508,7 +613,7 @@ struct Cell::Impl {
       camera_running = false;
       st.online = false;
       SetError(io::ErrorCode::kSourceEnded);
-      next_reconnect_ns = INT64_MAX;  // a finite source that ended stays ended
+      source_ended = true;
       if (triggered) PublishResult(io::ResultCode::kFault, nullptr, 0);
       SetReady();
       Publish();
@@ -540,6 +645,7 @@ struct Cell::Impl {
         LogWarn("recording stopped: %s", recorder.reason());
         recorder.close();
         recording = false;
+        SetError(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
       } else if (config.record_max_frames > 0 &&
                  recorder.frame_count() >= static_cast<std::uint64_t>(config.record_max_frames)) {
         recorder.close();
@@ -613,9 +719,15 @@ int Cell::Start(std::string* error) {
     *error = c.path + ": camera.uri: " + why;
     return kExitConfig;
   }
-  m.reconnect_delay_ms = c.camera.reconnect_initial_ms;
-  rc = m.OpenCamera();
+  m.setup.camera = c.camera;
+  m.setup.trigger = CameraTriggerOf(c.trigger);
+  m.setup.width = m.brain.camera.width();
+  m.setup.height = m.brain.camera.height();
+  m.setup.calibration_file = c.calibration_file;
+  if (!m.recovery_thread.joinable()) m.recovery_thread = std::thread([&m] { m.RecoveryMain(); });
+  rc = m.OpenCamera(&m.software_trigger);
   if (rc == 0) {
+    m.EnsureFrame();
     m.CameraUp();
   } else {
     m.CameraDown(rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost, rc);
@@ -636,6 +748,7 @@ int Cell::Start(std::string* error) {
       // A full disk is a runtime condition, not a config error: the cell runs without its
       // diagnostics recording (as when the disk fills up while recording).
       LogWarn("recording not started: %s", m.recorder.reason());
+      if (m.st.error_code == io::ErrorCode::kNone) m.SetError(io::ErrorCode::kRecordingFailed);
     } else if (rc_rec < 0) {
       *error = c.path + ": recording.frames: " + m.recorder.reason();
       return kExitConfig;
@@ -691,7 +804,7 @@ void Cell::Step() {
   ++m.counters.steps;
   m.state.heartbeat.fetch_add(1, std::memory_order_relaxed);
   m.ReadPlcInputs();
-  if (!m.camera_running && m.next_reconnect_ns == INT64_MAX) {  // source ended
+  if (!m.camera_running && m.source_ended) {
     m.SetReady();
     if (m.config.trigger == TriggerSource::kModbus || m.config.trigger == TriggerSource::kGpio)
       m.TakeTrigger();  // not ready: counted as missed
@@ -765,6 +878,7 @@ void Cell::Shutdown() {
   m.stop_requested = true;
   if (m.modbus) m.modbus->Stop();
   if (m.gpio) m.gpio->Stop();
+  m.StopRecovery();  // waits for a reopen attempt under way
   if (m.source) {
     m.source->stop();
     m.source->close();

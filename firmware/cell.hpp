@@ -47,6 +47,10 @@ struct CellHooks {
   /// Creates the frame source for a URI (default: camera::CreateFrameSource).
   std::function<std::unique_ptr<camera::FrameSource>(const std::string& uri, std::string* error)>
       make_source;
+  /// Called by the loop thread at least every 100 ms while a Step() waits for the camera (grab
+  /// slices, camera down), so that the service can feed the systemd watchdog through a long grab
+  /// timeout. Must not block or allocate.
+  std::function<void()> alive;
 };
 
 /// Counters for tests, the STATUS line and the benchmark. Loop thread only.

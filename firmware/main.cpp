@@ -98,7 +98,22 @@ int main(int argc, char** argv) {
   ParseLogLevel(config.log_level, &level);
   SetLogLevel(level);
 
-  Cell cell(config);
+  // WATCHDOG=1 every WatchdogSec/4 (systemd asks for at least every /2): the longest stretch
+  // without a call of CellHooks::alive is one GVCP command to a vanished GigE camera (Aravis:
+  // 5 x 500 ms), so the watchdog sees a ping at least every 1/4 WatchdogSec + 2.5 s.
+  std::uint64_t watchdog_us = 0;
+  if (sd_watchdog_enabled(0, &watchdog_us) <= 0) watchdog_us = 0;
+  std::int64_t last_watchdog = MonotonicNs();
+  const auto feed_watchdog = [&](std::int64_t now) {
+    if (watchdog_us > 0 &&
+        now - last_watchdog >= static_cast<std::int64_t>(watchdog_us) * 1000 / 4) {
+      sd_notify(0, "WATCHDOG=1");
+      last_watchdog = now;
+    }
+  };
+  CellHooks hooks;
+  hooks.alive = [&] { feed_watchdog(MonotonicNs()); };
+  Cell cell(config, hooks);
   if (check) {
     const int rc = cell.Check(&error);
     if (rc != kExitOk) {
@@ -132,9 +147,7 @@ int main(int argc, char** argv) {
   sd_notifyf(0, "READY=1\nSTATUS=%s", status);
   LogInfo("running: camera %s, %zu model(s), trigger %s", config.camera.uri.c_str(),
           config.model_files.size(), ToString(config.trigger));
-  std::uint64_t watchdog_us = 0;
-  if (sd_watchdog_enabled(0, &watchdog_us) <= 0) watchdog_us = 0;
-  std::int64_t last_watchdog = MonotonicNs(), last_status = last_watchdog;
+  std::int64_t last_status = MonotonicNs();
 
   while (!g_stop.load()) {
     cell.Step();
@@ -148,11 +161,7 @@ int main(int argc, char** argv) {
       sd_notify(0, "READY=1");
     }
     const std::int64_t now = MonotonicNs();
-    if (watchdog_us > 0 &&
-        now - last_watchdog >= static_cast<std::int64_t>(watchdog_us) * 1000 / 2) {
-      sd_notify(0, "WATCHDOG=1");
-      last_watchdog = now;
-    }
+    feed_watchdog(now);
     if (now - last_status >= 1000000000LL) {
       cell.FormatStatus(status, sizeof status);
       sd_notifyf(0, "STATUS=%s", status);

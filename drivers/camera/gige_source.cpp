@@ -7,7 +7,10 @@
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
+#include <mutex>
+#include <thread>
 #include <utility>
 
 #include "drivers/camera/clock.hpp"
@@ -25,8 +28,45 @@ struct GigeSource::Impl {
   std::size_t payload = 0;
   std::string device_id;  // what Aravis calls the camera (resolved once, reused to reconnect)
 
+  // Software triggers are sent by their own thread: a GVCP write to a camera that stopped
+  // answering waits 5 x 500 ms in Aravis (twice that when the heartbeat holds the channel), and
+  // trigger() must not hold the caller's loop that long. Guarded by trigger_mu:
+  std::thread trigger_thread;
+  std::mutex trigger_mu;
+  std::condition_variable trigger_cv;
+  ArvCamera* trigger_camera = nullptr;  // = camera while open; the thread's view of it
+  bool trigger_pending = false;         // trigger() asked, the thread has not started sending
+  bool trigger_busy = false;            // the thread is sending (trigger_camera in use)
+  bool trigger_exit = false;
+  std::uint64_t trigger_failures = 0;  // failed sends; trigger() reports each once
+  char trigger_error[256] = {};        // of the last failed send
+
   static void OnControlLost(ArvDevice*, gpointer self) {
     static_cast<Impl*>(self)->lost.store(true);
+  }
+
+  void TriggerMain() {
+    std::unique_lock<std::mutex> lock(trigger_mu);
+    for (;;) {
+      trigger_cv.wait(lock, [&] { return trigger_exit || trigger_pending; });
+      if (trigger_exit) return;
+      trigger_pending = false;
+      ArvCamera* cam = trigger_camera;
+      if (cam == nullptr) continue;
+      trigger_busy = true;
+      lock.unlock();
+      GError* error = nullptr;
+      arv_camera_software_trigger(cam, &error);
+      lock.lock();
+      trigger_busy = false;
+      if (error != nullptr) {
+        ++trigger_failures;
+        std::snprintf(trigger_error, sizeof trigger_error, "%s",
+                      error->message ? error->message : "unknown Aravis error");
+        g_clear_error(&error);
+      }
+      trigger_cv.notify_all();  // CloseCamera may be waiting for the send to end
+    }
   }
 };
 
@@ -72,6 +112,12 @@ GigeSource::GigeSource(std::string camera_id, GigeOptions options, std::string u
 
 GigeSource::~GigeSource() {
   close();
+  {
+    std::lock_guard<std::mutex> lock(impl_->trigger_mu);
+    impl_->trigger_exit = true;
+  }
+  impl_->trigger_cv.notify_all();
+  if (impl_->trigger_thread.joinable()) impl_->trigger_thread.join();
 }
 
 int GigeSource::OpenCamera() {
@@ -103,6 +149,14 @@ int GigeSource::OpenCamera() {
                 device_id.c_str());
   }
   impl_->camera = camera;
+  {
+    std::lock_guard<std::mutex> lock(impl_->trigger_mu);
+    impl_->trigger_camera = camera;
+    impl_->trigger_pending = false;
+    reported_trigger_failures_ = impl_->trigger_failures;  // earlier cameras' sends are past
+  }
+  if (!impl_->trigger_thread.joinable())
+    impl_->trigger_thread = std::thread([impl = impl_.get()] { impl->TriggerMain(); });
   impl_->device_id = device_id;
   impl_->device = arv_camera_get_device(camera);
   impl_->lost.store(false);
@@ -129,6 +183,13 @@ int GigeSource::OpenCamera() {
 
 void GigeSource::CloseCamera() {
   StopStream();
+  {
+    // Let a send under way end before the camera object goes (at most Aravis' GVCP timeout).
+    std::unique_lock<std::mutex> lock(impl_->trigger_mu);
+    impl_->trigger_pending = false;
+    impl_->trigger_cv.wait(lock, [&] { return !impl_->trigger_busy; });
+    impl_->trigger_camera = nullptr;
+  }
   if (impl_->camera != nullptr) {
     if (impl_->lost_handler != 0) g_signal_handler_disconnect(impl_->device, impl_->lost_handler);
     impl_->lost_handler = 0;
@@ -387,7 +448,9 @@ int GigeSource::StartStream() {
 void GigeSource::StopStream() {
   if (impl_->stream == nullptr) return;
   GError* error = nullptr;
-  if (impl_->camera) {
+  // A camera that stopped answering heartbeats would not answer AcquisitionStop either: Aravis
+  // waits 5 x 500 ms for it. Tear the stream down locally; the reopen configures it afresh.
+  if (impl_->camera && !impl_->lost.load()) {
     arv_camera_stop_acquisition(impl_->camera, &error);
     Take(error, nullptr);
   }
@@ -456,13 +519,12 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
   const std::int64_t deadline = MonotonicNs() + static_cast<std::int64_t>(timeout_ms) * 1000000LL;
   for (;;) {
     if (impl_->lost.load()) {
-      StopStream();
+      // No teardown here: releasing the stream writes to the vanished camera (seconds in
+      // Aravis). close() or the reconnect does it.
       backoff_ms_ = options_.reconnect_initial_ms;
       next_attempt_ns_ = MonotonicNs() + std::int64_t{backoff_ms_} * 1000000;
       attempts_ = 0;
-      return Fatal(-ENODEV,
-                   "gige:%s: control lost (camera stopped answering heartbeats); "
-                   "reconnecting",
+      return Fatal(-ENODEV, "gige:%s: control lost (camera stopped answering heartbeats)",
                    id_.c_str());
     }
     const std::int64_t left_ns = deadline - MonotonicNs();
@@ -519,11 +581,20 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
 int GigeSource::trigger() {
   if (state_ != SourceState::kRunning || config_.trigger != TriggerMode::kSoftware)
     return Fail(-EPIPE, "trigger() needs a running source in software trigger mode");
-  GError* error = nullptr;
-  std::string message;
-  arv_camera_software_trigger(impl_->camera, &error);
-  if (Take(error, &message))
-    return Fail(-EIO, "gige:%s: software trigger: %s", id_.c_str(), message.c_str());
+  if (impl_->lost.load())  // no GVCP command to a camera that is gone
+    return Fail(-ENODEV, "gige:%s: control lost (camera stopped answering heartbeats)",
+                id_.c_str());
+  // Queued for the trigger thread; what comes back is the outcome of earlier sends.
+  std::lock_guard<std::mutex> lock(impl_->trigger_mu);
+  if (impl_->trigger_busy || impl_->trigger_pending)
+    return Fail(-EBUSY, "gige:%s: software trigger: the previous one is still unanswered",
+                id_.c_str());
+  impl_->trigger_pending = true;
+  impl_->trigger_cv.notify_all();
+  if (impl_->trigger_failures != reported_trigger_failures_) {
+    reported_trigger_failures_ = impl_->trigger_failures;
+    return Fail(-EIO, "gige:%s: software trigger: %s", id_.c_str(), impl_->trigger_error);
+  }
   return 0;
 }
 

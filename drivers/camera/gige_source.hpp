@@ -13,6 +13,11 @@
 /// differs from the configuration are pushed back, counted in stats().dropped and never handed
 /// out; a complete one is converted into the slot and pushed back.
 ///
+/// Software trigger: trigger() queues the command for a thread of the source and returns at once
+/// (a GVCP write to a camera that stopped answering waits 5 x 500 ms in Aravis); a send that
+/// failed is reported by the next trigger() (-EIO), a trigger while the previous one is still
+/// unanswered is refused (-EBUSY), and none is sent once the control channel is lost (-ENODEV).
+///
 /// Device loss: Aravis' `control-lost` signal (heartbeat failed) puts the source in the Error
 /// state (grab() returns -ENODEV with the reason). The next grab() calls reconnect by
 /// themselves: at most one attempt per backoff period (reconnect_initial_ms, doubling up to
@@ -75,6 +80,7 @@ class GigeSource final : public FrameSource {
   std::string id_;
   GigeOptions options_;
   std::unique_ptr<Impl> impl_;
+  std::uint64_t reported_trigger_failures_ = 0;  // of impl_->trigger_failures
   int packet_size_ = 0;
   std::uint32_t arv_format_ = 0;
   int significant_bits_ = 8;

@@ -36,6 +36,8 @@ const char* ToString(ErrorCode code) {
       return "source_ended";
     case ErrorCode::kInternal:
       return "internal";
+    case ErrorCode::kRecordingFailed:
+      return "recording_failed";
   }
   return "unknown";
 }

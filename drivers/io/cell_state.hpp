@@ -74,14 +74,15 @@ enum class ResultCode : std::uint16_t {
 /// (clear-error bit) or, for camera faults, until the camera has recovered.
 enum class ErrorCode : std::uint16_t {
   kNone = 0,
-  kCameraTimeout = 1,   ///< no frame within the grab timeout
-  kCameraLost = 2,      ///< the camera went away; reconnecting with backoff
-  kCameraConfig = 3,    ///< the camera refused the configuration
-  kBadFrame = 4,        ///< a frame could not be used (size, format, corrupt)
-  kTriggerOverrun = 5,  ///< trigger while a result was unacknowledged (trigger ignored)
-  kReloadFailed = 6,    ///< SIGHUP reload failed; the old config and model stay active
-  kSourceEnded = 7,     ///< a finite source (replay) ended and does not loop
-  kInternal = 8,        ///< anything else
+  kCameraTimeout = 1,    ///< no frame within the grab timeout
+  kCameraLost = 2,       ///< the camera went away; reconnecting with backoff
+  kCameraConfig = 3,     ///< the camera refused the configuration
+  kBadFrame = 4,         ///< a frame could not be used (size, format, corrupt)
+  kTriggerOverrun = 5,   ///< trigger while a result was unacknowledged (trigger ignored)
+  kReloadFailed = 6,     ///< SIGHUP reload failed; the old config and model stay active
+  kSourceEnded = 7,      ///< a finite source (replay) ended and does not loop
+  kInternal = 8,         ///< anything else
+  kRecordingFailed = 9,  ///< the frame recording stopped (disk full); results go on
 };
 
 const char* ToString(ResultCode code);

@@ -38,6 +38,8 @@ using test::WaitPortOpen;
 using ::testing::HasSubstr;
 
 constexpr std::uint16_t kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+constexpr std::uint16_t kRecordingFailed =
+    static_cast<std::uint16_t>(io::ErrorCode::kRecordingFailed);
 
 /// The disk-full run shared by the two ways of filling it: `visible(pid)` is where this process
 /// reads the recording that the child `pid` writes to `record`.
@@ -63,6 +65,9 @@ void DiskFullWhileRecording(const std::string& tag, const ChildOptions& o,
     ASSERT_TRUE(h.ok) << "handshake " << handshakes << ": " << h.what << "\n" << cell.log();
     EXPECT_TRUE(h.one_result);
     EXPECT_NE(h.code, kFault);
+    if (after_fault >= 1) {  // the results after the failed write carry the error code
+      EXPECT_EQ(h.error, kRecordingFailed) << "handshake " << handshakes;
+    }
     if (after_fault >= 0)
       ++after_fault;
     else if (cell.log().find("recording stopped") != std::string::npos)
@@ -159,6 +164,7 @@ TEST(CellFaults, StartsWithoutItsRecordingWhenTheDiskIsAlreadyFull) {
     ASSERT_TRUE(h.ok) << h.what << "\n" << cell.log();
     EXPECT_TRUE(h.one_result);
     EXPECT_NE(h.code, kFault);
+    EXPECT_EQ(h.error, kRecordingFailed);
   }
   EXPECT_THAT(cell.log(), HasSubstr("recording not started"));
   EXPECT_THAT(cell.log(), HasSubstr("File too large"));

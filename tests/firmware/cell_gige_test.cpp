@@ -175,10 +175,12 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
     ++faults;
   }
   ASSERT_TRUE(offline) << "the cell never noticed the camera was gone";
-  // Measured, not asserted: Aravis' GVCP commands to a vanished camera (software trigger,
-  // acquisition stop, reopen) each wait 5 x 500 ms inside Step(), so single steps take up to
-  // ~12 s here; HEARTBEAT and the systemd watchdog (WatchdogSec=5s) stall that long.
+  // Aravis' GVCP commands to a vanished camera wait 5 x 500 ms each. Until the heartbeat notices
+  // the loss, a software trigger does so inside Step() (then the 1000 ms grab timeout): at most
+  // ~3.5 s, within WatchdogSec=5s (main pings every WatchdogSec/4 and from CellHooks::alive).
+  // Acquisition stop, control release and the reopen attempts run off the loop thread.
   const double stall_ms = loop.TakeLongestStepMs();
+  EXPECT_LT(stall_ms, 4500.0) << "a Step() waited for more than one GVCP command";
   EXPECT_GE(faults, 1);
   ASSERT_TRUE(plc.WaitStatus(kStError, kStError, regs, 5000));
   EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kCameraLost));
@@ -192,6 +194,9 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
       << regs[kErrorCode] << ", missed triggers " << test::PlcClient::U32(regs, kMissedTriggers);
   EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kNone));
   EXPECT_GE(loop.reconnects(), 1u);
+  // Offline and reconnecting: the loop went on ticking (the reopen attempts were elsewhere).
+  const double offline_stall_ms = loop.TakeLongestStepMs();
+  EXPECT_LT(offline_stall_ms, 1000.0) << "a Step() waited for a reopen attempt";
   const std::uint64_t cycles_before = loop.cycles();
   for (int k = 0; k < 3; ++k) {
     const test::Handshake h = plc.Trigger(10000);
@@ -201,8 +206,10 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
   }
   loop.Stop();
   EXPECT_EQ(loop.cycles(), cycles_before + 3);
-  std::printf("camera away: %d fault results; longest Step() %.0f ms while it was away\n", faults,
-              stall_ms);
+  std::printf(
+      "camera away: %d fault results; longest Step() %.0f ms until offline, %.0f ms while "
+      "reconnecting\n",
+      faults, stall_ms, offline_stall_ms);
 }
 
 }  // namespace

@@ -265,15 +265,21 @@ TEST(Cell, ModbusTriggerHandshakeWithoutOverwrite) {
 }
 
 /// A camera that delivers one fixed frame, loses itself at a given grab and refuses `refusals`
-/// reopen attempts before coming back.
+/// reopen attempts before coming back. Every reopen takes `reopen_ms` (as Aravis waits for a
+/// vanished GigE camera).
 class FlakyCamera final : public camera::FrameSource {
  public:
-  FlakyCamera(cv::Mat frame, int fail_at, int refusals, std::atomic<int>* opens)
-      : frame_(std::move(frame)), fail_at_(fail_at), refusals_(refusals), opens_(opens) {
+  FlakyCamera(cv::Mat frame, int fail_at, int refusals, std::atomic<int>* opens, int reopen_ms = 0)
+      : frame_(std::move(frame)),
+        fail_at_(fail_at),
+        refusals_(refusals),
+        reopen_ms_(reopen_ms),
+        opens_(opens) {
     info_.kind = "flaky";
   }
   int open() override {
     const int n = (*opens_)++;
+    if (n >= 1) std::this_thread::sleep_for(std::chrono::milliseconds(reopen_ms_));
     if (n >= 1 && n <= refusals_) return Fail(-ENODEV, "flaky: no device (attempt %d)", n);
     state_ = camera::SourceState::kOpen;
     return 0;
@@ -309,7 +315,7 @@ class FlakyCamera final : public camera::FrameSource {
 
  private:
   cv::Mat frame_;
-  int fail_at_, refusals_, grabs_ = 0;
+  int fail_at_, refusals_, reopen_ms_, grabs_ = 0;
   std::atomic<int>* opens_;
 };
 
@@ -343,6 +349,42 @@ TEST(Cell, CameraLossRaisesFaultThenRecoversWithoutRestart) {
   EXPECT_FALSE(up.error);
   EXPECT_EQ(cell.counters().reconnects, 1u);
   EXPECT_EQ(opens.load(), 4);  // start, two refusals, success
+}
+
+TEST(Cell, SlowReopenRunsOffTheLoopThread) {
+  // Each reopen blocks 700 ms; the loop must go on ticking meanwhile (heartbeat, watchdog, PLC
+  // inputs): no Step() may take more than its idle wait of 100 ms plus slack.
+  CellConfig c = BaseConfig("flaky:");
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 40;
+  std::atomic<int> opens{0};
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<FlakyCamera>(frame, 3, 2, &opens, 700);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(StepUntil(cell, [&] { return !cell.status().online; }));
+  const std::uint64_t heartbeat_before = cell.state().heartbeat.load();
+  double longest_ms = 0;
+  const auto timed_step = [&] {
+    const auto t0 = std::chrono::steady_clock::now();
+    cell.Step();
+    longest_ms = std::max(
+        longest_ms,
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  };
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (cell.counters().cycles < 4 && std::chrono::steady_clock::now() < end)
+    timed_step();
+  ASSERT_GE(cell.counters().cycles, 4u) << "the camera never came back";
+  EXPECT_EQ(opens.load(), 4);  // start, two refusals, success: 3 x 700 ms off the loop thread
+  EXPECT_EQ(cell.counters().reconnects, 1u);
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);
+  EXPECT_LT(longest_ms, 350.0) << "a Step() waited for the camera";
+  EXPECT_GE(cell.state().heartbeat.load() - heartbeat_before, 15u);  // >= 2.1 s at <= 0.1 s each
 }
 
 TEST(Cell, CameraThatNeverOpensStartsInFaultAndKeepsTrying) {
