@@ -5,7 +5,9 @@
 #      on, benchmarks off, warnings are errors): the whole suite again (detect_leaks=1,
 #      halt_on_error=1), then every libFuzzer target of tests/fuzz, built in the same tree, run for
 #      FUZZ_SECONDS (default 60) each (tools/run-fuzz.sh);
-#   3. ThreadSanitizer on the threaded tests (see the marked place below).
+#   3. tsan (g++ 12, ThreadSanitizer): only what the threaded areas need (labels cell, modbus,
+#      gpio, replay, aravis: the cell loop with its Modbus, GPIO and camera-recovery threads, the
+#      drivers, Aravis' stream threads), their tests with halt_on_error=1 (tools/run-tsan.sh).
 # Usage: tools/run-tests.sh [--quick]   (--quick: step 1 only)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -38,7 +40,8 @@ step "clang-asan: fuzz targets, ${FUZZ_SECONDS} s each"
 tools/run-fuzz.sh --preset clang-asan "$FUZZ_SECONDS"
 done_step "fuzzing"
 
-# ---- TSan step goes here: ThreadSanitizer on the threaded tests (preset `tsan`, its own label),
-# ---- added separately; keep it after the sanitizer step above.
+step "tsan: g++, ThreadSanitizer, the tests of the threaded areas"
+tools/run-tsan.sh
+done_step "tsan build and tests"
 
 echo "all tests passed in $((SECONDS - begin)) s"
