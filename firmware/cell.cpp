@@ -863,10 +863,15 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
     LogInfo("reload: %zu model(s) from %s", m.brain.jobs.size(), config.path.c_str());
     return true;
   }
-  LogWarn("reload failed, keeping the running config: %s", error->c_str());
+  ReloadFailed(*error);
+  return false;
+}
+
+void Cell::ReloadFailed(const std::string& why) {
+  Impl& m = *impl_;
+  LogWarn("reload failed, keeping the running config: %s", why.c_str());
   m.SetError(io::ErrorCode::kReloadFailed);
   m.Publish();
-  return false;
 }
 
 void Cell::RequestStop() {

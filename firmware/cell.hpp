@@ -85,6 +85,9 @@ class Cell {
   /// Replaces models, calibration and recognition settings from `config` between cycles.
   /// False (and the old ones stay, error code reload_failed) with a message in `error`.
   bool Reload(const CellConfig& config, std::string* error);
+  /// A reload that failed before Reload() could be called (the new config does not parse):
+  /// logged, and the PLC sees error reload_failed; the running config stays.
+  void ReloadFailed(const std::string& why);
   /// Async-signal-safe: makes a Step() waiting on the camera return at once.
   void RequestStop();
   /// Stops the servers and the camera. Idempotent.

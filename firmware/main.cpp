@@ -155,7 +155,7 @@ int main(int argc, char** argv) {
       sd_notify(0, "RELOADING=1");
       CellConfig fresh;
       if (!LoadCellConfig(config_path, &fresh, &error))
-        LogWarn("reload failed, keeping the running config: %s", error.c_str());
+        cell.ReloadFailed(error);
       else
         cell.Reload(fresh, &error);
       sd_notify(0, "READY=1");

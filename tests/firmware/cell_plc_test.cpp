@@ -284,8 +284,8 @@ TEST(CellPlc, SighupWithAnInvalidConfigOrModelKeepsTheRunningOne) {
   ASSERT_TRUE(h.ok) << h.what << cell.log();
   EXPECT_NE(h.code, kFault);
 
-  // A config that does not parse: logged with file:line, the running config stays. The cell
-  // itself is not told (main() keeps the old CellConfig), so the error code is unchanged.
+  // A config that does not parse: logged with file:line, the running config stays, and the PLC
+  // sees error code reload_failed.
   test::WriteTextFile("reload.toml", good + "[recogniton]\ntime_budget_ms = 5\n");
   cell.Signal(SIGHUP);
   ASSERT_TRUE(WaitForLog(cell, "reload failed, keeping the running config: " + config + ":", 5000))
@@ -295,7 +295,7 @@ TEST(CellPlc, SighupWithAnInvalidConfigOrModelKeepsTheRunningOne) {
   h = plc.Trigger(10000);
   ASSERT_TRUE(h.ok) << h.what << cell.log();
   EXPECT_NE(h.code, kFault);
-  EXPECT_EQ(h.error, kNone);
+  EXPECT_EQ(h.error, kReloadFailed);
 
   // A config that parses but names a model that does not load: the running models stay and the
   // PLC sees error code reload_failed; triggers are still served.
