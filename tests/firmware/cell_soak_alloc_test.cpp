@@ -1,5 +1,5 @@
 // The short soak (tests/support/cell_soak.hpp; the 200,000-cycle run is tests/bench/
-// cell_soak_bench): 5,000 (under a sanitizer 1,000) Modbus trigger handshakes on a fast looping
+// cell_soak_bench): 5,000 (under a sanitizer 500) Modbus trigger handshakes on a fast looping
 // replay while two more clients poll the status at 1 kHz. Asserts the benchmark's criteria: RSS
 // flat after warm-up (within 1 MiB), no heap allocation in any thread during the measured cycles,
 // every Modbus request answered, exactly one result per trigger and no fault, and no latency drift
@@ -18,10 +18,10 @@ TEST(CellSoak, FiveThousandHandshakesFlatMemoryNoAllocationEveryRequestAnswered)
   SoakOptions o;
 #if defined(TRIBORS_UNDER_SANITIZER)
   // Under a sanitizer a cycle is 5-10x slower and the races or memory errors are what matters:
-  // 1,000 cycles.
-  o.cycles = 1000;
-  o.warmup_cycles = 200;
-  o.window = 200;
+  // 500 cycles (clang ASan: ~75 s).
+  o.cycles = 500;
+  o.warmup_cycles = 100;
+  o.window = 100;
 #if defined(TRIBORS_UNDER_ASAN)
   // ASan makes recognition ~5x slower: the production budget of 25 ms would end every real frame
   // in a timeout. 10x the budget keeps the match count meaningful.
