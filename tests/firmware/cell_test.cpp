@@ -264,23 +264,13 @@ TEST(Cell, ModbusTriggerHandshakeWithoutOverwrite) {
   EXPECT_NE(regs[kResultCode], static_cast<std::uint16_t>(io::ResultCode::kFault));
 }
 
-/// A camera that delivers one fixed frame, loses itself at a given grab and refuses `refusals`
-/// reopen attempts before coming back. Every reopen takes `reopen_ms` (as Aravis waits for a
-/// vanished GigE camera).
-class FlakyCamera final : public camera::FrameSource {
+/// A free-running camera that delivers one fixed frame; subclasses script open() and grab().
+class FixedFrameCamera : public camera::FrameSource {
  public:
-  FlakyCamera(cv::Mat frame, int fail_at, int refusals, std::atomic<int>* opens, int reopen_ms = 0)
-      : frame_(std::move(frame)),
-        fail_at_(fail_at),
-        refusals_(refusals),
-        reopen_ms_(reopen_ms),
-        opens_(opens) {
-    info_.kind = "flaky";
+  FixedFrameCamera(cv::Mat frame, const char* kind) : frame_(std::move(frame)) {
+    info_.kind = kind;
   }
   int open() override {
-    const int n = (*opens_)++;
-    if (n >= 1) std::this_thread::sleep_for(std::chrono::milliseconds(reopen_ms_));
-    if (n >= 1 && n <= refusals_) return Fail(-ENODEV, "flaky: no device (attempt %d)", n);
     state_ = camera::SourceState::kOpen;
     return 0;
   }
@@ -297,24 +287,51 @@ class FlakyCamera final : public camera::FrameSource {
     state_ = camera::SourceState::kRunning;
     return 0;
   }
-  int grab(camera::FrameSlot& slot, int) override {
-    if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "flaky: not running");
-    if (++grabs_ == fail_at_) return Fatal(-ENODEV, "flaky: cable pulled");
-    if (!PrepareSlot(slot)) return Fail(-ENOSPC, "flaky: slot too small");
-    for (int y = 0; y < frame_.rows; ++y)
-      std::memcpy(slot.data + y * slot.stride, frame_.ptr(y),
-                  static_cast<std::size_t>(frame_.cols));
-    slot.frame_id = static_cast<std::uint64_t>(grabs_);
-    return 0;
-  }
   int stop() override {
     if (state_ == camera::SourceState::kRunning) state_ = camera::SourceState::kConfigured;
     return 0;
   }
   void close() override { state_ = camera::SourceState::kClosed; }
 
+ protected:
+  /// The frame into the slot, numbered `id`.
+  int Deliver(camera::FrameSlot& slot, int id) {
+    if (!PrepareSlot(slot)) return Fail(-ENOSPC, "%s: slot too small", info_.kind.c_str());
+    for (int y = 0; y < frame_.rows; ++y)
+      std::memcpy(slot.data + y * slot.stride, frame_.ptr(y),
+                  static_cast<std::size_t>(frame_.cols));
+    slot.frame_id = static_cast<std::uint64_t>(id);
+    return 0;
+  }
+
  private:
   cv::Mat frame_;
+};
+
+/// A camera that delivers one fixed frame, loses itself at a given grab and refuses `refusals`
+/// reopen attempts before coming back. Every reopen takes `reopen_ms` (as Aravis waits for a
+/// vanished GigE camera).
+class FlakyCamera final : public FixedFrameCamera {
+ public:
+  FlakyCamera(cv::Mat frame, int fail_at, int refusals, std::atomic<int>* opens, int reopen_ms = 0)
+      : FixedFrameCamera(std::move(frame), "flaky"),
+        fail_at_(fail_at),
+        refusals_(refusals),
+        reopen_ms_(reopen_ms),
+        opens_(opens) {}
+  int open() override {
+    const int n = (*opens_)++;
+    if (n >= 1) std::this_thread::sleep_for(std::chrono::milliseconds(reopen_ms_));
+    if (n >= 1 && n <= refusals_) return Fail(-ENODEV, "flaky: no device (attempt %d)", n);
+    return FixedFrameCamera::open();
+  }
+  int grab(camera::FrameSlot& slot, int) override {
+    if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "flaky: not running");
+    if (++grabs_ == fail_at_) return Fatal(-ENODEV, "flaky: cable pulled");
+    return Deliver(slot, grabs_);
+  }
+
+ private:
   int fail_at_, refusals_, reopen_ms_, grabs_ = 0;
   std::atomic<int>* opens_;
 };
@@ -552,29 +569,12 @@ TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
 
 /// A camera whose grabs the test scripts: frames, nothing within the timeout, or one corrupt
 /// frame (-EBADMSG, what a replay with a bad CRC or an unreadable image gives).
-class ScriptedCamera final : public camera::FrameSource {
+class ScriptedCamera final : public FixedFrameCamera {
  public:
   enum Mode { kFrames, kTimeOut, kCorruptOnce };
-  ScriptedCamera(cv::Mat frame, std::atomic<int>* mode) : frame_(std::move(frame)), mode_(mode) {
-    info_.kind = "scripted";
+  ScriptedCamera(cv::Mat frame, std::atomic<int>* mode)
+      : FixedFrameCamera(std::move(frame), "scripted"), mode_(mode) {
     info_.finite = true;  // nothing queued to drain before a trigger
-  }
-  int open() override {
-    state_ = camera::SourceState::kOpen;
-    return 0;
-  }
-  int configure(camera::StreamConfig& config, std::vector<std::string>*) override {
-    if (int rc = BeginConfigure(config); rc != 0) return rc;
-    config.width = frame_.cols;
-    config.height = frame_.rows;
-    config.trigger = camera::TriggerMode::kFreeRun;
-    config_ = config;
-    state_ = camera::SourceState::kConfigured;
-    return 0;
-  }
-  int start() override {
-    state_ = camera::SourceState::kRunning;
-    return 0;
   }
   int grab(camera::FrameSlot& slot, int timeout_ms) override {
     if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "scripted: not running");
@@ -588,21 +588,10 @@ class ScriptedCamera final : public camera::FrameSource {
       ++stats_.bad;
       return Fail(-EBADMSG, "scripted: frame %d: payload CRC mismatch", grabs_);
     }
-    if (!PrepareSlot(slot)) return Fail(-ENOSPC, "scripted: slot too small");
-    for (int y = 0; y < frame_.rows; ++y)
-      std::memcpy(slot.data + y * slot.stride, frame_.ptr(y),
-                  static_cast<std::size_t>(frame_.cols));
-    slot.frame_id = static_cast<std::uint64_t>(grabs_);
-    return 0;
+    return Deliver(slot, grabs_);
   }
-  int stop() override {
-    if (state_ == camera::SourceState::kRunning) state_ = camera::SourceState::kConfigured;
-    return 0;
-  }
-  void close() override { state_ = camera::SourceState::kClosed; }
 
  private:
-  cv::Mat frame_;
   std::atomic<int>* mode_;
   int grabs_ = 0;
 };
