@@ -336,19 +336,27 @@ class FlakyCamera final : public FixedFrameCamera {
   std::atomic<int>* opens_;
 };
 
-TEST(Cell, CameraLossRaisesFaultThenRecoversWithoutRestart) {
+/// A started cell on a FlakyCamera that is lost at its 3rd grab and refuses two reopens
+/// (backoff 10, 20 ms), each reopen taking `reopen_ms`.
+std::unique_ptr<Cell> StartFlakyCell(const cv::Mat& frame, std::atomic<int>* opens, int reopen_ms) {
   CellConfig c = BaseConfig("flaky:");
   c.camera.reconnect_initial_ms = 10;
   c.camera.reconnect_max_ms = 40;
+  CellHooks hooks;
+  hooks.make_source = [&frame, opens, reopen_ms](const std::string&, std::string*) {
+    return std::make_unique<FlakyCamera>(frame, 3, 2, opens, reopen_ms);
+  };
+  auto cell = std::make_unique<Cell>(c, hooks);
+  std::string error;
+  EXPECT_EQ(cell->Start(&error), kExitOk) << error;
+  return cell;
+}
+
+TEST(Cell, CameraLossRaisesFaultThenRecoversWithoutRestart) {
   std::atomic<int> opens{0};
   const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
-  CellHooks hooks;
-  hooks.make_source = [&](const std::string&, std::string*) {
-    return std::make_unique<FlakyCamera>(frame, 3, 2, &opens);
-  };
-  Cell cell(c, hooks);
-  std::string error;
-  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  const std::unique_ptr<Cell> started = StartFlakyCell(frame, &opens, 0);
+  Cell& cell = *started;
   ASSERT_TRUE(cell.status().online);
   // Two good frames, then the cable is pulled.
   ASSERT_TRUE(StepUntil(cell, [&] { return !cell.status().online; }));
@@ -371,18 +379,10 @@ TEST(Cell, CameraLossRaisesFaultThenRecoversWithoutRestart) {
 TEST(Cell, SlowReopenRunsOffTheLoopThread) {
   // Each reopen blocks 700 ms; the loop must go on ticking meanwhile (heartbeat, watchdog, PLC
   // inputs): no Step() may take more than its idle wait of 100 ms plus slack.
-  CellConfig c = BaseConfig("flaky:");
-  c.camera.reconnect_initial_ms = 10;
-  c.camera.reconnect_max_ms = 40;
   std::atomic<int> opens{0};
   const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
-  CellHooks hooks;
-  hooks.make_source = [&](const std::string&, std::string*) {
-    return std::make_unique<FlakyCamera>(frame, 3, 2, &opens, 700);
-  };
-  Cell cell(c, hooks);
-  std::string error;
-  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  const std::unique_ptr<Cell> started = StartFlakyCell(frame, &opens, 700);
+  Cell& cell = *started;
   ASSERT_TRUE(StepUntil(cell, [&] { return !cell.status().online; }));
   const std::uint64_t heartbeat_before = cell.state().heartbeat.load();
   double longest_ms = 0;
