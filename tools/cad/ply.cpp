@@ -305,6 +305,9 @@ TriangleMesh PlyReader::Read(std::vector<std::string>* notes) {
       }
       have_faces = true;
     }
+    // An element without properties holds no bytes, whatever its count (found by fuzzing: a
+    // count of 11,111,111,111 made this loop spin for minutes).
+    if (e.properties.empty()) continue;
     for (std::uint64_t k = 0; k < e.count; ++k) {
       Eigen::Vector3d v = Eigen::Vector3d::Zero();
       const std::size_t offset = pos_;
