@@ -6,6 +6,9 @@
 # build/<preset>/fuzz-runs/<target>/ (fix the bug, then add the input to
 # tests/fuzz/regressions/<target>/ so the ctest replay checks it in every build). New inputs the
 # fuzzer found are left in build/<preset>/fuzz-runs/<target>/corpus/ (not committed).
+# The seed is fixed (FUZZ_SEED, default 1): a CI run explores the same inputs as every other run
+# of the same tree, so it goes red for a change, not for luck. FUZZ_SEED=0 draws a random seed
+# (libFuzzer's own default): use that, and longer runs, to hunt for new bugs.
 # Usage: tools/run-fuzz.sh [--preset fuzz|clang-asan] [SECONDS]
 #   --preset fuzz (default): build/fuzz, only the fuzz targets and the libraries they need;
 #   --preset clang-asan: the CI tree (everything, tests included; run-tests.sh builds it first).
@@ -18,6 +21,7 @@ if [ "${1:-}" = "--preset" ]; then
 fi
 SECONDS_EACH=${1:-60}
 JOBS=${FUZZ_JOBS:-$(nproc)}
+SEED=${FUZZ_SEED:-1}
 BUILD=build/$PRESET
 tools/setup-debian.sh >/dev/null
 
@@ -38,7 +42,7 @@ run_one() {
   mkdir -p "$out/corpus"
   cp tests/fuzz/corpus/"$t"/* "$out/corpus/"
   if [ -d tests/fuzz/regressions/"$t" ]; then cp tests/fuzz/regressions/"$t"/* "$out/corpus/"; fi
-  if "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
+  if "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_EACH" -seed="$SEED" -timeout=10 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$out/" "$out/corpus" >"$out/log" 2>&1; then
     echo ok >"$out/status"
   else
@@ -46,7 +50,7 @@ run_one() {
   fi
 }
 
-echo "== fuzzing ${#targets[@]} targets for ${SECONDS_EACH} s each, $JOBS at a time"
+echo "== fuzzing ${#targets[@]} targets for ${SECONDS_EACH} s each, $JOBS at a time, seed $SEED"
 running=0
 for t in "${targets[@]}"; do
   run_one "$t" &
