@@ -98,9 +98,10 @@ int main(int argc, char** argv) {
   ParseLogLevel(config.log_level, &level);
   SetLogLevel(level);
 
-  // WATCHDOG=1 every WatchdogSec/4 (systemd asks for at least every /2): the longest stretch
-  // without a call of CellHooks::alive is one GVCP command to a vanished GigE camera (Aravis:
-  // 5 x 500 ms), so the watchdog sees a ping at least every 1/4 WatchdogSec + 2.5 s.
+  // WATCHDOG=1 every WatchdogSec/4 (systemd asks for at least every /2), from the loop and from
+  // CellHooks::alive inside a grab: camera control that can block for seconds (reopening, GigE
+  // software triggers) runs on other threads, so the longest stretch without a ping is one
+  // grab slice (100 ms) or one recognition, and the margin covers a loaded machine.
   std::uint64_t watchdog_us = 0;
   if (sd_watchdog_enabled(0, &watchdog_us) <= 0) watchdog_us = 0;
   std::int64_t last_watchdog = MonotonicNs();

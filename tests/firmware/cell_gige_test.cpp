@@ -175,12 +175,12 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
     ++faults;
   }
   ASSERT_TRUE(offline) << "the cell never noticed the camera was gone";
-  // Aravis' GVCP commands to a vanished camera wait 5 x 500 ms each. Until the heartbeat notices
-  // the loss, a software trigger does so inside Step() (then the 1000 ms grab timeout): at most
-  // ~3.5 s, within WatchdogSec=5s (main pings every WatchdogSec/4 and from CellHooks::alive).
-  // Acquisition stop, control release and the reopen attempts run off the loop thread.
+  // Aravis' GVCP commands to a vanished camera wait 5 x 500 ms each. None runs inside Step():
+  // software triggers go through the driver's trigger thread; acquisition stop, control release
+  // and the reopen attempts through the cell's recovery thread. A Step() waits at most the 1000 ms
+  // grab timeout (measured: 1.0 s; before, up to 6.5 s, longer than WatchdogSec=5s).
   const double stall_ms = loop.TakeLongestStepMs();
-  EXPECT_LT(stall_ms, 4500.0) << "a Step() waited for more than one GVCP command";
+  EXPECT_LT(stall_ms, 4500.0) << "a Step() waited for a GVCP command to the vanished camera";
   EXPECT_GE(faults, 1);
   ASSERT_TRUE(plc.WaitStatus(kStError, kStError, regs, 5000));
   EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kCameraLost));
