@@ -42,8 +42,9 @@ run_one() {
   mkdir -p "$out/corpus"
   cp tests/fuzz/corpus/"$t"/* "$out/corpus/"
   if [ -d tests/fuzz/regressions/"$t" ]; then cp tests/fuzz/regressions/"$t"/* "$out/corpus/"; fi
-  if "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_EACH" -seed="$SEED" -timeout=10 -rss_limit_mb=2048 \
-    -print_final_stats=1 -artifact_prefix="$out/" "$out/corpus" >"$out/log" 2>&1; then
+  if "$BUILD/tests/fuzz/fuzz_$t" -max_total_time="$SECONDS_EACH" -seed="$SEED" -timeout=10 \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$out/" "$out/corpus" \
+    >"$out/log" 2>&1; then
     echo ok >"$out/status"
   else
     echo "failed (exit $?)" >"$out/status"
