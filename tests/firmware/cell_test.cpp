@@ -385,13 +385,16 @@ TEST(Cell, SlowReopenRunsOffTheLoopThread) {
   Cell& cell = *started;
   ASSERT_TRUE(StepUntil(cell, [&] { return !cell.status().online; }));
   const std::uint64_t heartbeat_before = cell.state().heartbeat.load();
+  // Only the Steps that ran no recognition count: the ones after the camera is back recognize a
+  // real frame, which takes a few hundred ms under a sanitizer and says nothing about the reopen.
   double longest_ms = 0;
   const auto timed_step = [&] {
+    const std::uint64_t cycles_before = cell.counters().cycles;
     const auto t0 = std::chrono::steady_clock::now();
     cell.Step();
-    longest_ms = std::max(
-        longest_ms,
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (cell.counters().cycles == cycles_before) longest_ms = std::max(longest_ms, ms);
   };
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   while (cell.counters().cycles < 4 && std::chrono::steady_clock::now() < end)
@@ -400,7 +403,8 @@ TEST(Cell, SlowReopenRunsOffTheLoopThread) {
   EXPECT_EQ(opens.load(), 4);  // start, two refusals, success: 3 x 700 ms off the loop thread
   EXPECT_EQ(cell.counters().reconnects, 1u);
   EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);
-  EXPECT_LT(longest_ms, 350.0) << "a Step() waited for the camera";
+  // A Step() that waited for a reopen would take >= 700 ms; idle Steps wait <= 100 ms.
+  EXPECT_LT(longest_ms, 450.0) << "a Step() waited for the camera";
   EXPECT_GE(cell.state().heartbeat.load() - heartbeat_before, 15u);  // >= 2.1 s at <= 0.1 s each
 }
 
