@@ -5,6 +5,10 @@
 #include <limits>
 #include <numbers>
 
+#ifdef __SSE2__
+#include <immintrin.h>
+#endif
+
 namespace tribors {
 namespace {
 
@@ -153,14 +157,19 @@ namespace {
 
 /// The second- or third-line terms of one base against a row of pairs, for both base directions
 /// (the search's inner loop; branch-free so that it vectorizes). w: mu_r, mu_q, mu_theta,
-/// mu_gamma, then the weights divided by sigma. Returns the minima through min0/min1.
-void RowTerms(const float* __restrict r, const float* __restrict q, const float* __restrict theta,
-              const float* __restrict gamma, int n, const float* w, float* __restrict out0,
-              float* __restrict out1, float* min0, float* min1) {
+/// mu_gamma, then the weights divided by sigma. Returns the minima through min0/min1. The minima
+/// are kept per lane of 8 so that the compiler vectorizes them too (a single running minimum is
+/// a reduction it may not reorder); min over lanes gives the same value as a sequential scan.
+inline __attribute__((always_inline)) void RowTermsBody(
+    const float* __restrict r, const float* __restrict q, const float* __restrict theta,
+    const float* __restrict gamma, int n, const float* w, float* __restrict out0,
+    float* __restrict out1, float* min0, float* min1) {
   constexpr float kPiF = static_cast<float>(kPi), kTwoPiF = static_cast<float>(kTwoPi);
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  constexpr int kLanes = 8;
   const float mr = w[0], mq = w[1], mt = w[2], mg = w[3], wr = w[4], wq = w[5], wt = w[6],
               wg = w[7];
-  for (int i = 0; i < n; ++i) {
+  const auto term = [&](int i, float* t0, float* t1) {
     float dg = gamma[i] - mg;  // in (-pi, pi): wrap to [-pi/2, pi/2]
     dg -= kPiF * static_cast<float>(dg > 0.5f * kPiF);
     dg += kPiF * static_cast<float>(dg < -0.5f * kPiF);
@@ -170,17 +179,82 @@ void RowTerms(const float* __restrict r, const float* __restrict q, const float*
     d0 += kTwoPiF * static_cast<float>(d0 < -kPiF);
     // The flipped base adds pi: the wrapped difference moves by pi the other way.
     const float d1 = d0 - kPiF + kTwoPiF * static_cast<float>(d0 <= 0.0f);
-    out0[i] = common + std::fabs(d0) * wt;
-    out1[i] = common + std::fabs(d1) * wt;
+    *t0 = common + std::fabs(d0) * wt;
+    *t1 = common + std::fabs(d1) * wt;
+  };
+  float m0[kLanes], m1[kLanes];
+  for (int j = 0; j < kLanes; ++j)
+    m0[j] = m1[j] = kInfF;
+  const int whole = n - n % kLanes;
+  for (int i = 0; i < whole; i += kLanes) {
+    for (int j = 0; j < kLanes; ++j) {
+      float t0, t1;
+      term(i + j, &t0, &t1);
+      out0[i + j] = t0;
+      out1[i + j] = t1;
+      m0[j] = t0 < m0[j] ? t0 : m0[j];
+      m1[j] = t1 < m1[j] ? t1 : m1[j];
+    }
   }
-  float m0 = std::numeric_limits<float>::infinity(), m1 = m0;
-  for (int i = 0; i < n; ++i) {
-    m0 = out0[i] < m0 ? out0[i] : m0;
-    m1 = out1[i] < m1 ? out1[i] : m1;
+  for (int i = whole; i < n; ++i) {
+    term(i, &out0[i], &out1[i]);
+    m0[0] = out0[i] < m0[0] ? out0[i] : m0[0];
+    m1[0] = out1[i] < m1[0] ? out1[i] : m1[0];
   }
-  *min0 = m0;
-  *min1 = m1;
+  float a = kInfF, b = kInfF;
+  for (int j = 0; j < kLanes; ++j) {
+    a = m0[j] < a ? m0[j] : a;
+    b = m1[j] < b ? m1[j] : b;
+  }
+  *min0 = a;
+  *min1 = b;
 }
+
+void RowTermsPortable(const float* r, const float* q, const float* theta, const float* gamma, int n,
+                      const float* w, float* out0, float* out1, float* min0, float* min1) {
+  RowTermsBody(r, q, theta, gamma, n, w, out0, out1, min0, min1);
+}
+
+#if defined(__x86_64__) && !defined(TRIBORS_NO_AVX2)
+#define TRIBORS_ROW_TERMS_AVX2 1
+/// The same operations, 8 floats wide. No FMA: the results are bit-identical to the portable
+/// version, so a model matches the same way on every x86-64 machine.
+__attribute__((target("avx2"))) void RowTermsAvx2(const float* r, const float* q,
+                                                  const float* theta, const float* gamma, int n,
+                                                  const float* w, float* out0, float* out1,
+                                                  float* min0, float* min1) {
+  RowTermsBody(r, q, theta, gamma, n, w, out0, out1, min0, min1);
+}
+#endif
+
+/// Whether any of x[0..8) is below `lim` (lets the third-line scan skip eight at a time).
+inline bool AnyBelow8(const float* x, float lim) {
+#ifdef __SSE2__
+  const __m128 l = _mm_set1_ps(lim);
+  const __m128 below =
+      _mm_or_ps(_mm_cmplt_ps(_mm_loadu_ps(x), l), _mm_cmplt_ps(_mm_loadu_ps(x + 4), l));
+  return _mm_movemask_ps(below) != 0;
+#else
+  int any = 0;
+  for (int j = 0; j < 8; ++j)
+    any |= static_cast<int>(x[j] < lim);
+  return any != 0;
+#endif
+}
+
+using RowTermsFn = void (*)(const float*, const float*, const float*, const float*, int,
+                            const float*, float*, float*, float*, float*);
+
+RowTermsFn ChooseRowTerms() {
+#ifdef TRIBORS_ROW_TERMS_AVX2
+  __builtin_cpu_init();  // may run before libgcc's own constructor
+  if (__builtin_cpu_supports("avx2")) return RowTermsAvx2;
+#endif
+  return RowTermsPortable;
+}
+
+/// Chosen once, at start-up (static initialization), for the CPU the process runs on.
+const RowTermsFn RowTerms = ChooseRowTerms();
 
 }  // namespace
 
@@ -202,10 +276,24 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
     s[6] = static_cast<float>(o.orientation_weight / m.sigma[it]);
     s[7] = static_cast<float>(o.orientation_weight / m.sigma[ig]);
   }
+  // The scale of Eq. 3 is the mean of five ratios (segment lengths and pair distances over the
+  // model's absolute ones); its parts per base, second and third line let the c loop skip
+  // triplets outside the scale range before the exact Cost() (which decides, in double).
+  double inv_abs[5];
+  int used = 0;
+  for (int i = 0; i < 5; ++i) {
+    inv_abs[i] = m.mu_abs[i] > 0 ? 1.0 / m.mu_abs[i] : 0.0;
+    used += m.mu_abs[i] > 0 ? 1 : 0;
+  }
+  const bool gate = used > 0;
+  const double lo = o.min_scale * used * (1 - 1e-9), hi = o.max_scale * used * (1 + 1e-9);
   int found = 0;  // out[0..found) kept sorted by cost
   auto worst = [&]() {
     return found < k ? max_cost : std::min(max_cost, static_cast<double>(out[found - 1].cost));
   };
+  // What a (b, dir) or c term must stay under to possibly beat the current k-th best (float
+  // slack: the terms are floats, Cost() is double).
+  auto limit = [&]() { return static_cast<float>(worst() * 1.0001 + 1e-4); };
   for (int a = 0; a < n_; ++a) {
     if (!(segs_[a].len > 0)) continue;
     const std::size_t row = static_cast<std::size_t>(a) * max_;
@@ -213,17 +301,29 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
     float min2[2], min3[2];
     RowTerms(&pr_[row], &pq_[row], &ptheta_[row], &pgamma_[row], n_, w, p2_[0].data(),
              p2_[1].data(), &min2[0], &min2[1]);
+    // Third-line terms are >= 0: a base whose best second line already costs too much is out.
+    if (!(std::min(min2[0], min2[1]) < limit())) continue;
     RowTerms(&pr_[row], &pq_[row], &ptheta_[row], &pgamma_[row], n_, w + 8, p3_[0].data(),
              p3_[1].data(), &min3[0], &min3[1]);
-    if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < worst() * 1.0001 + 1e-4)) continue;
+    if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit())) continue;
+    const double scale_a = segs_[a].len * inv_abs[0];
     for (int b = 0; b < n_; ++b) {
       for (int dir = 0; dir < 2; ++dir) {
         const float p2 = p2_[dir][b];
-        const double bound = worst();
-        if (!(p2 + min3[dir] < bound * 1.0001 + 1e-4)) continue;  // float slack
+        if (!(p2 + min3[dir] < limit())) continue;
+        const double scale_ab = scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
         const float* p3 = p3_[dir].data();
+        float lim = limit() - p2;
         for (int c = 0; c < n_; ++c) {
-          if (c == b || !(p2 + p3[c] < worst() * 1.0001 + 1e-4)) continue;
+          if (c % 8 == 0 && c + 8 <= n_ && !AnyBelow8(p3 + c, lim)) {
+            c += 7;  // none of these eight thirds can make it
+            continue;
+          }
+          if (!(p3[c] < lim) || c == b) continue;
+          if (gate) {
+            const double sum = scale_ab + segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4];
+            if (!(sum >= lo && sum <= hi)) continue;
+          }
           double scale = 1;
           const double cost = Cost(a, b, c, m, o, &scale);
           if (!(cost < worst())) continue;
@@ -239,6 +339,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
           out[pos] = {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b),
                       static_cast<std::uint16_t>(c), static_cast<float>(cost),
                       static_cast<float>(scale)};
+          lim = limit() - p2;
         }
       }
     }

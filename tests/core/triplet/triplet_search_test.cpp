@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace tribors {
@@ -75,6 +77,44 @@ TEST(TripletSearch, CountCheaperMatchesBruteForce) {
           << "trial " << trial << " bound " << bound;
     }
   }
+}
+
+TEST(TripletSearch, FindBestEqualsBruteForceForAnySizeScaleRangeAndBound) {
+  // Sizes around the 8-wide blocks of the search's inner loops (and below one block), narrow and
+  // wide scale ranges (the scale gate skips triplets before their exact cost), with and without a
+  // cost bound: the k cheapest triplets are exactly those of a brute-force scan, in cost order.
+  int checked = 0;
+  for (const int n : {5, 8, 13, 16, 31, 47}) {
+    const auto segs = RandomSegments(n, 100 + n);
+    TripletSearch search(64);
+    ASSERT_TRUE(search.SetSegments(segs));
+    for (const auto& [lo, hi] : {std::pair{0.5, 2.0}, std::pair{0.9, 1.1}, std::pair{0.01, 100.0}})
+      for (const double max_cost : {std::numeric_limits<double>::infinity(), 12.0}) {
+        const TripletStats m = StatsOf(segs[0], segs[1 % n], segs[2 % n]);
+        const CostOptions opt{.min_scale = lo, .max_scale = hi};
+        std::vector<double> all;
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j)
+            for (int k = 0; k < n; ++k) {
+              const double cst = search.Cost(i, j, k, m, opt);
+              if (std::isfinite(cst) && cst < max_cost) all.push_back(cst);
+            }
+        std::sort(all.begin(), all.end());
+        std::vector<TripletMatch> best(5);
+        const int found = search.FindBest(m, opt, best, max_cost);
+        ASSERT_EQ(found, static_cast<int>(std::min<std::size_t>(5, all.size())))
+            << "n " << n << " scale " << lo << ".." << hi << " bound " << max_cost;
+        for (int i = 0; i < found; ++i) {
+          EXPECT_NEAR(best[i].cost, all[i], 1e-4 * (1 + all[i])) << n << " " << i;
+          EXPECT_NEAR(best[i].cost, search.Cost(best[i].a, best[i].b, best[i].c, m, opt),
+                      1e-4 * (1 + all[i]));
+          EXPECT_GE(best[i].scale, lo);
+          EXPECT_LE(best[i].scale, hi);
+        }
+        ++checked;
+      }
+  }
+  EXPECT_EQ(checked, 36);
 }
 
 TEST(TripletSearch, FindBestReturnsTheCheapestInOrder) {
