@@ -307,11 +307,19 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
              p3_[1].data(), &min3[0], &min3[1]);
     if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit())) continue;
     const double scale_a = segs_[a].len * inv_abs[0];
+    // The third line's share of the scale sum, at most: with it, a (base, second line) pair whose
+    // sum is already out of range on either side is skipped before its third-line scan.
+    double max_scale_c = 0;
+    if (gate)
+      for (int c = 0; c < n_; ++c)
+        max_scale_c =
+            std::max(max_scale_c, segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4]);
     for (int b = 0; b < n_; ++b) {
       for (int dir = 0; dir < 2; ++dir) {
         const float p2 = p2_[dir][b];
         if (!(p2 + min3[dir] < limit())) continue;
         const double scale_ab = scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
+        if (gate && (scale_ab > hi || scale_ab + max_scale_c < lo)) continue;
         const float* p3 = p3_[dir].data();
         float lim = limit() - p2;
         for (int c = 0; c < n_; ++c) {
