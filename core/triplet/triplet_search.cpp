@@ -15,6 +15,7 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr float kInfF = std::numeric_limits<float>::infinity();
 
 double PositiveMod(double x, double m) {
   double r = std::fmod(x, m);
@@ -33,6 +34,7 @@ TripletSearch::TripletSearch(int max_segments)
     p3_[d].resize(static_cast<std::size_t>(max_));
     p2_[d].resize(static_cast<std::size_t>(max_));
   }
+  scale3_.resize(static_cast<std::size_t>(max_));
   for (auto* v : {&pr_, &pq_, &ptheta_, &pgamma_})
     v->resize(pairs_.size());
 }
@@ -165,7 +167,6 @@ inline __attribute__((always_inline)) void RowTermsBody(
     const float* __restrict gamma, int n, const float* w, float* __restrict out0,
     float* __restrict out1, float* min0, float* min1) {
   constexpr float kPiF = static_cast<float>(kPi), kTwoPiF = static_cast<float>(kTwoPi);
-  constexpr float kInfF = std::numeric_limits<float>::infinity();
   constexpr int kLanes = 8;
   const float mr = w[0], mq = w[1], mt = w[2], mg = w[3], wr = w[4], wq = w[5], wt = w[6],
               wg = w[7];
@@ -227,17 +228,20 @@ __attribute__((target("avx2"))) void RowTermsAvx2(const float* r, const float* q
 }
 #endif
 
-/// Whether any of x[0..8) is below `lim` (lets the third-line scan skip eight at a time).
-inline bool AnyBelow8(const float* x, float lim) {
+/// Whether any c in [c0, c0 + 8) has a third-line term below `lim` and a scale share in
+/// [lo, hi] (lets the third-line scan skip eight at a time).
+inline bool AnyCandidate8(const float* p3, const float* sc, float lim, float lo, float hi) {
 #ifdef __SSE2__
-  const __m128 l = _mm_set1_ps(lim);
-  const __m128 below =
-      _mm_or_ps(_mm_cmplt_ps(_mm_loadu_ps(x), l), _mm_cmplt_ps(_mm_loadu_ps(x + 4), l));
-  return _mm_movemask_ps(below) != 0;
+  const __m128 l = _mm_set1_ps(lim), vlo = _mm_set1_ps(lo), vhi = _mm_set1_ps(hi);
+  const auto ok = [&](int j) {
+    const __m128 x = _mm_loadu_ps(p3 + j), s = _mm_loadu_ps(sc + j);
+    return _mm_and_ps(_mm_cmplt_ps(x, l), _mm_and_ps(_mm_cmpge_ps(s, vlo), _mm_cmple_ps(s, vhi)));
+  };
+  return _mm_movemask_ps(_mm_or_ps(ok(0), ok(4))) != 0;
 #else
   int any = 0;
   for (int j = 0; j < 8; ++j)
-    any |= static_cast<int>(x[j] < lim);
+    any |= static_cast<int>(p3[j] < lim && sc[j] >= lo && sc[j] <= hi);
   return any != 0;
 #endif
 }
@@ -307,27 +311,34 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
              p3_[1].data(), &min3[0], &min3[1]);
     if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit())) continue;
     const double scale_a = segs_[a].len * inv_abs[0];
-    // The third line's share of the scale sum, at most: with it, a (base, second line) pair whose
-    // sum is already out of range on either side is skipped before its third-line scan.
+    // The third line's share of the scale sum (floats, for the 8-wide test; the exact check is in
+    // double below), and its maximum: a (base, second line) pair whose sum is out of range
+    // whatever the third line is skipped before its third-line scan.
+    float* sc = scale3_.data();
     double max_scale_c = 0;
-    if (gate)
-      for (int c = 0; c < n_; ++c)
-        max_scale_c =
-            std::max(max_scale_c, segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4]);
+    for (int c = 0; c < n_; ++c) {
+      const double v = gate ? segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4] : 0.0;
+      sc[c] = static_cast<float>(v);
+      max_scale_c = std::max(max_scale_c, v);
+    }
     for (int b = 0; b < n_; ++b) {
       for (int dir = 0; dir < 2; ++dir) {
         const float p2 = p2_[dir][b];
         if (!(p2 + min3[dir] < limit())) continue;
         const double scale_ab = scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
         if (gate && (scale_ab > hi || scale_ab + max_scale_c < lo)) continue;
+        // The window of the third line's scale share, widened for float rounding.
+        const float slack = static_cast<float>(1e-5 * (hi + 1.0));
+        const float sc_lo = gate ? static_cast<float>(lo - scale_ab) - slack : -kInfF;
+        const float sc_hi = gate ? static_cast<float>(hi - scale_ab) + slack : kInfF;
         const float* p3 = p3_[dir].data();
         float lim = limit() - p2;
         for (int c = 0; c < n_; ++c) {
-          if (c % 8 == 0 && c + 8 <= n_ && !AnyBelow8(p3 + c, lim)) {
+          if (c % 8 == 0 && c + 8 <= n_ && !AnyCandidate8(p3 + c, sc + c, lim, sc_lo, sc_hi)) {
             c += 7;  // none of these eight thirds can make it
             continue;
           }
-          if (!(p3[c] < lim) || c == b) continue;
+          if (!(p3[c] < lim && sc[c] >= sc_lo && sc[c] <= sc_hi) || c == b) continue;
           if (gate) {
             const double sum = scale_ab + segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4];
             if (!(sum >= lo && sum <= hi)) continue;

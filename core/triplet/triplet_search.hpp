@@ -85,6 +85,7 @@ class TripletSearch {
   std::vector<float> p2_[2];       // P2 by second segment, for the current base
   std::vector<Sorted> sorted_[2];  // per base direction, the P3 terms of the current base
   std::vector<float> p3_[2];       // P3 by segment index, for the current base
+  std::vector<float> scale3_;      // third line's share of the scale sum, for the current base
 };
 
 }  // namespace tribors
