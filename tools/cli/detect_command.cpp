@@ -30,6 +30,7 @@ struct DetectArgs {
   std::vector<std::string> images;
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
+  int batch_triplets = RecognizerLimits{}.batch_triplets;
   double min_matched = -1, min_explained = -1, max_residual = -1;
 };
 
@@ -123,6 +124,8 @@ void RunDetect(const DetectArgs& a) {
     BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
   if (a.max_hypotheses < 1)
     BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
+  if (a.batch_triplets < 1 || a.batch_triplets > 1000)
+    BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
   const Camera camera = LoadCalibration(a.camera);
   const MappedFile file(a.model);
   model::ModelView model;
@@ -131,6 +134,7 @@ void RunDetect(const DetectArgs& a) {
   RecognizerLimits limits;
   limits.time_budget_ms = a.budget_ms;
   limits.max_hypotheses = a.max_hypotheses;
+  limits.batch_triplets = a.batch_triplets;
   RecognizerOptions options;
   options.min_matched = a.min_matched;
   options.min_explained = a.min_explained;
@@ -241,6 +245,9 @@ void AddDetectCommand(CLI::App& app) {
                   "poses file (`frame tx ty tz rx ry rz`; checks reference poses, debugging)");
   cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
   cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
+  cmd->add_option("--batch-triplets", a->batch_triplets,
+                  "model triplets per view class per search batch (fewer: faster, the first "
+                  "hypotheses less well ranked)");
   cmd->add_option("--min-matched", a->min_matched,
                   "accept: matched edges at least (default: from the model)");
   cmd->add_option("--min-explained", a->min_explained,

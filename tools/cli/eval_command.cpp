@@ -35,6 +35,7 @@ struct EvalArgs {
   double max_reprojection_px = 5.0;
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
+  int batch_triplets = RecognizerLimits{}.batch_triplets;
   bool json = false;
   bool triplet_rates = false, verbose = false;
   int triplet_k = 4;
@@ -79,6 +80,7 @@ struct GradedModel {
     RecognizerLimits limits;
     limits.time_budget_ms = a.budget_ms;
     limits.max_hypotheses = a.max_hypotheses;
+    limits.batch_triplets = a.batch_triplets;
     rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
   }
@@ -97,6 +99,8 @@ void RunEval(const EvalArgs& a) {
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
   if (a.max_hypotheses < 1)
     BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
+  if (a.batch_triplets < 1 || a.batch_triplets > 1000)
+    BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
   GradedModel gm(a, model_path, camera);
@@ -621,6 +625,9 @@ void AddEvalCommand(CLI::App& app) {
                   "correct: max vertex reprojection error [px]");
   cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
   cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
+  cmd->add_option("--batch-triplets", a->batch_triplets,
+                  "model triplets per view class per search batch (fewer: faster, the first "
+                  "hypotheses less well ranked)");
   cmd->add_option("--contact-sheet", a->contact_sheet, "write an overlay contact sheet (PNG)");
   cmd->add_flag("--json", a->json, "one JSON object");
   cmd->add_flag("--triplet-rates", a->triplet_rates,

@@ -242,6 +242,10 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
   ExpectExit(Tribors("render " + part + " --camera " + cam + " -o " + tribors::test::TempDir() +
                      "/r --views 2 --distance 0.5:0.2"),
              2, "--distance: expected MIN:MAX metres with A <= B, got '0.5:0.2'");
+  ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --batch-triplets 0 x.pgm"), 2,
+             "tribors: --batch-triplets: expected a count in 1..1000, got '0'");
+  ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --batch-triplets 1001 x.pgm"), 2,
+             "tribors: --batch-triplets: expected a count in 1..1000, got '1001'");
   // Input files: 3, the message starts with the file's name.
   ExpectExit(Tribors("lines --json /nonexistent/frame.pgm"), 3,
              "tribors: /nonexistent/frame.pgm: no such image file");
