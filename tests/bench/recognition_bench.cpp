@@ -7,7 +7,7 @@
 // and correct against the reference poses (max vertex error <= 5 px modulo the cube's rotations).
 // The aim: complete recognition in less time than LSD needs just to find lines.
 //
-//   recognition_bench [--model M.trbm] [--reps R] [--frames N]
+//   recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]
 //
 // Without --model the cube is trained in-process with `tribors train`'s defaults and
 // --distance 0.4:0.8 (the README's model).
@@ -41,7 +41,9 @@ double Ms(WallClock::duration d) {
 }
 
 int Usage() {
-  std::fprintf(stderr, "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N]\n");
+  std::fprintf(
+      stderr,
+      "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]\n");
   return 2;
 }
 
@@ -50,7 +52,7 @@ int Usage() {
 int main(int argc, char** argv) {
   using namespace tribors;
   std::string model_path;
-  int reps = 3, frames = 186;
+  int reps = 3, frames = 186, batch = RecognizerLimits{}.batch_triplets;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return Usage();
@@ -60,6 +62,8 @@ int main(int argc, char** argv) {
       reps = std::max(1, std::atoi(argv[++i]));
     } else if (a == "--frames") {
       frames = std::clamp(std::atoi(argv[++i]), 1, 186);
+    } else if (a == "--batch-triplets") {
+      batch = std::clamp(std::atoi(argv[++i]), 1, 1000);
     } else {
       return Usage();
     }
@@ -89,6 +93,7 @@ int main(int argc, char** argv) {
   const Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
   RecognizerLimits limits;
   limits.time_budget_ms = 0;
+  limits.batch_triplets = batch;
   tools::SteadyClock clock;
   Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
   if (!rec.ok()) {
