@@ -87,8 +87,11 @@ struct RecognizerOptions {
   /// Accept only when at least this share of the samples along the visible edges finds a
   /// grey-level step (Result::evidence), and at most max_continuation of the samples beyond the
   /// edges' vertex ends finds the same line going on (Result::continuation: grids and patterns
-  /// whose lines happen to outline the object continue, real edges end).
-  double min_evidence = 0.8;
+  /// whose lines happen to outline the object continue, real edges end). 0.7: an edge between a
+  /// face and a background of nearly the same grey has no step, and 0.8 rejected such renders
+  /// at their true pose; the highest evidence of a verified pose on 180 real frames without the
+  /// object was 0.64 (README, "Recognition").
+  double min_evidence = 0.7;
   double max_continuation = 0.6;
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
@@ -181,8 +184,9 @@ class Recognizer {
   /// `frame`, then verifies `start` (camera_from_model of `object`) exactly as Recognize() verifies
   /// a triplet hypothesis (same rounds, refinement and acceptance test, with the thresholds of the
   /// view class whose centre direction is nearest to the start pose's). A match carries the
-  /// refined pose; a reject has reason not_verified (or the frame's reason). Allocates nothing
-  /// beyond what Recognize() uses.
+  /// refined pose; a reject has reason not_verified (or the frame's reason), and last_visible()
+  /// then holds the rejected pose's visible edges (for overlays). Allocates nothing beyond what
+  /// Recognize() uses.
   Result VerifyFrom(const ImageView& frame, std::uint32_t object, const Pose& start);
 
   /// The segments of the last frame (valid until the next call), e.g. for overlays.
@@ -191,7 +195,8 @@ class Recognizer {
   /// model edge id -> index into last_segments(), with the visible piece it lies on. Their count
   /// is Result::lines_matched. What `tribors detect --features` logs for `tribors refine`.
   [[nodiscard]] std::span<const EdgeMatch> last_matches() const;
-  /// The visible model edges at the last result's pose (valid until the next call).
+  /// The visible model edges at the last result's pose (valid until the next call; empty after a
+  /// Recognize() reject).
   [[nodiscard]] std::span<const VisiblePiece> last_visible() const;
 
  private:

@@ -760,7 +760,8 @@ struct Recognizer::Impl {
       if (Accepted(cd, v)) {
         Publish(r, ci, v);
       } else {
-        num_pieces = 0;
+        // The rejected pose's visible pieces stay for last_visible(): an overlay shows where
+        // the verified pose put the edges (this is a debugging path).
         r.reason = RejectReason::kNotVerified;
         r.score = static_cast<float>(v.explained);
         r.evidence = static_cast<float>(v.evidence);

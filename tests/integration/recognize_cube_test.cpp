@@ -1,12 +1,15 @@
 // Recognition end to end on the real ViSP cube sequence with a model trained on renders only.
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/model/model_view.hpp"
@@ -48,12 +51,12 @@ class RecognizeCube : public ::testing::Test {
     ASSERT_TRUE(view_.Open({model_->bytes.data(), model_->bytes.size_bytes}, &error)) << error;
   }
   std::unique_ptr<Recognizer> MakeRecognizer(
-      int max_hypotheses = RecognizerLimits{}.max_hypotheses) {
+      int max_hypotheses = RecognizerLimits{}.max_hypotheses,
+      const RecognizerOptions& options = RecognizerOptions{}) {
     RecognizerLimits limits;
     limits.time_budget_ms = 0;
     limits.max_hypotheses = max_hypotheses;
-    auto rec =
-        std::make_unique<Recognizer>(view_, model_->camera, limits, RecognizerOptions{}, clock_);
+    auto rec = std::make_unique<Recognizer>(view_, model_->camera, limits, options, clock_);
     EXPECT_TRUE(rec->ok()) << rec->error();
     return rec;
   }
@@ -166,8 +169,22 @@ TEST_F(RecognizeCube, NoMatchOnFramesWithoutTheCube) {
                                               "mbt-depth/castel/castel/image_0005.pgm",
                                               "mbt-depth/castel/castel/image_0015.pgm",
                                               "mbt-depth/castel/castel/image_0025.pgm"};
-  for (const std::string& name : negatives) {
-    const Result res = rec->Recognize(View(ReadGrey(test::VispPath(name))));
+  // Frames of other sizes, resized to the camera's 640x480: a calibration target (mire), line
+  // and ellipse tracking scenes, a painting, and the drawing of a circle whose best hypothesis
+  // came nearest to acceptance among 180 negatives (evidence 0.64 < min_evidence 0.7).
+  const std::vector<std::string> resized = {"mire-2/image.0001.pgm", "mire-2/image.0251.pgm",
+                                            "line/image.0001.pgm",   "ellipse-1/image.0001.pgm",
+                                            "Klimt/Klimt.pgm",       "circle/circle.pgm"};
+  std::vector<std::pair<std::string, cv::Mat>> frames;
+  for (const std::string& name : negatives)
+    frames.emplace_back(name, ReadGrey(test::VispPath(name)));
+  for (const std::string& name : resized) {
+    cv::Mat frame;
+    cv::resize(ReadGrey(test::VispPath(name)), frame, cv::Size(640, 480), 0, 0, cv::INTER_LINEAR);
+    frames.emplace_back(name + " (resized)", frame);
+  }
+  for (const auto& [name, frame] : frames) {
+    const Result res = rec->Recognize(View(frame));
     EXPECT_EQ(res.status, Status::kReject) << name << ": score " << res.score << " evidence "
                                            << res.evidence << " continuation " << res.continuation;
     EXPECT_TRUE(rec->last_matches().empty());
@@ -177,43 +194,94 @@ TEST_F(RecognizeCube, NoMatchOnFramesWithoutTheCube) {
 // Renders with known answers: random views of the cube over the whole sphere at 0.45-0.75 m,
 // textured faces, random lights, a cluttered background and, on every second render, an
 // occluder over part of the cube's outline.
+struct Render {
+  cv::Mat image;
+  Pose truth;
+  bool occluded = false;
+};
+
+std::vector<Render> CubeRenders(const Wireframe& cube, const Camera& camera) {
+  Renderer renderer(cube, camera);
+  ViewRange range;
+  range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  range.distance_min_m = 0.45;
+  range.distance_max_m = 0.75;
+  std::vector<Render> out;
+  for (const Pose& view : SampleViews(range, 40, 21)) {
+    SceneParams scene;
+    scene.seed = 1000 + out.size();
+    scene.texture = true;
+    scene.clutter = true;
+    scene.occluders = static_cast<int>(out.size() % 2);
+    out.push_back({renderer.Render(view, scene).clone(), view, scene.occluders > 0});
+  }
+  return out;
+}
+
 TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   auto rec = MakeRecognizer();
   const Wireframe& cube = model_->cube;
   const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  Renderer renderer(cube, model_->camera);
-  ViewRange range;
-  range.centre = centre;
-  range.distance_min_m = 0.45;
-  range.distance_max_m = 0.75;
-  const std::vector<Pose> views = SampleViews(range, 40, 21);
   const auto syms = SymmetryRotations(Symmetry::kCube);
+  const std::vector<Render> renders = CubeRenders(cube, model_->camera);
   int correct = 0, correct_occluded = 0, occluded = 0;
   std::vector<double> rotation;
-  for (std::size_t i = 0; i < views.size(); ++i) {
-    SceneParams scene;
-    scene.seed = 1000 + i;
-    scene.texture = true;
-    scene.clutter = true;
-    scene.occluders = static_cast<int>(i % 2);
-    occluded += scene.occluders;
-    const Result res = rec->Recognize(View(renderer.Render(views[i], scene)));
+  for (const Render& r : renders) {
+    occluded += r.occluded;
+    const Result res = rec->Recognize(View(r.image));
     if (res.status != Status::kMatch) continue;
     const PoseError e =
-        ComparePoses(res.camera_from_model, views[i], cube, model_->camera, syms, centre);
+        ComparePoses(res.camera_from_model, r.truth, cube, model_->camera, syms, centre);
     if (e.max_reprojection_px > 5.0) continue;
     ++correct;
-    correct_occluded += scene.occluders;
+    correct_occluded += r.occluded;
     rotation.push_back(e.rotation_deg);
   }
   const double median_rotation = Percentile(rotation, 50);
   std::printf(
       "renders: %d / %zu correct (%d / %d with an occluder), median rotation error %.2f deg\n",
-      correct, views.size(), correct_occluded, occluded, median_rotation);
-  // Regression gates below the measured 37 / 40 and 20 / 20 (README: the 100-render suites).
+      correct, renders.size(), correct_occluded, occluded, median_rotation);
+  // Regression gates below the measured 37 / 40 and 19 / 20 (README: the 100-render suites).
   EXPECT_GE(correct, 32);
   EXPECT_GE(correct_occluded, 14);
-  EXPECT_LE(median_rotation, 0.75);  // measured 0.59 deg
+  EXPECT_LE(median_rotation, 0.75);  // measured 0.42 deg
+}
+
+// The verifier accepts the true pose of renders where an edge has almost no contrast (random
+// face albedo against a cluttered background of the same grey): the evidence threshold leaves
+// room for such edges (with min_evidence 0.8, 5 of these 40 true poses were rejected).
+TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
+  auto rec = MakeRecognizer();
+  const Wireframe& cube = model_->cube;
+  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  const auto syms = SymmetryRotations(Symmetry::kCube);
+  int accepted = 0, correct = 0, total = 0;
+  for (const Render& r : CubeRenders(cube, model_->camera)) {
+    ++total;
+    const Result res = rec->VerifyFrom(View(r.image), 0, r.truth);
+    if (res.status != Status::kMatch) {
+      std::printf("render %d: true pose rejected, evidence %.2f, score %.2f\n", total - 1,
+                  res.evidence, res.score);
+      continue;
+    }
+    ++accepted;
+    const PoseError e =
+        ComparePoses(res.camera_from_model, r.truth, cube, model_->camera, syms, centre);
+    correct += e.max_reprojection_px <= 5.0;
+  }
+  std::printf("true poses accepted: %d / %d, %d of them within 5 px after refinement\n", accepted,
+              total, correct);
+  EXPECT_GE(correct, 36);  // measured 37 (one refinement drifts 9 px from an occluded start)
+
+  // The previous threshold rejects some of them: the test tells the thresholds apart.
+  RecognizerOptions strict;
+  strict.min_evidence = 0.8;
+  auto strict_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict);
+  int strict_accepted = 0;
+  for (const Render& r : CubeRenders(cube, model_->camera))
+    strict_accepted += strict_rec->VerifyFrom(View(r.image), 0, r.truth).status == Status::kMatch;
+  std::printf("with min_evidence 0.8: %d / %d\n", strict_accepted, total);
+  EXPECT_LT(strict_accepted, accepted);
 }
 
 }  // namespace
