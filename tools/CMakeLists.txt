@@ -13,7 +13,7 @@ tribors_library(tribors_train DIR ${CMAKE_CURRENT_SOURCE_DIR}/train
                 DEPS tribors_triplet tribors_model tribors_wireframe tribors_lines tribors_match tribors_render
                      tribors_cad tribors_common)
 tribors_library(tribors_refine DIR ${CMAKE_CURRENT_SOURCE_DIR}/refine
-                DEPS tribors_train tribors_model tribors_util tribors_common)
+                DEPS tribors_train tribors_eval tribors_model tribors_util tribors_common)
 tribors_library(tribors_capture DIR ${CMAKE_CURRENT_SOURCE_DIR}/capture DEPS tribors_camera tribors_common CLI11::CLI11)
 tribors_library(tribors_cli DIR ${CMAKE_CURRENT_SOURCE_DIR}/cli
                 DEPS tribors_core tribors_common tribors_cad tribors_render tribors_eval tribors_train

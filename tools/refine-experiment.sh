@@ -23,7 +23,10 @@ done
 $T detect --model "$OUT/synthetic.trbm" --camera "$CAM" --budget-ms 0 --features "$OUT/site.trfl" \
   "${train[@]}" > "$OUT/detect_train.jsonl"
 $T features info "$OUT/site.trfl" | head -3
-$T refine --model "$OUT/synthetic.trbm" --features "$OUT/site.trfl" -o "$OUT/real.trbm"
+# --nearest-class: the frames matched via a symmetric copy of a view class go to the class
+# nearest their pose modulo the cube's symmetry, the class the per-class share grades them by.
+$T refine --model "$OUT/synthetic.trbm" --features "$OUT/site.trfl" -o "$OUT/real.trbm" \
+  --nearest-class
 $T eval --triplet-rates --model "$OUT/synthetic.trbm" --model "$OUT/real.trbm" --camera "$CAM" \
   --truth tests/data/visp-cube/reference_poses.txt --symmetry cube --budget-ms 0 "${held[@]}"
 $T eval --triplet-rates --json --model "$OUT/synthetic.trbm" --model "$OUT/real.trbm" \

@@ -279,6 +279,7 @@ struct ImageRates {
   int led_nearest = 0, triplets_nearest = 0;
   double share = 0, share_nearest = 0;
   std::vector<int> led_by_class;  // per global view class
+  std::vector<char> led_triplet;  // per model triplet: led to a (correct) match
   Result result;
   bool correct = false;
 };
@@ -298,7 +299,13 @@ struct ModelRates {
   // nearest to, and over all images.
   std::vector<double> class_share_nearest, class_share_all;
   std::vector<int> class_images_nearest;
+  // The nearest classes' triplets by rank in their class, in groups of kRankGroup: how many
+  // (image, triplet) trials and how many of them led to a match. Says whether the ranking puts
+  // the triplets that work first.
+  std::vector<int> rank_trials, rank_led;
 };
+
+constexpr std::uint32_t kRankGroup = 10;
 
 ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& camera,
                      const std::map<int, Pose>& truth, const std::vector<cv::Mat>& frames) {
@@ -349,6 +356,7 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
     if (rec.TryEveryTriplet(view, a.triplet_k, trials, candidates) != static_cast<int>(mr.triplets))
       throw InputError(Where(ir.image, 0, "the triplet trials could not run on this image"));
     ir.led_by_class.assign(nc, 0);
+    ir.led_triplet.assign(mr.triplets, 0);
     for (const TripletTrial& t : trials) {
       const std::uint32_t gc = model.objects()[t.object].view_class_begin + t.view_class;
       ir.tried += t.candidates > 0;
@@ -364,6 +372,7 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
       }
       ir.led += led;
       ir.led_by_class[gc] += led;
+      ir.led_triplet[t.triplet] = led;
     }
     ir.share = mr.triplets > 0 ? static_cast<double>(ir.led) / mr.triplets : 0.0;
     if (ir.graded && nc > 0) {
@@ -403,6 +412,16 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
         mr.share_nearest += ir.share_nearest;
       }
       for (std::uint32_t c : ir.nearest) {
+        const model::ViewClassRecord& vc = model.view_classes()[c];
+        for (std::uint32_t r = 0; r < vc.triplet_count; ++r) {
+          const std::size_t g = r / kRankGroup;
+          if (mr.rank_trials.size() <= g) {
+            mr.rank_trials.resize(g + 1, 0);
+            mr.rank_led.resize(g + 1, 0);
+          }
+          ++mr.rank_trials[g];
+          mr.rank_led[g] += ir.led_triplet[vc.triplet_begin + r];
+        }
         ++mr.class_images_nearest[c];
         if (mr.class_triplets[c] > 0)
           mr.class_share_nearest[c] +=
@@ -489,6 +508,15 @@ void RunTripletRates(const EvalArgs& a) {
                                    : nlohmann::json(nullptr)},
              {"share_all", m.class_share_all[c]}});
       j["per_class"] = classes;
+      nlohmann::json by_rank = nlohmann::json::array();
+      for (std::size_t g = 0; g < m.rank_trials.size(); ++g)
+        by_rank.push_back(
+            {{"ranks",
+              std::to_string(g * kRankGroup) + "-" + std::to_string((g + 1) * kRankGroup - 1)},
+             {"trials", m.rank_trials[g]},
+             {"share",
+              m.rank_trials[g] > 0 ? static_cast<double>(m.rank_led[g]) / m.rank_trials[g] : 0.0}});
+      j["nearest_class_by_rank"] = by_rank;
       nlohmann::json per = nlohmann::json::array();
       for (const ImageRates& ir : m.images) {
         nlohmann::json p{{"image", ir.image},

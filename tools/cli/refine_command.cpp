@@ -25,6 +25,7 @@ struct RefineArgs {
   std::vector<std::string> logs;
   double blend = RefineOptions{}.blend;
   int min_frames = RefineOptions{}.min_frames_per_class;
+  bool nearest_class = false;
   bool json = false;
 };
 
@@ -61,6 +62,7 @@ void RunRefine(const RefineArgs& a) {
   RefineOptions o;
   o.blend = a.blend;
   o.min_frames_per_class = a.min_frames;
+  o.nearest_class = a.nearest_class;
   o.command_line = CommandLine();
   RefineReport r;
   const model::ModelData data = RefineModel(view, logs, a.logs, a.model, o, &r);
@@ -74,6 +76,7 @@ void RunRefine(const RefineArgs& a) {
                              {"logs", a.logs},
                              {"frames", r.frames},
                              {"frames_per_class", r.frames_per_class},
+                             {"frames_reassigned", r.frames_reassigned},
                              {"blend", a.blend},
                              {"min_frames", a.min_frames},
                              {"classes_refined", r.classes_refined},
@@ -93,7 +96,8 @@ void RunRefine(const RefineArgs& a) {
   std::printf("  frames per class:");
   for (int n : r.frames_per_class)
     std::printf(" %d", n);
-  std::printf("\n");
+  std::printf("\n  %d frame%s moved to the class nearest the pose (modulo symmetry)\n",
+              r.frames_reassigned, r.frames_reassigned == 1 ? "" : "s");
 }
 
 }  // namespace
@@ -112,6 +116,9 @@ void AddRefineCommand(CLI::App& app) {
                   "weight of the synthetic statistics, 0..1 (0 = real only, the default)");
   cmd->add_option("--min-frames", a->min_frames,
                   "real frames a view class needs; fewer keep the synthetic model");
+  cmd->add_flag("--nearest-class", a->nearest_class,
+                "put each frame into the view class nearest its pose, modulo the object's "
+                "symmetry (default: the class it was matched with)");
   cmd->add_flag("--json", a->json, "one JSON object");
   cmd->callback([a]() { RunRefine(*a); });
 }

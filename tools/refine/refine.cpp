@@ -8,8 +8,10 @@
 #include <numbers>
 #include <numeric>
 
+#include "core/model/model_wireframe.hpp"
 #include "core/util/crc32.hpp"
 #include "tools/common/error.hpp"
+#include "tools/eval/pose_eval.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"
 
@@ -162,6 +164,114 @@ ImageObservations Observations(const FeatureFrame& f, int max_segments) {
   return obs;
 }
 
+/// Where a logged frame's observations belong. A verified match names the view class whose
+/// triplet led to it, but for a symmetric object (the cube: 24 rotations) that may be any of the
+/// classes that see a symmetric copy of the view. Training's classes are regions of viewing
+/// directions, so a real frame goes to the class whose centre direction is nearest its pose's,
+/// modulo the object's symmetry, with its edge ids relabelled by the symmetry that takes it there
+/// (the image shows edge T(e) of the relabelled pose where it showed edge e).
+class ClassAssigner {
+ public:
+  explicit ClassAssigner(const model::ModelView& v) {
+    for (std::size_t o = 0; o < v.objects().size(); ++o) {
+      Object ob;
+      const Wireframe w = model::ToWireframe(v, o);
+      ob.centre = 0.5 * (w.BoundsMin() + w.BoundsMax());
+      const double tol = 1e-6 * std::max(1e-9, (w.BoundsMax() - w.BoundsMin()).norm());
+      std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> edge_of;
+      for (std::size_t e = 0; e < w.edges.size(); ++e)
+        edge_of[std::minmax(w.edges[e].a, w.edges[e].b)] = static_cast<std::uint32_t>(e);
+      const Symmetry sym = v.objects()[o].symmetry == 1 ? Symmetry::kCube : Symmetry::kNone;
+      for (const Eigen::Matrix3d& S : SymmetryRotations(sym)) {
+        std::vector<std::uint32_t> vmap(w.vertices.size());
+        bool ok = true;
+        for (std::size_t i = 0; i < w.vertices.size() && ok; ++i) {
+          const Eigen::Vector3d y = S * (w.vertices[i] - ob.centre) + ob.centre;
+          ok = false;
+          for (std::size_t j = 0; j < w.vertices.size() && !ok; ++j)
+            if ((w.vertices[j] - y).norm() <= tol) {
+              vmap[i] = static_cast<std::uint32_t>(j);
+              ok = true;
+            }
+        }
+        std::vector<std::uint32_t> emap(w.edges.size());
+        for (std::size_t e = 0; e < w.edges.size() && ok; ++e) {
+          const auto it = edge_of.find(std::minmax(vmap[w.edges[e].a], vmap[w.edges[e].b]));
+          ok = it != edge_of.end();
+          if (ok) emap[e] = it->second;
+        }
+        if (!ok) continue;  // the mesh is not exactly symmetric under S: not used
+        ob.rotations.push_back(S);
+        ob.edge_maps.push_back(std::move(emap));
+      }
+      const model::ObjectRecord& rec = v.objects()[o];
+      for (std::uint32_t c = 0; c < rec.view_class_count; ++c) {
+        const model::ViewClassRecord& vc = v.view_classes()[rec.view_class_begin + c];
+        const Pose centre_pose =
+            Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
+        ob.class_dirs.push_back((centre_pose.inverse().t - ob.centre).normalized());
+      }
+      objects_.push_back(std::move(ob));
+    }
+  }
+
+  /// The frame in the nearest class (local index) with relabelled edges and pose; true when that
+  /// differs from the logged class.
+  bool Assign(FeatureFrame* f) const {
+    const Object& ob = objects_[f->object];
+    if (ob.class_dirs.empty() || ob.rotations.empty()) return false;
+    const Eigen::Vector3d d = (f->camera_from_model.inverse().t - ob.centre).normalized();
+    // Per class, the symmetry that brings the view nearest its centre.
+    double best = -2, logged = -2;
+    std::size_t best_s = 0, best_c = f->view_class, logged_s = 0;
+    for (std::size_t k = 0; k < ob.rotations.size(); ++k) {
+      const Eigen::Vector3d ds = ob.rotations[k] * d;  // the view of the relabelled pose
+      for (std::size_t c = 0; c < ob.class_dirs.size(); ++c) {
+        const double dot = ob.class_dirs[c].dot(ds);
+        if (dot > best + 1e-12) {
+          best = dot;
+          best_s = k;
+          best_c = c;
+        }
+        if (c == f->view_class && dot > logged + 1e-12) {
+          logged = dot;
+          logged_s = k;
+        }
+      }
+    }
+    constexpr double kTieDeg = 1.0;  // as `tribors eval --triplet-rates` counts nearest classes
+    const auto angle = [](double dot) {
+      return std::acos(std::clamp(dot, -1.0, 1.0)) * 180.0 / std::numbers::pi;
+    };
+    if (logged > -2 && angle(logged) <= angle(best) + kTieDeg) {
+      best_s = logged_s;
+      best_c = f->view_class;
+    }
+    if (ob.rotations.empty()) return false;
+    const Eigen::Matrix3d& S = ob.rotations[best_s];
+    // Pose of the relabelled model: P o T^-1 with T(x) = S (x - c) + c.
+    const Pose& p = f->camera_from_model;
+    Pose q;
+    q.R = p.R * S.transpose();
+    q.t = p.t + p.R * (ob.centre - S.transpose() * ob.centre);
+    f->camera_from_model = q;
+    for (auto& m : f->matches)
+      m.edge = ob.edge_maps[best_s][m.edge];
+    const bool moved = best_c != f->view_class;
+    f->view_class = static_cast<std::uint32_t>(best_c);
+    return moved;
+  }
+
+ private:
+  struct Object {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    std::vector<Eigen::Matrix3d> rotations;             // the symmetries the mesh has exactly
+    std::vector<std::vector<std::uint32_t>> edge_maps;  // per rotation: edge e -> T(e)
+    std::vector<Eigen::Vector3d> class_dirs;            // per local class: centre direction
+  };
+  std::vector<Object> objects_;
+};
+
 int TrainedSegments(const model::ModelView& v, int requested) {
   if (requested > 0) return requested;
   const nlohmann::json meta = nlohmann::json::parse(v.metadata(), nullptr, false);
@@ -185,9 +295,15 @@ model::ModelData RefineModel(const model::ModelView& synthetic, const std::vecto
   const std::uint32_t model_crc = Crc32(&v.header(), v.header().file_size);
   const auto& objects = v.objects();
 
-  // Every frame, checked, by global view class.
+  // Every frame, checked, in the class nearest its pose (ClassAssigner), by global view class.
   std::vector<std::vector<const FeatureFrame*>> by_class(v.view_classes().size());
-  int frames = 0;
+  std::size_t total_frames = 0;
+  for (const FeatureLog& log : logs)
+    total_frames += log.frames.size();
+  std::vector<FeatureFrame> assigned;
+  assigned.reserve(total_frames);  // no reallocation: by_class points into it
+  const ClassAssigner assigner(v);
+  int frames = 0, reassigned = 0;
   for (std::size_t li = 0; li < logs.size(); ++li) {
     const FeatureLog& log = logs[li];
     const std::string name = LogName(log_paths, li);
@@ -224,13 +340,17 @@ model::ModelData RefineModel(const model::ModelView& synthetic, const std::vecto
           bad("segment " + std::to_string(m.segment) + " out of range (" +
               std::to_string(f.segments.size()) + " segments)");
       }
-      by_class[o.view_class_begin + f.view_class].push_back(&f);
+      assigned.push_back(f);
+      FeatureFrame& g = assigned.back();
+      if (options.nearest_class) reassigned += assigner.Assign(&g);
+      by_class[o.view_class_begin + g.view_class].push_back(&g);
       ++frames;
     }
   }
 
   RefineReport report;
   report.frames = frames;
+  report.frames_reassigned = reassigned;
   report.triplets_before = static_cast<int>(v.triplets().size());
   const int max_segments = TrainedSegments(v, options.max_image_segments);
   const double w = options.blend;
@@ -295,6 +415,8 @@ model::ModelData RefineModel(const model::ModelView& synthetic, const std::vecto
   refined["logs"] = log_paths;
   refined["frames"] = report.frames;
   refined["frames_per_class"] = report.frames_per_class;
+  refined["nearest_class"] = options.nearest_class;
+  refined["frames_reassigned"] = report.frames_reassigned;
   refined["blend"] = w;
   refined["min_frames_per_class"] = options.min_frames_per_class;
   refined["max_image_segments"] = max_segments;

@@ -38,6 +38,13 @@ struct RefineOptions {
   /// (TrainOptions::max_image_segments); matches to shorter segments are dropped. 0 = the
   /// synthetic model's training value (metadata "max_image_segments"), else training's default.
   int max_image_segments = 0;
+  /// true: put each frame into the view class whose centre is nearest its pose modulo the
+  /// object's symmetry (edge ids relabelled), keeping the logged class when it is within 1
+  /// degree of the nearest: the classes `tribors eval --triplet-rates` grades a frame by. false
+  /// (default): the class each frame was matched with (for a symmetric object often a symmetric
+  /// copy of the class nearest its view; over a class's whole region the nearest centre is not
+  /// always the class that training's clustering gave the view to).
+  bool nearest_class = false;
   std::string command_line;  ///< recorded in the metadata
 };
 
@@ -46,6 +53,9 @@ struct RefineReport {
   int classes_refined = 0;            ///< classes with a real model
   int classes_kept = 0;               ///< classes that kept the synthetic model
   std::vector<int> frames_per_class;  ///< over all classes of all objects, in model order
+  /// Frames put into another class than the one they were matched with: the class nearest their
+  /// pose modulo the object's symmetry (their edge ids relabelled accordingly).
+  int frames_reassigned = 0;
   int triplets_before = 0, triplets_after = 0;
   std::vector<std::string> notes;  ///< one line each (classes whose real statistics were empty)
 };

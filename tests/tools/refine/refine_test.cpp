@@ -533,6 +533,46 @@ TEST_F(Refine, OnlyTheLongestSegmentsOfAFrameCountAsTrainingKeepsThem) {
   EXPECT_EQ(meta["refined"]["max_image_segments"].get<int>(), o.max_image_segments);
 }
 
+TEST_F(Refine, NearestClassPutsFramesWhereTheirPoseIs) {
+  // The class-0 frames (site directions near class 0's centre) logged as if matched via the
+  // class without frames farthest from it.
+  const auto dir = [&](std::size_t c) {
+    const model::ViewClassRecord& vc = fx().view.view_classes()[c];
+    const Pose p =
+        Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
+    const Eigen::Vector3d centre = 0.5 * (fx().m.cube.BoundsMin() + fx().m.cube.BoundsMax());
+    return Eigen::Vector3d((p.inverse().t - centre).normalized());
+  };
+  std::size_t far = kRefinedClasses;  // of the classes without logged frames
+  for (std::size_t c = kRefinedClasses; c < fx().view.view_classes().size(); ++c)
+    if (dir(c).dot(dir(0)) < dir(far).dot(dir(0))) far = c;
+  ASSERT_LT(dir(far).dot(dir(0)), 0.7);  // > 45 degrees apart
+  FeatureLog disguised = log();
+  for (FeatureFrame& f : disguised.frames)
+    if (f.view_class == 0) f.view_class = static_cast<std::uint32_t>(far);
+  RefineOptions nearest;
+  nearest.nearest_class = true;
+  RefineReport as_logged, moved;
+  RefineWith(RefineOptions{}, &as_logged, &disguised);
+  EXPECT_EQ(as_logged.frames_per_class[0], 0);
+  EXPECT_EQ(as_logged.frames_per_class[far], kFramesPerClass);
+  EXPECT_EQ(as_logged.frames_reassigned, 0);
+  const auto a = Open(RefineWith(nearest, &moved, &disguised));
+  // Back where their poses are: most return to class 0 (a few near the border go to the
+  // neighbour whose centre is nearer, which the logged class 0 kept by the 1-degree tie), at
+  // most a stray frame of another class ends in the far class.
+  EXPECT_LE(moved.frames_per_class[far], 2);
+  EXPECT_GE(moved.frames_per_class[0], kFramesPerClass - 3);
+  EXPECT_GE(moved.frames_reassigned, kFramesPerClass);
+  int total = 0;
+  for (int n : moved.frames_per_class)
+    total += n;
+  EXPECT_EQ(total, static_cast<int>(log().frames.size()));
+  const auto meta = nlohmann::json::parse(a->view.metadata());
+  EXPECT_TRUE(meta["refined"]["nearest_class"].get<bool>());
+  EXPECT_EQ(meta["refined"]["frames_reassigned"].get<int>(), moved.frames_reassigned);
+}
+
 /// The cube's 24 rotations about its centre: a pose rotated by one of them is also correct.
 std::vector<Eigen::Matrix3d> CubeRotations() {
   std::vector<Eigen::Matrix3d> out;
