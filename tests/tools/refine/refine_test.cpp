@@ -13,6 +13,7 @@
 #include <cstring>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "core/model/model_view.hpp"
 #include "core/model/model_writer.hpp"
@@ -571,6 +572,64 @@ TEST_F(Refine, NearestClassPutsFramesWhereTheirPoseIs) {
   const auto meta = nlohmann::json::parse(a->view.metadata());
   EXPECT_TRUE(meta["refined"]["nearest_class"].get<bool>());
   EXPECT_EQ(meta["refined"]["frames_reassigned"].get<int>(), moved.frames_reassigned);
+}
+
+TEST_F(Refine, NearestClassUndoesASymmetricCopyOfTheView) {
+  // The fixture's model, marked as having the cube's symmetry.
+  model::ModelData data = model::ToModelData(fx().view);
+  data.objects[0].symmetry = 1;
+  const auto sym = Open(data);
+  const Wireframe& cube = fx().m.cube;
+  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  // T(x) = S (x - c) + c, a quarter turn about z: it maps the cube's vertices onto each other.
+  const Eigen::Matrix3d S = Eigen::AngleAxisd(std::numbers::pi / 2, Eigen::Vector3d::UnitZ())
+                                .toRotationMatrix()
+                                .array()
+                                .round()
+                                .matrix();
+  std::vector<std::uint32_t> inverse_edge(cube.edges.size());  // e -> T^-1(e)
+  const auto vertex_of = [&](const Eigen::Vector3d& y) {
+    for (std::size_t j = 0; j < cube.vertices.size(); ++j)
+      if ((cube.vertices[j] - y).norm() < 1e-9) return static_cast<std::uint32_t>(j);
+    ADD_FAILURE() << "not a vertex";
+    return 0u;
+  };
+  for (std::size_t e = 0; e < cube.edges.size(); ++e) {
+    const auto back = [&](std::uint32_t v) {
+      return vertex_of(S.transpose() * (cube.vertices[v] - centre) + centre);
+    };
+    const std::uint32_t a = back(cube.edges[e].a), b = back(cube.edges[e].b);
+    const std::pair<std::uint32_t, std::uint32_t> ends = std::minmax(a, b);
+    for (std::size_t k = 0; k < cube.edges.size(); ++k)
+      if (std::pair<std::uint32_t, std::uint32_t>(std::minmax(cube.edges[k].a, cube.edges[k].b)) ==
+          ends)
+        inverse_edge[e] = static_cast<std::uint32_t>(k);
+  }
+  // The same class-0 frames twice, both logged under class 1: as they are, and as seen through
+  // the symmetry (pose P o T, edge e named T^-1(e): the same image).
+  FeatureLog plain = log(), disguised = log();
+  plain.info.model_crc = disguised.info.model_crc = Crc32(sym->bytes.data(), sym->bytes.size_bytes);
+  for (std::size_t i = 0; i < disguised.frames.size(); ++i) {
+    if (plain.frames[i].view_class != 0) continue;
+    plain.frames[i].view_class = disguised.frames[i].view_class = 1;
+    FeatureFrame& f = disguised.frames[i];
+    const Pose p = f.camera_from_model;
+    f.camera_from_model.R = p.R * S;
+    f.camera_from_model.t = p.t + p.R * (centre - S * centre);
+    for (auto& m : f.matches)
+      m.edge = inverse_edge[m.edge];
+  }
+  RefineOptions nearest;
+  nearest.nearest_class = true;
+  RefineReport rp, rd;
+  const auto a = Open(RefineModel(sym->view, {plain}, {"plain.trfl"}, "sym.trbm", nearest, &rp));
+  const auto b =
+      Open(RefineModel(sym->view, {disguised}, {"disguised.trfl"}, "sym.trbm", nearest, &rd));
+  // The relabelled frames land in the same classes with the same edge ids: the same model.
+  EXPECT_EQ(rd.frames_per_class, rp.frames_per_class);
+  EXPECT_GT(rd.frames_per_class[0], 0);
+  EXPECT_TRUE(BytesEqual(a->view.triplets(), b->view.triplets()));
+  EXPECT_TRUE(BytesEqual(a->view.edge_stats(), b->view.edge_stats()));
 }
 
 /// The cube's 24 rotations about its centre: a pose rotated by one of them is also correct.
