@@ -291,7 +291,8 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   }
   const bool gate = used > 0;
   const double lo = o.min_scale * used * (1 - 1e-9), hi = o.max_scale * used * (1 + 1e-9);
-  int found = 0;  // out[0..found) kept sorted by cost
+  const float slack = static_cast<float>(1e-5 * (hi + 1.0));  // float rounding of the shares
+  int found = 0;                                              // out[0..found) kept sorted by cost
   auto worst = [&]() {
     return found < k ? max_cost : std::min(max_cost, static_cast<double>(out[found - 1].cost));
   };
@@ -311,8 +312,8 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
              p3_[1].data(), &min3[0], &min3[1]);
     if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit())) continue;
     const double scale_a = segs_[a].len * inv_abs[0];
-    // The third line's share of the scale sum (floats, for the 8-wide test; the exact check is in
-    // double below), and its maximum: a (base, second line) pair whose sum is out of range
+    // The third line's share of the scale sum (floats, for the 8-wide test; Cost() checks the
+    // scale exactly), and its maximum: a (base, second line) pair whose sum is out of range
     // whatever the third line is skipped before its third-line scan.
     float* sc = scale3_.data();
     double max_scale_c = 0;
@@ -327,8 +328,8 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
         if (!(p2 + min3[dir] < limit())) continue;
         const double scale_ab = scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
         if (gate && (scale_ab > hi || scale_ab + max_scale_c < lo)) continue;
-        // The window of the third line's scale share, widened for float rounding.
-        const float slack = static_cast<float>(1e-5 * (hi + 1.0));
+        // The window of the third line's scale share, widened for float rounding (Cost()
+        // applies the exact scale gate).
         const float sc_lo = gate ? static_cast<float>(lo - scale_ab) - slack : -kInfF;
         const float sc_hi = gate ? static_cast<float>(hi - scale_ab) + slack : kInfF;
         const float* p3 = p3_[dir].data();
@@ -339,10 +340,6 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
             continue;
           }
           if (!(p3[c] < lim && sc[c] >= sc_lo && sc[c] <= sc_hi) || c == b) continue;
-          if (gate) {
-            const double sum = scale_ab + segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4];
-            if (!(sum >= lo && sum <= hi)) continue;
-          }
           double scale = 1;
           const double cost = Cost(a, b, c, m, o, &scale);
           if (!(cost < worst())) continue;

@@ -256,7 +256,8 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
   const auto syms = SymmetryRotations(Symmetry::kCube);
   int accepted = 0, correct = 0, total = 0;
-  for (const Render& r : CubeRenders(cube, model_->camera)) {
+  const std::vector<Render> renders = CubeRenders(cube, model_->camera);
+  for (const Render& r : renders) {
     ++total;
     const Result res = rec->VerifyFrom(View(r.image), 0, r.truth);
     if (res.status != Status::kMatch) {
@@ -278,7 +279,7 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   strict.min_evidence = 0.8;
   auto strict_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict);
   int strict_accepted = 0;
-  for (const Render& r : CubeRenders(cube, model_->camera))
+  for (const Render& r : renders)
     strict_accepted += strict_rec->VerifyFrom(View(r.image), 0, r.truth).status == Status::kMatch;
   std::printf("with min_evidence 0.8: %d / %d\n", strict_accepted, total);
   EXPECT_LT(strict_accepted, accepted);

@@ -248,11 +248,6 @@ double Mean(const std::vector<double>& v) {
   return v.empty() ? 0.0 : s / static_cast<double>(v.size());
 }
 
-/// Viewing direction of a pose: the camera centre seen from the object centre, model frame.
-Eigen::Vector3d ViewDirection(const Pose& camera_from_model, const Eigen::Vector3d& centre) {
-  return (camera_from_model.inverse().t - centre).normalized();
-}
-
 /// Angle [deg] between a view class centre's direction and a pose's, the least over the
 /// symmetries (a symmetric pose ref * S-about-centre sees the object from S^T d).
 double ViewAngleDeg(const Eigen::Vector3d& class_dir, const Eigen::Vector3d& dir,

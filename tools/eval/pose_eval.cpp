@@ -34,6 +34,10 @@ std::vector<Eigen::Matrix3d> SymmetryRotations(Symmetry s) {
   return out;
 }
 
+Eigen::Vector3d ViewDirection(const Pose& camera_from_model, const Eigen::Vector3d& centre) {
+  return (camera_from_model.inverse().t - centre).normalized();
+}
+
 PoseError ComparePoses(const Pose& est, const Pose& ref, const Wireframe& model,
                        const Camera& camera, std::span<const Eigen::Matrix3d> symmetries,
                        const Eigen::Vector3d& centre) {

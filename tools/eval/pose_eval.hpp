@@ -38,6 +38,10 @@ PoseError ComparePoses(const Pose& estimate, const Pose& reference, const Wirefr
                        const Camera& camera, std::span<const Eigen::Matrix3d> symmetries,
                        const Eigen::Vector3d& centre);
 
+/// Viewing direction of a pose: the camera centre seen from the object centre, model frame
+/// (unit vector).
+Eigen::Vector3d ViewDirection(const Pose& camera_from_model, const Eigen::Vector3d& centre);
+
 /// The frame number of an image file: the last run of digits in its file name stem
 /// ("image0042.pgm" -> 42); -1 when it has none.
 int FrameNumberOf(const std::string& path);

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <numeric>
+#include <optional>
 
 #include "core/model/model_wireframe.hpp"
 #include "core/util/crc32.hpp"
@@ -209,7 +210,7 @@ class ClassAssigner {
         const model::ViewClassRecord& vc = v.view_classes()[rec.view_class_begin + c];
         const Pose centre_pose =
             Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
-        ob.class_dirs.push_back((centre_pose.inverse().t - ob.centre).normalized());
+        ob.class_dirs.push_back(ViewDirection(centre_pose, ob.centre));
       }
       objects_.push_back(std::move(ob));
     }
@@ -220,7 +221,7 @@ class ClassAssigner {
   bool Assign(FeatureFrame* f) const {
     const Object& ob = objects_[f->object];
     if (ob.class_dirs.empty() || ob.rotations.empty()) return false;
-    const Eigen::Vector3d d = (f->camera_from_model.inverse().t - ob.centre).normalized();
+    const Eigen::Vector3d d = ViewDirection(f->camera_from_model, ob.centre);
     // Per class, the symmetry that brings the view nearest its centre.
     double best = -2, logged = -2;
     std::size_t best_s = 0, best_c = f->view_class, logged_s = 0;
@@ -247,7 +248,6 @@ class ClassAssigner {
       best_s = logged_s;
       best_c = f->view_class;
     }
-    if (ob.rotations.empty()) return false;
     const Eigen::Matrix3d& S = ob.rotations[best_s];
     // Pose of the relabelled model: P o T^-1 with T(x) = S (x - c) + c.
     const Pose& p = f->camera_from_model;
@@ -295,14 +295,18 @@ model::ModelData RefineModel(const model::ModelView& synthetic, const std::vecto
   const std::uint32_t model_crc = Crc32(&v.header(), v.header().file_size);
   const auto& objects = v.objects();
 
-  // Every frame, checked, in the class nearest its pose (ClassAssigner), by global view class.
+  // Every frame, checked, by global view class: the class it was matched with or, with
+  // nearest_class, a relabelled copy in the class nearest its pose (ClassAssigner).
   std::vector<std::vector<const FeatureFrame*>> by_class(v.view_classes().size());
-  std::size_t total_frames = 0;
-  for (const FeatureLog& log : logs)
-    total_frames += log.frames.size();
+  std::optional<ClassAssigner> assigner;
   std::vector<FeatureFrame> assigned;
-  assigned.reserve(total_frames);  // no reallocation: by_class points into it
-  const ClassAssigner assigner(v);
+  if (options.nearest_class) {
+    assigner.emplace(v);
+    std::size_t total_frames = 0;
+    for (const FeatureLog& log : logs)
+      total_frames += log.frames.size();
+    assigned.reserve(total_frames);  // no reallocation: by_class points into it
+  }
   int frames = 0, reassigned = 0;
   for (std::size_t li = 0; li < logs.size(); ++li) {
     const FeatureLog& log = logs[li];
@@ -340,10 +344,13 @@ model::ModelData RefineModel(const model::ModelView& synthetic, const std::vecto
           bad("segment " + std::to_string(m.segment) + " out of range (" +
               std::to_string(f.segments.size()) + " segments)");
       }
-      assigned.push_back(f);
-      FeatureFrame& g = assigned.back();
-      if (options.nearest_class) reassigned += assigner.Assign(&g);
-      by_class[o.view_class_begin + g.view_class].push_back(&g);
+      const FeatureFrame* g = &f;
+      if (assigner) {
+        assigned.push_back(f);
+        reassigned += assigner->Assign(&assigned.back());
+        g = &assigned.back();
+      }
+      by_class[o.view_class_begin + g->view_class].push_back(g);
       ++frames;
     }
   }

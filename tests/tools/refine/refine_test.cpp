@@ -24,6 +24,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/eval/pose_eval.hpp"
 #include "tools/refine/refine.hpp"
 #include "tools/render/random.hpp"
 #include "tools/train/model_builder.hpp"
@@ -542,7 +543,7 @@ TEST_F(Refine, NearestClassPutsFramesWhereTheirPoseIs) {
     const Pose p =
         Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
     const Eigen::Vector3d centre = 0.5 * (fx().m.cube.BoundsMin() + fx().m.cube.BoundsMax());
-    return Eigen::Vector3d((p.inverse().t - centre).normalized());
+    return ViewDirection(p, centre);
   };
   std::size_t far = kRefinedClasses;  // of the classes without logged frames
   for (std::size_t c = kRefinedClasses; c < fx().view.view_classes().size(); ++c)
