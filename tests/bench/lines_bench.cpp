@@ -185,19 +185,43 @@ int main(int argc, char** argv) {
         "Quality: %zu ViSP Castle-simu renders, visible model edges (>= 10 px) as ground "
         "truth; a sample matches within 2 px and 3 degrees\n\n",
         gt.size());
-    std::printf("| detector | recall | precision | segments/image |\n|---|---:|---:|---:|\n");
+    std::printf(
+        "| detector | recall | recall where the image steps | precision | segments/image "
+        "|\n|---|---:|---:|---:|---:|\n");
+    // Every detector's segments of each image together: what the four find between them.
+    std::vector<std::vector<Segment>> all(gt.size());
+    tribors::tools::LineScore total;
+    auto row = [&](const std::string& name, const tribors::tools::LineScore& score, std::size_t n) {
+      std::printf("| %s | %.3f | %.3f | %.3f | %.1f |\n", name.c_str(), score.recall(),
+                  score.recall_where_image_steps(), score.precision(),
+                  static_cast<double>(n) / static_cast<double>(gt.size()));
+    };
     for (Detector& det : detectors) {
-      tribors::tools::LineScore total;
+      total = {};
       std::size_t n = 0;
       std::vector<Segment> segs;
       for (std::size_t i = 0; i < gt.size(); ++i) {
         det.run(imgs[i], &segs);
         n += segs.size();
-        total += tribors::tools::ScoreLines(gt[i].edges, segs);
+        all[i].insert(all[i].end(), segs.begin(), segs.end());
+        const tribors::ImageView view = tribors::tools::View(imgs[i]);
+        total += tribors::tools::ScoreLines(gt[i].edges, segs, {}, &view);
       }
-      std::printf("| %s | %.3f | %.3f | %.1f |\n", det.name.c_str(), total.recall(),
-                  total.precision(), static_cast<double>(n) / static_cast<double>(gt.size()));
+      row(det.name, total, n);
     }
+    total = {};
+    std::size_t n_all = 0;
+    for (std::size_t i = 0; i < gt.size(); ++i) {
+      n_all += all[i].size();
+      const tribors::ImageView view = tribors::tools::View(imgs[i]);
+      total += tribors::tools::ScoreLines(gt[i].edges, all[i], {}, &view);
+    }
+    row("all four together", total, n_all);
+    std::printf(
+        "\nGround truth without an image step: %.1f%% of its length (no grey-level step of 2 or "
+        "more across the edge within 2 px: model edges that are not in the rendered scene); "
+        "\"recall where the image steps\" leaves that length out.\n",
+        100.0 * total.stepless_share());
     std::printf(
         "\n(Precision counts all detections, including those on the ViSP cube and the "
         "floor walls of the scene, which are not part of the chateau model.)\n");

@@ -29,24 +29,66 @@ Line2 MakeLine(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return l;
 }
 
-/// Length of `from` lying within the distance and angle of one of `to`, sampled.
-double MatchedLength(const Line2& from, const std::vector<Line2>& to, const LineMatchParams& p,
-                     double cos_tol) {
+/// Bilinear grey value, clamped to the image.
+double GreyAt(const ImageView& img, const Eigen::Vector2d& p) {
+  const double x = std::clamp(p.x(), 0.0, img.width - 1.0);
+  const double y = std::clamp(p.y(), 0.0, img.height - 1.0);
+  const int x0 = std::min(static_cast<int>(x), std::max(0, img.width - 2));
+  const int y0 = std::min(static_cast<int>(y), std::max(0, img.height - 2));
+  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  const double top = (1 - fx) * img.at(x0, y0) + fx * img.at(x1, y0);
+  const double bottom = (1 - fx) * img.at(x0, y1) + fx * img.at(x1, y1);
+  return (1 - fy) * top + fy * bottom;
+}
+
+/// True when the image steps by at least min_step_grey across the line through `q` (normal `n`)
+/// at some offset within max_distance_px.
+bool StepsAcross(const ImageView& img, const Eigen::Vector2d& q, const Eigen::Vector2d& n,
+                 const LineMatchParams& p) {
+  for (double s = -p.max_distance_px; s <= p.max_distance_px + 1e-9; s += 0.5) {
+    double plus = 0, minus = 0;
+    for (int k = 1; k <= 3; ++k) {
+      plus += GreyAt(img, q + n * (s + k));
+      minus += GreyAt(img, q + n * (s - k));
+    }
+    if (std::fabs(plus - minus) / 3.0 >= p.min_step_grey) return true;
+  }
+  return false;
+}
+
+struct Matched {
+  double length = 0;            // [px] of `from` near one of `to`
+  double stepless = 0;          // [px] of `from` without an image step (audit only)
+  double stepless_matched = 0;  // [px] of that near one of `to`
+};
+
+/// Length of `from` lying within the distance and angle of one of `to`, sampled; with `image`,
+/// also the stepless length.
+Matched MatchedLength(const Line2& from, const std::vector<Line2>& to, const LineMatchParams& p,
+                      double cos_tol, const ImageView* image) {
   const int n = std::max(1, static_cast<int>(std::lround(from.length / p.sample_step_px)));
   const double piece = from.length / n;
-  double matched = 0;
+  const Eigen::Vector2d normal(-from.dir.y(), from.dir.x());
+  Matched m;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector2d q = from.a + from.dir * ((i + 0.5) * piece);
+    bool hit = false;
     for (const Line2& t : to) {
       if (t.length <= 0) continue;
       if (std::fabs(from.dir.dot(t.dir)) < cos_tol) continue;
       if (PointSegmentDistance(q, t.a, t.b) <= p.max_distance_px) {
-        matched += piece;
+        hit = true;
         break;
       }
     }
+    if (hit) m.length += piece;
+    if (image != nullptr && !StepsAcross(*image, q, normal, p)) {
+      m.stepless += piece;
+      if (hit) m.stepless_matched += piece;
+    }
   }
-  return matched;
+  return m;
 }
 
 Pose ReadPose(const std::string& path) {
@@ -116,7 +158,8 @@ double PointSegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
 }
 
 LineScore ScoreLines(std::span<const GtEdge> gt, std::span<const Segment> detected,
-                     const LineMatchParams& params) {
+                     const LineMatchParams& params, const ImageView* image) {
+  if (image != nullptr && image->empty()) image = nullptr;
   const double cos_tol = std::cos(params.max_angle_deg * std::numbers::pi / 180.0);
   std::vector<Line2> gt_lines, det_lines;
   gt_lines.reserve(gt.size());
@@ -129,12 +172,15 @@ LineScore ScoreLines(std::span<const GtEdge> gt, std::span<const Segment> detect
   for (const Line2& g : gt_lines) {
     if (g.length < params.min_gt_length_px) continue;
     score.gt_length_px += g.length;
-    score.gt_matched_px += MatchedLength(g, det_lines, params, cos_tol);
+    const Matched m = MatchedLength(g, det_lines, params, cos_tol, image);
+    score.gt_matched_px += m.length;
+    score.gt_stepless_px += m.stepless;
+    score.gt_stepless_matched_px += m.stepless_matched;
   }
   for (const Line2& d : det_lines) {
     if (d.length <= 0) continue;
     score.detected_length_px += d.length;
-    score.detected_matched_px += MatchedLength(d, gt_lines, params, cos_tol);
+    score.detected_matched_px += MatchedLength(d, gt_lines, params, cos_tol, nullptr).length;
   }
   return score;
 }

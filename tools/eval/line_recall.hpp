@@ -7,12 +7,19 @@
 /// `max_angle_deg` (undirected line angle) of some detected segment.
 /// Precision: the share of the detected segment length (sampled the same way) lying within the
 /// same distance and angle of some ground-truth edge (of any length).
+/// Image audit (when the image is passed): a ground-truth sample is "stepless" when the image
+/// shows no grey-level step across the edge's line anywhere within `max_distance_px` of it (the
+/// mean grey 1..3 px on one side differs from the other side's by less than `min_step_grey` at
+/// every offset): no detector can find an edge there, so the ground truth and the image disagree
+/// (a model edge that is not in the rendered scene). recall_where_image_steps() leaves those
+/// samples out; recall() counts everything, as the metric is defined.
 
 #include <Eigen/Core>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "core/image.hpp"
 #include "core/lines/segment.hpp"
 
 namespace tribors::tools {
@@ -29,17 +36,30 @@ struct LineMatchParams {
   double max_angle_deg = 3.0;      ///< [deg] between the (undirected) lines
   double sample_step_px = 2.0;     ///< [px] spacing of the length samples
   double min_gt_length_px = 10.0;  ///< [px] shorter ground-truth edges do not count for recall
+  double min_step_grey = 2.0;      ///< [grey levels] image audit: smaller steps are "stepless"
 };
 
 struct LineScore {
-  double gt_length_px = 0;         ///< [px] ground-truth length that counts for recall
-  double gt_matched_px = 0;        ///< [px] of it near a detection
-  double detected_length_px = 0;   ///< [px] total detected length
-  double detected_matched_px = 0;  ///< [px] of it near a ground-truth edge
+  double gt_length_px = 0;            ///< [px] ground-truth length that counts for recall
+  double gt_matched_px = 0;           ///< [px] of it near a detection
+  double detected_length_px = 0;      ///< [px] total detected length
+  double detected_matched_px = 0;     ///< [px] of it near a ground-truth edge
+  double gt_stepless_px = 0;          ///< [px] of gt_length_px without an image step (audit)
+  double gt_stepless_matched_px = 0;  ///< [px] of that near a detection
 
   /// 1 when there is nothing to find.
   [[nodiscard]] double recall() const {
     return gt_length_px > 0 ? gt_matched_px / gt_length_px : 1.0;
+  }
+  /// Recall over the ground-truth length where the image shows a step (equals recall() without
+  /// an image audit).
+  [[nodiscard]] double recall_where_image_steps() const {
+    const double len = gt_length_px - gt_stepless_px;
+    return len > 0 ? (gt_matched_px - gt_stepless_matched_px) / len : 1.0;
+  }
+  /// Share of the ground-truth length without an image step.
+  [[nodiscard]] double stepless_share() const {
+    return gt_length_px > 0 ? gt_stepless_px / gt_length_px : 0.0;
   }
   /// 1 when nothing was detected.
   [[nodiscard]] double precision() const {
@@ -50,13 +70,15 @@ struct LineScore {
     gt_matched_px += o.gt_matched_px;
     detected_length_px += o.detected_length_px;
     detected_matched_px += o.detected_matched_px;
+    gt_stepless_px += o.gt_stepless_px;
+    gt_stepless_matched_px += o.gt_stepless_matched_px;
     return *this;
   }
 };
 
-/// Scores one image.
+/// Scores one image; with `image` (the frame the segments came from) also the image audit.
 LineScore ScoreLines(std::span<const GtEdge> gt, std::span<const Segment> detected,
-                     const LineMatchParams& params = {});
+                     const LineMatchParams& params = {}, const ImageView* image = nullptr);
 
 /// Point-to-segment distance [px].
 double PointSegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,

@@ -26,7 +26,7 @@ namespace {
 
 constexpr double kTol = 1e-9;
 /// Regression gate for the extractor on Castle-simu with default options (see README: measured
-/// 0.884; OpenCV's LSD 0.83, FastLineDetector 0.84, EdgeDrawing 0.87 with the same metric).
+/// 0.887; OpenCV's LSD 0.83, FastLineDetector 0.84, EdgeDrawing 0.87 with the same metric).
 constexpr double kMinCastleRecall = 0.875;
 
 Segment Seg(double x1, double y1, double x2, double y2) {
@@ -94,6 +94,34 @@ TEST(LineRecall, PartialCoverageShortEdgesAndPrecision) {
   EXPECT_NEAR(ScoreLines(gt, {}).precision(), 1.0, kTol);
   EXPECT_NEAR(PointSegmentDistance({5, 3}, {0, 0}, {10, 0}), 3.0, kTol);
   EXPECT_NEAR(PointSegmentDistance({13, 4}, {0, 0}, {10, 0}), 5.0, kTol);
+}
+
+TEST(LineRecall, ImageAuditFindsGroundTruthWithoutAStep) {
+  // 120 x 60 frame: grey 100 left of x = 59.5, 106 right of it (a 6-level step), flat elsewhere.
+  std::vector<std::uint8_t> px(120 * 60);
+  for (int y = 0; y < 60; ++y)
+    for (int x = 0; x < 120; ++x)
+      px[static_cast<std::size_t>(y * 120 + x)] = x < 60 ? 100 : 106;
+  const ImageView img{px.data(), 120, 60, 120};
+  // One edge on the step, one in the flat left part 20 px from it; found: only the real one.
+  const std::vector<GtEdge> gt = {Gt(59.5, 5, 59.5, 55), Gt(30, 5, 30, 55)};
+  const std::vector<Segment> det = {Seg(59.5, 5, 59.5, 55)};
+  const LineScore s = ScoreLines(gt, det, {}, &img);
+  EXPECT_NEAR(s.recall(), 0.5, kTol);
+  EXPECT_NEAR(s.gt_stepless_px, 50.0, kTol);
+  EXPECT_NEAR(s.gt_stepless_matched_px, 0.0, kTol);
+  EXPECT_NEAR(s.stepless_share(), 0.5, kTol);
+  EXPECT_NEAR(s.recall_where_image_steps(), 1.0, kTol);
+  // The step is found up to the distance tolerance away (1.5 px: yes; at 6 px: no).
+  const std::vector<GtEdge> near = {Gt(58, 5, 58, 55)}, far = {Gt(54, 5, 54, 55)};
+  EXPECT_NEAR(ScoreLines(near, det, {}, &img).gt_stepless_px, 0.0, kTol);
+  EXPECT_NEAR(ScoreLines(far, det, {}, &img).gt_stepless_px, 50.0, kTol);
+  // A step below min_step_grey counts as none; without an image there is no audit.
+  LineMatchParams strict;
+  strict.min_step_grey = 7.0;
+  EXPECT_NEAR(ScoreLines(gt, det, strict, &img).gt_stepless_px, 100.0, kTol);
+  EXPECT_NEAR(ScoreLines(gt, det).gt_stepless_px, 0.0, kTol);
+  EXPECT_NEAR(ScoreLines(gt, det).recall_where_image_steps(), 0.5, kTol);
 }
 
 TEST(LineRecall, ScoresAddUp) {
@@ -197,9 +225,17 @@ TEST(CastleSimu, TriborsRecallGate) {
   for (const GtImage& g : gt) {
     const cv::Mat img = ReadGrey(g.image_path);
     ASSERT_EQ(detector.Detect(View(img), segments), DetectStatus::kOk) << g.image_path;
-    total += ScoreLines(g.edges, segments.span());
+    const ImageView view = View(img);
+    total += ScoreLines(g.edges, segments.span(), {}, &view);
   }
   RecordProperty("castle_recall", std::to_string(total.recall()));
+  RecordProperty("castle_recall_where_image_steps",
+                 std::to_string(total.recall_where_image_steps()));
+  // About 3% of the ground truth has no step in the image (floor-polygon edges inside the
+  // rendered floor; measured 3.1%); where the image steps, the extractor finds >= 90% (0.915).
+  EXPECT_GT(total.stepless_share(), 0.02);
+  EXPECT_LT(total.stepless_share(), 0.05);
+  EXPECT_GE(total.recall_where_image_steps(), 0.90);
   RecordProperty("castle_precision", std::to_string(total.precision()));
   EXPECT_GE(total.recall(), kMinCastleRecall);
   EXPECT_GT(total.precision(), 0.25);  // detections on the ViSP cube are not in the model
