@@ -285,5 +285,48 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   EXPECT_LT(strict_accepted, accepted);
 }
 
+// Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
+// showing as slivers a few pixels wide, which carry the tilt: a pose that settles on the exactly
+// frontal view misses the hidden back vertices by several pixels.
+TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
+  const Wireframe& cube = model_->cube;
+  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  const auto syms = SymmetryRotations(Symmetry::kCube);
+  Renderer renderer(cube, model_->camera);
+  std::vector<Render> renders;
+  for (int i = 0; i < 24; ++i) {
+    // Tilts of 2.5-5 degrees in both directions, deterministic.
+    const double tilt_a = (i % 2 ? 1 : -1) * (2.5 + 2.5 * ((i * 7) % 11) / 10.0);
+    const double tilt_e = (i % 3 ? 1 : -1) * (2.5 + 2.5 * ((i * 5) % 7) / 6.0);
+    ViewAngles view;
+    view.azimuth_deg = 90.0 * (i % 4) + tilt_a;
+    view.elevation_deg = tilt_e;
+    view.roll_deg = -170.0 + 15.0 * i;
+    view.distance_m = 0.45 + 0.01 * i;
+    const Pose pose = ViewPose(centre, Eigen::Vector3d::UnitZ(), view);
+    SceneParams scene;
+    scene.seed = 5000 + i;
+    scene.texture = true;
+    scene.clutter = true;
+    renders.push_back({renderer.Render(pose, scene).clone(), pose, false});
+  }
+  auto rec = MakeRecognizer();
+  int correct = 0;
+  std::vector<double> errors;
+  for (const Render& r : renders) {
+    const Result res = rec->Recognize(View(r.image));
+    if (res.status != Status::kMatch) continue;
+    const double e =
+        ComparePoses(res.camera_from_model, r.truth, cube, model_->camera, syms, centre)
+            .max_reprojection_px;
+    errors.push_back(e);
+    correct += e <= 5.0;
+  }
+  std::printf("face-on renders: %d / %zu correct, median error %.2f px\n", correct, renders.size(),
+              Percentile(errors, 50));
+  EXPECT_GE(correct, 18);                  // measured 19
+  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.6
+}
+
 }  // namespace
 }  // namespace tribors::tools
