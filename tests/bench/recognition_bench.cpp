@@ -8,6 +8,7 @@
 // The aim: complete recognition in less time than LSD needs just to find lines.
 //
 //   recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]
+//                     [--search-segments S]
 //
 // Without --model the cube is trained in-process with `tribors train`'s defaults and
 // --distance 0.4:0.8 (the README's model).
@@ -43,7 +44,8 @@ double Ms(WallClock::duration d) {
 int Usage() {
   std::fprintf(
       stderr,
-      "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]\n");
+      "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B] "
+      "[--search-segments S]\n");
   return 2;
 }
 
@@ -53,6 +55,7 @@ int main(int argc, char** argv) {
   using namespace tribors;
   std::string model_path;
   int reps = 3, frames = 186, batch = RecognizerLimits{}.batch_triplets;
+  int search_segments = RecognizerLimits{}.search_segments;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return Usage();
@@ -64,6 +67,8 @@ int main(int argc, char** argv) {
       frames = std::clamp(std::atoi(argv[++i]), 1, 186);
     } else if (a == "--batch-triplets") {
       batch = std::clamp(std::atoi(argv[++i]), 1, 1000);
+    } else if (a == "--search-segments") {
+      search_segments = std::clamp(std::atoi(argv[++i]), 3, 1024);
     } else {
       return Usage();
     }
@@ -94,6 +99,7 @@ int main(int argc, char** argv) {
   RecognizerLimits limits;
   limits.time_budget_ms = 0;
   limits.batch_triplets = batch;
+  limits.search_segments = search_segments;
   tools::SteadyClock clock;
   Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
   if (!rec.ok()) {

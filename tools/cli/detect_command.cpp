@@ -31,6 +31,7 @@ struct DetectArgs {
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   int batch_triplets = RecognizerLimits{}.batch_triplets;
+  int search_segments = RecognizerLimits{}.search_segments;
   double min_matched = -1, min_explained = -1, max_residual = -1;
 };
 
@@ -126,6 +127,8 @@ void RunDetect(const DetectArgs& a) {
     BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
   if (a.batch_triplets < 1 || a.batch_triplets > 1000)
     BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
+  if (a.search_segments < 3 || a.search_segments > 1024)
+    BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
   const Camera camera = LoadCalibration(a.camera);
   const MappedFile file(a.model);
   model::ModelView model;
@@ -135,6 +138,7 @@ void RunDetect(const DetectArgs& a) {
   limits.time_budget_ms = a.budget_ms;
   limits.max_hypotheses = a.max_hypotheses;
   limits.batch_triplets = a.batch_triplets;
+  limits.search_segments = a.search_segments;
   RecognizerOptions options;
   options.min_matched = a.min_matched;
   options.min_explained = a.min_explained;
@@ -248,6 +252,9 @@ void AddDetectCommand(CLI::App& app) {
   cmd->add_option("--batch-triplets", a->batch_triplets,
                   "model triplets per view class per search batch (fewer: faster, the first "
                   "hypotheses less well ranked)");
+  cmd->add_option("--search-segments", a->search_segments,
+                  "the longest segments the triplet search indexes (fewer: faster, small or "
+                  "broken parts found less often)");
   cmd->add_option("--min-matched", a->min_matched,
                   "accept: matched edges at least (default: from the model)");
   cmd->add_option("--min-explained", a->min_explained,

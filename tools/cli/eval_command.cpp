@@ -36,6 +36,7 @@ struct EvalArgs {
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   int batch_triplets = RecognizerLimits{}.batch_triplets;
+  int search_segments = RecognizerLimits{}.search_segments;
   bool json = false;
   bool triplet_rates = false, verbose = false;
   int triplet_k = 4;
@@ -81,6 +82,7 @@ struct GradedModel {
     limits.time_budget_ms = a.budget_ms;
     limits.max_hypotheses = a.max_hypotheses;
     limits.batch_triplets = a.batch_triplets;
+    limits.search_segments = a.search_segments;
     rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
   }
@@ -101,6 +103,8 @@ void RunEval(const EvalArgs& a) {
     BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
   if (a.batch_triplets < 1 || a.batch_triplets > 1000)
     BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
+  if (a.search_segments < 3 || a.search_segments > 1024)
+    BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
   GradedModel gm(a, model_path, camera);
@@ -651,6 +655,9 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--batch-triplets", a->batch_triplets,
                   "model triplets per view class per search batch (fewer: faster, the first "
                   "hypotheses less well ranked)");
+  cmd->add_option("--search-segments", a->search_segments,
+                  "the longest segments the triplet search indexes (fewer: faster, small or "
+                  "broken parts found less often)");
   cmd->add_option("--contact-sheet", a->contact_sheet, "write an overlay contact sheet (PNG)");
   cmd->add_flag("--json", a->json, "one JSON object");
   cmd->add_flag("--triplet-rates", a->triplet_rates,

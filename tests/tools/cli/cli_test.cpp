@@ -246,6 +246,10 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --batch-triplets: expected a count in 1..1000, got '0'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --batch-triplets 1001 x.pgm"), 2,
              "tribors: --batch-triplets: expected a count in 1..1000, got '1001'");
+  ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --search-segments 2 x.pgm"), 2,
+             "tribors: --search-segments: expected a count in 3..1024, got '2'");
+  ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --search-segments 1025 x.pgm"), 2,
+             "tribors: --search-segments: expected a count in 3..1024, got '1025'");
   // Input files: 3, the message starts with the file's name.
   ExpectExit(Tribors("lines --json /nonexistent/frame.pgm"), 3,
              "tribors: /nonexistent/frame.pgm: no such image file");
