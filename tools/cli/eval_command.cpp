@@ -99,6 +99,8 @@ struct GradedModel {
 void RunEval(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
+  if (!(a.budget_ms >= 0))
+    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
   if (a.max_hypotheses < 1)
     BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
   if (a.batch_triplets < 1 || a.batch_triplets > 1000)
