@@ -10,6 +10,7 @@
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/search_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
@@ -28,10 +29,7 @@ namespace {
 struct DetectArgs {
   std::string model, camera, overlay, features, verify_from;
   std::vector<std::string> images;
-  double budget_ms = RecognizerLimits{}.time_budget_ms;
-  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
-  int batch_triplets = RecognizerLimits{}.batch_triplets;
-  int search_segments = RecognizerLimits{}.search_segments;
+  SearchArgs search;
   double min_matched = -1, min_explained = -1, max_residual = -1;
 };
 
@@ -121,24 +119,13 @@ FeatureFrame LoggedFrame(const std::string& image, std::uint64_t frame_id, const
 }
 
 void RunDetect(const DetectArgs& a) {
-  if (!(a.budget_ms >= 0))
-    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
-  if (a.max_hypotheses < 1)
-    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
-  if (a.batch_triplets < 1 || a.batch_triplets > 1000)
-    BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
-  if (a.search_segments < 3 || a.search_segments > 1024)
-    BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
+  CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   const MappedFile file(a.model);
   model::ModelView model;
   std::string error;
   if (!model.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
-  RecognizerLimits limits;
-  limits.time_budget_ms = a.budget_ms;
-  limits.max_hypotheses = a.max_hypotheses;
-  limits.batch_triplets = a.batch_triplets;
-  limits.search_segments = a.search_segments;
+  const RecognizerLimits limits = WithSearchArgs({}, a.search);
   RecognizerOptions options;
   options.min_matched = a.min_matched;
   options.min_explained = a.min_explained;
@@ -247,14 +234,7 @@ void AddDetectCommand(CLI::App& app) {
   cmd->add_option("--verify-from", a->verify_from,
                   "instead of searching, verify the pose of each image's frame number in this "
                   "poses file (`frame tx ty tz rx ry rz`; checks reference poses, debugging)");
-  cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
-  cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
-  cmd->add_option("--batch-triplets", a->batch_triplets,
-                  "model triplets per view class per search batch (fewer: faster, the first "
-                  "hypotheses less well ranked)");
-  cmd->add_option("--search-segments", a->search_segments,
-                  "the longest segments the triplet search indexes (fewer: faster, small or "
-                  "broken parts found less often)");
+  AddSearchOptions(cmd, &a->search);
   cmd->add_option("--min-matched", a->min_matched,
                   "accept: matched edges at least (default: from the model)");
   cmd->add_option("--min-explained", a->min_explained,

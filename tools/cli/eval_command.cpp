@@ -16,6 +16,7 @@
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/search_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
@@ -33,10 +34,7 @@ struct EvalArgs {
   std::string camera, truth, symmetry = "auto", contact_sheet;
   std::vector<std::string> images, negatives;
   double max_reprojection_px = 5.0;
-  double budget_ms = RecognizerLimits{}.time_budget_ms;
-  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
-  int batch_triplets = RecognizerLimits{}.batch_triplets;
-  int search_segments = RecognizerLimits{}.search_segments;
+  SearchArgs search;
   bool json = false;
   bool triplet_rates = false, verbose = false;
   int triplet_k = 4;
@@ -78,11 +76,7 @@ struct GradedModel {
     rotations = SymmetryRotations(symmetry);
     wire = model::ToWireframe(model, 0);
     centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
-    RecognizerLimits limits;
-    limits.time_budget_ms = a.budget_ms;
-    limits.max_hypotheses = a.max_hypotheses;
-    limits.batch_triplets = a.batch_triplets;
-    limits.search_segments = a.search_segments;
+    const RecognizerLimits limits = WithSearchArgs({}, a.search);
     rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
   }
@@ -99,14 +93,7 @@ struct GradedModel {
 void RunEval(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
-  if (!(a.budget_ms >= 0))
-    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
-  if (a.max_hypotheses < 1)
-    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
-  if (a.batch_triplets < 1 || a.batch_triplets > 1000)
-    BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
-  if (a.search_segments < 3 || a.search_segments > 1024)
-    BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
+  CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
   GradedModel gm(a, model_path, camera);
@@ -652,14 +639,7 @@ void AddEvalCommand(CLI::App& app) {
                   "grade modulo symmetries: auto (from the model), none, cube");
   cmd->add_option("--max-error-px", a->max_reprojection_px,
                   "correct: max vertex reprojection error [px]");
-  cmd->add_option("--budget-ms", a->budget_ms, "time budget per image [ms] (0 = none)");
-  cmd->add_option("--max-hypotheses", a->max_hypotheses, "hypotheses verified per image at most");
-  cmd->add_option("--batch-triplets", a->batch_triplets,
-                  "model triplets per view class per search batch (fewer: faster, the first "
-                  "hypotheses less well ranked)");
-  cmd->add_option("--search-segments", a->search_segments,
-                  "the longest segments the triplet search indexes (fewer: faster, small or "
-                  "broken parts found less often)");
+  AddSearchOptions(cmd, &a->search);
   cmd->add_option("--contact-sheet", a->contact_sheet, "write an overlay contact sheet (PNG)");
   cmd->add_flag("--json", a->json, "one JSON object");
   cmd->add_flag("--triplet-rates", a->triplet_rates,

@@ -1,0 +1,28 @@
+#pragma once
+/// The recognizer's search limits as command-line options, shared by `tribors detect` and
+/// `tribors eval`: registration, the range checks (BadOption: one line, exit 2) and the copy
+/// into RecognizerLimits.
+
+#include <CLI/CLI.hpp>
+
+#include "core/recognizer.hpp"
+
+namespace tribors::tools {
+
+struct SearchArgs {
+  double budget_ms = RecognizerLimits{}.time_budget_ms;
+  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
+  int batch_triplets = RecognizerLimits{}.batch_triplets;
+  int search_segments = RecognizerLimits{}.search_segments;
+};
+
+/// --budget-ms, --max-hypotheses, --batch-triplets, --search-segments.
+void AddSearchOptions(CLI::App* cmd, SearchArgs* a);
+
+/// Throws (BadOption) for a value out of range, before any file is read.
+void CheckSearchArgs(const SearchArgs& a);
+
+/// The limits with the four values set (the others left as given).
+RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a);
+
+}  // namespace tribors::tools
