@@ -65,13 +65,16 @@ class RecognizeCube : public ::testing::Test {
     std::snprintf(name, sizeof name, "mbt/cube/image%04d.pgm", f);
     return ReadGrey(test::VispPath(name));
   }
-  /// Maximum vertex reprojection error against the reference, modulo the cube's rotations.
-  static double Error(const Pose& estimate, int frame) {
+  /// Pose errors of an estimate against a true pose, modulo the cube's rotations.
+  static PoseError Compare(const Pose& estimate, const Pose& truth) {
     const Wireframe& cube = model_->cube;
     const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-    return ComparePoses(estimate, truth_->at(frame), cube, model_->camera,
-                        SymmetryRotations(Symmetry::kCube), centre)
-        .max_reprojection_px;
+    return ComparePoses(estimate, truth, cube, model_->camera, SymmetryRotations(Symmetry::kCube),
+                        centre);
+  }
+  /// Maximum vertex reprojection error against the reference of a real frame.
+  static double Error(const Pose& estimate, int frame) {
+    return Compare(estimate, truth_->at(frame)).max_reprojection_px;
   }
 
   static test::CubeModel* model_;
@@ -220,18 +223,14 @@ std::vector<Render> CubeRenders(const Wireframe& cube, const Camera& camera) {
 
 TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   auto rec = MakeRecognizer();
-  const Wireframe& cube = model_->cube;
-  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  const auto syms = SymmetryRotations(Symmetry::kCube);
-  const std::vector<Render> renders = CubeRenders(cube, model_->camera);
+  const std::vector<Render> renders = CubeRenders(model_->cube, model_->camera);
   int correct = 0, correct_occluded = 0, occluded = 0;
   std::vector<double> rotation;
   for (const Render& r : renders) {
     occluded += r.occluded;
     const Result res = rec->Recognize(View(r.image));
     if (res.status != Status::kMatch) continue;
-    const PoseError e =
-        ComparePoses(res.camera_from_model, r.truth, cube, model_->camera, syms, centre);
+    const PoseError e = Compare(res.camera_from_model, r.truth);
     if (e.max_reprojection_px > 5.0) continue;
     ++correct;
     correct_occluded += r.occluded;
@@ -252,11 +251,8 @@ TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
 // room for such edges (with min_evidence 0.8, 5 of these 40 true poses were rejected).
 TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   auto rec = MakeRecognizer();
-  const Wireframe& cube = model_->cube;
-  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  const auto syms = SymmetryRotations(Symmetry::kCube);
   int accepted = 0, correct = 0, total = 0;
-  const std::vector<Render> renders = CubeRenders(cube, model_->camera);
+  const std::vector<Render> renders = CubeRenders(model_->cube, model_->camera);
   for (const Render& r : renders) {
     ++total;
     const Result res = rec->VerifyFrom(View(r.image), 0, r.truth);
@@ -266,9 +262,7 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
       continue;
     }
     ++accepted;
-    const PoseError e =
-        ComparePoses(res.camera_from_model, r.truth, cube, model_->camera, syms, centre);
-    correct += e.max_reprojection_px <= 5.0;
+    correct += Compare(res.camera_from_model, r.truth).max_reprojection_px <= 5.0;
   }
   std::printf("true poses accepted: %d / %d, %d of them within 5 px after refinement\n", accepted,
               total, correct);
@@ -291,7 +285,6 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
 TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
   const Wireframe& cube = model_->cube;
   const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  const auto syms = SymmetryRotations(Symmetry::kCube);
   Renderer renderer(cube, model_->camera);
   std::vector<Render> renders;
   for (int i = 0; i < 24; ++i) {
@@ -316,9 +309,7 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
   for (const Render& r : renders) {
     const Result res = rec->Recognize(View(r.image));
     if (res.status != Status::kMatch) continue;
-    const double e =
-        ComparePoses(res.camera_from_model, r.truth, cube, model_->camera, syms, centre)
-            .max_reprojection_px;
+    const double e = Compare(res.camera_from_model, r.truth).max_reprojection_px;
     errors.push_back(e);
     correct += e <= 5.0;
   }
