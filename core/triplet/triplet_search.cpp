@@ -17,6 +17,10 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr float kInfF = std::numeric_limits<float>::infinity();
 
+float Finite(float x) {
+  return std::isfinite(x) ? x : 0.0f;
+}
+
 double PositiveMod(double x, double m) {
   double r = std::fmod(x, m);
   if (r < 0) r += m;
@@ -27,16 +31,22 @@ double PositiveMod(double x, double m) {
 
 TripletSearch::TripletSearch(int max_segments)
     : max_(std::clamp(max_segments, 0, 65535)),
+      stride_((max_ + 7) / 8 * 8),
       segs_(static_cast<std::size_t>(max_)),
       pairs_(static_cast<std::size_t>(max_) * static_cast<std::size_t>(max_)) {
   for (int d = 0; d < 2; ++d) {
     sorted_[d].resize(static_cast<std::size_t>(max_));
-    p3_[d].resize(static_cast<std::size_t>(max_));
-    p2_[d].resize(static_cast<std::size_t>(max_));
+    p3_[d].resize(static_cast<std::size_t>(stride_));
+    p2_[d].resize(static_cast<std::size_t>(stride_));
   }
-  scale3_.resize(static_cast<std::size_t>(max_));
+  scale3_.resize(static_cast<std::size_t>(stride_));
+  base_order_.resize(static_cast<std::size_t>(max_));
+  const std::size_t padded = static_cast<std::size_t>(max_) * static_cast<std::size_t>(stride_);
   for (auto* v : {&pr_, &pq_, &ptheta_, &pgamma_})
-    v->resize(pairs_.size());
+    v->resize(padded);
+  pidx_.resize(padded);
+  order_.resize(static_cast<std::size_t>(max_));
+  bucket_start_.resize(static_cast<std::size_t>(max_) * (kGammaBuckets + 1));
 }
 
 bool TripletSearch::SetSegments(std::span<const Line2> segments) {
@@ -49,9 +59,11 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
     s.len = std::sqrt((l.x2 - l.x1) * (l.x2 - l.x1) + (l.y2 - l.y1) * (l.y2 - l.y1));
     s.phi = PositiveMod(std::atan2(l.y2 - l.y1, l.x2 - l.x1), kPi);
   }
+  const int n8 = (n_ + 7) / 8 * 8;
   for (int a = 0; a < n_; ++a) {
+    const std::size_t row = static_cast<std::size_t>(a) * stride_;
     for (int b = 0; b < n_; ++b) {
-      Pair& p = pairs_[a * max_ + b];
+      Pair& p = pairs_[static_cast<std::size_t>(a) * max_ + b];
       const double vx = segs_[b].mx - segs_[a].mx, vy = segs_[b].my - segs_[a].my;
       p.dist = static_cast<float>(std::sqrt(vx * vx + vy * vy));
       p.alpha = static_cast<float>(std::atan2(vy, vx));
@@ -61,12 +73,40 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
       p.r = la > 0 ? static_cast<float>(segs_[b].len / la) : 0.0f;
       p.q = la > 0 ? static_cast<float>(p.dist / la) : 0.0f;
       p.theta = static_cast<float>(PositiveMod(p.alpha - segs_[a].phi, kTwoPi));
-      const std::size_t i = static_cast<std::size_t>(a) * max_ + b;
-      const bool usable = a != b && p.dist > 0.0f && la > 0;
+      order_[b] = static_cast<std::uint16_t>(b);
+    }
+    // The row in gamma order (std::sort does not allocate).
+    std::sort(order_.begin(), order_.begin() + n_, [&](std::uint16_t x, std::uint16_t y) {
+      // NaN (from a non-finite segment) sorts as 0: the order stays strict and weak.
+      const Pair* pa = &pairs_[static_cast<std::size_t>(a) * max_];
+      const float gx = Finite(pa[x].gamma), gy = Finite(pa[y].gamma);
+      return gx != gy ? gx < gy : x < y;
+    });
+    for (int j = 0; j < n_; ++j) {
+      const int b = order_[j];
+      const Pair& p = pair(a, b);
+      const std::size_t i = row + j;
+      const bool usable = a != b && p.dist > 0.0f && segs_[a].len > 0 && std::isfinite(p.gamma);
       pr_[i] = usable ? p.r : std::numeric_limits<float>::infinity();
       pq_[i] = p.q;
       ptheta_[i] = p.theta;
-      pgamma_[i] = p.gamma;
+      pgamma_[i] = Finite(p.gamma);
+      pidx_[i] = static_cast<std::uint16_t>(b);
+    }
+    // Padding to a multiple of 8: pairs of the base with itself, which never qualify.
+    for (int j = n_; j < n8; ++j) {
+      const std::size_t i = row + j;
+      pr_[i] = std::numeric_limits<float>::infinity();
+      pq_[i] = ptheta_[i] = pgamma_[i] = 0.0f;
+      pidx_[i] = static_cast<std::uint16_t>(a);
+    }
+    // Where each gamma bucket starts in the sorted row (bucket indices ascend with gamma).
+    std::uint16_t* start = &bucket_start_[static_cast<std::size_t>(a) * (kGammaBuckets + 1)];
+    int j = 0;
+    for (int q = 0; q <= kGammaBuckets; ++q) {
+      while (j < n_ && GammaBucket(pgamma_[row + j]) < q)
+        ++j;
+      start[q] = static_cast<std::uint16_t>(j);
     }
   }
   return segments.size() <= static_cast<std::size_t>(max_);
@@ -246,6 +286,20 @@ inline bool AnyCandidate8(const float* p3, const float* sc, float lim, float lo,
 #endif
 }
 
+/// Whether any of x[0..8) is below `t`.
+inline bool AnyBelow8(const float* x, float t) {
+#ifdef __SSE2__
+  const __m128 l = _mm_set1_ps(t);
+  return _mm_movemask_ps(_mm_or_ps(_mm_cmplt_ps(_mm_loadu_ps(x), l),
+                                   _mm_cmplt_ps(_mm_loadu_ps(x + 4), l))) != 0;
+#else
+  int any = 0;
+  for (int j = 0; j < 8; ++j)
+    any |= static_cast<int>(x[j] < t);
+  return any != 0;
+#endif
+}
+
 using RowTermsFn = void (*)(const float*, const float*, const float*, const float*, int,
                             const float*, float*, float*, float*, float*);
 
@@ -261,6 +315,40 @@ RowTermsFn ChooseRowTerms() {
 const RowTermsFn RowTerms = ChooseRowTerms();
 
 }  // namespace
+
+int TripletSearch::GammaWindow(int a, double mu_gamma, double half_width, int (*ranges)[2]) const {
+  // A window as wide as the period holds everything (also for an infinite or NaN width).
+  const int n8 = (n_ + 7) / 8 * 8;  // the row with its padding
+  if (!(half_width < 0.5 * kPi - 1e-3)) {
+    ranges[0][0] = 0;
+    ranges[0][1] = n8;
+    return 1;
+  }
+  // Widened for the float rounding of the search's gamma difference and its weighting.
+  const double h = half_width * (1 + 1e-4) + 1e-5;
+  const std::uint16_t* start = &bucket_start_[static_cast<std::size_t>(a) * (kGammaBuckets + 1)];
+  int count = 0;
+  // gamma lies in (-pi, 0]; the window wraps modulo pi into at most two ranges (it is narrower
+  // than pi). Whole buckets are taken: a superset.
+  for (int shift = -1; shift <= 1; ++shift) {
+    const double lo = std::max(-kPi, mu_gamma - h + shift * kPi);
+    const double hi = std::min(0.0, mu_gamma + h + shift * kPi);
+    if (!(lo <= hi)) continue;
+    // Rounded out to whole blocks of 8 (the padding makes that safe), so that the loops over
+    // a range have no scalar tail; ranges that then touch are merged.
+    const int b = start[GammaBucket(static_cast<float>(lo))] / 8 * 8;
+    const int e = std::min(n8, (start[GammaBucket(static_cast<float>(hi)) + 1] + 7) / 8 * 8);
+    if (b >= e) continue;
+    if (count > 0 && b <= ranges[count - 1][1]) {
+      ranges[count - 1][1] = std::max(ranges[count - 1][1], e);
+      continue;
+    }
+    ranges[count][0] = b;
+    ranges[count][1] = e;
+    ++count;
+  }
+  return count;
+}
 
 int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
                             std::span<TripletMatch> out, double max_cost) {
@@ -299,66 +387,119 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   // What a (b, dir) or c term must stay under to possibly beat the current k-th best (float
   // slack: the terms are floats, Cost() is double).
   auto limit = [&]() { return static_cast<float>(worst() * 1.0001 + 1e-4); };
-  for (int a = 0; a < n_; ++a) {
-    if (!(segs_[a].len > 0)) continue;
-    const std::size_t row = static_cast<std::size_t>(a) * max_;
-    // Second- and third-line terms of this base against every other segment.
-    float min2[2], min3[2];
-    RowTerms(&pr_[row], &pq_[row], &ptheta_[row], &pgamma_[row], n_, w, p2_[0].data(),
-             p2_[1].data(), &min2[0], &min2[1]);
+  // Gamma windows of the current base: position ranges of its sorted row (at most two each).
+  int win2[3][2], win3[3][2];
+  // Bases whose length fits the model's base length best come first: their triplets tend to be
+  // the cheap ones, so the bound (and with it the gamma windows) tightens early. The order only
+  // changes which of equally cheap triplets is kept.
+  int bases = 0;
+  for (int a = 0; a < n_; ++a)
+    if (segs_[a].len > 0)
+      base_order_[bases++] = {
+          static_cast<float>(gate ? std::fabs(std::log(segs_[a].len * inv_abs[0])) : 0.0),
+          static_cast<std::uint16_t>(a)};
+  std::sort(base_order_.begin(), base_order_.begin() + bases, [](const Sorted& x, const Sorted& y) {
+    return x.cost != y.cost ? x.cost < y.cost : x.index < y.index;
+  });
+  for (int ia = 0; ia < bases; ++ia) {
+    const int a = base_order_[ia].index;
+    const std::size_t row = static_cast<std::size_t>(a) * stride_;
+    // Second-line terms of this base against the pairs whose gamma term alone stays under the
+    // bound (outside the window the term is at least the bound: those pairs cannot qualify).
+    const int n2 = GammaWindow(a, m.mu[kGamma2], limit() / w[7], win2);
+    float min2[2] = {kInfF, kInfF};
+    for (int i = 0; i < n2; ++i) {
+      const std::size_t j = row + win2[i][0];
+      float m0, m1;
+      RowTerms(&pr_[j], &pq_[j], &ptheta_[j], &pgamma_[j], win2[i][1] - win2[i][0], w,
+               p2_[0].data() + win2[i][0], p2_[1].data() + win2[i][0], &m0, &m1);
+      min2[0] = std::min(min2[0], m0);
+      min2[1] = std::min(min2[1], m1);
+    }
     // Third-line terms are >= 0: a base whose best second line already costs too much is out.
-    if (!(std::min(min2[0], min2[1]) < limit())) continue;
-    RowTerms(&pr_[row], &pq_[row], &ptheta_[row], &pgamma_[row], n_, w + 8, p3_[0].data(),
-             p3_[1].data(), &min3[0], &min3[1]);
+    const float best2 = std::min(min2[0], min2[1]);
+    if (!(best2 < limit())) continue;
+    // A third line must stay under the bound minus the cheapest second line.
+    const int n3 = GammaWindow(a, m.mu[kGamma3], (limit() - best2) / w[15], win3);
+    float min3[2] = {kInfF, kInfF};
+    for (int i = 0; i < n3; ++i) {
+      const std::size_t j = row + win3[i][0];
+      float m0, m1;
+      RowTerms(&pr_[j], &pq_[j], &ptheta_[j], &pgamma_[j], win3[i][1] - win3[i][0], w + 8,
+               p3_[0].data() + win3[i][0], p3_[1].data() + win3[i][0], &m0, &m1);
+      min3[0] = std::min(min3[0], m0);
+      min3[1] = std::min(min3[1], m1);
+    }
     if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit())) continue;
     const double scale_a = segs_[a].len * inv_abs[0];
-    // The third line's share of the scale sum (floats, for the 8-wide test; Cost() checks the
-    // scale exactly), and its maximum: a (base, second line) pair whose sum is out of range
-    // whatever the third line is skipped before its third-line scan.
+    // The third line's share of the scale sum by row position (floats, for the 8-wide test;
+    // Cost() checks the scale exactly), and its maximum: a (base, second line) pair whose sum is
+    // out of range whatever the third line is skipped before its third-line scan.
     float* sc = scale3_.data();
     double max_scale_c = 0;
-    for (int c = 0; c < n_; ++c) {
-      const double v = gate ? segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4] : 0.0;
-      sc[c] = static_cast<float>(v);
-      max_scale_c = std::max(max_scale_c, v);
-    }
-    for (int b = 0; b < n_; ++b) {
-      for (int dir = 0; dir < 2; ++dir) {
-        const float p2 = p2_[dir][b];
-        if (!(p2 + min3[dir] < limit())) continue;
-        const double scale_ab = scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
-        if (gate && (scale_ab > hi || scale_ab + max_scale_c < lo)) continue;
-        // The window of the third line's scale share, widened for float rounding (Cost()
-        // applies the exact scale gate).
-        const float sc_lo = gate ? static_cast<float>(lo - scale_ab) - slack : -kInfF;
-        const float sc_hi = gate ? static_cast<float>(hi - scale_ab) + slack : kInfF;
-        const float* p3 = p3_[dir].data();
-        float lim = limit() - p2;
-        for (int c = 0; c < n_; ++c) {
-          if (c % 8 == 0 && c + 8 <= n_ && !AnyCandidate8(p3 + c, sc + c, lim, sc_lo, sc_hi)) {
-            c += 7;  // none of these eight thirds can make it
+    for (int i = 0; i < n3; ++i)
+      for (int j = win3[i][0]; j < win3[i][1]; ++j) {
+        const int c = pidx_[row + j];
+        const double v = gate ? segs_[c].len * inv_abs[2] + pair(a, c).dist * inv_abs[4] : 0.0;
+        sc[j] = static_cast<float>(v);
+        max_scale_c = std::max(max_scale_c, v);
+      }
+    for (int i2 = 0; i2 < n2; ++i2)
+      for (int j2 = win2[i2][0]; j2 < win2[i2][1]; ++j2) {
+        if (j2 % 8 == 0) {  // ranges are whole blocks of 8: skip blocks without a second line
+          const float bound = limit();
+          const auto under = [&](int dir) {  // what p2 + min3 < bound needs, with float slack
+            return bound - min3[dir] + 1e-6f * (std::fabs(bound) + 1.0f);
+          };
+          if (!AnyBelow8(&p2_[0][j2], under(0)) && !AnyBelow8(&p2_[1][j2], under(1))) {
+            j2 += 7;
             continue;
           }
-          if (!(p3[c] < lim && sc[c] >= sc_lo && sc[c] <= sc_hi) || c == b) continue;
-          double scale = 1;
-          const double cost = Cost(a, b, c, m, o, &scale);
-          if (!(cost < worst())) continue;
-          bool duplicate = false;  // the other base direction may have inserted it already
-          for (int i = 0; i < found; ++i)
-            if (out[i].a == a && out[i].b == b && out[i].c == c) duplicate = true;
-          if (duplicate) continue;
-          int pos = found < k ? found++ : k - 1;
-          while (pos > 0 && out[pos - 1].cost > cost) {
-            out[pos] = out[pos - 1];
-            --pos;
+        }
+        const int b = pidx_[row + j2];
+        for (int dir = 0; dir < 2; ++dir) {
+          const float p2 = p2_[dir][j2];
+          if (!(p2 + min3[dir] < limit())) continue;
+          const double scale_ab =
+              scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
+          if (gate && (scale_ab > hi || scale_ab + max_scale_c < lo)) continue;
+          // The window of the third line's scale share, widened for float rounding (Cost()
+          // applies the exact scale gate).
+          const float sc_lo = gate ? static_cast<float>(lo - scale_ab) - slack : -kInfF;
+          const float sc_hi = gate ? static_cast<float>(hi - scale_ab) + slack : kInfF;
+          const float* p3 = p3_[dir].data();
+          float lim = limit() - p2;
+          for (int i3 = 0; i3 < n3; ++i3) {
+            const int begin = win3[i3][0], end = win3[i3][1];
+            for (int j = begin; j < end; ++j) {
+              if ((j - begin) % 8 == 0 && j + 8 <= end &&
+                  !AnyCandidate8(p3 + j, sc + j, lim, sc_lo, sc_hi)) {
+                j += 7;  // none of these eight thirds can make it
+                continue;
+              }
+              if (!(p3[j] < lim && sc[j] >= sc_lo && sc[j] <= sc_hi)) continue;
+              const int c = pidx_[row + j];
+              if (c == b) continue;
+              double scale = 1;
+              const double cost = Cost(a, b, c, m, o, &scale);
+              if (!(cost < worst())) continue;
+              bool duplicate = false;  // the other base direction may have inserted it already
+              for (int f = 0; f < found; ++f)
+                if (out[f].a == a && out[f].b == b && out[f].c == c) duplicate = true;
+              if (duplicate) continue;
+              int pos = found < k ? found++ : k - 1;
+              while (pos > 0 && out[pos - 1].cost > cost) {
+                out[pos] = out[pos - 1];
+                --pos;
+              }
+              out[pos] = {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b),
+                          static_cast<std::uint16_t>(c), static_cast<float>(cost),
+                          static_cast<float>(scale)};
+              lim = limit() - p2;
+            }
           }
-          out[pos] = {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b),
-                      static_cast<std::uint16_t>(c), static_cast<float>(cost),
-                      static_cast<float>(scale)};
-          lim = limit() - p2;
         }
       }
-    }
   }
   return found;
 }

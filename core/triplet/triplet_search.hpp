@@ -7,10 +7,12 @@
 /// (phi1 or phi1 + pi) is fixed:
 ///   cost(a, b, c) = min over dir of [ P2(a, b, dir) + P3(a, c, dir) ]
 /// Per frame, SetSegments() precomputes the pair geometry (midpoint distances, directions,
-/// relative orientations) of all ordered segment pairs once. Per model triplet, the P3 terms of
-/// each base are sorted, so that counting the triplets cheaper than a bound or finding the k
-/// cheapest costs O(N^2 log N) instead of O(N^3). All memory is sized at construction; nothing
-/// allocates afterwards.
+/// relative orientations) of all ordered segment pairs once, and indexes each base's pairs by
+/// their relative orientation gamma. Per model triplet, the P3 terms of each base are sorted, so
+/// that counting the triplets cheaper than a bound costs O(N^2 log N) instead of O(N^3);
+/// FindBest() visits only the pairs whose gamma alone keeps them under the current k-th best
+/// cost (a window of the index), so its work shrinks as the bound tightens. All memory is sized
+/// at construction; nothing allocates afterwards.
 
 #include <cstdint>
 #include <limits>
@@ -74,18 +76,39 @@ class TripletSearch {
                             const CostOptions& o) const;
   /// Fills sorted_[dir] with the finite P3 terms of base a, cheapest first; returns their count.
   int SortThirds(int a, int dir, const TripletStats& m, const CostOptions& o);
+  /// Position ranges [begin, end) of base a's gamma-sorted row (at most two, wrapped modulo pi)
+  /// holding every pair whose gamma differs from `mu_gamma` by less than `half_width` [rad]
+  /// (a superset: whole buckets, bounds widened for float rounding). Returns the number of ranges.
+  int GammaWindow(int a, double mu_gamma, double half_width, int (*ranges)[2]) const;
+  /// The bucket of a gamma in (-pi, 0]: 0..kGammaBuckets - 1, non-decreasing in gamma.
+  static int GammaBucket(float gamma) {
+    constexpr float kScale = kGammaBuckets / 3.14159265f;
+    const float x = (gamma + 3.14159265f) * kScale;
+    if (!(x >= 0.0f)) return 0;  // also NaN (a non-finite segment)
+    return x >= kGammaBuckets ? kGammaBuckets - 1 : static_cast<int>(x);
+  }
+  static constexpr int kGammaBuckets = 32;
 
   int max_ = 0;
+  int stride_ = 0;  // row length of the sorted pair arrays: max_ rounded up to a multiple of 8
   int n_ = 0;
   std::vector<Seg> segs_;
   std::vector<Pair> pairs_;
-  // The pair features again as separate arrays (rows by base), so the search's loops vectorize;
-  // r is +infinity for pairs that cannot form a triplet (a == b, coincident midpoints).
+  // The pair features again as separate arrays (rows by base), each row sorted by gamma
+  // (ascending, ties by segment index), so the search's loops vectorize and can be limited to a
+  // gamma window; pidx_ is the other segment of the pair at that position. r is +infinity for
+  // pairs that cannot form a triplet (a == b, coincident midpoints).
   std::vector<float> pr_, pq_, ptheta_, pgamma_;
-  std::vector<float> p2_[2];       // P2 by second segment, for the current base
-  std::vector<Sorted> sorted_[2];  // per base direction, the P3 terms of the current base
-  std::vector<float> p3_[2];       // P3 by segment index, for the current base
-  std::vector<float> scale3_;      // third line's share of the scale sum, for the current base
+  std::vector<std::uint16_t> pidx_;
+  std::vector<std::uint16_t> order_;  // scratch of SetSegments(): one row's sort order
+  // Per base, where each of the kGammaBuckets gamma buckets starts in its sorted row (and the
+  // row's end): the window lookup of FindBest() without a binary search.
+  std::vector<std::uint16_t> bucket_start_;
+  std::vector<float> p2_[2];        // FindBest: P2 by row position, for the current base
+  std::vector<Sorted> sorted_[2];   // per base direction, the P3 terms of the current base
+  std::vector<float> p3_[2];        // P3 by segment index (CountCheaper) or row position (FindBest)
+  std::vector<Sorted> base_order_;  // FindBest: the bases in the order they are searched
+  std::vector<float> scale3_;       // third line's share of the scale sum, by row position
 };
 
 }  // namespace tribors

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <random>
 #include <utility>
 #include <vector>
@@ -153,6 +154,81 @@ TEST(TripletSearch, FindBestReturnsTheCheapestInOrder) {
   std::sort(all.begin(), all.end());
   for (int i = 0; i < 8; ++i)
     EXPECT_NEAR(best[i].cost, all[i], 1e-4 * (1 + all[i])) << i;
+}
+
+TEST(TripletSearch, FindBestWithTightStatisticsOddCapacityAndNonFiniteSegments) {
+  // Tight orientation statistics make the gamma windows narrow (a few buckets, wrapped around
+  // -pi/0 for a model gamma near 0); a capacity that is not a multiple of 8 leaves the padding
+  // of the rows short; a segment with NaN coordinates must never be part of a result.
+  int checked = 0;
+  for (const int n : {9, 23, 45}) {
+    auto segs = RandomSegments(n, 300 + n);
+    segs[n - 1] = {std::nan(""), 10, 20, 30};
+    TripletSearch search(n);
+    ASSERT_TRUE(search.SetSegments(segs));
+    for (const int base : {0, 1, 2}) {
+      TripletStats m = StatsOf(segs[base], segs[(base + 3) % n], segs[(base + 5) % n]);
+      // Loose distances, tight orientations, and a model gamma off the planted one: the gamma
+      // terms dominate the cheapest costs, so a window that is too narrow loses them.
+      m.sigma = {3, 3, 3, 3, 0.02, 0.02, 0.02, 0.02};
+      m.mu[kGamma2] = base == 2 ? -0.001 : m.mu[kGamma2] + 0.03;  // -0.001: wraps from 0 to -pi
+      m.mu[kGamma3] = std::max(-3.1, m.mu[kGamma3] - 0.03);
+      const CostOptions opt{.min_scale = 0.25, .max_scale = 4};
+      for (const double max_cost : {std::numeric_limits<double>::infinity(), 20.0, 3.0}) {
+        std::vector<double> all;
+        for (int i = 0; i < n; ++i)
+          for (int j = 0; j < n; ++j)
+            for (int k = 0; k < n; ++k) {
+              const double cst = search.Cost(i, j, k, m, opt);
+              if (std::isfinite(cst) && cst < max_cost) all.push_back(cst);
+            }
+        std::sort(all.begin(), all.end());
+        std::vector<TripletMatch> best(4);
+        const int found = search.FindBest(m, opt, best, max_cost);
+        ASSERT_EQ(found, static_cast<int>(std::min<std::size_t>(4, all.size())))
+            << "n " << n << " base " << base << " bound " << max_cost;
+        for (int i = 0; i < found; ++i) {
+          EXPECT_NEAR(best[i].cost, all[i], 1e-4 * (1 + all[i])) << n << " " << i;
+          EXPECT_NE(best[i].a, n - 1);
+          EXPECT_NE(best[i].b, n - 1);
+          EXPECT_NE(best[i].c, n - 1);
+        }
+        checked += found;
+      }
+    }
+  }
+  EXPECT_GT(checked, 40);  // 49 of at most 108
+}
+
+TEST(TripletSearch, FindBestKeepsATripletWhoseCostIsAlmostAllGammaTerm) {
+  // The planted triplet's second line is 0.3 rad off the model's gamma (a term of 40, all its
+  // cost, with sigma 0.015): the gamma window must reach that far, also where it wraps around
+  // gamma = 0 / -pi. A window a third as wide, or one that does not wrap, loses it (checked by
+  // mutation; with 400 segments the rounding to buckets and blocks of 8 adds < 0.17 rad). Tight
+  // distance statistics keep the random triplets above that cost.
+  for (const double planted_gamma : {-1.5, -0.2}) {
+    auto segs = RandomSegments(400, 7);
+    const Line2 a{100, 100, 180, 100}, c{90, 150, 140, 200};
+    const double ang = std::numbers::pi + planted_gamma;  // orientation of b relative to a
+    const Line2 b{200, 150 - 40 * std::sin(ang), 200 + 80 * std::cos(ang),
+                  150 + 40 * std::sin(ang)};
+    segs[11] = a;
+    segs[320] = b;
+    segs[57] = c;
+    TripletSearch search(400);
+    ASSERT_TRUE(search.SetSegments(segs));
+    TripletStats m = StatsOf(a, b, c);
+    m.sigma = {0.02, 0.02, 0.02, 0.02, 0.015, 0.015, 0.015, 0.015};
+    double g = m.mu[kGamma2] + 0.3;
+    if (g > 0) g -= std::numbers::pi;  // gamma lives in (-pi, 0]
+    m.mu[kGamma2] = g;
+    const CostOptions opt{};
+    const double planted = search.Cost(11, 320, 57, m, opt);
+    ASSERT_NEAR(planted, 40.0, 0.5) << planted_gamma;
+    std::vector<TripletMatch> best(1);
+    ASSERT_EQ(search.FindBest(m, opt, best, planted + 1.0), 1) << planted_gamma;
+    EXPECT_LE(best[0].cost, planted + 1e-3) << planted_gamma;
+  }
 }
 
 TEST(TripletSearch, OverflowIsReportedAndBounded) {
