@@ -36,6 +36,21 @@ TripletStats StatsOf(const Line2& a, const Line2& b, const Line2& c) {
   return m;
 }
 
+/// The finite costs below `max_cost` of all n^3 ordered triplets, cheapest first (brute force).
+std::vector<double> BruteForceCosts(const TripletSearch& search, int n, const TripletStats& m,
+                                    const CostOptions& opt,
+                                    double max_cost = std::numeric_limits<double>::infinity()) {
+  std::vector<double> all;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const double cst = search.Cost(i, j, k, m, opt);
+        if (std::isfinite(cst) && cst < max_cost) all.push_back(cst);
+      }
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
 TEST(TripletSearch, CostEqualsTripletCost) {
   const auto segs = RandomSegments(30, 1);
   TripletSearch search(64);
@@ -93,14 +108,7 @@ TEST(TripletSearch, FindBestEqualsBruteForceForAnySizeScaleRangeAndBound) {
       for (const double max_cost : {std::numeric_limits<double>::infinity(), 12.0}) {
         const TripletStats m = StatsOf(segs[0], segs[1 % n], segs[2 % n]);
         const CostOptions opt{.min_scale = lo, .max_scale = hi};
-        std::vector<double> all;
-        for (int i = 0; i < n; ++i)
-          for (int j = 0; j < n; ++j)
-            for (int k = 0; k < n; ++k) {
-              const double cst = search.Cost(i, j, k, m, opt);
-              if (std::isfinite(cst) && cst < max_cost) all.push_back(cst);
-            }
-        std::sort(all.begin(), all.end());
+        const std::vector<double> all = BruteForceCosts(search, n, m, opt, max_cost);
         std::vector<TripletMatch> best(5);
         const int found = search.FindBest(m, opt, best, max_cost);
         ASSERT_EQ(found, static_cast<int>(std::min<std::size_t>(5, all.size())))
@@ -144,14 +152,7 @@ TEST(TripletSearch, FindBestReturnsTheCheapestInOrder) {
   for (int i = 1; i < 8; ++i)
     EXPECT_LE(best[i - 1].cost, best[i].cost);
   // Brute force agrees on the 8 cheapest costs.
-  std::vector<double> all;
-  for (int i = 0; i < 60; ++i)
-    for (int j = 0; j < 60; ++j)
-      for (int k = 0; k < 60; ++k) {
-        const double cst = search.Cost(i, j, k, m, opt);
-        if (std::isfinite(cst)) all.push_back(cst);
-      }
-  std::sort(all.begin(), all.end());
+  const std::vector<double> all = BruteForceCosts(search, 60, m, opt);
   for (int i = 0; i < 8; ++i)
     EXPECT_NEAR(best[i].cost, all[i], 1e-4 * (1 + all[i])) << i;
 }
@@ -175,14 +176,7 @@ TEST(TripletSearch, FindBestWithTightStatisticsOddCapacityAndNonFiniteSegments) 
       m.mu[kGamma3] = std::max(-3.1, m.mu[kGamma3] - 0.03);
       const CostOptions opt{.min_scale = 0.25, .max_scale = 4};
       for (const double max_cost : {std::numeric_limits<double>::infinity(), 20.0, 3.0}) {
-        std::vector<double> all;
-        for (int i = 0; i < n; ++i)
-          for (int j = 0; j < n; ++j)
-            for (int k = 0; k < n; ++k) {
-              const double cst = search.Cost(i, j, k, m, opt);
-              if (std::isfinite(cst) && cst < max_cost) all.push_back(cst);
-            }
-        std::sort(all.begin(), all.end());
+        const std::vector<double> all = BruteForceCosts(search, n, m, opt, max_cost);
         std::vector<TripletMatch> best(4);
         const int found = search.FindBest(m, opt, best, max_cost);
         ASSERT_EQ(found, static_cast<int>(std::min<std::size_t>(4, all.size())))
