@@ -58,6 +58,7 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
     s.my = 0.5 * (l.y1 + l.y2);
     s.len = std::sqrt((l.x2 - l.x1) * (l.x2 - l.x1) + (l.y2 - l.y1) * (l.y2 - l.y1));
     s.phi = PositiveMod(std::atan2(l.y2 - l.y1, l.x2 - l.x1), kPi);
+    s.log_len = s.len > 0 ? static_cast<float>(std::log(s.len)) : 0.0f;
   }
   const int n8 = (n_ + 7) / 8 * 8;
   for (int a = 0; a < n_; ++a) {
@@ -393,11 +394,11 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   // the cheap ones, so the bound (and with it the gamma windows) tightens early. The order only
   // changes which of equally cheap triplets is kept.
   int bases = 0;
+  const float log_inv = gate && inv_abs[0] > 0 ? static_cast<float>(std::log(inv_abs[0])) : 0.0f;
   for (int a = 0; a < n_; ++a)
     if (segs_[a].len > 0)
-      base_order_[bases++] = {
-          static_cast<float>(gate ? std::fabs(std::log(segs_[a].len * inv_abs[0])) : 0.0),
-          static_cast<std::uint16_t>(a)};
+      base_order_[bases++] = {gate ? std::fabs(segs_[a].log_len + log_inv) : 0.0f,
+                              static_cast<std::uint16_t>(a)};
   std::sort(base_order_.begin(), base_order_.begin() + bases, [](const Sorted& x, const Sorted& y) {
     return x.cost != y.cost ? x.cost < y.cost : x.index < y.index;
   });

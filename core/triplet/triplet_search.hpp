@@ -57,6 +57,7 @@ class TripletSearch {
  private:
   struct Seg {
     double mx, my, len, phi;  // phi in [0, pi)
+    float log_len;            // log(len), for FindBest()'s base order
   };
   struct Pair {
     float dist;   // |m_b - m_a| [px]
