@@ -390,6 +390,10 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   auto limit = [&]() { return static_cast<float>(worst() * 1.0001 + 1e-4); };
   // Gamma windows of the current base: position ranges of its sorted row (at most two each).
   int win2[3][2], win3[3][2];
+  // The model's gammas as windows see them: any representative modulo pi is one (a model file's
+  // mu need only be finite).
+  const double mu_gamma2 = PositiveMod(m.mu[kGamma2], kPi) - kPi;
+  const double mu_gamma3 = PositiveMod(m.mu[kGamma3], kPi) - kPi;
   // Bases whose length fits the model's base length best come first: their triplets tend to be
   // the cheap ones, so the bound (and with it the gamma windows) tightens early. The order only
   // changes which of equally cheap triplets is kept.
@@ -407,7 +411,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
     const std::size_t row = static_cast<std::size_t>(a) * stride_;
     // Second-line terms of this base against the pairs whose gamma term alone stays under the
     // bound (outside the window the term is at least the bound: those pairs cannot qualify).
-    const int n2 = GammaWindow(a, m.mu[kGamma2], limit() / w[7], win2);
+    const int n2 = GammaWindow(a, mu_gamma2, limit() / w[7], win2);
     float min2[2] = {kInfF, kInfF};
     for (int i = 0; i < n2; ++i) {
       const std::size_t j = row + win2[i][0];
@@ -421,7 +425,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
     const float best2 = std::min(min2[0], min2[1]);
     if (!(best2 < limit())) continue;
     // A third line must stay under the bound minus the cheapest second line.
-    const int n3 = GammaWindow(a, m.mu[kGamma3], (limit() - best2) / w[15], win3);
+    const int n3 = GammaWindow(a, mu_gamma3, (limit() - best2) / w[15], win3);
     float min3[2] = {kInfF, kInfF};
     for (int i = 0; i < n3; ++i) {
       const std::size_t j = row + win3[i][0];
