@@ -10,14 +10,6 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
-/// x mod m into [0, m).
-double PositiveMod(double x, double m) {
-  double r = std::fmod(x, m);
-  if (r < 0) r += m;
-  if (r >= m) r -= m;  // fmod rounding at the boundary
-  return r;
-}
-
 /// (phi_i - phi_1) modulo pi, into (-pi, 0].
 double RelativeOrientation(double phi_i, double phi_1) {
   const double g = PositiveMod(phi_i - phi_1, kPi);  // [0, pi)
@@ -25,12 +17,6 @@ double RelativeOrientation(double phi_i, double phi_1) {
 }
 
 }  // namespace
-
-double WrapAngle(double diff, double period) {
-  double r = PositiveMod(diff + 0.5 * period, period) - 0.5 * period;  // [-p/2, p/2)
-  if (r == -0.5 * period) r = 0.5 * period;
-  return r;
-}
 
 bool ComputeTriplet(const Line2& s1, const Line2& s2, const Line2& s3, TripletFeatures* out,
                     const TripletLimits& limits) {

@@ -13,6 +13,7 @@
 /// length l1 [px] is kept beside them: it carries the scale (METHOD.md Eq. 3).
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 namespace tribors {
@@ -60,8 +61,21 @@ bool ComputeTriplet(const Line2& base, const Line2& b, const Line2& c, TripletFe
 inline constexpr std::array<std::array<std::uint8_t, 3>, 6> kOrderings{
     {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
 
+/// x modulo m into [0, m), for m > 0. The value of std::fmod, shifted; the common case |x| < m
+/// skips the division (fmod is exact there and returns x itself).
+inline double PositiveMod(double x, double m) {
+  double r = std::fabs(x) < m ? x : std::fmod(x, m);
+  if (r < 0) r += m;
+  if (r >= m) r -= m;  // rounding at the boundary
+  return r;
+}
+
 /// Wrap an angle difference into (-period/2, period/2].
-double WrapAngle(double diff, double period);
+inline double WrapAngle(double diff, double period) {
+  double r = PositiveMod(diff + 0.5 * period, period) - 0.5 * period;  // [-p/2, p/2)
+  if (r == -0.5 * period) r = 0.5 * period;
+  return r;
+}
 
 /// Expected values of a model triplet (what the model file stores per triplet).
 struct TripletStats {

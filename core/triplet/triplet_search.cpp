@@ -21,12 +21,6 @@ float Finite(float x) {
   return std::isfinite(x) ? x : 0.0f;
 }
 
-double PositiveMod(double x, double m) {
-  double r = std::fmod(x, m);
-  if (r < 0) r += m;
-  return r >= m ? r - m : r;
-}
-
 }  // namespace
 
 TripletSearch::TripletSearch(int max_segments)
