@@ -253,13 +253,62 @@ void RowTermsPortable(const float* r, const float* q, const float* theta, const 
 
 #if defined(__x86_64__) && !defined(TRIBORS_NO_AVX2)
 #define TRIBORS_ROW_TERMS_AVX2 1
-/// The same operations, 8 floats wide. No FMA: the results are bit-identical to the portable
-/// version, so a model matches the same way on every x86-64 machine.
+/// The same operations, 8 floats wide, written out with intrinsics (the auto-vectorized body
+/// re-checked pointer aliasing and re-broadcast its constants in every block: about four times
+/// the instructions). Same operations in the same order and no FMA: the results are
+/// bit-identical to the portable version, so a model matches the same way on every x86-64
+/// machine.
 __attribute__((target("avx2"))) void RowTermsAvx2(const float* r, const float* q,
                                                   const float* theta, const float* gamma, int n,
                                                   const float* w, float* out0, float* out1,
                                                   float* min0, float* min1) {
-  RowTermsBody(r, q, theta, gamma, n, w, out0, out1, min0, min1);
+  const int whole = n - n % 8;
+  const __m256 pi = _mm256_set1_ps(static_cast<float>(kPi));
+  const __m256 two_pi = _mm256_set1_ps(static_cast<float>(kTwoPi));
+  const __m256 half_pi = _mm256_set1_ps(0.5f * static_cast<float>(kPi));
+  const __m256 neg_half_pi = _mm256_set1_ps(-0.5f * static_cast<float>(kPi));
+  const __m256 neg_pi = _mm256_set1_ps(-static_cast<float>(kPi));
+  const __m256 zero = _mm256_setzero_ps();
+  const __m256 abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+  const __m256 mr = _mm256_set1_ps(w[0]), mq = _mm256_set1_ps(w[1]), mt = _mm256_set1_ps(w[2]),
+               mg = _mm256_set1_ps(w[3]), wr = _mm256_set1_ps(w[4]), wq = _mm256_set1_ps(w[5]),
+               wt = _mm256_set1_ps(w[6]), wg = _mm256_set1_ps(w[7]);
+  __m256 m0 = _mm256_set1_ps(kInfF), m1 = m0;
+  for (int i = 0; i < whole; i += 8) {
+    __m256 dg = _mm256_sub_ps(_mm256_loadu_ps(gamma + i), mg);
+    dg = _mm256_sub_ps(dg, _mm256_and_ps(_mm256_cmp_ps(dg, half_pi, _CMP_GT_OQ), pi));
+    dg = _mm256_add_ps(dg, _mm256_and_ps(_mm256_cmp_ps(dg, neg_half_pi, _CMP_LT_OQ), pi));
+    const __m256 common = _mm256_add_ps(
+        _mm256_add_ps(
+            _mm256_mul_ps(_mm256_and_ps(_mm256_sub_ps(_mm256_loadu_ps(r + i), mr), abs_mask), wr),
+            _mm256_mul_ps(_mm256_and_ps(_mm256_sub_ps(_mm256_loadu_ps(q + i), mq), abs_mask), wq)),
+        _mm256_mul_ps(_mm256_and_ps(dg, abs_mask), wg));
+    __m256 d0 = _mm256_sub_ps(_mm256_loadu_ps(theta + i), mt);
+    d0 = _mm256_sub_ps(d0, _mm256_and_ps(_mm256_cmp_ps(d0, pi, _CMP_GT_OQ), two_pi));
+    d0 = _mm256_add_ps(d0, _mm256_and_ps(_mm256_cmp_ps(d0, neg_pi, _CMP_LT_OQ), two_pi));
+    const __m256 d1 = _mm256_add_ps(_mm256_sub_ps(d0, pi),
+                                    _mm256_and_ps(_mm256_cmp_ps(d0, zero, _CMP_LE_OQ), two_pi));
+    const __m256 t0 = _mm256_add_ps(common, _mm256_mul_ps(_mm256_and_ps(d0, abs_mask), wt));
+    const __m256 t1 = _mm256_add_ps(common, _mm256_mul_ps(_mm256_and_ps(d1, abs_mask), wt));
+    _mm256_storeu_ps(out0 + i, t0);
+    _mm256_storeu_ps(out1 + i, t1);
+    m0 = _mm256_min_ps(t0, m0);  // t0 < m0 ? t0 : m0, as the portable body
+    m1 = _mm256_min_ps(t1, m1);
+  }
+  float lanes0[8], lanes1[8];
+  _mm256_storeu_ps(lanes0, m0);
+  _mm256_storeu_ps(lanes1, m1);
+  float tail0 = kInfF, tail1 = kInfF;
+  if (whole < n)
+    RowTermsBody(r + whole, q + whole, theta + whole, gamma + whole, n - whole, w, out0 + whole,
+                 out1 + whole, &tail0, &tail1);
+  float a = tail0, b = tail1;
+  for (int j = 0; j < 8; ++j) {
+    a = lanes0[j] < a ? lanes0[j] : a;
+    b = lanes1[j] < b ? lanes1[j] : b;
+  }
+  *min0 = a;
+  *min1 = b;
 }
 #endif
 
