@@ -54,7 +54,7 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
     s.phi = PositiveMod(std::atan2(l.y2 - l.y1, l.x2 - l.x1), kPi);
     s.log_len = s.len > 0 ? static_cast<float>(std::log(s.len)) : 0.0f;
   }
-  const int n8 = (n_ + 7) / 8 * 8;
+  const int n8 = padded_size();
   for (int a = 0; a < n_; ++a) {
     const std::size_t row = static_cast<std::size_t>(a) * stride_;
     for (int b = 0; b < n_; ++b) {
@@ -362,7 +362,7 @@ const RowTermsFn RowTerms = ChooseRowTerms();
 
 int TripletSearch::GammaWindow(int a, double mu_gamma, double half_width, int (*ranges)[2]) const {
   // A window as wide as the period holds everything (also for an infinite or NaN width).
-  const int n8 = (n_ + 7) / 8 * 8;  // the row with its padding
+  const int n8 = padded_size();
   if (!(half_width < 0.5 * kPi - 1e-3)) {
     ranges[0][0] = 0;
     ranges[0][1] = n8;

@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <numbers>
 #include <span>
 #include <vector>
 
@@ -37,6 +38,8 @@ class TripletSearch {
   /// Precomputes the pair geometry. Segments beyond max_segments are ignored (returns false).
   bool SetSegments(std::span<const Line2> segments);
   [[nodiscard]] int size() const { return n_; }
+  /// size() rounded up to a multiple of 8: the length of a sorted row with its padding.
+  [[nodiscard]] int padded_size() const { return (n_ + 7) / 8 * 8; }
 
   /// Exact cost of (a, b, c) against `model` (equal to TripletCost of ComputeTriplet(a, b, c)
   /// up to rounding); +infinity outside the scale range or for degenerate pairs.
@@ -83,8 +86,9 @@ class TripletSearch {
   int GammaWindow(int a, double mu_gamma, double half_width, int (*ranges)[2]) const;
   /// The bucket of a gamma in (-pi, 0]: 0..kGammaBuckets - 1, non-decreasing in gamma.
   static int GammaBucket(float gamma) {
-    constexpr float kScale = kGammaBuckets / 3.14159265f;
-    const float x = (gamma + 3.14159265f) * kScale;
+    constexpr float kPiF = std::numbers::pi_v<float>;
+    constexpr float kScale = kGammaBuckets / kPiF;
+    const float x = (gamma + kPiF) * kScale;
     if (!(x >= 0.0f)) return 0;  // also NaN (a non-finite segment)
     return x >= kGammaBuckets ? kGammaBuckets - 1 : static_cast<int>(x);
   }
