@@ -35,6 +35,7 @@ TripletSearch::TripletSearch(int max_segments)
   }
   scale3_.resize(static_cast<std::size_t>(stride_));
   base_order_.resize(static_cast<std::size_t>(max_));
+  by_len_.resize(static_cast<std::size_t>(max_));
   const std::size_t padded = static_cast<std::size_t>(max_) * static_cast<std::size_t>(stride_);
   for (auto* v : {&pr_, &pq_, &ptheta_, &pgamma_})
     v->resize(padded);
@@ -54,6 +55,13 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
     s.phi = PositiveMod(std::atan2(l.y2 - l.y1, l.x2 - l.x1), kPi);
     s.log_len = s.len > 0 ? static_cast<float>(std::log(s.len)) : 0.0f;
   }
+  num_by_len_ = 0;
+  for (int i = 0; i < n_; ++i)
+    if (segs_[i].len > 0) by_len_[num_by_len_++] = static_cast<std::uint16_t>(i);
+  std::sort(by_len_.begin(), by_len_.begin() + num_by_len_, [&](std::uint16_t x, std::uint16_t y) {
+    const float lx = segs_[x].log_len, ly = segs_[y].log_len;
+    return lx != ly ? lx < ly : x < y;
+  });
   const int n8 = padded_size();
   for (int a = 0; a < n_; ++a) {
     const std::size_t row = static_cast<std::size_t>(a) * stride_;
@@ -360,28 +368,42 @@ const RowTermsFn RowTerms = ChooseRowTerms();
 
 }  // namespace
 
-int TripletSearch::GammaWindow(int a, double mu_gamma, double half_width, int (*ranges)[2]) const {
+void TripletSearch::SetGammaSpans(double mu_gamma, double half_width, GammaSpans* g) {
+  g->half_width = half_width;
+  g->spans = 0;
   // A window as wide as the period holds everything (also for an infinite or NaN width).
-  const int n8 = padded_size();
   if (!(half_width < 0.5 * kPi - 1e-3)) {
-    ranges[0][0] = 0;
-    ranges[0][1] = n8;
-    return 1;
+    g->spans = -1;
+    return;
   }
   // Widened for the float rounding of the search's gamma difference and its weighting.
   const double h = half_width * (1 + 1e-4) + 1e-5;
-  const std::uint16_t* start = &bucket_start_[static_cast<std::size_t>(a) * (kGammaBuckets + 1)];
-  int count = 0;
-  // gamma lies in (-pi, 0]; the window wraps modulo pi into at most two ranges (it is narrower
+  // gamma lies in (-pi, 0]; the window wraps modulo pi into at most two spans (it is narrower
   // than pi). Whole buckets are taken: a superset.
   for (int shift = -1; shift <= 1; ++shift) {
     const double lo = std::max(-kPi, mu_gamma - h + shift * kPi);
     const double hi = std::min(0.0, mu_gamma + h + shift * kPi);
     if (!(lo <= hi)) continue;
+    g->bucket[g->spans][0] = GammaBucket(static_cast<float>(lo));
+    g->bucket[g->spans][1] = GammaBucket(static_cast<float>(hi));
+    ++g->spans;
+  }
+}
+
+int TripletSearch::GammaWindow(int a, const GammaSpans& g, int (*ranges)[2]) const {
+  const int n8 = padded_size();
+  if (g.spans < 0) {
+    ranges[0][0] = 0;
+    ranges[0][1] = n8;
+    return 1;
+  }
+  const std::uint16_t* start = &bucket_start_[static_cast<std::size_t>(a) * (kGammaBuckets + 1)];
+  int count = 0;
+  for (int i = 0; i < g.spans; ++i) {
     // Rounded out to whole blocks of 8 (the padding makes that safe), so that the loops over
     // a range have no scalar tail; ranges that then touch are merged.
-    const int b = start[GammaBucket(static_cast<float>(lo))] / 8 * 8;
-    const int e = std::min(n8, (start[GammaBucket(static_cast<float>(hi)) + 1] + 7) / 8 * 8);
+    const int b = start[g.bucket[i][0]] / 8 * 8;
+    const int e = std::min(n8, (start[g.bucket[i][1] + 1] + 7) / 8 * 8);
     if (b >= e) continue;
     if (count > 0 && b <= ranges[count - 1][1]) {
       ranges[count - 1][1] = std::max(ranges[count - 1][1], e);
@@ -392,6 +414,38 @@ int TripletSearch::GammaWindow(int a, double mu_gamma, double half_width, int (*
     ++count;
   }
   return count;
+}
+
+int TripletSearch::OrderBases(float log_inv, bool gate) {
+  int bases = 0;
+  if (!gate) {
+    for (int a = 0; a < n_; ++a)
+      if (segs_[a].len > 0) base_order_[bases++] = {0.0f, static_cast<std::uint16_t>(a)};
+    return bases;
+  }
+  // log len + log_inv is non-decreasing along by_len_ (float addition is monotone): the keys
+  // grow outward from where it turns non-negative, so the two sides merge into key order.
+  const auto sum = [&](int i) { return segs_[by_len_[i]].log_len + log_inv; };
+  int right = static_cast<int>(
+      std::partition_point(by_len_.begin(), by_len_.begin() + num_by_len_,
+                           [&](std::uint16_t x) { return segs_[x].log_len + log_inv < 0.0f; }) -
+      by_len_.begin());
+  int left = right - 1;
+  while (left >= 0 || right < num_by_len_) {
+    const bool take_left = right >= num_by_len_ || (left >= 0 && -sum(left) <= sum(right));
+    const int i = take_left ? left-- : right++;
+    base_order_[bases++] = {std::fabs(sum(i)), by_len_[i]};
+  }
+  // Equal keys by index, as a sort by (key, index) orders them (the sequence is already in key
+  // order, so this moves only within runs of equal keys).
+  for (int i = 1; i < bases; ++i) {
+    const Sorted x = base_order_[i];
+    int j = i;
+    for (; j > 0 && base_order_[j - 1].cost == x.cost && base_order_[j - 1].index > x.index; --j)
+      base_order_[j] = base_order_[j - 1];
+    base_order_[j] = x;
+  }
+  return bases;
 }
 
 int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
@@ -425,14 +479,15 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   const double lo = o.min_scale * used * (1 - 1e-9), hi = o.max_scale * used * (1 + 1e-9);
   const float slack = static_cast<float>(1e-5 * (hi + 1.0));  // float rounding of the shares
   int found = 0;                                              // out[0..found) kept sorted by cost
-  auto worst = [&]() {
-    return found < k ? max_cost : std::min(max_cost, static_cast<double>(out[found - 1].cost));
-  };
-  // What a (b, dir) or c term must stay under to possibly beat the current k-th best (float
-  // slack: the terms are floats, Cost() is double).
-  auto limit = [&]() { return static_cast<float>(worst() * 1.0001 + 1e-4); };
-  // Gamma windows of the current base: position ranges of its sorted row (at most two each).
+  // The cost to beat: the k-th best so far (max_cost until k are found), and what a (b, dir) or
+  // c term must stay under to possibly beat it (float slack: the terms are floats, Cost() is
+  // double). Both change only when a triplet is kept.
+  double worst = max_cost;
+  float limit = static_cast<float>(worst * 1.0001 + 1e-4);
+  // Gamma windows of the current base: position ranges of its sorted row (at most two each),
+  // from the buckets of the second- and third-line windows.
   int win2[3][2], win3[3][2];
+  GammaSpans spans2, spans3;
   // The model's gammas as windows see them: any representative modulo pi is one (a model file's
   // mu need only be finite).
   const double mu_gamma2 = PositiveMod(m.mu[kGamma2], kPi) - kPi;
@@ -440,21 +495,16 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   // Bases whose length fits the model's base length best come first: their triplets tend to be
   // the cheap ones, so the bound (and with it the gamma windows) tightens early. The order only
   // changes which of equally cheap triplets is kept.
-  int bases = 0;
-  const float log_inv = gate && inv_abs[0] > 0 ? static_cast<float>(std::log(inv_abs[0])) : 0.0f;
-  for (int a = 0; a < n_; ++a)
-    if (segs_[a].len > 0)
-      base_order_[bases++] = {gate ? std::fabs(segs_[a].log_len + log_inv) : 0.0f,
-                              static_cast<std::uint16_t>(a)};
-  std::sort(base_order_.begin(), base_order_.begin() + bases, [](const Sorted& x, const Sorted& y) {
-    return x.cost != y.cost ? x.cost < y.cost : x.index < y.index;
-  });
+  const int bases =
+      OrderBases(gate && inv_abs[0] > 0 ? static_cast<float>(std::log(inv_abs[0])) : 0.0f, gate);
   for (int ia = 0; ia < bases; ++ia) {
     const int a = base_order_[ia].index;
     const std::size_t row = static_cast<std::size_t>(a) * stride_;
     // Second-line terms of this base against the pairs whose gamma term alone stays under the
     // bound (outside the window the term is at least the bound: those pairs cannot qualify).
-    const int n2 = GammaWindow(a, mu_gamma2, limit() / w[7], win2);
+    if (const double hw = limit / w[7]; hw != spans2.half_width)
+      SetGammaSpans(mu_gamma2, hw, &spans2);
+    const int n2 = GammaWindow(a, spans2, win2);
     float min2[2] = {kInfF, kInfF};
     for (int i = 0; i < n2; ++i) {
       const std::size_t j = row + win2[i][0];
@@ -466,9 +516,11 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
     }
     // Third-line terms are >= 0: a base whose best second line already costs too much is out.
     const float best2 = std::min(min2[0], min2[1]);
-    if (!(best2 < limit())) continue;
+    if (!(best2 < limit)) continue;
     // A third line must stay under the bound minus the cheapest second line.
-    const int n3 = GammaWindow(a, mu_gamma3, (limit() - best2) / w[15], win3);
+    if (const double hw = (limit - best2) / w[15]; hw != spans3.half_width)
+      SetGammaSpans(mu_gamma3, hw, &spans3);
+    const int n3 = GammaWindow(a, spans3, win3);
     float min3[2] = {kInfF, kInfF};
     for (int i = 0; i < n3; ++i) {
       const std::size_t j = row + win3[i][0];
@@ -478,7 +530,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
       min3[0] = std::min(min3[0], m0);
       min3[1] = std::min(min3[1], m1);
     }
-    if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit())) continue;
+    if (!(std::min(min2[0] + min3[0], min2[1] + min3[1]) < limit)) continue;
     const double scale_a = segs_[a].len * inv_abs[0];
     // The third line's share of the scale sum by row position (floats, for the 8-wide test;
     // Cost() checks the scale exactly), and its maximum: a (base, second line) pair whose sum is
@@ -495,7 +547,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
     for (int i2 = 0; i2 < n2; ++i2)
       for (int j2 = win2[i2][0]; j2 < win2[i2][1]; ++j2) {
         if (j2 % 8 == 0) {  // ranges are whole blocks of 8: skip blocks without a second line
-          const float bound = limit();
+          const float bound = limit;
           const auto under = [&](int dir) {  // what p2 + min3 < bound needs, with float slack
             return bound - min3[dir] + 1e-6f * (std::fabs(bound) + 1.0f);
           };
@@ -507,7 +559,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
         const int b = pidx_[row + j2];
         for (int dir = 0; dir < 2; ++dir) {
           const float p2 = p2_[dir][j2];
-          if (!(p2 + min3[dir] < limit())) continue;
+          if (!(p2 + min3[dir] < limit)) continue;
           const double scale_ab =
               scale_a + segs_[b].len * inv_abs[1] + pair(a, b).dist * inv_abs[3];
           if (gate && (scale_ab > hi || scale_ab + max_scale_c < lo)) continue;
@@ -516,7 +568,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
           const float sc_lo = gate ? static_cast<float>(lo - scale_ab) - slack : -kInfF;
           const float sc_hi = gate ? static_cast<float>(hi - scale_ab) + slack : kInfF;
           const float* p3 = p3_[dir].data();
-          float lim = limit() - p2;
+          float lim = limit - p2;
           for (int i3 = 0; i3 < n3; ++i3) {
             const int begin = win3[i3][0], end = win3[i3][1];
             for (int j = begin; j < end; ++j) {
@@ -530,7 +582,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
               if (c == b) continue;
               double scale = 1;
               const double cost = Cost(a, b, c, m, o, &scale);
-              if (!(cost < worst())) continue;
+              if (!(cost < worst)) continue;
               bool duplicate = false;  // the other base direction may have inserted it already
               for (int f = 0; f < found; ++f)
                 if (out[f].a == a && out[f].b == b && out[f].c == c) duplicate = true;
@@ -543,7 +595,10 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
               out[pos] = {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b),
                           static_cast<std::uint16_t>(c), static_cast<float>(cost),
                           static_cast<float>(scale)};
-              lim = limit() - p2;
+              worst = found < k ? max_cost
+                                : std::min(max_cost, static_cast<double>(out[found - 1].cost));
+              limit = static_cast<float>(worst * 1.0001 + 1e-4);
+              lim = limit - p2;
             }
           }
         }

@@ -80,10 +80,22 @@ class TripletSearch {
                             const CostOptions& o) const;
   /// Fills sorted_[dir] with the finite P3 terms of base a, cheapest first; returns their count.
   int SortThirds(int a, int dir, const TripletStats& m, const CostOptions& o);
-  /// Position ranges [begin, end) of base a's gamma-sorted row (at most two, wrapped modulo pi)
-  /// holding every pair whose gamma differs from `mu_gamma` by less than `half_width` [rad]
-  /// (a superset: whole buckets, bounds widened for float rounding). Returns the number of ranges.
-  int GammaWindow(int a, double mu_gamma, double half_width, int (*ranges)[2]) const;
+  /// The gamma buckets [first, last] (at most three spans, wrapped modulo pi) that hold every
+  /// gamma differing from `mu_gamma` by less than `half_width` [rad] (a superset, bounds widened
+  /// for float rounding); spans == -1: the whole row. The same for every base, so FindBest()
+  /// computes them only when the bound changes.
+  struct GammaSpans {
+    double half_width = std::numeric_limits<double>::quiet_NaN();  // computed for (NaN: none)
+    int spans = 0;
+    int bucket[3][2] = {};
+  };
+  static void SetGammaSpans(double mu_gamma, double half_width, GammaSpans* g);
+  /// Fills base_order_ with the segments of positive length by |log len + log_inv| (with the
+  /// gate off, all keys 0), ties by index; returns their number. O(N) from by_len_.
+  int OrderBases(float log_inv, bool gate);
+  /// Position ranges [begin, end) of base a's gamma-sorted row for the buckets `g`, rounded out
+  /// to whole blocks of 8 and merged where they touch (at most two). Returns their number.
+  int GammaWindow(int a, const GammaSpans& g, int (*ranges)[2]) const;
   /// The bucket of a gamma in (-pi, 0]: 0..kGammaBuckets - 1, non-decreasing in gamma.
   static int GammaBucket(float gamma) {
     constexpr float kPiF = std::numbers::pi_v<float>;
@@ -113,7 +125,11 @@ class TripletSearch {
   std::vector<Sorted> sorted_[2];   // per base direction, the P3 terms of the current base
   std::vector<float> p3_[2];        // P3 by segment index (CountCheaper) or row position (FindBest)
   std::vector<Sorted> base_order_;  // FindBest: the bases in the order they are searched
-  std::vector<float> scale3_;       // third line's share of the scale sum, by row position
+  // SetSegments: the segments of positive length by log length (ties by index), from which
+  // FindBest() merges its base order outward from the model's base length.
+  std::vector<std::uint16_t> by_len_;
+  int num_by_len_ = 0;
+  std::vector<float> scale3_;  // third line's share of the scale sum, by row position
 };
 
 }  // namespace tribors
