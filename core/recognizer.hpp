@@ -97,6 +97,9 @@ struct RecognizerOptions {
   /// a segment.
   double min_matched_share = 0.6;
   double confident_score = 0.65;  ///< a verified hit with this explained share ends the search
+  /// Find and verify the first batch's first hypothesis before searching the whole batch (the
+  /// same result, most frames in a third of the search time); false: always the whole batch.
+  bool first_hypothesis_first = true;
 };
 
 struct Result {

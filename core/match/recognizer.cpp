@@ -619,6 +619,77 @@ struct Recognizer::Impl {
     return search.FindBest(StatsOf(model.triplets()[t]), cost, out, options.max_triplet_cost);
   }
 
+  /// The search of model triplet r for this frame (matches_per_triplet best), done once per
+  /// frame and cached; returns the cached matches.
+  std::span<const TripletMatch> SearchedMatches(std::uint32_t r) {
+    const std::size_t k = best.size();
+    if (searched_frame[r] != frame_number) {
+      const int found = SearchTriplet(r, best);
+      std::copy(best.begin(), best.begin() + found,
+                cached.begin() + static_cast<std::ptrdiff_t>(r * k));
+      cached_count[r] = static_cast<std::uint8_t>(found);
+      searched_frame[r] = frame_number;
+    }
+    return {cached.data() + r * k, cached_count[r]};
+  }
+
+  /// Match m of triplet r as a hypothesis for triplet ti (which shares r's search): its cost
+  /// under ti's own statistics; false when it is above max_triplet_cost.
+  bool AsHypothesis(std::uint32_t ci, std::uint32_t ti, std::uint32_t r, TripletMatch m,
+                    Hypothesis* h) {
+    if (r != ti) {
+      double scale = 1;
+      m.cost = static_cast<float>(
+          search.Cost(m.a, m.b, m.c, StatsOf(model.triplets()[ti]), cost, &scale));
+      m.scale = static_cast<float>(scale);
+    }
+    if (!(m.cost <= options.max_triplet_cost)) return false;
+    *h = {ci, ti, m};
+    return true;
+  }
+
+  /// The hypothesis that the batch of the first `B` ranked triplets of every class tries first
+  /// (the cheapest, ties by triplet index), without the whole batch: a triplet that shares no
+  /// search is searched only for its single best match below the cheapest found so far, which
+  /// prunes most of the search. Exactly the batch's first entry (FindBest keeps its best match
+  /// the same way whatever the bound, as long as it is under the bound). Returns false when the
+  /// batch is empty or the time budget ran out.
+  bool FirstHypothesis(std::uint32_t B, std::int64_t t0, std::int64_t budget_ns, Hypothesis* out) {
+    bool any = false;
+    const auto consider = [&](const Hypothesis& h) {
+      if (!any || h.match.cost < out->match.cost ||
+          (h.match.cost == out->match.cost && h.triplet < out->triplet)) {
+        *out = h;
+        any = true;
+      }
+    };
+    for (std::uint32_t ci = 0; ci < classes.size(); ++ci) {
+      const model::ViewClassRecord& vc = model.view_classes()[classes[ci].index];
+      for (std::uint32_t j = 0; j < std::min(B, vc.triplet_count); ++j) {
+        const std::uint32_t ti = vc.triplet_begin + j;
+        const std::uint32_t r = rep[ti];
+        Hypothesis h;
+        if (r != ti || searched_frame[r] == frame_number) {
+          for (const TripletMatch& m : SearchedMatches(r))
+            if (AsHypothesis(ci, ti, r, m, &h)) consider(h);
+          continue;
+        }
+        // Only a match whose float cost is at most the best one's can come first: everything
+        // below the next float up.
+        const double bound = any ? static_cast<double>(std::nextafter(
+                                       out->match.cost, std::numeric_limits<float>::infinity()))
+                                 : std::numeric_limits<double>::infinity();
+        TripletMatch m;
+        if (search.FindBest(StatsOf(model.triplets()[r]), cost, std::span(&m, 1),
+                            std::min(options.max_triplet_cost, bound)) == 1 &&
+            AsHypothesis(ci, ti, r, m, &h))
+          consider(h);
+      }
+      if (budget_ns > 0 && clock.NowNs() - t0 > budget_ns) return false;
+    }
+    return any;
+  }
+
   /// One hypothesis: initial pose, then verification.
   Verified TryHypothesis(const ClassData& cd, const Hypothesis& h) {
     return Verify(cd, InitialPose(cd, h));
@@ -654,6 +725,23 @@ struct Recognizer::Impl {
     for (const auto& vc : model.view_classes())
       max_triplets = std::max(max_triplets, vc.triplet_count);
     const std::uint32_t B = static_cast<std::uint32_t>(limits.batch_triplets);
+    // Most frames end with the first hypothesis of the first batch (a confident match): it is
+    // found and verified before the whole batch is searched. If it is not a confident match,
+    // the batch runs as usual and reuses its verification.
+    Hypothesis first_h;
+    Verified first_v;
+    bool have_first = false;
+    if (options.first_hypothesis_first && limits.max_hypotheses > 0 &&
+        FirstHypothesis(B, t0, budget_ns, &first_h)) {
+      const ClassData& cd = classes[first_h.cls];
+      first_v = TryHypothesis(cd, first_h);
+      have_first = true;
+      if (Accepted(cd, first_v) && first_v.explained >= options.confident_score) {
+        r.hypotheses = 1;
+        Publish(r, first_h.cls, first_v);
+        return finish(r);
+      }
+    }
     for (std::uint32_t first = 0; first < max_triplets && !timed_out; first += B) {
       // One batch: the next B ranked triplets of every class, their best image triplets.
       std::size_t nb = 0;
@@ -662,24 +750,8 @@ struct Recognizer::Impl {
         for (std::uint32_t j = first; j < std::min(first + B, vc.triplet_count); ++j) {
           const std::uint32_t ti = vc.triplet_begin + j;
           const std::uint32_t r = rep[ti];
-          const std::size_t k = best.size();
-          if (searched_frame[r] != frame_number) {
-            const int found = SearchTriplet(r, best);
-            std::copy(best.begin(), best.begin() + found,
-                      cached.begin() + static_cast<std::ptrdiff_t>(r * k));
-            cached_count[r] = static_cast<std::uint8_t>(found);
-            searched_frame[r] = frame_number;
-          }
-          const TripletStats own = StatsOf(model.triplets()[ti]);
-          for (int f = 0; f < cached_count[r] && nb < batch.size(); ++f) {
-            TripletMatch m = cached[r * k + f];
-            if (r != ti) {
-              double scale = 1;
-              m.cost = static_cast<float>(search.Cost(m.a, m.b, m.c, own, cost, &scale));
-              m.scale = static_cast<float>(scale);
-            }
-            if (m.cost <= options.max_triplet_cost) batch[nb++] = {ci, ti, m};
-          }
+          for (const TripletMatch& m : SearchedMatches(r))
+            if (nb < batch.size() && AsHypothesis(ci, ti, r, m, &batch[nb])) ++nb;
         }
         if (budget_ns > 0 && clock.NowNs() - t0 > budget_ns) {
           timed_out = true;
@@ -700,7 +772,11 @@ struct Recognizer::Impl {
         }
         ++r.hypotheses;
         const ClassData& cd = classes[batch[h].cls];
-        const Verified v = TryHypothesis(cd, batch[h]);
+        const Hypothesis& bh = batch[h];
+        const bool same = have_first && first == 0 && h == 0 && bh.triplet == first_h.triplet &&
+                          bh.match.a == first_h.match.a && bh.match.b == first_h.match.b &&
+                          bh.match.c == first_h.match.c;
+        const Verified v = same ? first_v : TryHypothesis(cd, bh);
         // Accepted hypotheses compete on segment and gradient evidence together: a pose that
         // puts an edge on texture instead of the real edge explains about as much segment
         // length but finds fewer grey-level steps along its edges.

@@ -246,6 +246,41 @@ TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   EXPECT_LE(median_rotation, 0.75);  // measured 0.42 deg
 }
 
+// Verifying the first batch's first hypothesis before searching the whole batch is only a
+// shortcut: every result (pose bit for bit, hypotheses tried, reason) equals the whole batch's.
+TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
+  RecognizerOptions whole_batch;
+  whole_batch.first_hypothesis_first = false;
+  auto fast = MakeRecognizer();
+  auto slow = MakeRecognizer(RecognizerLimits{}.max_hypotheses, whole_batch);
+  std::vector<cv::Mat> frames;
+  for (int f = 0; f <= 185; f += 3)
+    frames.push_back(Frame(f));
+  for (const Render& r : CubeRenders(model_->cube, model_->camera))
+    frames.push_back(r.image);
+  int matches = 0, one_hypothesis = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const Result a = fast->Recognize(View(frames[i]));
+    const Result b = slow->Recognize(View(frames[i]));
+    SCOPED_TRACE("frame " + std::to_string(i));
+    ASSERT_EQ(a.status, b.status);
+    EXPECT_EQ(a.reason, b.reason);
+    EXPECT_EQ(a.hypotheses, b.hypotheses);
+    EXPECT_EQ(a.view_class, b.view_class);
+    EXPECT_EQ(a.lines_matched, b.lines_matched);
+    EXPECT_EQ(a.score, b.score);
+    EXPECT_EQ(a.camera_from_model.R, b.camera_from_model.R);
+    EXPECT_EQ(a.camera_from_model.t, b.camera_from_model.t);
+    matches += a.status == Status::kMatch;
+    one_hypothesis += a.status == Status::kMatch && a.hypotheses == 1;
+  }
+  std::printf("%zu frames: %d matches, %d of them at the first hypothesis\n", frames.size(),
+              matches, one_hypothesis);
+  // The shortcut is taken only for matches at the first hypothesis: measured 50 of 100 with this
+  // small test model (241 of 386 frames with the demo model).
+  EXPECT_GE(3 * one_hypothesis, matches);
+}
+
 // The verifier accepts the true pose of renders where an edge has almost no contrast (random
 // face albedo against a cluttered background of the same grey): the evidence threshold leaves
 // room for such edges (with min_evidence 0.8, 5 of these 40 true poses were rejected).
