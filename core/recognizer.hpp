@@ -73,6 +73,11 @@ struct RecognizerOptions {
   /// evidence_step x the frame's edge threshold; a piece gets a fitted line when at least
   /// evidence_fit_share of its samples are supported.
   int evidence_rounds = 2;
+  /// Refinement rounds after those on lines fitted to the steps within +-evidence_final_px (a
+  /// closer search, sub-pixel): with 1 instead of 0, median rotation error on the render sets
+  /// 0.44 / 0.52 / 0.44 -> 0.24 / 0.38 / 0.29 deg and 4 more renders and 2 more real frames
+  /// correct (README, "Recognition").
+  int evidence_final_rounds = 1;
   double evidence_search_px = 3.0;
   double evidence_final_px = 1.5;
   double evidence_step = 0.5;

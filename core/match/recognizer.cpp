@@ -489,8 +489,14 @@ struct Recognizer::Impl {
     Evidence evidence;
     const bool promising = n >= cd.min_matched && explained >= 0.7 * cd.min_explained &&
                            n >= 0.8 * options.min_matched_share * v.visible_edges;
-    for (int round = 0; promising && round < options.evidence_rounds && n >= 3; ++round) {
-      const int fits = GradientEvidence(cd.object, options.evidence_search_px, &evidence);
+    // The rounds search +-evidence_search_px, then evidence_final_rounds more search only
+    // +-evidence_final_px: once the pose is close, the nearest step is the edge's own (a wider
+    // search lets a texture step or a neighbouring edge pull the fitted line).
+    const int rounds = options.evidence_rounds + options.evidence_final_rounds;
+    for (int round = 0; promising && round < rounds && n >= 3; ++round) {
+      const double search_px =
+          round < options.evidence_rounds ? options.evidence_search_px : options.evidence_final_px;
+      const int fits = GradientEvidence(cd.object, search_px, &evidence);
       if (fits < 3) break;
       const LinePoseResult g = RefineLinePose(
           pose, std::span(edge_fits.data(), static_cast<std::size_t>(fits)), camera, options.pose);

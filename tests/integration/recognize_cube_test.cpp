@@ -243,7 +243,8 @@ TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   // Regression gates below the measured 37 / 40 and 19 / 20 (README: the 100-render suites).
   EXPECT_GE(correct, 32);
   EXPECT_GE(correct_occluded, 14);
-  EXPECT_LE(median_rotation, 0.75);  // measured 0.42 deg
+  EXPECT_LE(median_rotation, 0.5);  // the target; measured 0.30 deg (0.42 before the final
+                                    // refinement round)
 }
 
 // Verifying the first batch's first hypothesis before searching the whole batch is only a
@@ -350,8 +351,8 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
   }
   std::printf("face-on renders: %d / %zu correct, median error %.2f px\n", correct, renders.size(),
               Percentile(errors, 50));
-  EXPECT_GE(correct, 18);                  // measured 19
-  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.6
+  EXPECT_GE(correct, 18);                  // measured 20
+  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.3
 }
 
 }  // namespace
