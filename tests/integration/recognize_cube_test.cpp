@@ -16,6 +16,7 @@
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
 #include "tests/support/cube_model.hpp"
+#include "tests/support/same_result.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/calibration.hpp"
@@ -263,15 +264,7 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const Result a = fast->Recognize(View(frames[i]));
     const Result b = slow->Recognize(View(frames[i]));
-    SCOPED_TRACE("frame " + std::to_string(i));
-    ASSERT_EQ(a.status, b.status);
-    EXPECT_EQ(a.reason, b.reason);
-    EXPECT_EQ(a.hypotheses, b.hypotheses);
-    EXPECT_EQ(a.view_class, b.view_class);
-    EXPECT_EQ(a.lines_matched, b.lines_matched);
-    EXPECT_EQ(a.score, b.score);
-    EXPECT_EQ(a.camera_from_model.R, b.camera_from_model.R);
-    EXPECT_EQ(a.camera_from_model.t, b.camera_from_model.t);
+    test::ExpectSameResult(a, b, static_cast<int>(i));
     matches += a.status == Status::kMatch;
     one_hypothesis += a.status == Status::kMatch && a.hypotheses == 1;
   }

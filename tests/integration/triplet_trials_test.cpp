@@ -11,6 +11,7 @@
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
 #include "tests/support/cube_model.hpp"
+#include "tests/support/same_result.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/steady_clock.hpp"
@@ -27,22 +28,6 @@ cv::Mat CubeFrame(int f) {
   char name[64];
   std::snprintf(name, sizeof name, "mbt/cube/image%04d.pgm", f);
   return ReadGrey(test::VispPath(name));
-}
-
-void ExpectSameResult(const Result& a, const Result& b, int frame) {
-  SCOPED_TRACE("frame " + std::to_string(frame));
-  EXPECT_EQ(a.status, b.status);
-  EXPECT_EQ(a.reason, b.reason);
-  EXPECT_EQ(a.object, b.object);
-  EXPECT_EQ(a.view_class, b.view_class);
-  EXPECT_EQ(a.camera_from_model.R, b.camera_from_model.R);
-  EXPECT_EQ(a.camera_from_model.t, b.camera_from_model.t);
-  EXPECT_EQ(a.covariance, b.covariance);
-  EXPECT_EQ(a.score, b.score);
-  EXPECT_EQ(a.lines_matched, b.lines_matched);
-  EXPECT_EQ(a.residual_px, b.residual_px);
-  EXPECT_EQ(a.hypotheses, b.hypotheses);
-  EXPECT_EQ(a.segments, b.segments);
 }
 
 class TripletTrials : public ::testing::Test {
@@ -186,7 +171,7 @@ TEST_F(TripletTrials, RecognizeIsUnchanged) {
     EXPECT_TRUE(rec_->last_visible().empty());
     // Interleaved: trials on this frame, then recognition of the same frame.
     const Result again = rec_->Recognize(View(images[i]));
-    ExpectSameResult(before[i], again, frames[i]);
+    test::ExpectSameResult(before[i], again, frames[i]);
     const auto m = rec_->last_matches();
     ASSERT_EQ(m.size(), before_matches[i].size());
     for (std::size_t j = 0; j < m.size(); ++j) {
@@ -196,7 +181,7 @@ TEST_F(TripletTrials, RecognizeIsUnchanged) {
   }
   // And the whole sequence again, after all the trials.
   for (std::size_t i = 0; i < images.size(); ++i)
-    ExpectSameResult(before[i], rec_->Recognize(View(images[i])), frames[i]);
+    test::ExpectSameResult(before[i], rec_->Recognize(View(images[i])), frames[i]);
 }
 
 }  // namespace
