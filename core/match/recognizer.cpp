@@ -701,6 +701,11 @@ struct Recognizer::Impl {
     return Verify(cd, InitialPose(cd, h));
   }
 
+  /// What accepted poses compete on: segment and gradient evidence together (a pose that puts an
+  /// edge on texture instead of the real edge explains about as much segment length but finds
+  /// fewer grey-level steps along its edges).
+  static double Score(const Verified& v) { return 0.5 * (v.explained + v.evidence); }
+
   /// The acceptance test of a verified pose.
   bool Accepted(const ClassData& cd, const Verified& v) const {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
@@ -742,10 +747,17 @@ struct Recognizer::Impl {
       const ClassData& cd = classes[first_h.cls];
       first_v = TryHypothesis(cd, first_h);
       have_first = true;
-      if (Accepted(cd, first_v) && first_v.explained >= options.confident_score) {
-        r.hypotheses = 1;
-        Publish(r, first_h.cls, first_v);
-        return finish(r);
+      if (Accepted(cd, first_v)) {
+        if (first_v.explained >= options.confident_score) {
+          r.hypotheses = 1;
+          Publish(r, first_h.cls, first_v);
+          return finish(r);
+        }
+        // The best so far (the batch's first hypothesis finds it again and keeps it): if the
+        // time budget ends the batch before that, this verified pose is still the answer.
+        best_v = first_v;
+        best_class = first_h.cls;
+        best_score = Score(first_v);
       }
     }
     for (std::uint32_t first = 0; first < max_triplets && !timed_out; first += B) {
@@ -783,10 +795,7 @@ struct Recognizer::Impl {
                           bh.match.a == first_h.match.a && bh.match.b == first_h.match.b &&
                           bh.match.c == first_h.match.c;
         const Verified v = same ? first_v : TryHypothesis(cd, bh);
-        // Accepted hypotheses compete on segment and gradient evidence together: a pose that
-        // puts an edge on texture instead of the real edge explains about as much segment
-        // length but finds fewer grey-level steps along its edges.
-        const double score = 0.5 * (v.explained + v.evidence);
+        const double score = Score(v);  // what accepted hypotheses compete on
         if (Accepted(cd, v) && score > best_score) {
           best_score = score;
           best_v = v;
@@ -798,6 +807,7 @@ struct Recognizer::Impl {
       if (confident || r.hypotheses >= limits.max_hypotheses) break;
     }
     if (best_score >= 0) {
+      r.hypotheses = std::max(r.hypotheses, 1);  // the first one, if the budget ended the batch
       Publish(r, best_class, best_v);
       return finish(r);
     }

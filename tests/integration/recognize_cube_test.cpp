@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/clock.hpp"
 #include "core/model/model_view.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
@@ -273,6 +274,53 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
   // The shortcut is taken only for matches at the first hypothesis: measured 50 of 100 with this
   // small test model (241 of 386 frames with the demo model).
   EXPECT_GE(3 * one_hypothesis, matches);
+}
+
+/// A clock that stands still for its first `still` readings, then jumps a second ahead at every
+/// reading: the time budget runs out at a chosen point of the search.
+class JumpClock final : public Clock {
+ public:
+  explicit JumpClock(int still) : still_(still) {}
+  std::int64_t NowNs() override { return calls_++ < still_ ? 0 : (calls_ - still_) * 1000000000LL; }
+
+ private:
+  int still_;
+  std::int64_t calls_ = 0;
+};
+
+// A time budget that runs out ends the search with the reason `timeout`, wherever it runs out; a
+// pose verified and accepted before that is still the answer (never `not_verified` or
+// `no_hypothesis` for a frame the unlimited search matches).
+TEST_F(RecognizeCube, TimeBudgetEndsTheSearchWithTimeout) {
+  RecognizerLimits limits;
+  limits.time_budget_ms = 25;
+  const int frames[] = {0, 60, 136};
+  for (const int f : frames) {
+    const cv::Mat img = Frame(f);
+    const Result unlimited = MakeRecognizer()->Recognize(View(img));
+    ASSERT_EQ(unlimited.status, Status::kMatch) << "frame " << f;
+    int timeouts = 0, matches = 0;
+    for (int still = 0; still <= 4096; still = still < 24 ? still + 1 : 2 * still) {
+      JumpClock clock(still);
+      Recognizer rec(view_, model_->camera, limits, RecognizerOptions{}, clock);
+      ASSERT_TRUE(rec.ok()) << rec.error();
+      const Result res = rec.Recognize(View(img));
+      SCOPED_TRACE("frame " + std::to_string(f) + ", still " + std::to_string(still));
+      if (res.status == Status::kMatch) {
+        ++matches;
+        EXPECT_GE(res.hypotheses, 1);
+      } else {
+        ++timeouts;
+        EXPECT_EQ(res.reason, RejectReason::kTimeout);
+        EXPECT_EQ(res.status, Status::kReject);
+      }
+      if (still == 0) {
+        EXPECT_EQ(res.reason, RejectReason::kTimeout);  // out before any search
+      }
+    }
+    std::printf("frame %d: %d budgets matched, %d timed out\n", f, matches, timeouts);
+    EXPECT_GT(matches, 0);
+  }
 }
 
 // The verifier accepts the true pose of renders where an edge has almost no contrast (random
