@@ -83,6 +83,12 @@ struct Hypothesis {
   TripletMatch match;
 };
 
+/// The order in which a batch tries its hypotheses: cheapest first, ties by triplet index.
+bool TriedBefore(const Hypothesis& a, const Hypothesis& b) {
+  if (a.match.cost != b.match.cost) return a.match.cost < b.match.cost;
+  return a.triplet < b.triplet;
+}
+
 TripletStats StatsOf(const model::TripletRecord& t) {
   TripletStats s;
   for (int p = 0; p < kNumTripletParams; ++p) {
@@ -655,7 +661,7 @@ struct Recognizer::Impl {
   }
 
   /// The hypothesis that the batch of the first `B` ranked triplets of every class tries first
-  /// (the cheapest, ties by triplet index), without the whole batch: a triplet that shares no
+  /// (the first in TriedBefore() order), without the whole batch: a triplet that shares no
   /// search is searched only for its single best match below the cheapest found so far, which
   /// prunes most of the search. Exactly the batch's first entry (FindBest keeps its best match
   /// the same way whatever the bound, as long as it is under the bound). Returns false when the
@@ -663,8 +669,7 @@ struct Recognizer::Impl {
   bool FirstHypothesis(std::uint32_t B, std::int64_t t0, std::int64_t budget_ns, Hypothesis* out) {
     bool any = false;
     const auto consider = [&](const Hypothesis& h) {
-      if (!any || h.match.cost < out->match.cost ||
-          (h.match.cost == out->match.cost && h.triplet < out->triplet)) {
+      if (!any || TriedBefore(h, *out)) {
         *out = h;
         any = true;
       }
@@ -776,11 +781,7 @@ struct Recognizer::Impl {
           break;
         }
       }
-      std::sort(batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(nb),
-                [](const Hypothesis& a, const Hypothesis& b) {
-                  if (a.match.cost != b.match.cost) return a.match.cost < b.match.cost;
-                  return a.triplet < b.triplet;
-                });
+      std::sort(batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(nb), TriedBefore);
       any_hypothesis = any_hypothesis || nb > 0;
       for (std::size_t h = 0; h < nb && !timed_out; ++h) {
         if (r.hypotheses >= limits.max_hypotheses) break;
