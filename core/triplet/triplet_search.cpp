@@ -483,7 +483,12 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
   // c term must stay under to possibly beat it (float slack: the terms are floats, Cost() is
   // double). Both change only when a triplet is kept.
   double worst = max_cost;
-  float limit = static_cast<float>(worst * 1.0001 + 1e-4);
+  float limit = 0;
+  const auto update_bound = [&]() {
+    worst = found < k ? max_cost : std::min(max_cost, static_cast<double>(out[found - 1].cost));
+    limit = static_cast<float>(worst * 1.0001 + 1e-4);
+  };
+  update_bound();
   // Gamma windows of the current base: position ranges of its sorted row (at most two each),
   // from the buckets of the second- and third-line windows.
   int win2[3][2], win3[3][2];
@@ -595,9 +600,7 @@ int TripletSearch::FindBest(const TripletStats& m, const CostOptions& o,
               out[pos] = {static_cast<std::uint16_t>(a), static_cast<std::uint16_t>(b),
                           static_cast<std::uint16_t>(c), static_cast<float>(cost),
                           static_cast<float>(scale)};
-              worst = found < k ? max_cost
-                                : std::min(max_cost, static_cast<double>(out[found - 1].cost));
-              limit = static_cast<float>(worst * 1.0001 + 1e-4);
+              update_bound();
               lim = limit - p2;
             }
           }
