@@ -72,7 +72,44 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, std::span<const Lin
     edge_used_[c.edge] = segment_used_[c.segment] = 1;
     out[written++] = c;
   }
+  if (o.uncross) Uncross(n, out.first(static_cast<std::size_t>(written)));
   return written;
+}
+
+const EdgeMatch* EdgeMatcher::FindCandidate(std::size_t n, std::uint32_t piece,
+                                            std::uint32_t segment) const {
+  for (std::size_t i = 0; i < n; ++i)
+    if (candidates_[i].piece == piece && candidates_[i].segment == segment) return &candidates_[i];
+  return nullptr;
+}
+
+void EdgeMatcher::Uncross(std::size_t n, std::span<EdgeMatch> m) const {
+  // Two edges a little apart and nearly parallel (a face seen almost edge-on: the sliver's outer
+  // edge and the crease next to it) can each take the other's segment when the matches are taken
+  // longest first. Swapping such a pair keeps the matched edges and segments and only brings
+  // each edge to its nearer segment; passes repeat while a swap shortens the total distance.
+  constexpr double kMinGainPx = 1.0;       // the swapped pair is at least this much nearer in all
+  constexpr double kMinOverlapKept = 0.7;  // and keeps most of the pair's overlap
+  for (int pass = 0; pass < 4; ++pass) {
+    bool swapped = false;
+    for (std::size_t i = 0; i < m.size(); ++i) {
+      for (std::size_t j = i + 1; j < m.size(); ++j) {
+        const double before = m[i].distance_px + m[j].distance_px;
+        if (before < kMinGainPx) continue;
+        const EdgeMatch* a = FindCandidate(n, m[i].piece, m[j].segment);
+        if (a == nullptr) continue;
+        const EdgeMatch* b = FindCandidate(n, m[j].piece, m[i].segment);
+        if (b == nullptr) continue;
+        if (a->distance_px + b->distance_px > before - kMinGainPx) continue;
+        if (a->overlap_px + b->overlap_px < kMinOverlapKept * (m[i].overlap_px + m[j].overlap_px))
+          continue;
+        m[i] = *a;
+        m[j] = *b;
+        swapped = true;
+      }
+    }
+    if (!swapped) break;
+  }
 }
 
 }  // namespace tribors

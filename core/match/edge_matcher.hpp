@@ -25,6 +25,9 @@ struct EdgeMatchOptions {
   double min_piece_px = 10.0;   ///< [px] shorter visible pieces are not matched
   bool skip_flat = true;        ///< coplanar-face edges are invisible in real images
   bool skip_coincident = true;  ///< pieces marked by MarkCoincident() are not matched
+  /// After the longest-first assignment, swap the segments of two matches when each lies nearer
+  /// the other's edge (EdgeMatcher::Uncross()).
+  bool uncross = true;
 };
 
 struct EdgeMatch {
@@ -49,6 +52,8 @@ class EdgeMatcher {
   [[nodiscard]] int dropped_candidates() const { return dropped_; }
 
  private:
+  const EdgeMatch* FindCandidate(std::size_t n, std::uint32_t piece, std::uint32_t segment) const;
+  void Uncross(std::size_t n, std::span<EdgeMatch> m) const;
   std::vector<EdgeMatch> candidates_;
   std::vector<std::uint8_t> edge_used_;
   std::vector<std::uint8_t> segment_used_;

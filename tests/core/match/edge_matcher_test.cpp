@@ -51,5 +51,38 @@ TEST(EdgeMatcher, PartialOverlapAndShortPieces) {
   EXPECT_EQ(m.Match(pieces, segs, o, out), 2);
 }
 
+// A face seen nearly edge-on: the sliver's outer edge (0) and the crease (1) 8 px apart. Taken
+// longest first, edge 0 takes the crease's long segment and edge 1 the sliver's segment; the
+// swap gives each edge the segment on it.
+TEST(EdgeMatcher, NearParallelEdgesDoNotTakeEachOthersSegments) {
+  const std::vector<VisiblePiece> pieces{Piece(0, 0, 0, 100, 0),
+                                         Piece(1, 0, 8, 100, 8, EdgeKind::kCrease)};
+  const std::vector<Line2> segs{{0, 8, 100, 8}, {10, 0.2, 90, 0.2}};
+  EdgeMatchOptions o;
+  o.max_distance_px = 10;
+  o.max_angle_deg = 10;
+  EdgeMatcher m(4, 4);
+  std::vector<EdgeMatch> out(4);
+  ASSERT_EQ(m.Match(pieces, segs, o, out), 2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(out[i].segment, out[i].edge == 0 ? 1u : 0u) << "edge " << out[i].edge;
+    EXPECT_LT(out[i].distance_px, 0.5);
+  }
+  EXPECT_NEAR(out[0].overlap_px + out[1].overlap_px, 180.0, 1e-3);
+
+  o.uncross = false;  // the longest-first assignment alone crosses them
+  ASSERT_EQ(m.Match(pieces, segs, o, out), 2);
+  EXPECT_EQ(out[0].edge, 0u);
+  EXPECT_EQ(out[0].segment, 0u);
+  EXPECT_NEAR(out[0].distance_px, 8.0, 1e-6);
+
+  // Each segment already on the nearer edge: nothing to swap.
+  const std::vector<Line2> close{{0, 1, 100, 1}, {10, 7, 90, 7}};
+  o.uncross = true;
+  ASSERT_EQ(m.Match(pieces, close, o, out), 2);
+  EXPECT_EQ(out[0].edge, 0u);
+  EXPECT_EQ(out[0].segment, 0u);
+}
+
 }  // namespace
 }  // namespace tribors
