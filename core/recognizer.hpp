@@ -101,12 +101,6 @@ struct RecognizerOptions {
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
   double min_matched_share = 0.6;
-  /// When at least this share of the edge samples finds a step (Result::evidence), an edge that
-  /// got a line fitted to its steps counts toward min_matched_share as if matched: a faint edge
-  /// (a face at nearly the background's grey) has steps the segment extractor misses. 0.8: the
-  /// highest evidence of a pose this lets through on the 180 real frames without the object is
-  /// 0.78 (README, "Recognition"); above 1 disables it.
-  double fitted_edges_evidence = 0.8;
   /// A verified hit with at least this explained share and this evidence ends the search; the
   /// evidence term keeps a pose that explains the segments but misses steps along its edges (a
   /// clutter square taken for a face, a sliver on the wrong side) from ending it.

@@ -277,35 +277,39 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
 }
 
 // A verified pose ends the search only when it explains the segments and finds the steps along
-// its edges: one that explains enough segment length but misses steps (a clutter square taken
-// for a face, a sliver placed on the wrong side) lets the search go on.
+// its edges (RecognizerOptions::confident_evidence): one that explains enough segment length but
+// misses steps (a clutter square taken for a face, a sliver on the wrong side) lets the search
+// go on. A stricter threshold never ends a search sooner, and without a time budget a search
+// that stopped at its first hypothesis stopped on a pose that meets it.
 TEST_F(RecognizeCube, OnlyAPoseWithStrongEvidenceEndsTheSearch) {
-  RecognizerOptions segments_enough;
-  segments_enough.confident_evidence = 0;
-  auto rec = MakeRecognizer();
-  auto loose = MakeRecognizer(RecognizerLimits{}.max_hypotheses, segments_enough);
-  const RecognizerOptions defaults;
-  int weak_ends = 0, loose_weak_ends = 0, n = 0;
+  RecognizerOptions strict, loose;
+  strict.confident_evidence = 0.95;
+  loose.confident_evidence = 0;
+  auto strict_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict);
+  auto loose_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose);
+  int n = 0, strict_hypotheses = 0, loose_hypotheses = 0, went_on = 0;
   for (const Render& r : CubeRenders(model_->cube, model_->camera)) {
     ++n;
-    const Result a = rec->Recognize(View(r.image));
-    const Result b = loose->Recognize(View(r.image));
-    // Without a time budget a search that stops after the first hypothesis stopped on a
-    // confident pose.
-    weak_ends +=
-        a.status == Status::kMatch && a.hypotheses == 1 && a.evidence < defaults.confident_evidence;
-    loose_weak_ends +=
-        b.status == Status::kMatch && b.hypotheses == 1 && b.evidence < defaults.confident_evidence;
+    const Result a = strict_rec->Recognize(View(r.image));
+    const Result b = loose_rec->Recognize(View(r.image));
     if (a.status == Status::kMatch && a.hypotheses == 1) {
-      EXPECT_GE(a.score, defaults.confident_score) << "render " << n - 1;
+      EXPECT_GE(a.evidence, strict.confident_evidence) << "render " << n - 1;
+      EXPECT_GE(a.score, strict.confident_score) << "render " << n - 1;
     }
+    if (b.status == Status::kMatch && b.hypotheses == 1) {
+      EXPECT_GE(b.score, loose.confident_score) << "render " << n - 1;
+    }
+    EXPECT_GE(a.hypotheses, b.hypotheses) << "render " << n - 1;
+    strict_hypotheses += a.hypotheses;
+    loose_hypotheses += b.hypotheses;
+    went_on += b.status == Status::kMatch && b.hypotheses == 1 && a.hypotheses > 1;
   }
   std::printf(
-      "%d renders: %d searches ended at a first pose with evidence < %.2f (%d without "
-      "the evidence condition)\n",
-      n, weak_ends, defaults.confident_evidence, loose_weak_ends);
-  EXPECT_EQ(weak_ends, 0);
-  EXPECT_GT(loose_weak_ends, 0);
+      "%d renders: %d hypotheses verified with confident_evidence %.2f, %d with 0; %d "
+      "searches went on past a first pose the loose test took\n",
+      n, strict_hypotheses, strict.confident_evidence, loose_hypotheses, went_on);
+  EXPECT_GT(went_on, 0);
+  EXPECT_GT(strict_hypotheses, loose_hypotheses);
 }
 
 /// A clock that stands still for its first `still` readings, then jumps a second ahead at every
@@ -386,35 +390,6 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
     strict_accepted += strict_rec->VerifyFrom(View(r.image), 0, r.truth).status == Status::kMatch;
   std::printf("with min_evidence 0.8: %d / %d\n", strict_accepted, total);
   EXPECT_LT(strict_accepted, accepted);
-}
-
-// Real frames 160-184: the cube nearly face-on from 0.7 m, the crease between two faces with
-// almost no contrast, so the extractor misses edges there. Edges whose grey-level steps carry a
-// fitted line count toward the matched share when the evidence is strong
-// (RecognizerOptions::fitted_edges_evidence); with segments alone fewer reference poses pass.
-TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
-  RecognizerOptions segments_only;
-  segments_only.fitted_edges_evidence = 2;
-  auto rec = MakeRecognizer();
-  auto segments_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, segments_only);
-  int accepted = 0, correct = 0, segments_accepted = 0, total = 0;
-  for (int f = 160; f <= 184; ++f) {
-    const cv::Mat img = Frame(f);
-    ++total;
-    const Result res = rec->VerifyFrom(View(img), 0, truth_->at(f));
-    if (res.status == Status::kMatch) {
-      ++accepted;
-      correct += Error(res.camera_from_model, f) <= 5.0;
-    }
-    segments_accepted +=
-        segments_rec->VerifyFrom(View(img), 0, truth_->at(f)).status == Status::kMatch;
-  }
-  std::printf(
-      "reference poses accepted: %d / %d (%d within 5 px after refinement), with edges matched "
-      "to segments only: %d\n",
-      accepted, total, correct, segments_accepted);
-  EXPECT_LT(segments_accepted, accepted);  // measured 22 and 25
-  EXPECT_GE(correct, total - 2);           // measured 24 (the references have their own error)
 }
 
 // Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
