@@ -37,7 +37,16 @@ struct EvalArgs {
   SearchArgs search;
   bool json = false;
   bool triplet_rates = false, verbose = false;
+  bool wrong_starts = false;
   int triplet_k = 4;
+};
+
+/// A wrong-but-close start verified (--wrong-starts) that ended in an accepted pose.
+struct StartOutcome {
+  const char* start = "";
+  bool correct = false;  ///< refined back onto the object
+  double error_px = 0;
+  Result result;
 };
 
 struct FrameOutcome {
@@ -47,6 +56,8 @@ struct FrameOutcome {
   bool has_truth = false, correct = false;
   PoseError error;
   cv::Mat thumb;
+  int starts_tried = 0;
+  std::vector<StartOutcome> starts_accepted;
 };
 
 cv::Mat Thumb(const cv::Mat& grey, const Recognizer& rec, const Result& r, bool correct,
@@ -102,10 +113,13 @@ void RunEval(const EvalArgs& a) {
   const std::vector<Eigen::Matrix3d>& rotations = gm.rotations;
   const Wireframe& wire = gm.wire;
   const Eigen::Vector3d& centre = gm.centre;
+  const double size = (wire.BoundsMax() - wire.BoundsMin()).maxCoeff();
   std::map<int, Pose> truth;
   if (!a.truth.empty())
     for (const PoseRecord& p : ReadPoses(a.truth))
       truth[p.frame] = p.camera_from_model;
+  if (a.wrong_starts && truth.empty())
+    BadOption("--wrong-starts", "set", "--truth with the images' reference poses");
 
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
@@ -131,6 +145,19 @@ void RunEval(const EvalArgs& a) {
       }
     }
     if (!a.contact_sheet.empty()) f.thumb = Thumb(img, rec, f.result, f.correct, f.has_truth);
+    if (a.wrong_starts && f.has_truth)
+      for (const WrongStart& s : WrongStarts(truth.at(f.frame), centre, size)) {
+        ++f.starts_tried;
+        StartOutcome o;
+        o.start = s.name;
+        o.result = rec.VerifyFrom(View(img), 0, s.pose);
+        if (o.result.status != Status::kMatch) continue;
+        o.error_px = ComparePoses(o.result.camera_from_model, truth.at(f.frame), wire, camera,
+                                  rotations, centre)
+                         .max_reprojection_px;
+        o.correct = o.error_px <= a.max_reprojection_px;
+        f.starts_accepted.push_back(o);
+      }
     return f;
   };
   std::vector<FrameOutcome> pos, neg;
@@ -188,6 +215,32 @@ void RunEval(const EvalArgs& a) {
     per.push_back(j);
   }
   out["per_frame"] = per;
+  int starts_tried = 0, starts_accepted = 0, starts_wrong = 0;
+  if (a.wrong_starts) {
+    nlohmann::json wrong = nlohmann::json::array();
+    for (const auto& f : pos) {
+      starts_tried += f.starts_tried;
+      for (const StartOutcome& o : f.starts_accepted) {
+        ++starts_accepted;
+        if (o.correct) continue;
+        ++starts_wrong;
+        wrong.push_back({{"image", f.image},
+                         {"frame", f.frame},
+                         {"start", o.start},
+                         {"max_reprojection_px", o.error_px},
+                         {"score", o.result.score},
+                         {"evidence", o.result.evidence},
+                         {"lines_matched", o.result.lines_matched}});
+      }
+    }
+    out["wrong_starts"] = {
+        {"tried", starts_tried},
+        {"accepted", starts_accepted},
+        {"refined_back", starts_accepted - starts_wrong},
+        {"wrong", starts_wrong},
+        {"wrong_share", starts_tried > 0 ? static_cast<double>(starts_wrong) / starts_tried : 0.0},
+        {"accepted_wrong", wrong}};
+  }
 
   if (!a.contact_sheet.empty()) {
     std::vector<cv::Mat> thumbs;
@@ -222,6 +275,12 @@ void RunEval(const EvalArgs& a) {
   std::printf("  negatives        %zu, false accepts %d\n", neg.size(), false_accepts);
   std::printf("  latency [ms]     p50 %.2f  p90 %.2f  p99 %.2f  max %.2f\n", Percentile(times, 50),
               Percentile(times, 90), Percentile(times, 99), Percentile(times, 100));
+  if (a.wrong_starts)
+    std::printf(
+        "  wrong starts     %d verified: %d refined back onto the object, %d accepted wrong "
+        "(%.2f%%)\n",
+        starts_tried, starts_accepted - starts_wrong, starts_wrong,
+        starts_tried > 0 ? 100.0 * starts_wrong / starts_tried : 0.0);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -648,9 +707,14 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--triplet-k", a->triplet_k,
                   "with --triplet-rates: image triplets tried per model triplet (default 4)");
   cmd->add_flag("--verbose", a->verbose, "with --triplet-rates: a row per image");
+  cmd->add_flag("--wrong-starts", a->wrong_starts,
+                "also verify from 22 wrong-but-close starts around each reference pose (moved "
+                "by about half the object, turned 20-30 deg) and count the poses accepted wrong");
   cmd->callback([a]() {
     if (a->symmetry != "auto") ParseSymmetry(a->symmetry);
     if (a->triplet_rates) {
+      if (a->wrong_starts)
+        BadOption("--wrong-starts", "set", "no --wrong-starts with --triplet-rates");
       RunTripletRates(*a);
       return;
     }

@@ -67,6 +67,40 @@ PoseError ComparePoses(const Pose& est, const Pose& ref, const Wireframe& model,
   return best;
 }
 
+std::vector<WrongStart> WrongStarts(const Pose& ref, const Eigen::Vector3d& centre, double size) {
+  std::vector<WrongStart> out;
+  struct Move {
+    const char* name;
+    double x, y, z;  // in units of size, camera frame
+  };
+  for (const Move& m :
+       {Move{"x+0.5", 0.5, 0, 0}, Move{"y+0.5", 0, 0.5, 0}, Move{"x-0.5 y+0.5", -0.5, 0.5, 0},
+        Move{"x-0.5", -0.5, 0, 0}, Move{"y-0.5", 0, -0.5, 0}, Move{"x+0.3 y+0.3", 0.3, 0.3, 0},
+        Move{"x-0.3 y-0.3", -0.3, -0.3, 0}, Move{"x+0.24", 0.24, 0, 0}, Move{"z+1", 0, 0, 1},
+        Move{"z-1", 0, 0, -1}}) {
+    Pose p = ref;
+    p.t += size * Eigen::Vector3d(m.x, m.y, m.z);
+    out.push_back({m.name, p});
+  }
+  // Model-frame axes, each turned by 30 and by 20 deg about the object's centre.
+  static const char* const kTurns[6][2] = {{"rx 30", "rx 20"},   {"ry 30", "ry 20"},
+                                           {"rz 30", "rz 20"},   {"r-x 30", "r-x 20"},
+                                           {"r-y 30", "r-y 20"}, {"rxy 30", "rxy 20"}};
+  const Eigen::Vector3d axes[6] = {{1, 0, 0},  {0, 1, 0},  {0, 0, 1},
+                                   {-1, 0, 0}, {0, -1, 0}, {1, 1, 0}};
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 2; ++k) {
+      const double deg = k == 0 ? 30 : 20;
+      Pose p;
+      p.R =
+          ref.R *
+          Eigen::AngleAxisd(deg * std::numbers::pi / 180, axes[i].normalized()).toRotationMatrix();
+      p.t = ref.apply(centre) - p.R * centre;
+      out.push_back({kTurns[i][k], p});
+    }
+  return out;
+}
+
 int FrameNumberOf(const std::string& path) {
   const std::string stem = std::filesystem::path(path).stem().string();
   int end = static_cast<int>(stem.size()) - 1;

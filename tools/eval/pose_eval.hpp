@@ -38,6 +38,21 @@ PoseError ComparePoses(const Pose& estimate, const Pose& reference, const Wirefr
                        const Camera& camera, std::span<const Eigen::Matrix3d> symmetries,
                        const Eigen::Vector3d& centre);
 
+/// A wrong start for `tribors eval --wrong-starts`: a name and the pose.
+struct WrongStart {
+  const char* name;
+  Pose pose;
+};
+
+/// Wrong-but-close starts around `reference` for testing the verifier: `size` is the object's
+/// largest bounding-box extent. Twelve rotations of 20 and 30 deg about the object's centre
+/// (model x, y, z, -x, -y and the x-y diagonal) and ten moves in the camera frame: +-0.5 size
+/// across the image in x, y and diagonally, 0.3 size diagonally both ways, 0.24 size in x and
+/// +-1 size in depth. Each moves some vertex by several pixels at the working distances; a
+/// verifier should refine it back onto the object or reject it.
+std::vector<WrongStart> WrongStarts(const Pose& reference, const Eigen::Vector3d& centre,
+                                    double size);
+
 /// Viewing direction of a pose: the camera centre seen from the object centre, model frame
 /// (unit vector).
 Eigen::Vector3d ViewDirection(const Pose& camera_from_model, const Eigen::Vector3d& centre);

@@ -1,0 +1,86 @@
+// `tribors eval --wrong-starts`: 22 wrong-but-close starts verified around every reference pose;
+// the accepted ones are graded, those more than --max-error-px off are listed.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tests/support/run_command.hpp"
+#include "tests/support/test_paths.hpp"
+
+namespace {
+
+using CliRun = tribors::test::CommandRun;
+using tribors::test::Tribors;
+
+class CliEvalWrongStarts : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    model_ = tribors::test::TempDir() + "/cube_wrong_starts.trbm";
+    const CliRun t = Tribors("train " + tribors::test::VispPath("mbt/cube.cao") + " -o " + model_ +
+                             " --camera " + cam() + " --distance 0.4:0.8 --views 60 --renders 6" +
+                             " --seed 5 --quiet");
+    ASSERT_EQ(t.exit_code, 0) << t.err;
+  }
+  static std::string cam() { return tribors::test::DataPath("visp-cube/camera.yaml"); }
+  static std::string truth() { return tribors::test::DataPath("visp-cube/reference_poses.txt"); }
+  static std::string images() {
+    std::string s;
+    for (const char* f : {"mbt/cube/image0010.pgm", "mbt/cube/image0100.pgm",
+                          "mbt/cube/image0150.pgm", "mbt/cube/image0176.pgm"})
+      s.append(" ").append(tribors::test::VispPath(f));
+    return s;
+  }
+  static std::string model_;
+};
+std::string CliEvalWrongStarts::model_;
+
+TEST_F(CliEvalWrongStarts, CountsAndGradesTheStarts) {
+  const CliRun r = Tribors("eval --json --wrong-starts --budget-ms 0 --model " + model_ +
+                           " --camera " + cam() + " --truth " + truth() + images());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& w = j["wrong_starts"];
+  ASSERT_TRUE(w.is_object()) << r.out;
+  EXPECT_EQ(w["tried"], 4 * 22);
+  const int accepted = w["accepted"], wrong = w["wrong"], back = w["refined_back"];
+  EXPECT_EQ(back + wrong, accepted);
+  EXPECT_LE(accepted, 4 * 22);
+  EXPECT_GT(back, 0);  // some starts (the depth moves) refine back onto the cube
+  EXPECT_DOUBLE_EQ(w["wrong_share"].get<double>(), wrong / 88.0);
+  ASSERT_EQ(w["accepted_wrong"].size(), static_cast<std::size_t>(wrong));
+  for (const auto& a : w["accepted_wrong"]) {
+    EXPECT_GT(a["max_reprojection_px"].get<double>(), 5.0);
+    EXPECT_TRUE(a["start"].is_string());
+    EXPECT_GE(a["lines_matched"].get<int>(), 3);
+  }
+  std::printf("%d of 88 wrong starts accepted: %d refined back, %d wrong\n", accepted, back, wrong);
+
+  const CliRun table = Tribors("eval --wrong-starts --budget-ms 0 --model " + model_ +
+                               " --camera " + cam() + " --truth " + truth() + images());
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(
+      table.out.find("wrong starts     88 verified: " + std::to_string(back) +
+                     " refined back onto the object, " + std::to_string(wrong) + " accepted wrong"),
+      std::string::npos)
+      << table.out;
+
+  const CliRun plain = Tribors("eval --json --budget-ms 0 --model " + model_ + " --camera " +
+                               cam() + " --truth " + truth() + images());
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("wrong_starts"));
+}
+
+TEST_F(CliEvalWrongStarts, NeedsReferencePoses) {
+  const CliRun r =
+      Tribors("eval --wrong-starts --model " + model_ + " --camera " + cam() + images());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--wrong-starts"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--truth"), std::string::npos) << r.err;
+  const CliRun rates = Tribors("eval --wrong-starts --triplet-rates --model " + model_ +
+                               " --camera " + cam() + " --truth " + truth() + images());
+  EXPECT_NE(rates.exit_code, 0);
+  EXPECT_NE(rates.err.find("--wrong-starts"), std::string::npos) << rates.err;
+}
+
+}  // namespace
