@@ -75,6 +75,15 @@ cv::Mat Thumb(const cv::Mat& grey, const Recognizer& rec, const Result& r, bool 
   return small;
 }
 
+/// `frame tx ty tz rx ry rz`, the poses-file format of --truth.
+std::string PoseLine(int frame, const Pose& p) {
+  const Eigen::Vector3d r = p.rvec();
+  char b[256];
+  std::snprintf(b, sizeof b, "%d %.9g %.9g %.9g %.9g %.9g %.9g", frame, p.t.x(), p.t.y(), p.t.z(),
+                r.x(), r.y(), r.z());
+  return b;
+}
+
 /// A model opened for grading: its symmetry (--symmetry, or the model's own with "auto"), the
 /// symmetry rotations, the object's wireframe and centre, and a recognizer with --budget-ms.
 struct GradedModel {
@@ -230,7 +239,9 @@ void RunEval(const EvalArgs& a) {
                          {"max_reprojection_px", o.error_px},
                          {"score", o.result.score},
                          {"evidence", o.result.evidence},
-                         {"lines_matched", o.result.lines_matched}});
+                         {"lines_matched", o.result.lines_matched},
+                         // as a line of a poses file, for `tribors detect --verify-from`
+                         {"pose_line", PoseLine(f.frame, o.result.camera_from_model)}});
       }
     }
     out["wrong_starts"] = {

@@ -53,6 +53,9 @@ TEST_F(CliEvalWrongStarts, CountsAndGradesTheStarts) {
     EXPECT_GT(a["max_reprojection_px"].get<double>(), 5.0);
     EXPECT_TRUE(a["start"].is_string());
     EXPECT_GE(a["lines_matched"].get<int>(), 3);
+    EXPECT_EQ(
+        a["pose_line"].get<std::string>().rfind(std::to_string(a["frame"].get<int>()) + " ", 0),
+        0u);
   }
   std::printf("%d of 88 wrong starts accepted: %d refined back, %d wrong\n", accepted, back, wrong);
 
