@@ -101,6 +101,14 @@ struct RecognizerOptions {
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
   double min_matched_share = 0.6;
+  /// When at least this share of the edge samples finds a step (Result::evidence), an edge that
+  /// got a line fitted to its steps counts toward min_matched_share as if matched: a faint edge
+  /// (a crease of almost no contrast, a face at nearly the background's grey) has steps the
+  /// segment extractor misses. Above 1 turns it off. 0.95: on the textured real cube, steps also
+  /// line the edges of wrong-but-close poses (`tribors eval --wrong-starts`: 0.9 lets through
+  /// 92 of 4,092 wrong starts on frames 0-185 where 0.95 lets through 48, and segments alone
+  /// 46).
+  double fitted_edges_evidence = 0.95;
   /// A verified hit with at least this explained share and this evidence ends the search; the
   /// evidence term keeps a pose that explains the segments but misses steps along its edges (a
   /// clutter square taken for a face, a sliver on the wrong side) from ending it.

@@ -62,6 +62,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.min_explained = s.min_explained;
   o.max_residual_px = s.max_residual_px;
   o.min_matched_share = s.min_matched_share;
+  o.fitted_edges_evidence = s.fitted_edges_evidence;
   o.confident_score = s.confident_score;
   o.confident_evidence = s.confident_evidence;
   o.min_evidence = s.min_evidence;

@@ -282,7 +282,7 @@ struct Recognizer::Impl {
   struct Verified {
     Pose pose;
     Mat6 covariance = Mat6::Zero();
-    int matched = 0, visible_edges = 0;
+    int matched = 0, visible_edges = 0, fitted_edges = 0;
     double explained = 0, residual = 0, evidence = 0, continuation = 0;
     bool valid = false;
   };
@@ -384,6 +384,7 @@ struct Recognizer::Impl {
   struct Evidence {
     double share = 0;         ///< supported share of the samples along the visible edges
     double continuation = 0;  ///< share of samples beyond vertex ends that find the edge going on
+    int fitted_edges = 0;     ///< visible edges that got a line fitted to their steps
   };
 
   /// Gradient evidence along pieces[0..num_pieces) (the visible edges of the last MatchAt()):
@@ -402,6 +403,7 @@ struct Recognizer::Impl {
     const int K = static_cast<int>(std::ceil(2 * search_px));
     const Wireframe& w = wireframes[object];
     int total = 0, supported = 0, fits = 0, beyond = 0, continued = 0;
+    std::uint32_t last_fit_edge = ~0u;
     for (int i = 0; i < num_pieces; ++i) {
       const VisiblePiece& p = pieces[i];
       if (p.kind == EdgeKind::kFlat || p.coincident) continue;
@@ -448,6 +450,8 @@ struct Recognizer::Impl {
       const Eigen::Vector2d centre(cx, cy);
       const WireEdge& we = w.edges[p.edge];
       const Eigen::Vector3d A = w.vertices[we.a], B = w.vertices[we.b];
+      ev->fitted_edges += p.edge != last_fit_edge;  // pieces of one edge are consecutive
+      last_fit_edge = p.edge;
       edge_fits[static_cast<std::size_t>(fits++)] = {
           A + p.s0 * (B - A), A + p.s1 * (B - A), centre + dir * dir.dot(p.p0 - centre),
           centre + dir * dir.dot(p.p1 - centre), p.kind == EdgeKind::kSilhouette ? 1.0 : 0.8};
@@ -523,6 +527,7 @@ struct Recognizer::Impl {
     v.explained = explained;
     v.evidence = evidence.share;
     v.continuation = evidence.continuation;
+    v.fitted_edges = evidence.fitted_edges;
     v.residual =
         n >= 3 ? LineResidualRms(
                      pose, std::span(correspondences.data(), static_cast<std::size_t>(n)), camera)
@@ -711,6 +716,14 @@ struct Recognizer::Impl {
   /// fewer grey-level steps along its edges).
   static double Score(const Verified& v) { return 0.5 * (v.explained + v.evidence); }
 
+  /// Visible edges the image shows: those matched to a segment, or, when the steps along the
+  /// edges are strong evidence (faint edges the extractor missed), those with a line fitted to
+  /// their steps.
+  int EdgesFound(const Verified& v) const {
+    return v.evidence >= options.fitted_edges_evidence ? std::max(v.matched, v.fitted_edges)
+                                                       : v.matched;
+  }
+
   /// An accepted pose good enough to end the search.
   bool Confident(const Verified& v) const {
     return v.explained >= options.confident_score && v.evidence >= options.confident_evidence;
@@ -720,7 +733,7 @@ struct Recognizer::Impl {
   bool Accepted(const ClassData& cd, const Verified& v) const {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
            v.residual <= std::max(cd.max_residual_px, options.min_residual_limit_px) &&
-           v.matched >= options.min_matched_share * v.visible_edges &&
+           EdgesFound(v) >= options.min_matched_share * v.visible_edges &&
            v.evidence >= options.min_evidence && v.continuation <= options.max_continuation;
   }
 

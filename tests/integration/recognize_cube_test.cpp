@@ -392,6 +392,35 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   EXPECT_LT(strict_accepted, accepted);
 }
 
+// Real frames 160-184: the cube nearly face-on from 0.7 m, the crease between two faces with
+// almost no contrast, so the extractor misses edges there. Edges whose grey-level steps carry a
+// fitted line count toward the matched share when the evidence is strong
+// (RecognizerOptions::fitted_edges_evidence); with segments alone fewer reference poses pass.
+TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
+  RecognizerOptions segments_only;
+  segments_only.fitted_edges_evidence = 2;
+  auto rec = MakeRecognizer();
+  auto segments_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, segments_only);
+  int accepted = 0, correct = 0, segments_accepted = 0, total = 0;
+  for (int f = 160; f <= 184; ++f) {
+    const cv::Mat img = Frame(f);
+    ++total;
+    const Result res = rec->VerifyFrom(View(img), 0, truth_->at(f));
+    if (res.status == Status::kMatch) {
+      ++accepted;
+      correct += Error(res.camera_from_model, f) <= 5.0;
+    }
+    segments_accepted +=
+        segments_rec->VerifyFrom(View(img), 0, truth_->at(f)).status == Status::kMatch;
+  }
+  std::printf(
+      "reference poses accepted: %d / %d (%d within 5 px after refinement), with edges matched "
+      "to segments only: %d\n",
+      accepted, total, correct, segments_accepted);
+  EXPECT_LT(segments_accepted, accepted);
+  EXPECT_GE(correct, accepted - 1);  // the references have their own error
+}
+
 // Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
 // showing as slivers a few pixels wide, which carry the tilt: a pose that settles on the exactly
 // frontal view misses the hidden back vertices by several pixels.
