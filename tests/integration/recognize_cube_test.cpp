@@ -161,6 +161,46 @@ TEST_F(RecognizeCube, VerifierNeverAcceptsAWrongButCloseHypothesis) {
               tried);
 }
 
+// The starts of `tribors eval --wrong-starts` (moved by a quarter to a whole cube, turned 20-30
+// deg) on every fourth real frame: a few converge to a wrong pose that passes (mostly face-on
+// views, whose tilt the slivers of the side faces barely fix), far fewer than a looser
+// acceptance lets through. Counting edges found only by their steps from an evidence of 0.8
+// (as 977c39d did) accepts about twice as many wrong poses.
+TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
+  RecognizerOptions loose;
+  loose.fitted_edges_evidence = 0.8;
+  auto rec = MakeRecognizer();
+  auto loose_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose);
+  const Wireframe& cube = model_->cube;
+  const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  const double size = (cube.BoundsMax() - cube.BoundsMin()).maxCoeff();
+  int tried = 0, back = 0, wrong = 0, loose_wrong = 0;
+  for (int f = 0; f <= 185; f += 4) {
+    const cv::Mat img = Frame(f);
+    for (const WrongStart& s : WrongStarts(truth_->at(f), centre, size)) {
+      ++tried;
+      const Result r = rec->VerifyFrom(View(img), 0, s.pose);
+      if (r.status == Status::kMatch) {
+        const bool ok = Error(r.camera_from_model, f) <= 5.0;
+        back += ok;
+        wrong += !ok;
+        if (!ok)
+          std::printf("frame %d, start %s: accepted %.1f px off (evidence %.2f, %d lines)\n", f,
+                      s.name, Error(r.camera_from_model, f), r.evidence, r.lines_matched);
+      }
+      const Result l = loose_rec->VerifyFrom(View(img), 0, s.pose);
+      loose_wrong += l.status == Status::kMatch && Error(l.camera_from_model, f) > 5.0;
+    }
+  }
+  std::printf(
+      "%d wrong starts: %d refined back onto the cube, %d accepted wrong; %d with "
+      "fitted_edges_evidence 0.8\n",
+      tried, back, wrong, loose_wrong);
+  EXPECT_GT(back, 0);
+  EXPECT_LE(wrong, tried * 25 / 1000);        // measured 16 of 1,034
+  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 32
+}
+
 // Real frames of other scenes. The AprilTag benchmark's checkerboard floor outlines cube-like
 // hexagons (lines that run on past the would-be vertices), the calibration grid and the castle
 // scenes hold squares and boxes. Many hypotheses, no time limit: still no match.
