@@ -198,7 +198,7 @@ TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
       tried, back, wrong, loose_wrong);
   EXPECT_GT(back, 0);
   EXPECT_LE(wrong, tried * 25 / 1000);        // measured 16 of 1,034
-  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 32
+  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 32 (clang: 37)
 }
 
 // Real frames of other scenes. The AprilTag benchmark's checkerboard floor outlines cube-like
