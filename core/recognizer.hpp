@@ -109,11 +109,15 @@ struct RecognizerOptions {
   /// 92 of 4,092 wrong starts on frames 0-185 where 0.95 lets through 48, and segments alone
   /// 46).
   double fitted_edges_evidence = 0.95;
-  /// A verified hit with at least this explained share and this evidence ends the search; the
-  /// evidence term keeps a pose that explains the segments but misses steps along its edges (a
-  /// clutter square taken for a face, a sliver on the wrong side) from ending it.
+  /// A verified hit with at least this explained share, this evidence and segments on at least
+  /// confident_matched_share of its visible edges ends the search. The evidence term keeps a pose
+  /// that explains the segments but misses steps along its edges (a clutter square taken for a
+  /// face, a sliver on the wrong side) from ending it; the matched share one a pose that explains
+  /// its few matched edges well but leaves others without a segment (one face of the object
+  /// taken for a frontal view, a side face made a sliver).
   double confident_score = 0.65;
   double confident_evidence = 0.8;
+  double confident_matched_share = 0.75;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
   bool first_hypothesis_first = true;

@@ -65,6 +65,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.fitted_edges_evidence = s.fitted_edges_evidence;
   o.confident_score = s.confident_score;
   o.confident_evidence = s.confident_evidence;
+  o.confident_matched_share = s.confident_matched_share;
   o.min_evidence = s.min_evidence;
   o.max_continuation = s.max_continuation;
   return o;

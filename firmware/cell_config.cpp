@@ -470,10 +470,11 @@ bool Parser::Model(const Section& root, CellConfig* c) {
 bool Parser::Recognition(const Section& root, CellConfig* c) {
   Section s;
   if (!Table(root, "recognition", &s)) return false;
-  if (!Keys(s, {"time_budget_ms", "search_segments", "max_hypotheses", "batch_triplets",
-                "matches_per_triplet", "max_segments", "min_matched", "min_explained",
-                "max_residual_px", "min_matched_share", "fitted_edges_evidence", "confident_score",
-                "confident_evidence", "min_evidence", "max_continuation"}))
+  if (!Keys(s,
+            {"time_budget_ms", "search_segments", "max_hypotheses", "batch_triplets",
+             "matches_per_triplet", "max_segments", "min_matched", "min_explained",
+             "max_residual_px", "min_matched_share", "fitted_edges_evidence", "confident_score",
+             "confident_evidence", "confident_matched_share", "min_evidence", "max_continuation"}))
     return false;
   RecognitionSettings& r = c->recognition;
   const char* from_model = "-1 = from the model";
@@ -490,6 +491,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "fitted_edges_evidence", 0, 2, &r.fitted_edges_evidence) &&
         Number(s, "confident_score", 0, 1, &r.confident_score) &&
         Number(s, "confident_evidence", 0, 1, &r.confident_evidence) &&
+        Number(s, "confident_matched_share", 0, 1, &r.confident_matched_share) &&
         Number(s, "min_evidence", 0, 1, &r.min_evidence) &&
         Number(s, "max_continuation", 0, 1, &r.max_continuation)))
     return false;

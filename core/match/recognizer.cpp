@@ -726,7 +726,8 @@ struct Recognizer::Impl {
 
   /// An accepted pose good enough to end the search.
   bool Confident(const Verified& v) const {
-    return v.explained >= options.confident_score && v.evidence >= options.confident_evidence;
+    return v.explained >= options.confident_score && v.evidence >= options.confident_evidence &&
+           v.matched >= options.confident_matched_share * v.visible_edges;
   }
 
   /// The acceptance test of a verified pose.

@@ -78,6 +78,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.fitted_edges_evidence, 0.95);
   EXPECT_EQ(c.recognition.confident_score, 0.65);
   EXPECT_EQ(c.recognition.confident_evidence, 0.8);
+  EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
   EXPECT_EQ(c.recognition.max_continuation, RecognizerOptions{}.max_continuation);
   EXPECT_EQ(c.trigger, TriggerSource::kFreeRun);
@@ -345,6 +346,8 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.fitted_edges_evidence: 2.5 is out of range (0..2)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_evidence = 1.2\n"),
             "t.toml:8: recognition.confident_evidence: 1.2 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_matched_share = -1\n"),
+            "t.toml:8: recognition.confident_matched_share: -1 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),
             "t.toml:8: recognition.max_continuation: 2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_explained = -0.5\n"),
