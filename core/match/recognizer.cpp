@@ -284,12 +284,15 @@ struct Recognizer::Impl {
     Mat6 covariance = Mat6::Zero();
     int matched = 0, visible_edges = 0, fitted_edges = 0;
     double explained = 0, residual = 0, evidence = 0, continuation = 0;
+    double covered_px = 0;  ///< visible edge length covered by the matched segments
     bool valid = false;
   };
 
   /// Matches the visible edges at `pose` with the given tolerances; fills correspondences.
+  /// *explained is the share of the visible edge length covered by the matched segments,
+  /// *covered_px (optional) that length.
   int MatchAt(std::uint32_t object, const Pose& pose, double tol_px, double tol_deg,
-              double* explained, int* visible_edges = nullptr) {
+              double* explained, int* visible_edges = nullptr, double* covered_px = nullptr) {
     num_pieces = std::max(0, visibility[object].Compute(pose, camera, pieces));
     EdgeMatchOptions mo;
     mo.max_distance_px = tol_px;
@@ -327,6 +330,7 @@ struct Recognizer::Impl {
       covered += m.overlap_px;
     }
     *explained = visible > 0 ? std::min(1.0, covered / visible) : 0.0;
+    if (covered_px) *covered_px = covered;
     return n;
   }
 
@@ -480,7 +484,7 @@ struct Recognizer::Impl {
     }
     double explained = 0;
     int n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
-                    &explained, &v.visible_edges);
+                    &explained, &v.visible_edges, &v.covered_px);
     if (n >= 3) {  // a last refinement with the tight matches, then the final score
       const LinePoseResult last =
           RefineLinePose(pose, std::span(correspondences.data(), static_cast<std::size_t>(n)),
@@ -489,7 +493,7 @@ struct Recognizer::Impl {
         pose = last.camera_from_model;
         refined = last;
         n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
-                    &explained, &v.visible_edges);
+                    &explained, &v.visible_edges, &v.covered_px);
       }
     }
     // Refinement on the lines fitted to the gradient maxima along the predicted edges (robust
@@ -514,7 +518,7 @@ struct Recognizer::Impl {
       pose = g.camera_from_model;
       refined = g;
       n = MatchAt(cd.object, pose, options.round_tolerance_px[3], options.round_angle_deg[3],
-                  &explained, &v.visible_edges);
+                  &explained, &v.visible_edges, &v.covered_px);
     }
     if (promising) GradientEvidence(cd.object, options.evidence_final_px, &evidence);
     // Outside the trained distance range (with a margin) a pose is not trusted: a part seen
@@ -711,10 +715,13 @@ struct Recognizer::Impl {
     return Verify(cd, InitialPose(cd, h));
   }
 
-  /// What accepted poses compete on: segment and gradient evidence together (a pose that puts an
-  /// edge on texture instead of the real edge explains about as much segment length but finds
-  /// fewer grey-level steps along its edges).
-  static double Score(const Verified& v) { return 0.5 * (v.explained + v.evidence); }
+  /// What accepted poses compete on: the image segment length a pose explains, weighted by the
+  /// share of its edge samples on a grey-level step. Length, not the share of the pose's own edges:
+  /// a pose that explains one face of the object perfectly (taken for a frontal view) explains
+  /// less of the image than the pose that explains all the visible faces. The evidence weight:
+  /// a pose that puts an edge on texture instead of the real edge explains about as much segment
+  /// length but finds fewer steps along its edges.
+  static double Score(const Verified& v) { return v.covered_px * v.evidence; }
 
   /// Visible edges the image shows: those matched to a segment, or, when the steps along the
   /// edges are strong evidence (faint edges the extractor missed), those with a line fitted to
