@@ -321,19 +321,14 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
 // misses steps (a clutter square taken for a face, a sliver on the wrong side) lets the search
 // go on. A stricter threshold never ends a search sooner, and without a time budget a search
 // that stopped at its first hypothesis stopped on a pose that meets it.
-/// Searches of 40 renders with a stricter and a looser early-stop setting: the stricter one never
-/// verifies fewer hypotheses, and searches that the looser one ended at its first pose go on.
-struct EarlyStops {
-  int strict_hypotheses = 0, loose_hypotheses = 0, went_on = 0;
-};
-
-/// Recognize() on `renders` with both recognizers; `first_pose` checks a strict search that
-/// ended at its first hypothesis.
+/// Searches of 40 renders with a stricter and a looser early-stop setting (`what` names it): the
+/// stricter one never verifies fewer hypotheses, and some searches that the looser one ended at
+/// its first pose go on. `first_pose` checks a strict search that ended at its first hypothesis.
 template <typename Check>
-EarlyStops CompareEarlyStops(Recognizer& strict, Recognizer& loose,
-                             const RecognizerOptions& strict_options,
-                             const std::vector<Render>& renders, Check first_pose) {
-  EarlyStops e;
+void ExpectStricterEarlyStopGoesOn(const char* what, Recognizer& strict, Recognizer& loose,
+                                   const RecognizerOptions& strict_options,
+                                   const std::vector<Render>& renders, Check first_pose) {
+  int strict_hypotheses = 0, loose_hypotheses = 0, went_on = 0;
   for (std::size_t i = 0; i < renders.size(); ++i) {
     const Result a = strict.Recognize(View(renders[i].image));
     const Result b = loose.Recognize(View(renders[i].image));
@@ -342,26 +337,26 @@ EarlyStops CompareEarlyStops(Recognizer& strict, Recognizer& loose,
       first_pose(a);
     }
     EXPECT_GE(a.hypotheses, b.hypotheses) << "render " << i;
-    e.strict_hypotheses += a.hypotheses;
-    e.loose_hypotheses += b.hypotheses;
-    e.went_on += b.status == Status::kMatch && b.hypotheses == 1 && a.hypotheses > 1;
+    strict_hypotheses += a.hypotheses;
+    loose_hypotheses += b.hypotheses;
+    went_on += b.status == Status::kMatch && b.hypotheses == 1 && a.hypotheses > 1;
   }
-  return e;
+  std::printf("%s: %d hypotheses verified, %d with the looser setting; %d searches went on\n", what,
+              strict_hypotheses, loose_hypotheses, went_on);
+  EXPECT_GT(went_on, 0) << what;
+  EXPECT_GT(strict_hypotheses, loose_hypotheses) << what;
 }
 
 TEST_F(RecognizeCube, OnlyAPoseWithStrongEvidenceEndsTheSearch) {
   RecognizerOptions strict, loose;
   strict.confident_evidence = 0.95;
   loose.confident_evidence = 0;
-  const EarlyStops e =
-      CompareEarlyStops(*MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict),
-                        *MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose), strict,
-                        CubeRenders(model_->cube, model_->camera),
-                        [&](const Result& a) { EXPECT_GE(a.evidence, strict.confident_evidence); });
-  std::printf("confident_evidence %.2f: %d hypotheses verified, 0: %d; %d searches went on\n",
-              strict.confident_evidence, e.strict_hypotheses, e.loose_hypotheses, e.went_on);
-  EXPECT_GT(e.went_on, 0);
-  EXPECT_GT(e.strict_hypotheses, e.loose_hypotheses);
+  ExpectStricterEarlyStopGoesOn("confident_evidence 0.95 against 0",
+                                *MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict),
+                                *MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose), strict,
+                                CubeRenders(model_->cube, model_->camera), [&](const Result& a) {
+                                  EXPECT_GE(a.evidence, strict.confident_evidence);
+                                });
 }
 
 // A pose that explains its few matched edges well but leaves others without a segment (one face
@@ -370,17 +365,10 @@ TEST_F(RecognizeCube, OnlyAPoseThatMatchesMostOfItsEdgesEndsTheSearch) {
   RecognizerOptions strict, loose;
   strict.confident_matched_share = 1;
   loose.confident_matched_share = 0;
-  const EarlyStops e =
-      CompareEarlyStops(*MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict),
-                        *MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose), strict,
-                        CubeRenders(model_->cube, model_->camera), [](const Result&) {});
-  std::printf(
-      "confident_matched_share 1: %d hypotheses verified, 0: %d; %d searches went on; default "
-      "%.2f\n",
-      e.strict_hypotheses, e.loose_hypotheses, e.went_on,
-      RecognizerOptions{}.confident_matched_share);
-  EXPECT_GT(e.went_on, 0);
-  EXPECT_GT(e.strict_hypotheses, e.loose_hypotheses);
+  ExpectStricterEarlyStopGoesOn("confident_matched_share 1 against 0",
+                                *MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict),
+                                *MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose), strict,
+                                CubeRenders(model_->cube, model_->camera), [](const Result&) {});
 }
 
 /// A clock that stands still for its first `still` readings, then jumps a second ahead at every
