@@ -141,28 +141,26 @@ void RunEval(const EvalArgs& a) {
                                  std::to_string(camera.width()) + "x" +
                                  std::to_string(camera.height())));
     f.result = rec.Recognize(View(img));
+    const Pose* ref = nullptr;  // the reference pose of this frame, if any
     if (!negative) {
       f.frame = FrameNumberOf(path);
       const auto it = truth.find(f.frame);
-      if (it != truth.end()) {
-        f.has_truth = true;
-        if (f.result.status == Status::kMatch) {
-          f.error =
-              ComparePoses(f.result.camera_from_model, it->second, wire, camera, rotations, centre);
-          f.correct = f.error.max_reprojection_px <= a.max_reprojection_px;
-        }
-      }
+      if (it != truth.end()) ref = &it->second;
+    }
+    f.has_truth = ref != nullptr;
+    if (ref && f.result.status == Status::kMatch) {
+      f.error = ComparePoses(f.result.camera_from_model, *ref, wire, camera, rotations, centre);
+      f.correct = f.error.max_reprojection_px <= a.max_reprojection_px;
     }
     if (!a.contact_sheet.empty()) f.thumb = Thumb(img, rec, f.result, f.correct, f.has_truth);
-    if (a.wrong_starts && f.has_truth)
-      for (const WrongStart& s : WrongStarts(truth.at(f.frame), centre, size)) {
+    if (a.wrong_starts && ref)
+      for (const WrongStart& s : WrongStarts(*ref, centre, size)) {
         ++f.starts_tried;
         StartOutcome o;
         o.start = s.name;
         o.result = rec.VerifyFrom(View(img), 0, s.pose);
         if (o.result.status != Status::kMatch) continue;
-        o.error_px = ComparePoses(o.result.camera_from_model, truth.at(f.frame), wire, camera,
-                                  rotations, centre)
+        o.error_px = ComparePoses(o.result.camera_from_model, *ref, wire, camera, rotations, centre)
                          .max_reprojection_px;
         o.correct = o.error_px <= a.max_reprojection_px;
         f.starts_accepted.push_back(o);
