@@ -181,12 +181,12 @@ TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
       ++tried;
       const Result r = rec->VerifyFrom(View(img), 0, s.pose);
       if (r.status == Status::kMatch) {
-        const bool ok = Error(r.camera_from_model, f) <= 5.0;
-        back += ok;
-        wrong += !ok;
-        if (!ok)
+        const double err = Error(r.camera_from_model, f);
+        back += err <= 5.0;
+        wrong += err > 5.0;
+        if (err > 5.0)
           std::printf("frame %d, start %s: accepted %.1f px off (evidence %.2f, %d lines)\n", f,
-                      s.name, Error(r.camera_from_model, f), r.evidence, r.lines_matched);
+                      s.name, err, r.evidence, r.lines_matched);
       }
       const Result l = loose_rec->VerifyFrom(View(img), 0, s.pose);
       loose_wrong += l.status == Status::kMatch && Error(l.camera_from_model, f) > 5.0;
@@ -316,11 +316,6 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
   EXPECT_GE(3 * one_hypothesis, matches);
 }
 
-// A verified pose ends the search only when it explains the segments and finds the steps along
-// its edges (RecognizerOptions::confident_evidence): one that explains enough segment length but
-// misses steps (a clutter square taken for a face, a sliver on the wrong side) lets the search
-// go on. A stricter threshold never ends a search sooner, and without a time budget a search
-// that stopped at its first hypothesis stopped on a pose that meets it.
 /// Searches of 40 renders with a stricter and a looser early-stop setting (`what` names it): the
 /// stricter one never verifies fewer hypotheses, and some searches that the looser one ended at
 /// its first pose go on. `first_pose` checks a strict search that ended at its first hypothesis.
@@ -347,6 +342,11 @@ void ExpectStricterEarlyStopGoesOn(const char* what, Recognizer& strict, Recogni
   EXPECT_GT(strict_hypotheses, loose_hypotheses) << what;
 }
 
+// A verified pose ends the search only when it explains the segments and finds the steps along
+// its edges (RecognizerOptions::confident_evidence): one that explains enough segment length but
+// misses steps (a clutter square taken for a face, a sliver on the wrong side) lets the search
+// go on. A stricter threshold never ends a search sooner, and without a time budget a search
+// that stopped at its first hypothesis stopped on a pose that meets it.
 TEST_F(RecognizeCube, OnlyAPoseWithStrongEvidenceEndsTheSearch) {
   RecognizerOptions strict, loose;
   strict.confident_evidence = 0.95;
@@ -476,8 +476,9 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
       "reference poses accepted: %d / %d (%d within 5 px after refinement), with edges matched "
       "to segments only: %d\n",
       accepted, total, correct, segments_accepted);
-  EXPECT_LT(segments_accepted, accepted);
-  EXPECT_GE(correct, accepted - 1);  // the references have their own error
+  EXPECT_LT(segments_accepted, accepted);  // measured 22 and 25
+  EXPECT_GE(correct, total - 2);           // measured 24 (the references have their own error)
+  EXPECT_GE(correct, accepted - 1);
 }
 
 // Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
