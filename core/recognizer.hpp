@@ -47,9 +47,15 @@ const char* ToString(Status s);
 const char* ToString(RejectReason r);
 
 struct RecognizerLimits {
-  int max_segments = 2048;      ///< extractor output capacity
-  int search_segments = 80;     ///< the longest segments indexed for the triplet search
-  int max_hypotheses = 128;     ///< hypotheses verified per frame at most
+  int max_segments = 2048;   ///< extractor output capacity
+  int search_segments = 80;  ///< the longest segments indexed for the triplet search
+  int max_hypotheses = 128;  ///< hypotheses verified per frame at most
+  /// Once a pose is accepted, the search ends after this many further hypotheses found none
+  /// that scores higher (0 = off: on to max_hypotheses or a confident hit). A frame whose best
+  /// pose is accepted but not confident no longer runs all max_hypotheses: 48 takes the p99 of
+  /// the real cube sequence from about 12.5 to 9.7 ms at the same share correct (README,
+  /// "Recognition").
+  int stall_hypotheses = 48;
   int batch_triplets = 4;       ///< model triplets per class per batch
   int matches_per_triplet = 3;  ///< best image triplets kept per model triplet
   double time_budget_ms = 25;   ///< 0 = unlimited

@@ -50,6 +50,7 @@ RecognizerLimits LimitsOf(const RecognitionSettings& s) {
   l.time_budget_ms = s.time_budget_ms;
   l.search_segments = s.search_segments;
   l.max_hypotheses = s.max_hypotheses;
+  l.stall_hypotheses = s.stall_hypotheses;
   l.batch_triplets = s.batch_triplets;
   l.matches_per_triplet = s.matches_per_triplet;
   l.max_segments = s.max_segments;

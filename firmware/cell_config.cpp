@@ -470,17 +470,18 @@ bool Parser::Model(const Section& root, CellConfig* c) {
 bool Parser::Recognition(const Section& root, CellConfig* c) {
   Section s;
   if (!Table(root, "recognition", &s)) return false;
-  if (!Keys(s,
-            {"time_budget_ms", "search_segments", "max_hypotheses", "batch_triplets",
-             "matches_per_triplet", "max_segments", "min_matched", "min_explained",
-             "max_residual_px", "min_matched_share", "fitted_edges_evidence", "confident_score",
-             "confident_evidence", "confident_matched_share", "min_evidence", "max_continuation"}))
+  if (!Keys(s, {"time_budget_ms", "search_segments", "max_hypotheses", "stall_hypotheses",
+                "batch_triplets", "matches_per_triplet", "max_segments", "min_matched",
+                "min_explained", "max_residual_px", "min_matched_share", "fitted_edges_evidence",
+                "confident_score", "confident_evidence", "confident_matched_share", "min_evidence",
+                "max_continuation"}))
     return false;
   RecognitionSettings& r = c->recognition;
   const char* from_model = "-1 = from the model";
   if (!(Number(s, "time_budget_ms", 0, 10000, &r.time_budget_ms) &&
         Int(s, "search_segments", 3, 512, &r.search_segments) &&
         Int(s, "max_hypotheses", 1, 4096, &r.max_hypotheses) &&
+        Int(s, "stall_hypotheses", 0, 4096, &r.stall_hypotheses) &&
         Int(s, "batch_triplets", 1, 64, &r.batch_triplets) &&
         Int(s, "matches_per_triplet", 1, 16, &r.matches_per_triplet) &&
         Int(s, "max_segments", 16, 65535, &r.max_segments) &&

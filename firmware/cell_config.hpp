@@ -12,8 +12,8 @@
 ///                   reconnect_initial_ms, reconnect_max_ms
 ///   [calibration]   file (required): OpenCV YAML
 ///   [model]         files (required, 1..16): list of .trbm paths, job i = files[i]; job: start job
-///   [recognition]   time_budget_ms, search_segments, max_hypotheses, batch_triplets,
-///                   matches_per_triplet, max_segments, min_matched, min_explained,
+///   [recognition]   time_budget_ms, search_segments, max_hypotheses, stall_hypotheses,
+///                   batch_triplets, matches_per_triplet, max_segments, min_matched, min_explained,
 ///                   max_residual_px, min_matched_share, fitted_edges_evidence,
 ///                   confident_score, confident_evidence, confident_matched_share,
 ///                   min_evidence, max_continuation
@@ -41,11 +41,11 @@
 ///     "hardware"); the camera's trigger mode is always derived from trigger.mode.
 ///   model: files 1..16 non-empty entries, job 0..files-1.
 ///   recognition: time_budget_ms 0..10000, search_segments 3..512 (<= max_segments),
-///     max_hypotheses 1..4096, batch_triplets 1..64, matches_per_triplet 1..16, max_segments
-///     16..65535, min_matched 1..1000, min_explained 0..1, max_residual_px 0.1..100 (these three:
-///     or -1 = from the model), min_matched_share, confident_score, confident_evidence,
-///     confident_matched_share, min_evidence, max_continuation 0..1, fitted_edges_evidence 0..2
-///     (above 1: off).
+///     max_hypotheses 1..4096, stall_hypotheses 0..4096 (0 = off), batch_triplets 1..64,
+///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
+///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,
+///     confident_score, confident_evidence, confident_matched_share, min_evidence, max_continuation
+///     0..1, fitted_edges_evidence 0..2 (above 1: off).
 ///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
 ///     gpio.trigger.
 ///   modbus: port 0..65535, max_clients 1..1024, allowed_clients 0..256 strings, unit_id 0..255,
@@ -95,6 +95,7 @@ struct RecognitionSettings {
   double time_budget_ms = 25;  ///< 0 = unlimited
   int search_segments = 80;
   int max_hypotheses = 128;
+  int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;  ///< 0 = off
   int batch_triplets = 4;
   int matches_per_triplet = 3;
   int max_segments = 2048;

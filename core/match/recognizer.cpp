@@ -59,6 +59,8 @@ bool RecognizerLimits::IsValid(std::string* error) const {
     return fail("search_segments: expected 3..min(1024, max_segments)");
   if (max_hypotheses < 1 || max_hypotheses > 100000)
     return fail("max_hypotheses: expected 1..100000");
+  if (stall_hypotheses < 0 || stall_hypotheses > 100000)
+    return fail("stall_hypotheses: expected 0..100000 (0 = off)");
   if (batch_triplets < 1 || batch_triplets > 1000) return fail("batch_triplets: expected 1..1000");
   if (matches_per_triplet < 1 || matches_per_triplet > 64)
     return fail("matches_per_triplet: expected 1..64");
@@ -762,7 +764,8 @@ struct Recognizer::Impl {
     Verified best_v;
     std::uint32_t best_class = 0;
     double best_score = -1;
-    bool any_hypothesis = false, timed_out = false, confident = false;
+    bool any_hypothesis = false, timed_out = false, done = false;
+    int best_at = 0;  // hypotheses verified when the best pose so far was found
     std::uint32_t max_triplets = 0;
     for (const auto& vc : model.view_classes())
       max_triplets = std::max(max_triplets, vc.triplet_count);
@@ -789,6 +792,7 @@ struct Recognizer::Impl {
         best_v = first_v;
         best_class = first_h.cls;
         best_score = Score(first_v);
+        best_at = 1;  // the batch's first hypothesis, where the whole-batch search finds it
       }
     }
     for (std::uint32_t first = 0; first < max_triplets && !timed_out; first += B) {
@@ -827,11 +831,17 @@ struct Recognizer::Impl {
           best_score = score;
           best_v = v;
           best_class = batch[h].cls;
-          confident = Confident(v);
-          if (confident) break;
+          best_at = r.hypotheses;
+          done = Confident(v);
+          if (done) break;
+        }
+        if (limits.stall_hypotheses > 0 && best_score >= 0 &&
+            r.hypotheses - best_at >= limits.stall_hypotheses) {
+          done = true;  // no better pose in the last stall_hypotheses
+          break;
         }
       }
-      if (confident || r.hypotheses >= limits.max_hypotheses) break;
+      if (done || r.hypotheses >= limits.max_hypotheses) break;
     }
     if (best_score >= 0) {
       r.hypotheses = std::max(r.hypotheses, 1);  // the first one, if the budget ended the batch

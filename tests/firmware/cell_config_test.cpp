@@ -68,6 +68,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.time_budget_ms, 25);
   EXPECT_EQ(c.recognition.search_segments, 80);
   EXPECT_EQ(c.recognition.max_hypotheses, 128);
+  EXPECT_EQ(c.recognition.stall_hypotheses, 48);
   EXPECT_EQ(c.recognition.batch_triplets, d.recognition.batch_triplets);
   EXPECT_EQ(c.recognition.matches_per_triplet, 3);
   EXPECT_EQ(c.recognition.max_segments, 2048);
@@ -348,6 +349,8 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.confident_evidence: 1.2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_matched_share = -1\n"),
             "t.toml:8: recognition.confident_matched_share: -1 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nstall_hypotheses = -1\n"),
+            "t.toml:8: recognition.stall_hypotheses: -1 is out of range (0..4096)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),
             "t.toml:8: recognition.max_continuation: 2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_explained = -0.5\n"),

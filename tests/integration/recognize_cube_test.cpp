@@ -54,10 +54,12 @@ class RecognizeCube : public ::testing::Test {
   }
   std::unique_ptr<Recognizer> MakeRecognizer(
       int max_hypotheses = RecognizerLimits{}.max_hypotheses,
-      const RecognizerOptions& options = RecognizerOptions{}) {
+      const RecognizerOptions& options = RecognizerOptions{},
+      int stall_hypotheses = RecognizerLimits{}.stall_hypotheses) {
     RecognizerLimits limits;
     limits.time_budget_ms = 0;
     limits.max_hypotheses = max_hypotheses;
+    limits.stall_hypotheses = stall_hypotheses;
     auto rec = std::make_unique<Recognizer>(view_, model_->camera, limits, options, clock_);
     EXPECT_TRUE(rec->ok()) << rec->error();
     return rec;
@@ -369,6 +371,47 @@ TEST_F(RecognizeCube, OnlyAPoseThatMatchesMostOfItsEdgesEndsTheSearch) {
                                 *MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict),
                                 *MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose), strict,
                                 CubeRenders(model_->cube, model_->camera), [](const Result&) {});
+}
+
+// Once a pose is accepted, a search that finds no better one in stall_hypotheses further
+// hypotheses ends: the same hypotheses in the same order up to there, so the same status on every
+// frame and never more hypotheses; frames whose best pose is accepted but not confident no longer
+// run to max_hypotheses, and the share correct stays.
+TEST_F(RecognizeCube, ASearchWithoutABetterPoseEndsAfterStallHypotheses) {
+  auto stalled = MakeRecognizer();
+  auto full = MakeRecognizer(RecognizerLimits{}.max_hypotheses, RecognizerOptions{}, 0);
+  int shorter = 0, stalled_hypotheses = 0, full_hypotheses = 0, stalled_correct = 0,
+      full_correct = 0;
+  for (int f = 0; f <= 185; f += 2) {
+    const cv::Mat img = Frame(f);
+    const Result a = stalled->Recognize(View(img));
+    const Result b = full->Recognize(View(img));
+    SCOPED_TRACE("frame " + std::to_string(f));
+    EXPECT_EQ(a.status, b.status);
+    EXPECT_LE(a.hypotheses, b.hypotheses);
+    shorter += a.hypotheses < b.hypotheses;
+    stalled_hypotheses += a.hypotheses;
+    full_hypotheses += b.hypotheses;
+    stalled_correct += a.status == Status::kMatch && Error(a.camera_from_model, f) <= 5.0;
+    full_correct += b.status == Status::kMatch && Error(b.camera_from_model, f) <= 5.0;
+  }
+  std::printf(
+      "stall_hypotheses %d: %d hypotheses, %d correct; off: %d hypotheses, %d correct; %d "
+      "searches shorter\n",
+      RecognizerLimits{}.stall_hypotheses, stalled_hypotheses, stalled_correct, full_hypotheses,
+      full_correct, shorter);
+  EXPECT_GT(shorter, 0);
+  EXPECT_LT(stalled_hypotheses, full_hypotheses);
+  EXPECT_GE(stalled_correct, full_correct - 1);
+}
+
+// Limits out of range: the recognizer is not built, and says which limit.
+TEST_F(RecognizeCube, StallHypothesesOutOfRangeIsAnError) {
+  RecognizerLimits limits;
+  limits.stall_hypotheses = -1;
+  const Recognizer rec(view_, model_->camera, limits, RecognizerOptions{}, clock_);
+  EXPECT_FALSE(rec.ok());
+  EXPECT_NE(rec.error().find("stall_hypotheses"), std::string::npos) << rec.error();
 }
 
 /// A clock that stands still for its first `still` readings, then jumps a second ahead at every

@@ -12,17 +12,18 @@ namespace tribors::tools {
 struct SearchArgs {
   double budget_ms = RecognizerLimits{}.time_budget_ms;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
+  int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;
   int batch_triplets = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
 };
 
-/// --budget-ms, --max-hypotheses, --batch-triplets, --search-segments.
+/// --budget-ms, --max-hypotheses, --stall-hypotheses, --batch-triplets, --search-segments.
 void AddSearchOptions(CLI::App* cmd, SearchArgs* a);
 
 /// Throws (BadOption) for a value out of range, before any file is read.
 void CheckSearchArgs(const SearchArgs& a);
 
-/// The limits with the four values set (the others left as given).
+/// The limits with the five values set (the others left as given).
 RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a);
 
 }  // namespace tribors::tools

@@ -246,6 +246,8 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --batch-triplets: expected a count in 1..1000, got '0'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --batch-triplets 1001 x.pgm"), 2,
              "tribors: --batch-triplets: expected a count in 1..1000, got '1001'");
+  ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --stall-hypotheses -1 x.pgm"), 2,
+             "tribors: --stall-hypotheses: expected a count in 0..100000 (0 = off), got '-1'");
   // Not blamed on the model file (eval did that before it checked the option itself).
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --budget-ms -1 x.pgm"), 2,
              "tribors: --budget-ms: expected a time >= 0 ms (0 = none), got '-1.000000'");
