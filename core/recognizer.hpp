@@ -104,6 +104,14 @@ struct RecognizerOptions {
   /// object was 0.64 (README, "Recognition").
   double min_evidence = 0.7;
   double max_continuation = 0.6;
+  /// Accept only when the evidence exceeds the continuation by at least this much. Each alone
+  /// leaves room for the other (a faint edge lowers the evidence of a true pose, a background
+  /// line that runs on past a vertex raises its continuation), but a pattern has both: a
+  /// calibration target (`mire-2`) gave the only false accepts with 256-1024 hypotheses, at
+  /// evidence 0.70-0.72 and continuation 0.47-0.53 (margin 0.19-0.24), where every accepted
+  /// pose on the real cube frames and 700 renders, over four models, had a margin of at least
+  /// 0.43 (README, "Recognition").
+  double min_evidence_margin = 0.3;
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
   double min_matched_share = 0.6;

@@ -69,6 +69,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.confident_matched_share = s.confident_matched_share;
   o.min_evidence = s.min_evidence;
   o.max_continuation = s.max_continuation;
+  o.min_evidence_margin = s.min_evidence_margin;
   return o;
 }
 

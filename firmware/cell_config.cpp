@@ -474,7 +474,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "batch_triplets", "matches_per_triplet", "max_segments", "min_matched",
                 "min_explained", "max_residual_px", "min_matched_share", "fitted_edges_evidence",
                 "confident_score", "confident_evidence", "confident_matched_share", "min_evidence",
-                "max_continuation"}))
+                "max_continuation", "min_evidence_margin"}))
     return false;
   RecognitionSettings& r = c->recognition;
   const char* from_model = "-1 = from the model";
@@ -494,7 +494,8 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "confident_evidence", 0, 1, &r.confident_evidence) &&
         Number(s, "confident_matched_share", 0, 1, &r.confident_matched_share) &&
         Number(s, "min_evidence", 0, 1, &r.min_evidence) &&
-        Number(s, "max_continuation", 0, 1, &r.max_continuation)))
+        Number(s, "max_continuation", 0, 1, &r.max_continuation) &&
+        Number(s, "min_evidence_margin", 0, 1, &r.min_evidence_margin)))
     return false;
   if (r.search_segments > r.max_segments) {
     const bool blame_search = s.Has("search_segments");

@@ -16,7 +16,7 @@
 ///                   batch_triplets, matches_per_triplet, max_segments, min_matched, min_explained,
 ///                   max_residual_px, min_matched_share, fitted_edges_evidence,
 ///                   confident_score, confident_evidence, confident_matched_share,
-///                   min_evidence, max_continuation
+///                   min_evidence, max_continuation, min_evidence_margin
 ///   [trigger]       mode = "free_run"|"modbus"|"gpio"|"camera"; overwrite_unacknowledged (bool)
 ///   [modbus]        enabled, listen_address, port, max_clients, allowed_clients (list),
 ///                   word_order = "high_first"|"low_first", unit_id, idle_timeout_ms
@@ -44,8 +44,8 @@
 ///     max_hypotheses 1..4096, stall_hypotheses 0..4096 (0 = off), batch_triplets 1..64,
 ///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
 ///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,
-///     confident_score, confident_evidence, confident_matched_share, min_evidence, max_continuation
-///     0..1, fitted_edges_evidence 0..2 (above 1: off).
+///     confident_score, confident_evidence, confident_matched_share, min_evidence,
+///     max_continuation, min_evidence_margin 0..1, fitted_edges_evidence 0..2 (above 1: off).
 ///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
 ///     gpio.trigger.
 ///   modbus: port 0..65535, max_clients 1..1024, allowed_clients 0..256 strings, unit_id 0..255,
@@ -109,6 +109,7 @@ struct RecognitionSettings {
   double confident_matched_share = RecognizerOptions{}.confident_matched_share;
   double min_evidence = RecognizerOptions{}.min_evidence;
   double max_continuation = RecognizerOptions{}.max_continuation;
+  double min_evidence_margin = RecognizerOptions{}.min_evidence_margin;
 };
 
 struct RealtimeSettings {

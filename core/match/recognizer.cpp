@@ -744,7 +744,8 @@ struct Recognizer::Impl {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
            v.residual <= std::max(cd.max_residual_px, options.min_residual_limit_px) &&
            EdgesFound(v) >= options.min_matched_share * v.visible_edges &&
-           v.evidence >= options.min_evidence && v.continuation <= options.max_continuation;
+           v.evidence >= options.min_evidence && v.continuation <= options.max_continuation &&
+           v.evidence - v.continuation >= options.min_evidence_margin;
   }
 
   Result Run(const ImageView& frame) {

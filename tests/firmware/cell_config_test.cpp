@@ -82,6 +82,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
   EXPECT_EQ(c.recognition.max_continuation, RecognizerOptions{}.max_continuation);
+  EXPECT_EQ(c.recognition.min_evidence_margin, 0.3);
   EXPECT_EQ(c.trigger, TriggerSource::kFreeRun);
   EXPECT_FALSE(c.overwrite_unacknowledged);
   EXPECT_TRUE(c.modbus_enabled);
@@ -353,6 +354,8 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.stall_hypotheses: -1 is out of range (0..4096)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),
             "t.toml:8: recognition.max_continuation: 2 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence_margin = 1.5\n"),
+            "t.toml:8: recognition.min_evidence_margin: 1.5 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_explained = -0.5\n"),
             "t.toml:8: recognition.min_explained: -0.5 is out of range (-1 = from the model, or "
             "0..1)");

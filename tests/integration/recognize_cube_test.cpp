@@ -203,6 +203,36 @@ TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
   EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 32 (clang: 37)
 }
 
+// A calibration target (mire-2, every 5th frame, resized to 640x480) with many hypotheses: its
+// dot grid gives poses whose edges find steps (evidence about 0.7) and whose lines run on past
+// the vertices (continuation about 0.5), each within its own limit. The margin between the two
+// (min_evidence_margin) rejects them; without it some are accepted.
+TEST_F(RecognizeCube, APatternWithWeakEvidenceAndLinesGoingOnIsNoMatch) {
+  RecognizerOptions no_margin;
+  no_margin.min_evidence_margin = 0;
+  auto rec = MakeRecognizer(1024);
+  auto no_margin_rec = MakeRecognizer(1024, no_margin);
+  int accepted = 0, accepted_without = 0, frames = 0;
+  for (int f = 1; f <= 500; f += 5) {
+    char name[64];
+    std::snprintf(name, sizeof name, "mire-2/image.%04d.pgm", f);
+    cv::Mat frame;
+    cv::resize(ReadGrey(test::VispPath(name)), frame, cv::Size(640, 480), 0, 0, cv::INTER_LINEAR);
+    ++frames;
+    const Result a = rec->Recognize(View(frame));
+    const Result b = no_margin_rec->Recognize(View(frame));
+    accepted += a.status == Status::kMatch;
+    accepted_without += b.status == Status::kMatch;
+    if (b.status == Status::kMatch)
+      std::printf("%s: accepted without the margin, evidence %.2f, continuation %.2f\n", name,
+                  b.evidence, b.continuation);
+  }
+  std::printf("%d calibration-target frames: %d accepted, %d without the margin\n", frames,
+              accepted, accepted_without);
+  EXPECT_EQ(accepted, 0);
+  EXPECT_GT(accepted_without, 0);
+}
+
 // Real frames of other scenes. The AprilTag benchmark's checkerboard floor outlines cube-like
 // hexagons (lines that run on past the would-be vertices), the calibration grid and the castle
 // scenes hold squares and boxes. Many hypotheses, no time limit: still no match.
