@@ -49,7 +49,11 @@ const char* ToString(RejectReason r);
 struct RecognizerLimits {
   int max_segments = 2048;   ///< extractor output capacity
   int search_segments = 80;  ///< the longest segments indexed for the triplet search
-  int max_hypotheses = 128;  ///< hypotheses verified per frame at most
+  /// Hypotheses verified per frame at most. 256 instead of 128 since stall_hypotheses ends most
+  /// searches that found a pose: over four models, 4 more of 1,600 renders and 1 more real frame
+  /// correct, no false accept, rejects of frames without the object at p99 19.5 ms instead of
+  /// 12.7 ms (README, "Recognition").
+  int max_hypotheses = 256;
   /// Once a pose is accepted, the search ends after this many further hypotheses found none
   /// that scores higher (0 = off: on to max_hypotheses or a confident hit). A frame whose best
   /// pose is accepted but not confident no longer runs all max_hypotheses: 48 takes the p99 of

@@ -94,7 +94,7 @@ struct CameraSettings {
 struct RecognitionSettings {
   double time_budget_ms = 25;  ///< 0 = unlimited
   int search_segments = 80;
-  int max_hypotheses = 128;
+  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;  ///< 0 = off
   int batch_triplets = 4;
   int matches_per_triplet = 3;

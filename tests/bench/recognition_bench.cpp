@@ -8,7 +8,7 @@
 // The aim: complete recognition in less time than LSD needs just to find lines.
 //
 //   recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]
-//                     [--search-segments S]
+//                     [--search-segments S] [--max-hypotheses H]
 //
 // Without --model the cube is trained in-process with `tribors train`'s defaults and
 // --distance 0.4:0.8 (the README's model).
@@ -45,7 +45,7 @@ int Usage() {
   std::fprintf(
       stderr,
       "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B] "
-      "[--search-segments S]\n");
+      "[--search-segments S] [--max-hypotheses H]\n");
   return 2;
 }
 
@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   std::string model_path;
   int reps = 3, frames = 186, batch = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
+  int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return Usage();
@@ -69,6 +70,8 @@ int main(int argc, char** argv) {
       batch = std::clamp(std::atoi(argv[++i]), 1, 1000);
     } else if (a == "--search-segments") {
       search_segments = std::clamp(std::atoi(argv[++i]), 3, 1024);
+    } else if (a == "--max-hypotheses") {
+      max_hypotheses = std::clamp(std::atoi(argv[++i]), 1, 100000);
     } else {
       return Usage();
     }
@@ -100,6 +103,7 @@ int main(int argc, char** argv) {
   limits.time_budget_ms = 0;
   limits.batch_triplets = batch;
   limits.search_segments = search_segments;
+  limits.max_hypotheses = max_hypotheses;
   tools::SteadyClock clock;
   Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
   if (!rec.ok()) {

@@ -67,7 +67,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.start_job, 0);
   EXPECT_EQ(c.recognition.time_budget_ms, 25);
   EXPECT_EQ(c.recognition.search_segments, 80);
-  EXPECT_EQ(c.recognition.max_hypotheses, 128);
+  EXPECT_EQ(c.recognition.max_hypotheses, 256);
   EXPECT_EQ(c.recognition.stall_hypotheses, 48);
   EXPECT_EQ(c.recognition.batch_triplets, d.recognition.batch_triplets);
   EXPECT_EQ(c.recognition.matches_per_triplet, 3);
