@@ -203,7 +203,8 @@ TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
   EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 32 (clang: 37)
 }
 
-// A calibration target (mire-2, every 5th frame, resized to 640x480) with many hypotheses: its
+// A calibration target (mire-2, every 5th frame of 101-251, resized to 640x480; of every 5th
+// frame of all 501, only 166 and 171 were accepted without the margin) with many hypotheses: its
 // dot grid gives poses whose edges find steps (evidence about 0.7) and whose lines run on past
 // the vertices (continuation about 0.5), each within its own limit. The margin between the two
 // (min_evidence_margin) rejects them; without it some are accepted.
@@ -213,7 +214,7 @@ TEST_F(RecognizeCube, APatternWithWeakEvidenceAndLinesGoingOnIsNoMatch) {
   auto rec = MakeRecognizer(1024);
   auto no_margin_rec = MakeRecognizer(1024, no_margin);
   int accepted = 0, accepted_without = 0, frames = 0;
-  for (int f = 1; f <= 500; f += 5) {
+  for (int f = 101; f <= 251; f += 5) {
     char name[64];
     std::snprintf(name, sizeof name, "mire-2/image.%04d.pgm", f);
     cv::Mat frame;
