@@ -114,6 +114,8 @@ void RunTrain(const TrainArgs& a) {
   std::size_t triplets = 0;
   for (const auto& c : r.classes)
     triplets += c.statistics.triplets.size();
+  for (const std::string& w : EmptyClassWarnings(r, o.statistics))
+    std::fprintf(stderr, "tribors train: warning: %s\n", w.c_str());
   std::printf(
       "trained %s: %zu view classes from %d views, %d renders, %zu triplets -> %s "
       "(%.1f s, %d threads, peak RSS %.0f MiB)\n",

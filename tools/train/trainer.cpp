@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -137,6 +138,25 @@ TrainedClass TrainClass(RenderObserver& w, const Wireframe& model, const Camera&
 }
 
 }  // namespace
+
+std::vector<std::string> EmptyClassWarnings(const TrainResult& result, const StatisticsOptions& o) {
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < result.classes.size(); ++i) {
+    const TrainedClass& c = result.classes[i];
+    const ClassStatistics& s = c.statistics;
+    if (!s.triplets.empty()) continue;
+    char line[400];
+    std::snprintf(line, sizeof line,
+                  "view class %zu (prior %.3f, %zu views, spread %.1f deg) has no triplets: %d "
+                  "candidates, %d seen together in >= %.0f%% of its %d renders, %d with sigmas "
+                  "within %.2f rad / %.2f, %d distinctive enough",
+                  i, c.view_class.prior, c.view_class.members.size(), c.view_class.spread_deg,
+                  s.candidates, s.kept_after_p_t, 100.0 * o.min_p_t, s.images, s.kept_after_sigma,
+                  o.max_sigma_orientation, o.max_sigma_distance, s.kept_after_distinctiveness);
+    out.emplace_back(line);
+  }
+  return out;
+}
 
 TrainResult Train(const Wireframe& model, const Camera& camera, const TrainOptions& o,
                   const TrainProgress& progress) {

@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "core/geometry/camera.hpp"
@@ -64,6 +65,14 @@ using TrainProgress = std::function<void(int, int)>;
 
 TrainResult Train(const Wireframe& model, const Camera& camera, const TrainOptions& options,
                   const TrainProgress& progress = {});
+
+/// One line per view class that kept no triplet (no hypothesis can come from it, so views of
+/// that class are found only through the triplets of neighbouring classes), naming the class and
+/// the pruning step that emptied it: its candidate triplets, those seen together in at least
+/// min_p_t of its renders, those with sigmas within the limits, the distinctive ones. Empty when
+/// every class has triplets.
+std::vector<std::string> EmptyClassWarnings(const TrainResult& result,
+                                            const StatisticsOptions& options);
 
 /// What training sees of one image with a known pose (exposed so that `tribors refine`'s tests
 /// and experiments observe renders exactly as training does): the runtime extractor's segments,

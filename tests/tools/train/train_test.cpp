@@ -81,5 +81,36 @@ TEST(Train, DeterministicForASeedWhateverTheThreadCount) {
   EXPECT_EQ(std::memcmp(da.data(), db.data(), da.size_bytes), 0);
 }
 
+// A class that kept no triplet is named, with the pruning step that emptied it; classes with
+// triplets are not.
+TEST(Train, EmptyClassWarningsNameTheClassAndThePruningStep) {
+  TrainResult r;
+  r.classes.resize(3);
+  for (TrainedClass& c : r.classes) {
+    c.view_class.members = {0, 1, 2, 3};
+    c.view_class.prior = 0.1;
+    c.view_class.spread_deg = 12;
+    c.statistics.images = 24;
+    c.statistics.candidates = 84;
+    c.statistics.kept_after_p_t = 60;
+    c.statistics.kept_after_sigma = 20;
+    c.statistics.kept_after_distinctiveness = 20;
+    c.statistics.triplets.resize(20);
+  }
+  EXPECT_TRUE(EmptyClassWarnings(r, StatisticsOptions{}).empty());
+  TrainedClass& wide = r.classes[1];
+  wide.view_class.spread_deg = 25;
+  wide.statistics.kept_after_p_t = 84;
+  wide.statistics.kept_after_sigma = 0;
+  wide.statistics.kept_after_distinctiveness = 0;
+  wide.statistics.triplets.clear();
+  const std::vector<std::string> w = EmptyClassWarnings(r, StatisticsOptions{});
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0],
+            "view class 1 (prior 0.100, 4 views, spread 25.0 deg) has no triplets: 84 candidates, "
+            "84 seen together in >= 50% of its 24 renders, 0 with sigmas within 0.35 rad / 0.60, "
+            "0 distinctive enough");
+}
+
 }  // namespace
 }  // namespace tribors::tools
