@@ -105,7 +105,8 @@ struct RecognizerOptions {
   /// whose lines happen to outline the object continue, real edges end). 0.7: an edge between a
   /// face and a background of nearly the same grey has no step, and 0.8 rejected such renders
   /// at their true pose; the highest evidence of a verified pose on 180 real frames without the
-  /// object was 0.64 (README, "Recognition").
+  /// object was 0.64 with 128 hypotheses (a calibration target reaches 0.70-0.74 with other
+  /// models or more hypotheses: min_evidence_margin) (README, "Recognition").
   double min_evidence = 0.7;
   double max_continuation = 0.6;
   /// Accept only when the evidence exceeds the continuation by at least this much. Each alone
