@@ -209,19 +209,36 @@ void RunEval(const EvalArgs& a) {
                        {"p90", Percentile(times, 90)},
                        {"p99", Percentile(times, 99)},
                        {"max", Percentile(times, 100)}};
+  // What the search did and, for a match, what the verifier measured (why it was accepted).
+  const auto search_json = [](const FrameOutcome& f) {
+    nlohmann::json j{{"image", f.image},
+                     {"status", ToString(f.result.status)},
+                     {"hypotheses", f.result.hypotheses},
+                     {"time_ms", static_cast<double>(f.result.time_ns) * 1e-6}};
+    if (f.result.status != Status::kMatch) {
+      j["reason"] = ToString(f.result.reason);
+    } else {
+      j["score"] = f.result.score;
+      j["evidence"] = f.result.evidence;
+      j["continuation"] = f.result.continuation;
+      j["lines_matched"] = f.result.lines_matched;
+    }
+    return j;
+  };
   nlohmann::json per = nlohmann::json::array();
   for (const auto& f : pos) {
-    nlohmann::json j{{"image", f.image},
-                     {"frame", f.frame},
-                     {"status", ToString(f.result.status)},
-                     {"time_ms", static_cast<double>(f.result.time_ns) * 1e-6}};
-    if (f.result.status != Status::kMatch) j["reason"] = ToString(f.result.reason);
+    nlohmann::json j = search_json(f);
+    j["frame"] = f.frame;
     if (f.has_truth) j["correct"] = f.correct;
     if (f.has_truth && f.result.status == Status::kMatch)
       j["max_reprojection_px"] = f.error.max_reprojection_px;
     per.push_back(j);
   }
   out["per_frame"] = per;
+  nlohmann::json negative_matches = nlohmann::json::array();  // the false accepts
+  for (const auto& f : neg)
+    if (f.result.status == Status::kMatch) negative_matches.push_back(search_json(f));
+  out["negative_matches"] = negative_matches;
   int starts_tried = 0, starts_accepted = 0, starts_wrong = 0;
   if (a.wrong_starts) {
     nlohmann::json wrong = nlohmann::json::array();
@@ -282,6 +299,13 @@ void RunEval(const EvalArgs& a) {
       "px\n",
       Percentile(rot, 50), Percentile(trans, 50), Percentile(reproj, 50));
   std::printf("  negatives        %zu, false accepts %d\n", neg.size(), false_accepts);
+  for (const auto& f : neg)
+    if (f.result.status == Status::kMatch)
+      std::printf(
+          "    false accept   %s: evidence %.2f, continuation %.2f, %d lines, %d hypotheses "
+          "verified\n",
+          f.image.c_str(), f.result.evidence, f.result.continuation, f.result.lines_matched,
+          f.result.hypotheses);
   std::printf("  latency [ms]     p50 %.2f  p90 %.2f  p99 %.2f  max %.2f\n", Percentile(times, 50),
               Percentile(times, 90), Percentile(times, 99), Percentile(times, 100));
   if (a.wrong_starts)

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "tests/support/run_command.hpp"
 #include "tests/support/test_paths.hpp"
@@ -84,6 +85,41 @@ TEST_F(CliEvalWrongStarts, NeedsReferencePoses) {
                                " --camera " + cam() + " --truth " + truth() + images());
   EXPECT_NE(rates.exit_code, 0);
   EXPECT_NE(rates.err.find("--wrong-starts"), std::string::npos) << rates.err;
+}
+
+// Every frame's entry says how many hypotheses the search verified and, for a match, what the
+// verifier measured; a negative that is matched is listed with the same figures, in the JSON and
+// in the table. The cube frames passed as negatives too: each is a false accept exactly when it
+// is a match as a positive.
+TEST_F(CliEvalWrongStarts, ListsTheFalseAcceptsWithWhatTheVerifierMeasured) {
+  const std::string common = " --budget-ms 0 --model " + model_ + " --camera " + cam() +
+                             " --truth " + truth() + images() + " --negatives" + images();
+  const CliRun r = Tribors("eval --json" + common);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  std::vector<std::string> matched;
+  for (const auto& f : j["per_frame"]) {
+    EXPECT_GE(f["hypotheses"].get<int>(), f["status"] == "match" ? 1 : 0) << f;
+    if (f["status"] != "match") continue;
+    matched.push_back(f["image"]);
+    EXPECT_GE(f["evidence"].get<double>(), 0.7) << f;  // min_evidence
+    EXPECT_LE(f["evidence"].get<double>(), 1.0) << f;
+    EXPECT_LE(f["continuation"].get<double>(), f["evidence"].get<double>() - 0.3) << f;
+    EXPECT_GE(f["lines_matched"].get<int>(), 3) << f;
+  }
+  ASSERT_FALSE(matched.empty()) << r.out;
+  EXPECT_EQ(j["false_accepts"], static_cast<int>(matched.size()));
+  ASSERT_EQ(j["negative_matches"].size(), matched.size());
+  const CliRun table = Tribors("eval" + common);
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  for (std::size_t i = 0; i < matched.size(); ++i) {
+    const auto& n = j["negative_matches"][i];
+    EXPECT_EQ(n["image"], matched[i]);
+    EXPECT_EQ(n["status"], "match");
+    EXPECT_GE(n["hypotheses"].get<int>(), 1);
+    EXPECT_NE(table.out.find("    false accept   " + matched[i] + ": evidence "), std::string::npos)
+        << table.out;
+  }
 }
 
 }  // namespace
