@@ -16,6 +16,7 @@
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/result_json.hpp"
 #include "tools/cli/search_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
@@ -209,21 +210,12 @@ void RunEval(const EvalArgs& a) {
                        {"p90", Percentile(times, 90)},
                        {"p99", Percentile(times, 99)},
                        {"max", Percentile(times, 100)}};
-  // What the search did and, for a match, what the verifier measured (why it was accepted).
-  const auto search_json = [](const FrameOutcome& f) {
-    nlohmann::json j{{"image", f.image},
-                     {"status", ToString(f.result.status)},
-                     {"hypotheses", f.result.hypotheses},
-                     {"time_ms", static_cast<double>(f.result.time_ns) * 1e-6}};
-    if (f.result.status != Status::kMatch) {
-      j["reason"] = ToString(f.result.reason);
-    } else {
-      j["score"] = f.result.score;
-      j["evidence"] = f.result.evidence;
-      j["continuation"] = f.result.continuation;
-      j["lines_matched"] = f.result.lines_matched;
-    }
-    return j;
+  // What the search did and, for a match, its pose and what the verifier measured (the object
+  // `tribors detect` prints).
+  const auto search_json = [&](const FrameOutcome& f) {
+    return ResultJson(
+        f.image, f.result,
+        f.result.status == Status::kMatch ? gm.model.ObjectName(f.result.object) : "");
   };
   nlohmann::json per = nlohmann::json::array();
   for (const auto& f : pos) {
