@@ -246,6 +246,8 @@ void RunEval(const EvalArgs& a) {
                          {"max_reprojection_px", o.error_px},
                          {"score", o.result.score},
                          {"evidence", o.result.evidence},
+                         {"continuation", o.result.continuation},
+                         {"residual_px", o.result.residual_px},
                          {"lines_matched", o.result.lines_matched},
                          // as a line of a poses file, for `tribors detect --verify-from`
                          {"pose_line", PoseLine(f.frame, o.result.camera_from_model)}});
