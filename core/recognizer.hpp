@@ -128,6 +128,16 @@ struct RecognizerOptions {
   /// 92 of 4,092 wrong starts on frames 0-185 where 0.95 lets through 48, and segments alone
   /// 46).
   double fitted_edges_evidence = 0.95;
+  /// Fitted edges also count from an evidence of fitted_edges_tight_evidence when the matched
+  /// segments fit the pose within fitted_edges_tight_residual_px RMS: renders whose faces meet
+  /// the background at nearly its grey show 5 of 9 edges as segments and the other steps at
+  /// evidence 0.81-0.84, their segments within 0.43-0.57 px, where the wrong-but-close poses
+  /// that an evidence of 0.8 alone lets through on the textured real cube fit their segments at
+  /// 0.9-1.5 px (79 of 86 of them above 0.85 px). With 0.6: over four models 9 more of 1,600
+  /// renders and 3 more of 800 unseen ones correct, real frames and false accepts unchanged,
+  /// wrong starts 48 -> 49 of 4,092 (README, "Recognition"). Above 1 turns it off.
+  double fitted_edges_tight_evidence = 0.8;
+  double fitted_edges_tight_residual_px = 0.6;
   /// A verified hit with at least this explained share, this evidence and segments on at least
   /// confident_matched_share of its visible edges ends the search. The evidence term keeps a pose
   /// that explains the segments but misses steps along its edges (a clutter square taken for a

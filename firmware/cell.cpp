@@ -64,6 +64,8 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.max_residual_px = s.max_residual_px;
   o.min_matched_share = s.min_matched_share;
   o.fitted_edges_evidence = s.fitted_edges_evidence;
+  o.fitted_edges_tight_evidence = s.fitted_edges_tight_evidence;
+  o.fitted_edges_tight_residual_px = s.fitted_edges_tight_residual_px;
   o.confident_score = s.confident_score;
   o.confident_evidence = s.confident_evidence;
   o.confident_matched_share = s.confident_matched_share;

@@ -470,11 +470,26 @@ bool Parser::Model(const Section& root, CellConfig* c) {
 bool Parser::Recognition(const Section& root, CellConfig* c) {
   Section s;
   if (!Table(root, "recognition", &s)) return false;
-  if (!Keys(s, {"time_budget_ms", "search_segments", "max_hypotheses", "stall_hypotheses",
-                "batch_triplets", "matches_per_triplet", "max_segments", "min_matched",
-                "min_explained", "max_residual_px", "min_matched_share", "fitted_edges_evidence",
-                "confident_score", "confident_evidence", "confident_matched_share", "min_evidence",
-                "max_continuation", "min_evidence_margin"}))
+  if (!Keys(s, {"time_budget_ms",
+                "search_segments",
+                "max_hypotheses",
+                "stall_hypotheses",
+                "batch_triplets",
+                "matches_per_triplet",
+                "max_segments",
+                "min_matched",
+                "min_explained",
+                "max_residual_px",
+                "min_matched_share",
+                "fitted_edges_evidence",
+                "fitted_edges_tight_evidence",
+                "fitted_edges_tight_residual_px",
+                "confident_score",
+                "confident_evidence",
+                "confident_matched_share",
+                "min_evidence",
+                "max_continuation",
+                "min_evidence_margin"}))
     return false;
   RecognitionSettings& r = c->recognition;
   const char* from_model = "-1 = from the model";
@@ -490,6 +505,8 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "max_residual_px", 0.1, 100, &r.max_residual_px, from_model) &&
         Number(s, "min_matched_share", 0, 1, &r.min_matched_share) &&
         Number(s, "fitted_edges_evidence", 0, 2, &r.fitted_edges_evidence) &&
+        Number(s, "fitted_edges_tight_evidence", 0, 2, &r.fitted_edges_tight_evidence) &&
+        Number(s, "fitted_edges_tight_residual_px", 0, 10, &r.fitted_edges_tight_residual_px) &&
         Number(s, "confident_score", 0, 1, &r.confident_score) &&
         Number(s, "confident_evidence", 0, 1, &r.confident_evidence) &&
         Number(s, "confident_matched_share", 0, 1, &r.confident_matched_share) &&

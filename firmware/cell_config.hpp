@@ -15,6 +15,7 @@
 ///   [recognition]   time_budget_ms, search_segments, max_hypotheses, stall_hypotheses,
 ///                   batch_triplets, matches_per_triplet, max_segments, min_matched, min_explained,
 ///                   max_residual_px, min_matched_share, fitted_edges_evidence,
+///                   fitted_edges_tight_evidence, fitted_edges_tight_residual_px,
 ///                   confident_score, confident_evidence, confident_matched_share,
 ///                   min_evidence, max_continuation, min_evidence_margin
 ///   [trigger]       mode = "free_run"|"modbus"|"gpio"|"camera"; overwrite_unacknowledged (bool)
@@ -45,7 +46,8 @@
 ///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
 ///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,
 ///     confident_score, confident_evidence, confident_matched_share, min_evidence,
-///     max_continuation, min_evidence_margin 0..1, fitted_edges_evidence 0..2 (above 1: off).
+///     max_continuation, min_evidence_margin 0..1, fitted_edges_evidence and
+///     fitted_edges_tight_evidence 0..2 (above 1: off), fitted_edges_tight_residual_px 0..10.
 ///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
 ///     gpio.trigger.
 ///   modbus: port 0..65535, max_clients 1..1024, allowed_clients 0..256 strings, unit_id 0..255,
@@ -104,6 +106,8 @@ struct RecognitionSettings {
   double max_residual_px = -1;
   double min_matched_share = 0.6;
   double fitted_edges_evidence = RecognizerOptions{}.fitted_edges_evidence;
+  double fitted_edges_tight_evidence = RecognizerOptions{}.fitted_edges_tight_evidence;
+  double fitted_edges_tight_residual_px = RecognizerOptions{}.fitted_edges_tight_residual_px;
   double confident_score = 0.65;
   double confident_evidence = RecognizerOptions{}.confident_evidence;
   double confident_matched_share = RecognizerOptions{}.confident_matched_share;

@@ -726,11 +726,13 @@ struct Recognizer::Impl {
   static double Score(const Verified& v) { return v.covered_px * v.evidence; }
 
   /// Visible edges the image shows: those matched to a segment, or, when the steps along the
-  /// edges are strong evidence (faint edges the extractor missed), those with a line fitted to
-  /// their steps.
+  /// edges are strong evidence (faint edges the extractor missed) or good evidence on a pose
+  /// that fits its segments tightly, those with a line fitted to their steps.
   int EdgesFound(const Verified& v) const {
-    return v.evidence >= options.fitted_edges_evidence ? std::max(v.matched, v.fitted_edges)
-                                                       : v.matched;
+    const bool strong = v.evidence >= options.fitted_edges_evidence ||
+                        (v.evidence >= options.fitted_edges_tight_evidence &&
+                         v.residual <= options.fitted_edges_tight_residual_px);
+    return strong ? std::max(v.matched, v.fitted_edges) : v.matched;
   }
 
   /// An accepted pose good enough to end the search.

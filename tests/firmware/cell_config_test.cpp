@@ -77,6 +77,8 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.max_residual_px, -1);
   EXPECT_EQ(c.recognition.min_matched_share, 0.6);
   EXPECT_EQ(c.recognition.fitted_edges_evidence, 0.95);
+  EXPECT_EQ(c.recognition.fitted_edges_tight_evidence, 0.8);
+  EXPECT_EQ(c.recognition.fitted_edges_tight_residual_px, 0.6);
   EXPECT_EQ(c.recognition.confident_score, 0.65);
   EXPECT_EQ(c.recognition.confident_evidence, 0.8);
   EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
@@ -346,6 +348,10 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.min_evidence: -0.1 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nfitted_edges_evidence = 2.5\n"),
             "t.toml:8: recognition.fitted_edges_evidence: 2.5 is out of range (0..2)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nfitted_edges_tight_evidence = -1\n"),
+            "t.toml:8: recognition.fitted_edges_tight_evidence: -1 is out of range (0..2)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nfitted_edges_tight_residual_px = 11\n"),
+            "t.toml:8: recognition.fitted_edges_tight_residual_px: 11 is out of range (0..10)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_evidence = 1.2\n"),
             "t.toml:8: recognition.confident_evidence: 1.2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_matched_share = -1\n"),

@@ -24,6 +24,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/pose_eval.hpp"
+#include "tools/render/random.hpp"
 #include "tools/render/renderer.hpp"
 #include "tools/render/view_sampling.hpp"
 #include "tools/train/model_builder.hpp"
@@ -296,6 +297,27 @@ std::vector<Render> CubeRenders(const Wireframe& cube, const Camera& camera) {
   return out;
 }
 
+/// The renders of `tribors render CUBE --views N --distance 0.4:0.8 --clutter --texture --seed S
+/// [--occluders 1]` (the README's render suites), image for image.
+std::vector<Render> SuiteRenders(const Wireframe& cube, const Camera& camera, int views,
+                                 std::uint64_t seed, int occluders) {
+  Renderer renderer(cube, camera);
+  ViewRange range;
+  range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  range.distance_min_m = 0.4;
+  range.distance_max_m = 0.8;
+  std::vector<Render> out;
+  for (const Pose& view : SampleViews(range, views, MixSeed(seed, ~0ull))) {
+    SceneParams scene;
+    scene.seed = MixSeed(seed, out.size());
+    scene.texture = true;
+    scene.clutter = true;
+    scene.occluders = occluders;
+    out.push_back({renderer.Render(view, scene).clone(), view, occluders > 0});
+  }
+  return out;
+}
+
 TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   auto rec = MakeRecognizer();
   const std::vector<Render> renders = CubeRenders(model_->cube, model_->camera);
@@ -532,6 +554,7 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
 TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
   RecognizerOptions segments_only;
   segments_only.fitted_edges_evidence = 2;
+  segments_only.fitted_edges_tight_evidence = 2;
   auto rec = MakeRecognizer();
   auto segments_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, segments_only);
   int accepted = 0, correct = 0, segments_accepted = 0, total = 0;
@@ -553,6 +576,41 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
   EXPECT_LT(segments_accepted, accepted);  // measured 22 and 25
   EXPECT_GE(correct, total - 2);           // measured 24 (the references have their own error)
   EXPECT_GE(correct, accepted - 1);
+}
+
+// Renders whose faces meet the background at nearly its grey (the R12 suite: seed 12, 200
+// views): some true poses show only 5 of 9 edges as segments, the other edges as steps at an
+// evidence of 0.81-0.84, below fitted_edges_evidence. Their segments fit the pose within 0.6 px,
+// so the fitted edges count (fitted_edges_tight_*); without that route fewer true poses pass.
+// (That the route lets no more wrong-but-close poses through on the textured real cube than an
+// evidence of 0.8 alone would is FewWrongButCloseStartsPassVerification's gate.)
+TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
+  RecognizerOptions no_tight;
+  no_tight.fitted_edges_tight_evidence = 2;
+  auto rec = MakeRecognizer();
+  auto no_tight_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, no_tight);
+  int correct = 0, no_tight_correct = 0, only_tight = 0;
+  for (const Render& r : SuiteRenders(model_->cube, model_->camera, 200, 12, 0)) {
+    const Result a = rec->VerifyFrom(View(r.image), 0, r.truth);
+    const Result b = no_tight_rec->VerifyFrom(View(r.image), 0, r.truth);
+    const bool ok_a = a.status == Status::kMatch &&
+                      Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+    const bool ok_b = b.status == Status::kMatch &&
+                      Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+    correct += ok_a;
+    no_tight_correct += ok_b;
+    EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
+    if (ok_a && !ok_b) {
+      ++only_tight;
+      std::printf("accepted through the tight route: evidence %.2f, residual %.2f px, %d lines\n",
+                  a.evidence, a.residual_px, a.lines_matched);
+      EXPECT_GE(a.evidence, RecognizerOptions{}.fitted_edges_tight_evidence);
+      EXPECT_LE(a.residual_px, RecognizerOptions{}.fitted_edges_tight_residual_px);
+    }
+  }
+  std::printf("true poses of 200 renders accepted within 5 px: %d, %d without the tight route\n",
+              correct, no_tight_correct);
+  EXPECT_GE(only_tight, 1);  // measured 3 (194 against 191)
 }
 
 // Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
