@@ -279,43 +279,43 @@ struct Render {
   bool occluded = false;
 };
 
-std::vector<Render> CubeRenders(const Wireframe& cube, const Camera& camera) {
+/// Textured cube renders with clutter from `views` between `min_m` and `max_m` [m]; the scene of
+/// render i has the seed seed_of(i) and occluders_of(i) occluders.
+template <typename SeedOf, typename OccludersOf>
+std::vector<Render> RendersOf(const Wireframe& cube, const Camera& camera, int views,
+                              std::uint64_t view_seed, double min_m, double max_m, SeedOf seed_of,
+                              OccludersOf occluders_of) {
   Renderer renderer(cube, camera);
   ViewRange range;
   range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  range.distance_min_m = 0.45;
-  range.distance_max_m = 0.75;
+  range.distance_min_m = min_m;
+  range.distance_max_m = max_m;
   std::vector<Render> out;
-  for (const Pose& view : SampleViews(range, 40, 21)) {
+  for (const Pose& view : SampleViews(range, views, view_seed)) {
     SceneParams scene;
-    scene.seed = 1000 + out.size();
+    scene.seed = seed_of(out.size());
     scene.texture = true;
     scene.clutter = true;
-    scene.occluders = static_cast<int>(out.size() % 2);
+    scene.occluders = occluders_of(out.size());
     out.push_back({renderer.Render(view, scene).clone(), view, scene.occluders > 0});
   }
   return out;
+}
+
+std::vector<Render> CubeRenders(const Wireframe& cube, const Camera& camera) {
+  return RendersOf(
+      cube, camera, 40, 21, 0.45, 0.75, [](std::size_t i) { return 1000 + i; },
+      [](std::size_t i) { return static_cast<int>(i % 2); });
 }
 
 /// The renders of `tribors render CUBE --views N --distance 0.4:0.8 --clutter --texture --seed S
 /// [--occluders 1]` (the README's render suites), image for image.
 std::vector<Render> SuiteRenders(const Wireframe& cube, const Camera& camera, int views,
                                  std::uint64_t seed, int occluders) {
-  Renderer renderer(cube, camera);
-  ViewRange range;
-  range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  range.distance_min_m = 0.4;
-  range.distance_max_m = 0.8;
-  std::vector<Render> out;
-  for (const Pose& view : SampleViews(range, views, MixSeed(seed, ~0ull))) {
-    SceneParams scene;
-    scene.seed = MixSeed(seed, out.size());
-    scene.texture = true;
-    scene.clutter = true;
-    scene.occluders = occluders;
-    out.push_back({renderer.Render(view, scene).clone(), view, occluders > 0});
-  }
-  return out;
+  return RendersOf(
+      cube, camera, views, MixSeed(seed, ~0ull), 0.4, 0.8,
+      [seed](std::size_t i) { return MixSeed(seed, i); },
+      [occluders](std::size_t) { return occluders; });
 }
 
 TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
