@@ -92,6 +92,15 @@ struct RecognizerOptions {
   double evidence_final_px = 1.5;
   double evidence_step = 0.5;
   double evidence_fit_share = 0.4;
+  /// [px] The line fitted to a piece's steps is fitted again through the steps within this
+  /// distance of it (0 = off); a piece with fewer than half of its steps there gets no line. A
+  /// step of the texture or of a neighbouring line within the search window tilts a least
+  /// squares line, and on a face seen nearly frontally a tilt of a few tenths of a degree is
+  /// several degrees of pose: render RO/48 drifted from its true pose to 10.6 px off at the
+  /// hidden vertices in the rounds on steps, 0.9 px with 0.75. Over four models 9 more of
+  /// 1,600 renders, 11 more of 800 unseen ones and 5 more of 744 real frames correct, wrong
+  /// starts accepted 49 -> 30 of 4,092 on the real frames (README, "Recognition").
+  double evidence_trim_px = 0.75;
   /// Acceptance thresholds; negative = from the model's training statistics.
   double min_matched = -1;
   double min_explained = -1;

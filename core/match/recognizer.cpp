@@ -133,6 +133,7 @@ struct Recognizer::Impl {
   std::vector<EdgeMatch> matches;
   std::vector<LineCorrespondence> correspondences;
   std::vector<LineCorrespondence> edge_fits;  // per visible piece: line fitted to gradient maxima
+  std::vector<Eigen::Vector2d> step_points;   // the steps found along the current piece
   std::vector<Hypothesis> batch;
   std::vector<TripletMatch> best;
   // Triplets of different view classes with the same statistics (symmetric objects: the cube's
@@ -196,6 +197,8 @@ struct Recognizer::Impl {
     }
     pieces.resize(max_pieces);
     edge_fits.resize(max_pieces);
+    // A piece is at most the frame's diagonal long, sampled every 2 px.
+    step_points.resize(static_cast<std::size_t>(camera.width() + camera.height()));
     matches.resize(max_edges);
     correspondences.resize(max_edges);
     best.resize(static_cast<std::size_t>(limits.matches_per_triplet));
@@ -387,6 +390,33 @@ struct Recognizer::Impl {
     return true;
   }
 
+  /// Total least squares line through `points` (all of them when `near_px` is 0, otherwise
+  /// those within near_px of the line through `centre0` along the unit `dir0`): its centroid
+  /// and unit direction. Returns the number of points used (the outputs are left unchanged when
+  /// it is below 2).
+  static int FitLine(std::span<const Eigen::Vector2d> points, const Eigen::Vector2d& centre0,
+                     const Eigen::Vector2d& dir0, double near_px, Eigen::Vector2d* centre,
+                     Eigen::Vector2d* dir) {
+    const Eigen::Vector2d normal0(-dir0.y(), dir0.x());
+    double m0 = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0;
+    for (const Eigen::Vector2d& e : points) {
+      if (near_px > 0 && std::abs(normal0.dot(e - centre0)) > near_px) continue;
+      m0 += 1;
+      mx += e.x();
+      my += e.y();
+      mxx += e.x() * e.x();
+      mxy += e.x() * e.y();
+      myy += e.y() * e.y();
+    }
+    if (m0 < 2) return static_cast<int>(m0);
+    const double cx = mx / m0, cy = my / m0;
+    const double sxx = mxx / m0 - cx * cx, sxy = mxy / m0 - cx * cy, syy = myy / m0 - cy * cy;
+    const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+    *centre = {cx, cy};
+    *dir = {std::cos(angle), std::sin(angle)};
+    return static_cast<int>(m0);
+  }
+
   struct Evidence {
     double share = 0;         ///< supported share of the samples along the visible edges
     double continuation = 0;  ///< share of samples beyond vertex ends that find the edge going on
@@ -417,19 +447,14 @@ struct Recognizer::Impl {
       const double len = d.norm();
       if (len < EdgeMatchOptions{}.min_piece_px) continue;
       const Eigen::Vector2d u = d / len, n(-u.y(), u.x());
-      double m0 = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0;
+      std::size_t found = 0;
       int samples = 0;
       for (double t = 1.5; t <= len - 1.5; t += 2.0) {
         ++samples;
         Eigen::Vector2d e;
         if (!StepAt(f, p.p0 + t * u, n, u, K, thr, &e)) continue;
         ++supported;
-        m0 += 1;
-        mx += e.x();
-        my += e.y();
-        mxx += e.x() * e.x();
-        mxy += e.x() * e.y();
-        myy += e.y() * e.y();
+        if (found < step_points.size()) step_points[found++] = e;
       }
       total += samples;
       constexpr double kVertexEnd = 1e-6;
@@ -445,15 +470,19 @@ struct Recognizer::Impl {
           continued += StepAt(f, c, n, u, 3, thr, &e);
         }
       }
-      if (m0 < std::max(3.0, options.evidence_fit_share * samples)) continue;
-      // Total least squares line through the supported points.
-      const double cx = mx / m0, cy = my / m0;
-      const double sxx = mxx / m0 - cx * cx, sxy = mxy / m0 - cx * cy, syy = myy / m0 - cy * cy;
-      const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
-      const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
+      const std::span<const Eigen::Vector2d> steps(step_points.data(), found);
+      if (static_cast<double>(found) < std::max(3.0, options.evidence_fit_share * samples))
+        continue;
+      Eigen::Vector2d centre, dir;
+      FitLine(steps, Eigen::Vector2d::Zero(), Eigen::Vector2d::UnitX(), 0, &centre, &dir);
+      if (options.evidence_trim_px > 0) {
+        // A step of the texture or of a neighbouring edge tilts the line: fit again through the
+        // steps near the first line; an edge whose steps do not mostly lie on one line gets none.
+        const int inliers = FitLine(steps, centre, dir, options.evidence_trim_px, &centre, &dir);
+        if (inliers < std::max(3, static_cast<int>(found + 1) / 2)) continue;
+      }
       if (std::abs(dir.dot(u)) < std::cos(options.round_angle_deg[0] * std::numbers::pi / 180))
         continue;
-      const Eigen::Vector2d centre(cx, cy);
       const WireEdge& we = w.edges[p.edge];
       const Eigen::Vector3d A = w.vertices[we.a], B = w.vertices[we.b];
       ev->fitted_edges += p.edge != last_fit_edge;  // pieces of one edge are consecutive
