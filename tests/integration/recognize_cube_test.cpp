@@ -108,8 +108,9 @@ TEST_F(RecognizeCube, RealFramesTrainedOnRendersOnly) {
         res.hypotheses, err, res.time_ns * 1e-6, res.segments, res.segments_ns * 1e-6);
   }
   std::printf("correct %d / %d\n", correct, n);
-  // Regression gate, a little below the measured share (see README for the full sequence).
-  EXPECT_GE(correct, n * 92 / 100);
+  // Regression gate, a little below the measured share (38 / 38, clang ASan tree 37 / 38; see
+  // README for the full sequence).
+  EXPECT_GE(correct, n * 95 / 100);
 }
 
 // Verification started at the reference pose keeps it (within the reference's own accuracy).
@@ -200,8 +201,8 @@ TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
       "fitted_edges_evidence 0.8\n",
       tried, back, wrong, loose_wrong);
   EXPECT_GT(back, 0);
-  EXPECT_LE(wrong, tried * 25 / 1000);        // measured 16 of 1,034
-  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 32 (clang: 37)
+  EXPECT_LE(wrong, tried * 15 / 1000);        // measured 8 of 1,034 (16 before evidence_trim_px)
+  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 15 (32 before evidence_trim_px)
 }
 
 // A calibration target (mire-2, every 5th frame of 101-251, resized to 640x480; of every 5th
@@ -337,11 +338,11 @@ TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   std::printf(
       "renders: %d / %zu correct (%d / %d with an occluder), median rotation error %.2f deg\n",
       correct, renders.size(), correct_occluded, occluded, median_rotation);
-  // Regression gates below the measured 37 / 40 and 19 / 20 (README: the 100-render suites).
-  EXPECT_GE(correct, 32);
-  EXPECT_GE(correct_occluded, 14);
-  EXPECT_LE(median_rotation, 0.5);  // the target; measured 0.30 deg (0.42 before the final
-                                    // refinement round)
+  // Regression gates below the measured 38 / 40 and 20 / 20 (README: the 100-render suites).
+  EXPECT_GE(correct, 35);
+  EXPECT_GE(correct_occluded, 17);
+  EXPECT_LE(median_rotation, 0.5);  // the target; measured 0.19 deg (0.30 before
+                                    // evidence_trim_px, 0.42 before the final refinement round)
 }
 
 // Verifying the first batch's first hypothesis before searching the whole batch is only a
@@ -573,7 +574,7 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
       "reference poses accepted: %d / %d (%d within 5 px after refinement), with edges matched "
       "to segments only: %d\n",
       accepted, total, correct, segments_accepted);
-  EXPECT_LT(segments_accepted, accepted);  // measured 22 and 25
+  EXPECT_LT(segments_accepted, accepted);  // measured 22 and 24
   EXPECT_GE(correct, total - 2);           // measured 24 (the references have their own error)
   EXPECT_GE(correct, accepted - 1);
 }
