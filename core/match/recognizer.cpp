@@ -197,7 +197,8 @@ struct Recognizer::Impl {
     }
     pieces.resize(max_pieces);
     edge_fits.resize(max_pieces);
-    // A piece is at most the frame's diagonal long, sampled every 2 px.
+    // Steps are found only inside the frame, where a piece runs at most the diagonal (< width +
+    // height) and is sampled every 2 px.
     step_points.resize(static_cast<std::size_t>(camera.width() + camera.height()));
     matches.resize(max_edges);
     correspondences.resize(max_edges);
