@@ -391,14 +391,13 @@ struct Recognizer::Impl {
     return true;
   }
 
-  /// Total least squares line through `points` (all of them when `near_px` is 0, otherwise
-  /// those within near_px of the line through `centre0` along the unit `dir0`): its centroid
-  /// and unit direction. Returns the number of points used (the outputs are left unchanged when
-  /// it is below 2).
-  static int FitLine(std::span<const Eigen::Vector2d> points, const Eigen::Vector2d& centre0,
-                     const Eigen::Vector2d& dir0, double near_px, Eigen::Vector2d* centre,
-                     Eigen::Vector2d* dir) {
-    const Eigen::Vector2d normal0(-dir0.y(), dir0.x());
+  /// Total least squares line through `points`: all of them when `near_px` is 0, otherwise those
+  /// within near_px of the line given on entry by its point *centre and unit direction *dir.
+  /// Writes the line's centroid and unit direction; returns the number of points used (and
+  /// leaves the line unchanged when it is below 2).
+  static int FitLine(std::span<const Eigen::Vector2d> points, double near_px,
+                     Eigen::Vector2d* centre, Eigen::Vector2d* dir) {
+    const Eigen::Vector2d centre0 = *centre, normal0(-dir->y(), dir->x());
     double m0 = 0, mx = 0, my = 0, mxx = 0, mxy = 0, myy = 0;
     for (const Eigen::Vector2d& e : points) {
       if (near_px > 0 && std::abs(normal0.dot(e - centre0)) > near_px) continue;
@@ -474,12 +473,12 @@ struct Recognizer::Impl {
       const std::span<const Eigen::Vector2d> steps(step_points.data(), found);
       if (static_cast<double>(found) < std::max(3.0, options.evidence_fit_share * samples))
         continue;
-      Eigen::Vector2d centre, dir;
-      FitLine(steps, Eigen::Vector2d::Zero(), Eigen::Vector2d::UnitX(), 0, &centre, &dir);
+      Eigen::Vector2d centre = Eigen::Vector2d::Zero(), dir = Eigen::Vector2d::UnitX();
+      FitLine(steps, 0, &centre, &dir);
       if (options.evidence_trim_px > 0) {
         // A step of the texture or of a neighbouring edge tilts the line: fit again through the
         // steps near the first line; an edge whose steps do not mostly lie on one line gets none.
-        const int inliers = FitLine(steps, centre, dir, options.evidence_trim_px, &centre, &dir);
+        const int inliers = FitLine(steps, options.evidence_trim_px, &centre, &dir);
         if (inliers < std::max(3, static_cast<int>(found + 1) / 2)) continue;
       }
       if (std::abs(dir.dot(u)) < std::cos(options.round_angle_deg[0] * std::numbers::pi / 180))
