@@ -101,6 +101,15 @@ struct RecognizerOptions {
   /// 1,600 renders, 11 more of 800 unseen ones and 5 more of 744 real frames correct, wrong
   /// starts accepted 49 -> 30 of 4,092 on the real frames (README, "Recognition").
   double evidence_trim_px = 0.75;
+  /// [px] Accepted poses compete on the segment length they explain x their evidence x
+  /// 1 / (1 + (residual / score_residual_px)^2) (0 = no residual term). Without it a pose that
+  /// stretches its outline over a clutter square next to the part (residual 1.4 px) outscored the
+  /// true pose (0.26 px) once the search went on long enough, and a first pose 18 px off
+  /// (1.03 px) kept its place until the stall ended the search just before the true one
+  /// (0.17 px) came. With 1 px: over four models 1 more of 1,600 renders correct, unseen renders
+  /// and real frames unchanged; with the search not stalled, 1 more unseen render too (README,
+  /// "Recognition").
+  double score_residual_px = 1.0;
   /// Acceptance thresholds; negative = from the model's training statistics.
   double min_matched = -1;
   double min_explained = -1;

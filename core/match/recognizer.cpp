@@ -751,8 +751,17 @@ struct Recognizer::Impl {
   /// a pose that explains one face of the object perfectly (taken for a frontal view) explains
   /// less of the image than the pose that explains all the visible faces. The evidence weight:
   /// a pose that puts an edge on texture instead of the real edge explains about as much segment
-  /// length but finds fewer steps along its edges.
-  static double Score(const Verified& v) { return v.covered_px * v.evidence; }
+  /// length but finds fewer steps along its edges. The residual weight
+  /// 1 / (1 + (residual / score_residual_px)^2): a pose that stretches its outline over a
+  /// neighbouring clutter square explains more length, but its segments scatter about it.
+  double Score(const Verified& v) const {
+    double w = 1;
+    if (options.score_residual_px > 0) {
+      const double q = v.residual / options.score_residual_px;
+      w = 1 / (1 + q * q);
+    }
+    return v.covered_px * v.evidence * w;
+  }
 
   /// Visible edges the image shows: those matched to a segment, or, when the steps along the
   /// edges are strong evidence (faint edges the extractor missed) or good evidence on a pose
