@@ -126,6 +126,17 @@ struct RecognizerOptions {
   /// object was 0.64 with 128 hypotheses (a calibration target reaches 0.70-0.74 with other
   /// models or more hypotheses: min_evidence_margin) (README, "Recognition").
   double min_evidence = 0.7;
+  /// A pose with segments on at least min_evidence_tight_matched edges that fit it within
+  /// fitted_edges_tight_residual_px RMS needs only min_evidence_tight (at or above min_evidence:
+  /// off). A flat quadrilateral (a drawn square, a tag, a box face) shows at most 4 edges, so it
+  /// cannot take this route, and the only pose of 180 frames without the object that an evidence
+  /// of 0.45 lets in is such a square (a black square cut out of a drawn disc, 3 lines, evidence
+  /// 0.64); an occluder over two edges of the part takes steps off the true pose's evidence
+  /// (render RO/90: 7 lines, residual 0.39 px, evidence 0.68). With 0.6 and 5: over four models 4
+  /// more of 1,600 renders correct, no false accept, wrong-but-close starts accepted unchanged
+  /// (README, "Recognition").
+  double min_evidence_tight = 0.6;
+  int min_evidence_tight_matched = 5;
   double max_continuation = 0.6;
   /// Accept only when the evidence exceeds the continuation by at least this much. Each alone
   /// leaves room for the other (a faint edge lowers the evidence of a true pose, a background

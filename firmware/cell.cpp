@@ -70,6 +70,8 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.confident_evidence = s.confident_evidence;
   o.confident_matched_share = s.confident_matched_share;
   o.min_evidence = s.min_evidence;
+  o.min_evidence_tight = s.min_evidence_tight;
+  o.min_evidence_tight_matched = s.min_evidence_tight_matched;
   o.max_continuation = s.max_continuation;
   o.min_evidence_margin = s.min_evidence_margin;
   return o;

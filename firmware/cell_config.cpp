@@ -488,6 +488,8 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "confident_evidence",
                 "confident_matched_share",
                 "min_evidence",
+                "min_evidence_tight",
+                "min_evidence_tight_matched",
                 "max_continuation",
                 "min_evidence_margin"}))
     return false;
@@ -511,6 +513,8 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "confident_evidence", 0, 1, &r.confident_evidence) &&
         Number(s, "confident_matched_share", 0, 1, &r.confident_matched_share) &&
         Number(s, "min_evidence", 0, 1, &r.min_evidence) &&
+        Number(s, "min_evidence_tight", 0, 1, &r.min_evidence_tight) &&
+        Int(s, "min_evidence_tight_matched", 3, 1000, &r.min_evidence_tight_matched) &&
         Number(s, "max_continuation", 0, 1, &r.max_continuation) &&
         Number(s, "min_evidence_margin", 0, 1, &r.min_evidence_margin)))
     return false;

@@ -779,12 +779,21 @@ struct Recognizer::Impl {
            v.matched >= options.confident_matched_share * v.visible_edges;
   }
 
+  /// The evidence a verified pose needs: less when more edges than a flat quadrilateral shows
+  /// fit it tightly.
+  double MinEvidence(const Verified& v) const {
+    const bool tight = v.matched >= options.min_evidence_tight_matched &&
+                       v.residual <= options.fitted_edges_tight_residual_px;
+    return tight ? std::min(options.min_evidence, options.min_evidence_tight)
+                 : options.min_evidence;
+  }
+
   /// The acceptance test of a verified pose.
   bool Accepted(const ClassData& cd, const Verified& v) const {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
            v.residual <= std::max(cd.max_residual_px, options.min_residual_limit_px) &&
            EdgesFound(v) >= options.min_matched_share * v.visible_edges &&
-           v.evidence >= options.min_evidence && v.continuation <= options.max_continuation &&
+           v.evidence >= MinEvidence(v) && v.continuation <= options.max_continuation &&
            v.evidence - v.continuation >= options.min_evidence_margin;
   }
 

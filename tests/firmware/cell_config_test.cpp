@@ -83,6 +83,8 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.confident_evidence, 0.8);
   EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
+  EXPECT_EQ(c.recognition.min_evidence_tight, 0.6);
+  EXPECT_EQ(c.recognition.min_evidence_tight_matched, 5);
   EXPECT_EQ(c.recognition.max_continuation, RecognizerOptions{}.max_continuation);
   EXPECT_EQ(c.recognition.min_evidence_margin, 0.3);
   EXPECT_EQ(c.trigger, TriggerSource::kFreeRun);
@@ -360,6 +362,13 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.stall_hypotheses: -1 is out of range (0..4096)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),
             "t.toml:8: recognition.max_continuation: 2 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence_tight = 1.1\n"),
+            "t.toml:8: recognition.min_evidence_tight: 1.1 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence_tight_matched = 2\n"),
+            "t.toml:8: recognition.min_evidence_tight_matched: 2 is out of range (3..1000)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence_tight_matched = 5.5\n"),
+            "t.toml:8: recognition.min_evidence_tight_matched: expected an integer, got a "
+            "floating-point number");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence_margin = 1.5\n"),
             "t.toml:8: recognition.min_evidence_margin: 1.5 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_explained = -0.5\n"),

@@ -540,6 +540,7 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   // The previous threshold rejects some of them: the test tells the thresholds apart.
   RecognizerOptions strict;
   strict.min_evidence = 0.8;
+  strict.min_evidence_tight = 0.8;  // and no route with less
   auto strict_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict);
   int strict_accepted = 0;
   for (const Render& r : renders)
@@ -612,6 +613,61 @@ TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
   std::printf("true poses of 200 renders accepted within 5 px: %d, %d without the tight route\n",
               correct, no_tight_correct);
   EXPECT_GE(only_tight, 1);  // measured 3 (194 against 191)
+}
+
+// An occluder over edges of the part takes their steps off the true pose's evidence. A pose
+// with segments on more edges than a flat quadrilateral shows (min_evidence_tight_matched) that
+// fit it tightly needs only min_evidence_tight: the RO suite (seed 11, 100 views, an occluder
+// each) has true poses accepted only that way.
+TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
+  RecognizerOptions no_tight;
+  no_tight.min_evidence_tight = 1;
+  auto rec = MakeRecognizer();
+  auto no_tight_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, no_tight);
+  const RecognizerOptions d;
+  int correct = 0, no_tight_correct = 0, only_tight = 0;
+  for (const Render& r : SuiteRenders(model_->cube, model_->camera, 100, 11, 1)) {
+    const Result a = rec->VerifyFrom(View(r.image), 0, r.truth);
+    const Result b = no_tight_rec->VerifyFrom(View(r.image), 0, r.truth);
+    const bool ok_a = a.status == Status::kMatch &&
+                      Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+    const bool ok_b = b.status == Status::kMatch &&
+                      Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+    correct += ok_a;
+    no_tight_correct += ok_b;
+    EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
+    if (ok_a && !ok_b) {
+      ++only_tight;
+      std::printf("accepted with less evidence: evidence %.2f, residual %.2f px, %d lines\n",
+                  a.evidence, a.residual_px, a.lines_matched);
+      EXPECT_GE(a.evidence, d.min_evidence_tight);
+      EXPECT_LT(a.evidence, d.min_evidence);
+      EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
+      EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+    }
+  }
+  std::printf("true poses of 100 occluded renders accepted within 5 px: %d, %d without\n", correct,
+              no_tight_correct);
+  EXPECT_GE(only_tight, 1);
+}
+
+// A flat square (here a black square cut out of a drawn disc) looks like a face-on cube whose
+// edges against the black lack steps: with an evidence of 0.45 enough, the search accepts it
+// with at most 4 lines. The route with less evidence needs 5, so it stays a reject.
+TEST_F(RecognizeCube, ADrawnSquareNeverTakesTheRouteWithLessEvidence) {
+  cv::Mat frame;
+  cv::resize(ReadGrey(test::VispPath("circle/circle.pgm")), frame, cv::Size(640, 480), 0, 0,
+             cv::INTER_LINEAR);
+  RecognizerOptions loose;
+  loose.min_evidence = 0.45;
+  loose.min_evidence_tight = 0.45;
+  const Result a = MakeRecognizer(RecognizerLimits{}.max_hypotheses, loose)->Recognize(View(frame));
+  ASSERT_EQ(a.status, Status::kMatch) << "with little evidence required the square is taken";
+  std::printf("with min_evidence 0.45: evidence %.2f, %d lines, residual %.2f px\n", a.evidence,
+              a.lines_matched, a.residual_px);
+  EXPECT_LT(a.lines_matched, RecognizerOptions{}.min_evidence_tight_matched);
+  EXPECT_LT(a.evidence, RecognizerOptions{}.min_evidence);
+  EXPECT_EQ(MakeRecognizer()->Recognize(View(frame)).status, Status::kReject);
 }
 
 // Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
