@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Own renders of the ViSP cube with ground truth: renders each suite once (into OUT_DIR, kept for
+# the next run) and grades MODEL on it with `tribors eval --budget-ms 0`, one table row a suite.
+#
+#   tools/eval-render-suites.sh MODEL.trbm [OUT_DIR]      (default OUT_DIR: out/render-suites)
+#
+# Suites (200 views at 0.4-0.8 m, textured faces, clutter; the seed-11 ones 100 views):
+#   tuned    seed 11, seed 11 with an occluder, seed 12, seed 13: the sets the thresholds of stops
+#            14-21 were measured on (README, "Recognition")
+#   held-out seeds 14-21, odd seeds with an occluder each: no threshold was chosen on them
+# Reads the CAD file from visp-images-data (GPL-2, never copied into the repository).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+MODEL=${1:?usage: tools/eval-render-suites.sh MODEL.trbm [OUT_DIR]}
+OUT=${2:-out/render-suites}
+T=${TRIBORS:-build/release/tools/tribors}
+V=/usr/share/visp-images-data/ViSP-images
+CAMERA=tests/data/visp-cube/camera.yaml
+[ -f "$MODEL" ] || { echo "eval-render-suites: $MODEL: no such model file" >&2; exit 2; }
+[ -x "$T" ] || { echo "eval-render-suites: $T: not built (cmake --build build/release)" >&2; exit 2; }
+[ -f "$V/mbt/cube.cao" ] || { echo "eval-render-suites: $V/mbt/cube.cao: missing (apt-get install visp-images-data)" >&2; exit 2; }
+
+# name seed views occluders kind
+SUITES="R 11 100 0 tuned
+RO 11 100 1 tuned
+R12 12 200 0 tuned
+R13 13 200 0 tuned"
+for s in 14 15 16 17 18 19 20 21; do
+  SUITES+=$'\n'"S$s $s 200 $((s % 2)) held-out"
+done
+
+printf '| suite | seed | views | occluder | kind | correct | median rotation | median translation |\n'
+printf '|---|---|---|---|---|---|---|---|\n'
+declare -A correct total
+while read -r name seed views occ kind; do
+  dir="$OUT/$name"
+  if [ ! -f "$dir/poses.txt" ]; then
+    extra=()
+    [ "$occ" = 1 ] && extra=(--occluders 1)
+    "$T" render "$V/mbt/cube.cao" --camera "$CAMERA" -o "$dir" --views "$views" --distance 0.4:0.8 \
+      --clutter --texture --seed "$seed" "${extra[@]}" --format pgm >/dev/null
+  fi
+  row=$("$T" eval --model "$MODEL" --camera "$CAMERA" --truth "$dir/poses.txt" "$dir"/render_*.pgm \
+    --budget-ms 0 --json | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+print(d["correct"], d["graded"], "%.2f" % d["rotation_deg_median"], "%.2f" % d["translation_pct_median"])')
+  read -r c g rot tr <<<"$row"
+  printf '| %s | %s | %s | %s | %s | %s / %s | %s deg | %s %% |\n' "$name" "$seed" "$views" \
+    "$([ "$occ" = 1 ] && echo yes || echo no)" "$kind" "$c" "$g" "$rot" "$tr"
+  correct[$kind]=$((${correct[$kind]:-0} + c))
+  total[$kind]=$((${total[$kind]:-0} + g))
+done <<<"$SUITES"
+for kind in tuned held-out; do
+  python3 -c "import sys; c, t = int(sys.argv[2]), int(sys.argv[3]); print(f'{sys.argv[1]}: {c} / {t} ({100 * c / t:.1f}%)')" \
+    "$kind" "${correct[$kind]}" "${total[$kind]}"
+done
