@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/fixed_vector.hpp"
+#include "core/match/pose_score.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/triplet/triplet_search.hpp"
 #include "core/wireframe/visibility.hpp"
@@ -746,21 +747,9 @@ struct Recognizer::Impl {
     return Verify(cd, InitialPose(cd, h));
   }
 
-  /// What accepted poses compete on: the image segment length a pose explains, weighted by the
-  /// share of its edge samples on a grey-level step. Length, not the share of the pose's own edges:
-  /// a pose that explains one face of the object perfectly (taken for a frontal view) explains
-  /// less of the image than the pose that explains all the visible faces. The evidence weight:
-  /// a pose that puts an edge on texture instead of the real edge explains about as much segment
-  /// length but finds fewer steps along its edges. The residual weight
-  /// 1 / (1 + (residual / score_residual_px)^2): a pose that stretches its outline over a
-  /// neighbouring clutter square explains more length, but its segments scatter about it.
+  /// What accepted poses compete on (AcceptedPoseScore, core/match/pose_score.hpp).
   double Score(const Verified& v) const {
-    double w = 1;
-    if (options.score_residual_px > 0) {
-      const double q = v.residual / options.score_residual_px;
-      w = 1 / (1 + q * q);
-    }
-    return v.covered_px * v.evidence * w;
+    return AcceptedPoseScore(v.covered_px, v.evidence, v.residual, options.score_residual_px);
   }
 
   /// Visible edges the image shows: those matched to a segment, or, when the steps along the
