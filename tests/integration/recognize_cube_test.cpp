@@ -82,6 +82,37 @@ class RecognizeCube : public ::testing::Test {
     return Compare(estimate, truth_->at(frame)).max_reprojection_px;
   }
 
+  /// Verification from the true pose of each render with the default options and with
+  /// `without` (an acceptance route turned off): how many end within 5 px either way. The route
+  /// may only add acceptances; each pose only it accepts is printed and passed to `check`.
+  struct RouteCounts {
+    int with = 0, without = 0, only_with = 0;
+  };
+  template <typename Renders, typename Check>
+  RouteCounts CompareRoute(const Renders& renders, const RecognizerOptions& without, Check check) {
+    auto rec = MakeRecognizer();
+    auto without_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, without);
+    RouteCounts c;
+    for (const auto& r : renders) {
+      const Result a = rec->VerifyFrom(View(r.image), 0, r.truth);
+      const Result b = without_rec->VerifyFrom(View(r.image), 0, r.truth);
+      const bool ok_a = a.status == Status::kMatch &&
+                        Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+      const bool ok_b = b.status == Status::kMatch &&
+                        Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+      c.with += ok_a;
+      c.without += ok_b;
+      EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
+      if (ok_a && !ok_b) {
+        ++c.only_with;
+        std::printf("accepted only through the route: evidence %.2f, residual %.2f px, %d lines\n",
+                    a.evidence, a.residual_px, a.lines_matched);
+        check(a);
+      }
+    }
+    return c;
+  }
+
   static test::CubeModel* model_;
   static std::map<int, Pose>* truth_;
   model::ModelView view_;
@@ -589,30 +620,15 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
 TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
   RecognizerOptions no_tight;
   no_tight.fitted_edges_tight_evidence = 2;
-  auto rec = MakeRecognizer();
-  auto no_tight_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, no_tight);
-  int correct = 0, no_tight_correct = 0, only_tight = 0;
-  for (const Render& r : SuiteRenders(model_->cube, model_->camera, 200, 12, 0)) {
-    const Result a = rec->VerifyFrom(View(r.image), 0, r.truth);
-    const Result b = no_tight_rec->VerifyFrom(View(r.image), 0, r.truth);
-    const bool ok_a = a.status == Status::kMatch &&
-                      Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
-    const bool ok_b = b.status == Status::kMatch &&
-                      Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
-    correct += ok_a;
-    no_tight_correct += ok_b;
-    EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
-    if (ok_a && !ok_b) {
-      ++only_tight;
-      std::printf("accepted through the tight route: evidence %.2f, residual %.2f px, %d lines\n",
-                  a.evidence, a.residual_px, a.lines_matched);
-      EXPECT_GE(a.evidence, RecognizerOptions{}.fitted_edges_tight_evidence);
-      EXPECT_LE(a.residual_px, RecognizerOptions{}.fitted_edges_tight_residual_px);
-    }
-  }
+  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, 12, 0),
+                                     no_tight, [](const Result& a) {
+                                       const RecognizerOptions d;
+                                       EXPECT_GE(a.evidence, d.fitted_edges_tight_evidence);
+                                       EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+                                     });
   std::printf("true poses of 200 renders accepted within 5 px: %d, %d without the tight route\n",
-              correct, no_tight_correct);
-  EXPECT_GE(only_tight, 1);  // measured 3 (194 against 191)
+              c.with, c.without);
+  EXPECT_GE(c.only_with, 1);  // measured 3 (194 against 191)
 }
 
 // An occluder over edges of the part takes their steps off the true pose's evidence. A pose
@@ -622,33 +638,17 @@ TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
 TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
   RecognizerOptions no_tight;
   no_tight.min_evidence_tight = 1;
-  auto rec = MakeRecognizer();
-  auto no_tight_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, no_tight);
-  const RecognizerOptions d;
-  int correct = 0, no_tight_correct = 0, only_tight = 0;
-  for (const Render& r : SuiteRenders(model_->cube, model_->camera, 100, 11, 1)) {
-    const Result a = rec->VerifyFrom(View(r.image), 0, r.truth);
-    const Result b = no_tight_rec->VerifyFrom(View(r.image), 0, r.truth);
-    const bool ok_a = a.status == Status::kMatch &&
-                      Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
-    const bool ok_b = b.status == Status::kMatch &&
-                      Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
-    correct += ok_a;
-    no_tight_correct += ok_b;
-    EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
-    if (ok_a && !ok_b) {
-      ++only_tight;
-      std::printf("accepted with less evidence: evidence %.2f, residual %.2f px, %d lines\n",
-                  a.evidence, a.residual_px, a.lines_matched);
-      EXPECT_GE(a.evidence, d.min_evidence_tight);
-      EXPECT_LT(a.evidence, d.min_evidence);
-      EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
-      EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
-    }
-  }
-  std::printf("true poses of 100 occluded renders accepted within 5 px: %d, %d without\n", correct,
-              no_tight_correct);
-  EXPECT_GE(only_tight, 1);
+  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 100, 11, 1),
+                                     no_tight, [](const Result& a) {
+                                       const RecognizerOptions d;
+                                       EXPECT_GE(a.evidence, d.min_evidence_tight);
+                                       EXPECT_LT(a.evidence, d.min_evidence);
+                                       EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
+                                       EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+                                     });
+  std::printf("true poses of 100 occluded renders accepted within 5 px: %d, %d without\n", c.with,
+              c.without);
+  EXPECT_GE(c.only_with, 1);  // measured 1 (98 against 97)
 }
 
 // A flat square (here a black square cut out of a drawn disc) looks like a face-on cube whose
