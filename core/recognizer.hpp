@@ -110,6 +110,16 @@ struct RecognizerOptions {
   /// and real frames unchanged; with the search not stalled, 1 more unseen render too (README,
   /// "Recognition").
   double score_residual_px = 1.0;
+  /// A hypothesis whose initial pose is within duplicate_start_deg of rotation and
+  /// duplicate_start_depth_share x its distance of translation of one already verified on the
+  /// frame is skipped and not counted against max_hypotheses (0 deg = off): other model triplets
+  /// (the cube's symmetric views, neighbouring classes) often give an image triplet the same
+  /// start, and on frames without the object about 1 in 7 hypotheses was such a repeat. With 10
+  /// deg and 5%: over four models 9 more of 6,400 held-out renders and 3 more of 800 seed-13
+  /// renders correct, the other sets and false accepts unchanged, no measurable time (README,
+  /// "Recognition").
+  double duplicate_start_deg = 10;
+  double duplicate_start_depth_share = 0.05;
   /// Acceptance thresholds; negative = from the model's training statistics.
   double min_matched = -1;
   double min_explained = -1;
@@ -194,6 +204,7 @@ struct Result {
   int lines_matched = 0;
   float residual_px = 0;         ///< RMS point-to-line residual of the matched edges
   int hypotheses = 0;            ///< hypotheses verified
+  int duplicate_starts = 0;      ///< hypotheses skipped: their initial pose was verified already
   int segments = 0;              ///< segments extracted
   std::int64_t time_ns = 0;      ///< whole Recognize()
   std::int64_t segments_ns = 0;  ///< of which line extraction

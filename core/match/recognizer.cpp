@@ -136,6 +136,8 @@ struct Recognizer::Impl {
   std::vector<LineCorrespondence> edge_fits;  // per visible piece: line fitted to gradient maxima
   std::vector<Eigen::Vector2d> step_points;   // the steps found along the current piece
   std::vector<Hypothesis> batch;
+  std::vector<Pose> starts;  // initial poses verified on this frame (DuplicateStart)
+  int num_starts = 0;
   std::vector<TripletMatch> best;
   // Triplets of different view classes with the same statistics (symmetric objects: the cube's
   // corner views) share one search per frame: rep[t] is the triplet whose search t reuses.
@@ -247,6 +249,7 @@ struct Recognizer::Impl {
           std::min<std::size_t>(vc.triplet_count, static_cast<std::size_t>(limits.batch_triplets));
     batch.resize(
         std::max<std::size_t>(1, max_batch * static_cast<std::size_t>(limits.matches_per_triplet)));
+    starts.resize(static_cast<std::size_t>(std::max(1, limits.max_hypotheses)));
     ok = true;
   }
 
@@ -742,6 +745,25 @@ struct Recognizer::Impl {
     return any;
   }
 
+  /// True when `start` is within options.duplicate_start_deg of rotation and
+  /// duplicate_start_depth_share x its distance of translation of an initial pose already
+  /// verified on this frame; otherwise records it (for at most max_hypotheses starts) and
+  /// returns false.
+  bool DuplicateStart(const Pose& start) {
+    if (options.duplicate_start_deg > 0) {
+      const double cos_max = std::cos(options.duplicate_start_deg * std::numbers::pi / 180);
+      const double max_shift = options.duplicate_start_depth_share * start.t.norm();
+      for (int i = 0; i < num_starts; ++i) {
+        const Pose& s = starts[static_cast<std::size_t>(i)];
+        const double cos_angle = 0.5 * ((s.R.transpose() * start.R).trace() - 1);
+        if (cos_angle >= cos_max && (s.t - start.t).norm() <= max_shift) return true;
+      }
+    }
+    if (num_starts < static_cast<int>(starts.size()))
+      starts[static_cast<std::size_t>(num_starts++)] = start;
+    return false;
+  }
+
   /// One hypothesis: initial pose, then verification.
   Verified TryHypothesis(const ClassData& cd, const Hypothesis& h) {
     return Verify(cd, InitialPose(cd, h));
@@ -815,6 +837,7 @@ struct Recognizer::Impl {
     Hypothesis first_h;
     Verified first_v;
     bool have_first = false;
+    num_starts = 0;
     if (options.first_hypothesis_first && limits.max_hypotheses > 0 &&
         FirstHypothesis(B, t0, budget_ns, &first_h)) {
       const ClassData& cd = classes[first_h.cls];
@@ -858,13 +881,20 @@ struct Recognizer::Impl {
           timed_out = true;
           break;
         }
-        ++r.hypotheses;
         const ClassData& cd = classes[batch[h].cls];
         const Hypothesis& bh = batch[h];
         const bool same = have_first && first == 0 && h == 0 && bh.triplet == first_h.triplet &&
                           bh.match.a == first_h.match.a && bh.match.b == first_h.match.b &&
                           bh.match.c == first_h.match.c;
-        const Verified v = same ? first_v : TryHypothesis(cd, bh);
+        // Another model triplet (of a symmetric view, or another class) often gives the image
+        // triplet the same initial pose: verified once, it does not count again.
+        const Pose start = InitialPose(cd, bh);
+        if (DuplicateStart(start) && !same) {
+          ++r.duplicate_starts;
+          continue;
+        }
+        ++r.hypotheses;
+        const Verified v = same ? first_v : Verify(cd, start);
         const double score = Score(v);  // what accepted hypotheses compete on
         if (Accepted(cd, v) && score > best_score) {
           best_score = score;

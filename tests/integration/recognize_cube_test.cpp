@@ -302,6 +302,34 @@ TEST_F(RecognizeCube, NoMatchOnFramesWithoutTheCube) {
   }
 }
 
+// Other model triplets (the cube's symmetric corner views, neighbouring classes) often give an
+// image triplet the same initial pose. Such a repeat is skipped and does not count: on frames
+// without the cube the search still verifies max_hypotheses different starts.
+TEST_F(RecognizeCube, RepeatedStartsAreSkippedAndNotCounted) {
+  RecognizerOptions no_skip;
+  no_skip.duplicate_start_deg = 0;
+  auto rec = MakeRecognizer();
+  auto no_skip_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, no_skip);
+  int skipped = 0, frames = 0;
+  for (const char* name : {"calibration/grid36-01.pgm", "mbt-depth/castel/castel/image_0000.pgm",
+                           "mbt-depth/castel/castel/image_0015.pgm", "AprilTag/AprilTag.pgm"}) {
+    const cv::Mat frame = ReadGrey(test::VispPath(name));
+    const Result a = rec->Recognize(View(frame));
+    const Result b = no_skip_rec->Recognize(View(frame));
+    EXPECT_EQ(a.status, Status::kReject) << name;
+    EXPECT_EQ(b.duplicate_starts, 0) << name;
+    if (a.reason == RejectReason::kNotVerified &&
+        b.hypotheses == RecognizerLimits{}.max_hypotheses) {
+      EXPECT_EQ(a.hypotheses, RecognizerLimits{}.max_hypotheses) << name;
+    }
+    std::printf("%s: %d hypotheses verified, %d repeated starts skipped\n", name, a.hypotheses,
+                a.duplicate_starts);
+    skipped += a.duplicate_starts;
+    ++frames;
+  }
+  EXPECT_GT(skipped, frames);  // repeats are common, not a rarity
+}
+
 // Renders with known answers: random views of the cube over the whole sphere at 0.45-0.75 m,
 // textured faces, random lights, a cluttered background and, on every second render, an
 // occluder over part of the cube's outline.

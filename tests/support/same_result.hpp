@@ -24,6 +24,7 @@ inline void ExpectSameResult(const Result& a, const Result& b, int frame) {
   EXPECT_EQ(a.lines_matched, b.lines_matched);
   EXPECT_EQ(a.residual_px, b.residual_px);
   EXPECT_EQ(a.hypotheses, b.hypotheses);
+  EXPECT_EQ(a.duplicate_starts, b.duplicate_starts);
   EXPECT_EQ(a.segments, b.segments);
 }
 
