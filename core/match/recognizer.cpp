@@ -755,8 +755,8 @@ struct Recognizer::Impl {
       const double max_shift = options.duplicate_start_depth_share * start.t.norm();
       for (int i = 0; i < num_starts; ++i) {
         const Pose& s = starts[static_cast<std::size_t>(i)];
-        const double cos_angle = 0.5 * ((s.R.transpose() * start.R).trace() - 1);
-        if (cos_angle >= cos_max && (s.t - start.t).norm() <= max_shift) return true;
+        if ((s.t - start.t).norm() > max_shift) continue;  // cheap, and rules out most
+        if (0.5 * ((s.R.transpose() * start.R).trace() - 1) >= cos_max) return true;
       }
     }
     if (num_starts < static_cast<int>(starts.size()))
