@@ -8,6 +8,8 @@
 #   tuned    seed 11, seed 11 with an occluder, seed 12, seed 13: the sets the thresholds of stops
 #            14-21 were measured on (README, "Recognition")
 #   held-out seeds 14-21, odd seeds with an occluder each: no threshold was chosen on them
+# "true pose verifies": the verifier, started at the reference pose, accepts a pose within 5 px
+# (`tribors eval --verify-truth`); a miss where it does is the search's, otherwise the verifier's.
 # Reads the CAD file from visp-images-data (GPL-2, never copied into the repository).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,9 +32,9 @@ for s in 14 15 16 17 18 19 20 21; do
   SUITES+=$'\n'"S$s $s 200 $((s % 2)) held-out"
 done
 
-printf '| suite | seed | views | occluder | kind | correct | median rotation | median translation |\n'
-printf '|---|---|---|---|---|---|---|---|\n'
-declare -A correct total
+printf '| suite | seed | views | occluder | kind | correct | true pose verifies | misses: search / verifier | median rotation | median translation |\n'
+printf '|---|---|---|---|---|---|---|---|---|---|\n'
+declare -A correct total at_truth
 while read -r name seed views occ kind; do
   dir="$OUT/$name"
   if [ ! -f "$dir/poses.txt" ]; then
@@ -42,17 +44,20 @@ while read -r name seed views occ kind; do
       --clutter --texture --seed "$seed" "${extra[@]}" --format pgm >/dev/null
   fi
   row=$("$T" eval --model "$MODEL" --camera "$CAMERA" --truth "$dir/poses.txt" "$dir"/render_*.pgm \
-    --budget-ms 0 --json | python3 -c '
+    --budget-ms 0 --verify-truth --json | python3 -c '
 import json, sys
 d = json.load(sys.stdin)
-print(d["correct"], d["graded"], "%.2f" % d["rotation_deg_median"], "%.2f" % d["translation_pct_median"])')
-  read -r c g rot tr <<<"$row"
-  printf '| %s | %s | %s | %s | %s | %s / %s | %s deg | %s %% |\n' "$name" "$seed" "$views" \
-    "$([ "$occ" = 1 ] && echo yes || echo no)" "$kind" "$c" "$g" "$rot" "$tr"
+v = d["verify_truth"]
+print(d["correct"], d["graded"], v["verified"], v["misses_search"], v["misses_verifier"],
+      "%.2f" % d["rotation_deg_median"], "%.2f" % d["translation_pct_median"])')
+  read -r c g vt ms mv rot tr <<<"$row"
+  printf '| %s | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s deg | %s %% |\n' "$name" "$seed" \
+    "$views" "$([ "$occ" = 1 ] && echo yes || echo no)" "$kind" "$c" "$g" "$vt" "$ms" "$mv" "$rot" "$tr"
   correct[$kind]=$((${correct[$kind]:-0} + c))
   total[$kind]=$((${total[$kind]:-0} + g))
+  at_truth[$kind]=$((${at_truth[$kind]:-0} + vt))
 done <<<"$SUITES"
 for kind in tuned held-out; do
-  python3 -c "import sys; c, t = int(sys.argv[2]), int(sys.argv[3]); print(f'{sys.argv[1]}: {c} / {t} ({100 * c / t:.1f}%)')" \
-    "$kind" "${correct[$kind]}" "${total[$kind]}"
+  python3 -c "import sys; c, t, v = map(int, sys.argv[2:5]); print(f'{sys.argv[1]}: {c} / {t} ({100 * c / t:.1f}%); the true pose verifies on {v} ({100 * v / t:.1f}%)')" \
+    "$kind" "${correct[$kind]}" "${total[$kind]}" "${at_truth[$kind]}"
 done

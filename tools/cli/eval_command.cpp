@@ -39,6 +39,7 @@ struct EvalArgs {
   bool json = false;
   bool triplet_rates = false, verbose = false;
   bool wrong_starts = false;
+  bool verify_truth = false;
   int triplet_k = 4;
 };
 
@@ -59,6 +60,11 @@ struct FrameOutcome {
   cv::Mat thumb;
   int starts_tried = 0;
   std::vector<StartOutcome> starts_accepted;
+  /// --verify-truth: the verifier started at the reference pose itself. A frame the search
+  /// misses although this is correct is a search miss; otherwise the verifier rejects (or moves)
+  /// even the true pose.
+  Result at_truth;
+  bool truth_correct = false;
 };
 
 cv::Mat Thumb(const cv::Mat& grey, const Recognizer& rec, const Result& r, bool correct,
@@ -130,6 +136,8 @@ void RunEval(const EvalArgs& a) {
       truth[p.frame] = p.camera_from_model;
   if (a.wrong_starts && truth.empty())
     BadOption("--wrong-starts", "set", "--truth with the images' reference poses");
+  if (a.verify_truth && truth.empty())
+    BadOption("--verify-truth", "set", "--truth with the images' reference poses");
 
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
@@ -154,6 +162,13 @@ void RunEval(const EvalArgs& a) {
       f.correct = f.error.max_reprojection_px <= a.max_reprojection_px;
     }
     if (!a.contact_sheet.empty()) f.thumb = Thumb(img, rec, f.result, f.correct, f.has_truth);
+    if (a.verify_truth && ref) {
+      f.at_truth = rec.VerifyFrom(View(img), 0, *ref);
+      f.truth_correct =
+          f.at_truth.status == Status::kMatch &&
+          ComparePoses(f.at_truth.camera_from_model, *ref, wire, camera, rotations, centre)
+                  .max_reprojection_px <= a.max_reprojection_px;
+    }
     if (a.wrong_starts && ref)
       for (const WrongStart& s : WrongStarts(*ref, centre, size)) {
         ++f.starts_tried;
@@ -175,6 +190,7 @@ void RunEval(const EvalArgs& a) {
     neg.push_back(run(p, true));
 
   int graded = 0, correct = 0, matched = 0, false_accepts = 0;
+  int truth_verified = 0, search_misses = 0, verifier_misses = 0;
   std::vector<double> times, rot, trans, reproj;
   for (const auto& f : pos) {
     times.push_back(static_cast<double>(f.result.time_ns) * 1e-6);
@@ -182,6 +198,8 @@ void RunEval(const EvalArgs& a) {
     if (!f.has_truth) continue;
     ++graded;
     correct += f.correct;
+    truth_verified += f.truth_correct;
+    if (!f.correct) ++(f.truth_correct ? search_misses : verifier_misses);
     if (f.correct) {
       rot.push_back(f.error.rotation_deg);
       trans.push_back(f.error.translation_pct);
@@ -224,6 +242,16 @@ void RunEval(const EvalArgs& a) {
     if (f.has_truth) j["correct"] = f.correct;
     if (f.has_truth && f.result.status == Status::kMatch)
       j["max_reprojection_px"] = f.error.max_reprojection_px;
+    if (a.verify_truth && f.has_truth) {
+      const Result& t = f.at_truth;
+      j["at_truth"] = {{"verified", t.status == Status::kMatch},
+                       {"correct", f.truth_correct},
+                       {"score", t.score},
+                       {"evidence", t.evidence},
+                       {"continuation", t.continuation},
+                       {"residual_px", t.residual_px},
+                       {"lines_matched", t.lines_matched}};
+    }
     per.push_back(j);
   }
   out["per_frame"] = per;
@@ -261,6 +289,12 @@ void RunEval(const EvalArgs& a) {
         {"wrong_share", starts_tried > 0 ? static_cast<double>(starts_wrong) / starts_tried : 0.0},
         {"accepted_wrong", wrong}};
   }
+
+  if (a.verify_truth)
+    out["verify_truth"] = {{"verified", truth_verified},
+                           {"graded", graded},
+                           {"misses_search", search_misses},
+                           {"misses_verifier", verifier_misses}};
 
   if (!a.contact_sheet.empty()) {
     std::vector<cv::Mat> thumbs;
@@ -302,6 +336,11 @@ void RunEval(const EvalArgs& a) {
           f.result.hypotheses);
   std::printf("  latency [ms]     p50 %.2f  p90 %.2f  p99 %.2f  max %.2f\n", Percentile(times, 50),
               Percentile(times, 90), Percentile(times, 99), Percentile(times, 100));
+  if (a.verify_truth)
+    std::printf(
+        "  at true pose     %d / %d verified correct; misses: %d search (the true pose verifies), "
+        "%d verifier\n",
+        truth_verified, graded, search_misses, verifier_misses);
   if (a.wrong_starts)
     std::printf(
         "  wrong starts     %d verified: %d refined back onto the object, %d accepted wrong "
@@ -737,11 +776,16 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_flag("--wrong-starts", a->wrong_starts,
                 "also verify from 22 wrong-but-close starts around each reference pose (moved "
                 "by about half the object, turned 20-30 deg) and count the poses accepted wrong");
+  cmd->add_flag("--verify-truth", a->verify_truth,
+                "also verify from each reference pose itself: splits the misses into those of "
+                "the search (the true pose verifies) and those of the verifier");
   cmd->callback([a]() {
     if (a->symmetry != "auto") ParseSymmetry(a->symmetry);
     if (a->triplet_rates) {
       if (a->wrong_starts)
         BadOption("--wrong-starts", "set", "no --wrong-starts with --triplet-rates");
+      if (a->verify_truth)
+        BadOption("--verify-truth", "set", "no --verify-truth with --triplet-rates");
       RunTripletRates(*a);
       return;
     }

@@ -75,6 +75,56 @@ TEST_F(CliEvalWrongStarts, CountsAndGradesTheStarts) {
   EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("wrong_starts"));
 }
 
+// --verify-truth verifies from each reference pose itself: every miss is the search's (the true
+// pose verifies) or the verifier's, and each frame says which.
+TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
+  const CliRun r = Tribors("eval --json --verify-truth --budget-ms 0 --model " + model_ +
+                           " --camera " + cam() + " --truth " + truth() + images());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& v = j["verify_truth"];
+  ASSERT_TRUE(v.is_object()) << r.out;
+  const int graded = j["graded"], correct = j["correct"];
+  EXPECT_EQ(v["graded"], graded);
+  const int verified = v["verified"], search = v["misses_search"], verifier = v["misses_verifier"];
+  EXPECT_EQ(search + verifier, graded - correct);
+  int verified_frames = 0, search_frames = 0;
+  for (const auto& f : j["per_frame"]) {
+    ASSERT_TRUE(f["at_truth"].is_object()) << f;
+    const bool at_truth = f["at_truth"]["correct"];
+    verified_frames += at_truth;
+    search_frames += at_truth && !f["correct"].get<bool>();
+    if (at_truth) {
+      EXPECT_TRUE(f["at_truth"]["verified"].get<bool>()) << f;
+      EXPECT_GE(f["at_truth"]["lines_matched"].get<int>(), 3) << f;
+    }
+  }
+  EXPECT_EQ(verified_frames, verified);
+  EXPECT_EQ(search_frames, search);
+  // The real cube frames: the verifier accepts the reference pose of at least 3 of the 4.
+  EXPECT_GE(verified, 3) << r.out;
+  std::printf("at the reference pose %d of %d verified; misses: %d search, %d verifier\n", verified,
+              graded, search, verifier);
+
+  const CliRun table = Tribors("eval --verify-truth --budget-ms 0 --model " + model_ +
+                               " --camera " + cam() + " --truth " + truth() + images());
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("at true pose     " + std::to_string(verified) + " / " +
+                           std::to_string(graded) +
+                           " verified correct; misses: " + std::to_string(search) + " search"),
+            std::string::npos)
+      << table.out;
+  const CliRun plain = Tribors("eval --json --budget-ms 0 --model " + model_ + " --camera " +
+                               cam() + " --truth " + truth() + images());
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_FALSE(nlohmann::json::parse(plain.out).contains("verify_truth"));
+  const CliRun no_truth =
+      Tribors("eval --verify-truth --model " + model_ + " --camera " + cam() + images());
+  EXPECT_NE(no_truth.exit_code, 0);
+  EXPECT_NE(no_truth.err.find("--verify-truth"), std::string::npos) << no_truth.err;
+  EXPECT_NE(no_truth.err.find("--truth"), std::string::npos) << no_truth.err;
+}
+
 TEST_F(CliEvalWrongStarts, NeedsReferencePoses) {
   const CliRun r =
       Tribors("eval --wrong-starts --model " + model_ + " --camera " + cam() + images());
