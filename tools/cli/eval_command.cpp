@@ -243,14 +243,10 @@ void RunEval(const EvalArgs& a) {
     if (f.has_truth && f.result.status == Status::kMatch)
       j["max_reprojection_px"] = f.error.max_reprojection_px;
     if (a.verify_truth && f.has_truth) {
-      const Result& t = f.at_truth;
-      j["at_truth"] = {{"verified", t.status == Status::kMatch},
-                       {"correct", f.truth_correct},
-                       {"score", t.score},
-                       {"evidence", t.evidence},
-                       {"continuation", t.continuation},
-                       {"residual_px", t.residual_px},
-                       {"lines_matched", t.lines_matched}};
+      nlohmann::json t = ResultJson(f.image, f.at_truth, gm.model.ObjectName(0));
+      t.erase("image");
+      t["correct"] = f.truth_correct;
+      j["at_truth"] = t;
     }
     per.push_back(j);
   }
@@ -268,17 +264,13 @@ void RunEval(const EvalArgs& a) {
         ++starts_accepted;
         if (o.correct) continue;
         ++starts_wrong;
-        wrong.push_back({{"image", f.image},
-                         {"frame", f.frame},
-                         {"start", o.start},
-                         {"max_reprojection_px", o.error_px},
-                         {"score", o.result.score},
-                         {"evidence", o.result.evidence},
-                         {"continuation", o.result.continuation},
-                         {"residual_px", o.result.residual_px},
-                         {"lines_matched", o.result.lines_matched},
-                         // as a line of a poses file, for `tribors detect --verify-from`
-                         {"pose_line", PoseLine(f.frame, o.result.camera_from_model)}});
+        nlohmann::json w = ResultJson(f.image, o.result, gm.model.ObjectName(0));
+        w["frame"] = f.frame;
+        w["start"] = o.start;
+        w["max_reprojection_px"] = o.error_px;
+        // as a line of a poses file, for `tribors detect --verify-from`
+        w["pose_line"] = PoseLine(f.frame, o.result.camera_from_model);
+        wrong.push_back(w);
       }
     }
     out["wrong_starts"] = {

@@ -53,7 +53,9 @@ TEST_F(CliEvalWrongStarts, CountsAndGradesTheStarts) {
   for (const auto& a : w["accepted_wrong"]) {
     EXPECT_GT(a["max_reprojection_px"].get<double>(), 5.0);
     EXPECT_TRUE(a["start"].is_string());
+    EXPECT_EQ(a["status"], "match");
     EXPECT_GE(a["lines_matched"].get<int>(), 3);
+    EXPECT_GE(a["evidence"].get<double>(), 0.6);
     EXPECT_EQ(
         a["pose_line"].get<std::string>().rfind(std::to_string(a["frame"].get<int>()) + " ", 0),
         0u);
@@ -95,8 +97,11 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
     verified_frames += at_truth;
     search_frames += at_truth && !f["correct"].get<bool>();
     if (at_truth) {
-      EXPECT_TRUE(f["at_truth"]["verified"].get<bool>()) << f;
+      EXPECT_EQ(f["at_truth"]["status"], "match") << f;
       EXPECT_GE(f["at_truth"]["lines_matched"].get<int>(), 3) << f;
+      EXPECT_EQ(f["at_truth"]["pose"]["t"].size(), 3u) << f;
+    } else if (f["at_truth"]["status"] == "reject") {
+      EXPECT_TRUE(f["at_truth"]["reason"].is_string()) << f;
     }
   }
   EXPECT_EQ(verified_frames, verified);
