@@ -202,7 +202,11 @@ struct Result {
   float evidence = 0;      ///< [0, 1] share of samples along the visible edges on a grey-level step
   float continuation = 0;  ///< [0, 1] share of samples beyond vertex ends where the edge goes on
   int lines_matched = 0;
-  float residual_px = 0;         ///< RMS point-to-line residual of the matched edges
+  float residual_px = 0;  ///< RMS point-to-line residual of the matched edges
+  /// [px] How well the pose is determined: the largest, over the object's vertices (hidden ones
+  /// too), 1-sigma image uncertainty from the pose covariance (MaxPointSigmaPx). Face-on views,
+  /// whose tilt only perspective constrains, have the largest.
+  float vertex_sigma_px = 0;
   int hypotheses = 0;            ///< hypotheses verified
   int duplicate_starts = 0;      ///< hypotheses skipped: their initial pose was verified already
   int segments = 0;              ///< segments extracted

@@ -11,6 +11,7 @@
 #include "core/fixed_vector.hpp"
 #include "core/match/pose_score.hpp"
 #include "core/model/model_wireframe.hpp"
+#include "core/pose/pose_uncertainty.hpp"
 #include "core/triplet/triplet_search.hpp"
 #include "core/wireframe/visibility.hpp"
 
@@ -988,6 +989,8 @@ struct Recognizer::Impl {
     r.continuation = static_cast<float>(v.continuation);
     r.lines_matched = v.matched;
     r.residual_px = static_cast<float>(v.residual);
+    r.vertex_sigma_px = static_cast<float>(
+        MaxPointSigmaPx(v.pose, v.covariance, wireframes[cd.object].vertices, camera));
     double explained = 0;
     num_last_matches = MatchAt(cd.object, v.pose, options.round_tolerance_px[3],
                                options.round_angle_deg[3], &explained);

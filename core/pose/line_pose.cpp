@@ -172,7 +172,7 @@ LinePoseResult RefineLinePose(const Pose& initial, std::span<const LineCorrespon
   res.camera_from_model = pose;
   res.rms_px = m > 0 ? std::sqrt(sq / m) : 0.0;
   const int dof = std::max(1, m - 6);
-  const double sigma2 = sq / dof;
+  const double sigma2 = std::max(sq / dof, o.min_sigma_px * o.min_sigma_px);
   const Eigen::FullPivLU<Mat6> lu(H);
   res.covariance = lu.isInvertible() ? Mat6(lu.inverse() * sigma2) : Mat6::Constant(1e9);
   return res;

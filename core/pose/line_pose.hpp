@@ -28,14 +28,19 @@ struct LinePoseOptions {
   double stop_step = 1e-7;       ///< stop when the update is this small (rad, m relative)
   double initial_lambda = 1e-3;  ///< LM damping, relative to the Hessian diagonal
   double min_depth_m = 1e-3;     ///< poses putting a point closer than this are rejected
+  /// [px] The covariance scales the inverse Hessian by the residual variance, taken as at least
+  /// this squared: the line extractor places clean edges to about 0.3 px, and four segments on a
+  /// drawn square fit exactly without the pose being exact.
+  double min_sigma_px = 0.3;
 };
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
 struct LinePoseResult {
   Pose camera_from_model;
-  Mat6 covariance =
-      Mat6::Zero();   ///< of (rotation vector [rad], translation [m]), left-perturbation
+  /// Of (rotation vector [rad], translation [m]), left perturbation exp([omega]) R, t + dt:
+  /// the inverse Gauss-Newton Hessian x max(residual variance, min_sigma_px^2).
+  Mat6 covariance = Mat6::Zero();
   double rms_px = 0;  ///< RMS point-to-line residual at the end [px]
   int iterations = 0;
   int used = 0;  ///< correspondences with a valid image line

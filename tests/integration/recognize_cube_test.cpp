@@ -701,10 +701,11 @@ TEST_F(RecognizeCube, ADrawnSquareNeverTakesTheRouteWithLessEvidence) {
 // Face-on views: one face within a few degrees of frontal, the two side faces it tilts towards
 // showing as slivers a few pixels wide, which carry the tilt: a pose that settles on the exactly
 // frontal view misses the hidden back vertices by several pixels.
-TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
-  const Wireframe& cube = model_->cube;
+/// 24 textured, cluttered renders with one face 2.5-5 degrees from frontal (the side faces as
+/// slivers).
+std::vector<Render> FaceOnRenders(const Wireframe& cube, const Camera& camera) {
   const Eigen::Vector3d centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
-  Renderer renderer(cube, model_->camera);
+  Renderer renderer(cube, camera);
   std::vector<Render> renders;
   for (int i = 0; i < 24; ++i) {
     // Tilts of 2.5-5 degrees in both directions, deterministic.
@@ -722,6 +723,11 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
     scene.clutter = true;
     renders.push_back({renderer.Render(pose, scene).clone(), pose, false});
   }
+  return renders;
+}
+
+TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
+  const std::vector<Render> renders = FaceOnRenders(model_->cube, model_->camera);
   auto rec = MakeRecognizer();
   int correct = 0;
   std::vector<double> errors;
@@ -736,6 +742,39 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
               Percentile(errors, 50));
   EXPECT_GE(correct, 18);                  // measured 20
   EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.3
+}
+
+// Result::vertex_sigma_px, the pose's 1-sigma vertex uncertainty from its covariance: it is
+// larger for face-on views (the tilt fixed by perspective only) than for views of two or three
+// faces, and the error of the poses it reports for renders is of its order.
+TEST_F(RecognizeCube, VertexSigmaIsLargerFaceOnAndOfTheOrderOfTheError) {
+  auto rec = MakeRecognizer();
+  auto sigmas = [&](const std::vector<Render>& renders, std::vector<double>* ratio) {
+    std::vector<double> s;
+    for (const Render& r : renders) {
+      const Result res = rec->Recognize(View(r.image));
+      if (res.status != Status::kMatch) continue;
+      EXPECT_GT(res.vertex_sigma_px, 0.0f);
+      EXPECT_TRUE(std::isfinite(res.vertex_sigma_px));
+      s.push_back(res.vertex_sigma_px);
+      const double e = Compare(res.camera_from_model, r.truth).max_reprojection_px;
+      if (ratio && e <= 5.0) ratio->push_back(e / res.vertex_sigma_px);
+    }
+    return s;
+  };
+  std::vector<double> ratio;
+  const std::vector<double> general = sigmas(CubeRenders(model_->cube, model_->camera), &ratio);
+  const std::vector<double> face_on = sigmas(FaceOnRenders(model_->cube, model_->camera), nullptr);
+  const double g50 = Percentile(general, 50), f50 = Percentile(face_on, 50);
+  const double r50 = Percentile(ratio, 50), r90 = Percentile(ratio, 90);
+  std::printf(
+      "vertex sigma median: %.2f px over %zu renders, %.2f px over %zu face-on ones; "
+      "error / sigma median %.2f, 90th percentile %.2f\n",
+      g50, general.size(), f50, face_on.size(), r50, r90);
+  EXPECT_GT(f50, 1.5 * g50);
+  EXPECT_GT(r50, 0.2);
+  EXPECT_LT(r50, 2.0);
+  EXPECT_LT(r90, 4.0);
 }
 
 }  // namespace

@@ -30,6 +30,7 @@ nlohmann::json ResultJson(const std::string& image, const Result& r, std::string
     j["continuation"] = Round(r.continuation, 1e-4);
     j["lines_matched"] = r.lines_matched;
     j["residual_px"] = Round(r.residual_px, 1e-3);
+    j["vertex_sigma_px"] = Round(r.vertex_sigma_px, 1e-3);
   } else {
     j["reason"] = ToString(r.reason);
     if (r.hypotheses > 0 && r.lines_matched > 0) {  // what the best rejected hypothesis reached
