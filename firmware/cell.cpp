@@ -493,12 +493,14 @@ struct Cell::Impl {
       st.ry_deg = static_cast<float>(p.ry_deg);
       st.rz_deg = static_cast<float>(p.rz_deg);
       st.score = r->score;
+      st.pose_sigma_px = r->vertex_sigma_px;
       st.lines_matched = static_cast<std::uint16_t>(r->lines_matched);
       st.view_class = static_cast<std::uint16_t>(r->view_class);
       st.object = static_cast<std::uint16_t>(r->object);
     } else {
       st.x_mm = st.y_mm = st.z_mm = st.rx_deg = st.ry_deg = st.rz_deg = 0;
       st.score = r ? r->score : 0;
+      st.pose_sigma_px = 0;
       st.lines_matched = 0;
       st.view_class = st.object = 0;
     }
@@ -526,10 +528,10 @@ struct Cell::Impl {
       if (code == io::ResultCode::kMatch)
         LogResult(
             "result %u frame %llu job %d match view %u x %.2f y %.2f z %.2f mm rx %.2f ry %.2f "
-            "rz %.2f deg score %.3f lines %u %.2f ms",
+            "rz %.2f deg score %.3f lines %u sigma %.2f px %.2f ms",
             st.result_id, static_cast<unsigned long long>(frame_id), job, st.view_class, st.x_mm,
             st.y_mm, st.z_mm, st.rx_deg, st.ry_deg, st.rz_deg, st.score, st.lines_matched,
-            st.processing_us / 1000.0);
+            st.pose_sigma_px, st.processing_us / 1000.0);
       else if (code == io::ResultCode::kReject)
         LogResult("result %u frame %llu job %d reject %s %.2f ms", st.result_id,
                   static_cast<unsigned long long>(frame_id), job, ToString(r->reason),

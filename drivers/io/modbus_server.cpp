@@ -75,6 +75,13 @@ void PutI32(std::int32_t value, WordOrder order, std::uint16_t* out) {
   PutU32(static_cast<std::uint32_t>(value), order, out);
 }
 
+/// [px] in units of 1/100 px, saturated at 65535; negative and NaN -> 0.
+std::uint16_t CentiPixelsU16(float px) {
+  if (!(px > 0.0F)) return 0;
+  const double c = std::round(static_cast<double>(px) * 100.0);
+  return c >= 65535.0 ? std::uint16_t{65535} : static_cast<std::uint16_t>(c);
+}
+
 /// Score [0, 1] in units of 1/10000, clamped; NaN -> 0.
 std::uint16_t ScoreU16(float score) {
   if (!(score > 0.0F)) return 0;
@@ -163,6 +170,7 @@ void EncodeInputRegisters(const CellStatus& status, std::uint16_t heartbeat, boo
   out[reg::kObject] = status.object;
   PutU32(status.missed_triggers, order, out + reg::kMissedTriggers);
   PutU32(status.frames, order, out + reg::kFrames);
+  out[reg::kPoseSigma] = CentiPixelsU16(status.pose_sigma_px);
 }
 
 bool ModbusServerOptions::IsValid(std::string* error) const {

@@ -27,7 +27,9 @@ namespace {
 bool WaitStatus(modbus_t* ctx, std::uint16_t mask, std::uint16_t want, std::uint16_t* regs) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (std::chrono::steady_clock::now() < end) {
-    if (modbus_read_input_registers(ctx, 0, 46, regs) == 46 && (regs[0] & mask) == want)
+    if (modbus_read_input_registers(ctx, 0, io::reg::kResultRegisters, regs) ==
+            io::reg::kResultRegisters &&
+        (regs[0] & mask) == want)
       return true;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
@@ -80,7 +82,7 @@ TEST(CellGige, FakeCameraToModbusResults) {
 
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", cell.modbus_port());
   ASSERT_EQ(modbus_connect(ctx), 0);
-  std::uint16_t regs[46];
+  std::uint16_t regs[io::reg::kResultRegisters];
   using namespace io::reg;
   ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable), 1);
   int matches = 0;
@@ -101,6 +103,10 @@ TEST(CellGige, FakeCameraToModbusResults) {
     if (r.status == Status::kMatch) {
       ++matches;
       EXPECT_EQ(regs[kLinesMatched], r.lines_matched);
+      EXPECT_NEAR(regs[kPoseSigma], 100.0 * r.vertex_sigma_px, 0.5);
+      EXPECT_GT(regs[kPoseSigma], 0);
+    } else {
+      EXPECT_EQ(regs[kPoseSigma], 0);
     }
     ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable | kCtlResultAck), 1);
     ASSERT_TRUE(WaitStatus(ctx, kStResultValid, 0, regs));
@@ -155,7 +161,7 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
   loop.TakeLongestStepMs();
   fake.reset();
   int faults = 0;
-  std::uint16_t regs[46];
+  std::uint16_t regs[io::reg::kResultRegisters];
   const auto lost_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
   bool offline = false;
   while (!offline && std::chrono::steady_clock::now() < lost_deadline) {

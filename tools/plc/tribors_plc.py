@@ -23,7 +23,7 @@ from pymodbus.client import ModbusTcpClient
 # Register map (keep in step with drivers/io/modbus_server.hpp).
 HR_CONTROL, HR_JOB = 0, 1
 CTL_ENABLE, CTL_TRIGGER, CTL_ACK, CTL_CLEAR = 1, 2, 4, 8
-IR_COUNT = 46
+IR_COUNT = 47
 ST_READY, ST_TRIGGER_ACK, ST_BUSY, ST_RESULT_VALID = 1, 2, 4, 8
 ST_PASS, ST_REJECT, ST_ERROR, ST_ONLINE = 16, 32, 64, 128
 RESULT_CODES = {0: "none", 1: "match", 2: "reject", 3: "fault"}
@@ -72,6 +72,7 @@ class Plc:
             out["score"] = round(self.f32(regs, 34), 4)
             out["lines_matched"] = regs[37]
             out["view_class"] = regs[40]
+            out["pose_sigma_px"] = regs[46] / 100.0
         elif code == "reject":
             out["reason"] = REJECT_REASONS.get(regs[7], str(regs[7]))
         else:

@@ -40,6 +40,7 @@ CellStatus SampleStatus() {
   s.ry_deg = 45.0F;
   s.rz_deg = -90.5F;  // -90500 mdeg = 0xFFFE9E7C
   s.score = 0.87654F;
+  s.pose_sigma_px = 1.234F;
   s.lines_matched = 37;
   s.view_class = 11;
   s.object = 1;
@@ -143,6 +144,8 @@ TEST(EncodeInputRegisters, IdsCountersAndPlainFields) {
   EXPECT_EQ(high[reg::kActiveJob], 2);
   EXPECT_EQ(high[reg::kScoreU16], 8765);
   EXPECT_EQ(high[reg::kLinesMatched], 37);
+  EXPECT_EQ(high[reg::kPoseSigma], 123);  // 1/100 px
+  EXPECT_EQ(low[reg::kPoseSigma], 123);   // one register: no word order
   EXPECT_EQ(high[reg::kViewClass], 11);
   EXPECT_EQ(high[reg::kObject], 1);
 
@@ -213,7 +216,7 @@ TEST(EncodeInputRegisters, ReservedRegistersAreZero) {
   for (std::uint16_t& r : image)
     r = 0xFFFF;
   EncodeInputRegisters(SampleStatus(), 1, false, 0, WordOrder::kLowFirst, image);
-  for (int a = reg::kFrames + 2; a < reg::kInputCount; ++a)
+  for (int a = reg::kResultRegisters; a < reg::kInputCount; ++a)
     EXPECT_EQ(image[a], 0) << a;
 }
 
