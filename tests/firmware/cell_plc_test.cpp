@@ -195,6 +195,8 @@ TEST(CellPlc, HundredHandshakesEqualDetectOnTheSameFrames) {
       EXPECT_EQ(r["lines_matched"], d["lines_matched"]);
       EXPECT_EQ(r["view_class"], d["view_class"]);
       EXPECT_NEAR(r["score"].get<double>(), d["score"].get<double>(), 1e-4);
+      // Input 46 in 1/100 px.
+      EXPECT_NEAR(r["pose_sigma_px"].get<double>(), d["vertex_sigma_px"].get<double>(), 0.0051);
     } else {
       EXPECT_EQ(r["reason"], d["reason"]);
     }

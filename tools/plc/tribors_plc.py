@@ -131,7 +131,8 @@ def run(args):
             print(f"#{result['result_id']:4d} match  x {result['x_mm']:8.2f} y {result['y_mm']:8.2f}"
                   f" z {result['z_mm']:8.2f} mm  rx {result['rx_deg']:7.2f} ry {result['ry_deg']:7.2f}"
                   f" rz {result['rz_deg']:7.2f} deg  score {result['score']:.2f}"
-                  f"  {result['cycle_ms']:6.2f} ms", flush=True)
+                  f"  sigma {result['pose_sigma_px']:.2f} px  {result['cycle_ms']:6.2f} ms",
+                  flush=True)
         else:
             why = result.get("reason", result.get("error"))
             print(f"#{result['result_id']:4d} {result['status']:6s} {why}"
