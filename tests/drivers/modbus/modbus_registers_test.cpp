@@ -172,6 +172,21 @@ TEST(EncodeInputRegisters, ScoreU16IsClampedToTenThousandths) {
   }
 }
 
+TEST(EncodeInputRegisters, PoseSigmaInHundredthsOfAPixelSaturates) {
+  const float sigmas[] = {0.0F,    0.554F,
+                          1.0F,    655.35F,
+                          1000.0F, std::numeric_limits<float>::infinity(),
+                          -1.0F,   std::numeric_limits<float>::quiet_NaN()};
+  const std::uint16_t expected[] = {0, 55, 100, 65535, 65535, 65535, 0, 0};
+  for (int i = 0; i < 8; ++i) {
+    CellStatus s;
+    s.pose_sigma_px = sigmas[i];
+    Image image{};
+    EncodeInputRegisters(s, 0, false, 0, WordOrder::kLowFirst, image);
+    EXPECT_EQ(image[reg::kPoseSigma], expected[i]) << "sigma " << sigmas[i];
+  }
+}
+
 TEST(EncodeInputRegisters, EachStatusBit) {
   struct Case {
     bool CellStatus::*field;
