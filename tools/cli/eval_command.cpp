@@ -192,6 +192,7 @@ void RunEval(const EvalArgs& a) {
   int graded = 0, correct = 0, matched = 0, false_accepts = 0;
   int truth_verified = 0, search_misses = 0, verifier_misses = 0;
   std::vector<double> times, rot, trans, reproj;
+  std::vector<double> sigma, error_over_sigma;  // of the correct matches
   for (const auto& f : pos) {
     times.push_back(static_cast<double>(f.result.time_ns) * 1e-6);
     matched += f.result.status == Status::kMatch;
@@ -204,6 +205,9 @@ void RunEval(const EvalArgs& a) {
       rot.push_back(f.error.rotation_deg);
       trans.push_back(f.error.translation_pct);
       reproj.push_back(f.error.max_reprojection_px);
+      sigma.push_back(f.result.vertex_sigma_px);
+      if (f.result.vertex_sigma_px > 0)
+        error_over_sigma.push_back(f.error.max_reprojection_px / f.result.vertex_sigma_px);
     }
   }
   for (const auto& f : neg) {
@@ -224,6 +228,10 @@ void RunEval(const EvalArgs& a) {
   out["rotation_deg_median"] = Percentile(rot, 50);
   out["translation_pct_median"] = Percentile(trans, 50);
   out["reprojection_px_median"] = Percentile(reproj, 50);
+  // How the matches' vertex_sigma_px compares with their actual error (a calibration check).
+  out["vertex_sigma_px"] = {{"p50", Percentile(sigma, 50)}, {"p90", Percentile(sigma, 90)}};
+  out["error_over_sigma"] = {{"p50", Percentile(error_over_sigma, 50)},
+                             {"p90", Percentile(error_over_sigma, 90)}};
   out["latency_ms"] = {{"p50", Percentile(times, 50)},
                        {"p90", Percentile(times, 90)},
                        {"p99", Percentile(times, 99)},
@@ -318,6 +326,11 @@ void RunEval(const EvalArgs& a) {
       "  pose error       rotation median %.3f deg, translation median %.3f %%, vertex median %.2f "
       "px\n",
       Percentile(rot, 50), Percentile(trans, 50), Percentile(reproj, 50));
+  std::printf(
+      "  pose sigma       p50 %.2f px, p90 %.2f px; vertex error / sigma p50 %.2f, p90 %.2f "
+      "(correct matches)\n",
+      Percentile(sigma, 50), Percentile(sigma, 90), Percentile(error_over_sigma, 50),
+      Percentile(error_over_sigma, 90));
   std::printf("  negatives        %zu, false accepts %d\n", neg.size(), false_accepts);
   for (const auto& f : neg)
     if (f.result.status == Status::kMatch)

@@ -106,6 +106,11 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
   }
   EXPECT_EQ(verified_frames, verified);
   EXPECT_EQ(search_frames, search);
+  // The correct matches' vertex_sigma_px against their error: both summaries are there.
+  EXPECT_GT(j["vertex_sigma_px"]["p50"].get<double>(), 0.0) << r.out;
+  EXPECT_GE(j["vertex_sigma_px"]["p90"].get<double>(), j["vertex_sigma_px"]["p50"].get<double>());
+  EXPECT_GT(j["error_over_sigma"]["p50"].get<double>(), 0.0) << r.out;
+  EXPECT_LT(j["error_over_sigma"]["p50"].get<double>(), 20.0) << r.out;
   // The real cube frames: the verifier accepts the reference pose of at least 3 of the 4.
   EXPECT_GE(verified, 3) << r.out;
   std::printf("at the reference pose %d of %d verified; misses: %d search, %d verifier\n", verified,
@@ -119,6 +124,7 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
                            " verified correct; misses: " + std::to_string(search) + " search"),
             std::string::npos)
       << table.out;
+  EXPECT_NE(table.out.find("  pose sigma       p50 "), std::string::npos) << table.out;
   const CliRun plain = Tribors("eval --json --budget-ms 0 --model " + model_ + " --camera " +
                                cam() + " --truth " + truth() + images());
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
