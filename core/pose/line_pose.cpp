@@ -27,12 +27,6 @@ ImageLine LineOf(const Camera& cam, const Eigen::Vector2d& p, const Eigen::Vecto
   return l;
 }
 
-Eigen::Matrix3d Skew(const Eigen::Vector3d& w) {
-  Eigen::Matrix3d s;
-  s << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
-  return s;
-}
-
 Eigen::Matrix3d Exp(const Eigen::Vector3d& w) {
   const double th = w.norm();
   if (th < 1e-12) return Eigen::Matrix3d::Identity() + Skew(w);

@@ -36,6 +36,14 @@ struct LinePoseOptions {
 
 using Mat6 = Eigen::Matrix<double, 6, 6>;
 
+/// [w]x, the matrix of the cross product w x (.): under the left perturbation exp([omega]) R of
+/// a pose, a point R X moves by -[R X]x omega.
+inline Eigen::Matrix3d Skew(const Eigen::Vector3d& w) {
+  Eigen::Matrix3d s;
+  s << 0, -w.z(), w.y(), w.z(), 0, -w.x(), -w.y(), w.x(), 0;
+  return s;
+}
+
 struct LinePoseResult {
   Pose camera_from_model;
   /// Of (rotation vector [rad], translation [m]), left perturbation exp([omega]) R, t + dt:

@@ -16,13 +16,9 @@ double MaxPointSigmaPx(const Pose& camera_from_model, const Mat6& covariance,
     Eigen::Matrix<double, 2, 3> dproj;
     dproj << camera.fx() * iz, 0, -camera.fx() * p.x() * iz * iz,  //
         0, camera.fy() * iz, -camera.fy() * p.y() * iz * iz;
-    Eigen::Matrix3d skew;
-    skew << 0, -RX.z(), RX.y(),  //
-        RX.z(), 0, -RX.x(),      //
-        -RX.y(), RX.x(), 0;
     Eigen::Matrix<double, 2, 6> J;
-    J.leftCols<3>() = -dproj * skew;  // d p / d omega = -[R X]x
-    J.rightCols<3>() = dproj;         // d p / d t = I
+    J.leftCols<3>() = -dproj * Skew(RX);  // d p / d omega = -[R X]x
+    J.rightCols<3>() = dproj;             // d p / d t = I
     const Eigen::Matrix2d C = J * covariance * J.transpose();
     const double half_trace = 0.5 * C.trace();
     const double largest =
