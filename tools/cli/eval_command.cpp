@@ -157,8 +157,12 @@ void RunEval(const EvalArgs& a) {
       if (it != truth.end()) ref = &it->second;
     }
     f.has_truth = ref != nullptr;
+    // A pose's errors against the reference, modulo the symmetries (only with a reference).
+    const auto against_ref = [&](const Pose& pose) {
+      return ComparePoses(pose, *ref, wire, camera, rotations, centre);
+    };
     if (ref && f.result.status == Status::kMatch) {
-      f.error = ComparePoses(f.result.camera_from_model, *ref, wire, camera, rotations, centre);
+      f.error = against_ref(f.result.camera_from_model);
       f.correct = f.error.max_reprojection_px <= a.max_reprojection_px;
     }
     if (!a.contact_sheet.empty()) f.thumb = Thumb(img, rec, f.result, f.correct, f.has_truth);
@@ -166,8 +170,7 @@ void RunEval(const EvalArgs& a) {
       f.at_truth = rec.VerifyFrom(View(img), 0, *ref);
       f.truth_correct =
           f.at_truth.status == Status::kMatch &&
-          ComparePoses(f.at_truth.camera_from_model, *ref, wire, camera, rotations, centre)
-                  .max_reprojection_px <= a.max_reprojection_px;
+          against_ref(f.at_truth.camera_from_model).max_reprojection_px <= a.max_reprojection_px;
     }
     if (a.wrong_starts && ref)
       for (const WrongStart& s : WrongStarts(*ref, centre, size)) {
@@ -176,8 +179,7 @@ void RunEval(const EvalArgs& a) {
         o.start = s.name;
         o.result = rec.VerifyFrom(View(img), 0, s.pose);
         if (o.result.status != Status::kMatch) continue;
-        o.error_px = ComparePoses(o.result.camera_from_model, *ref, wire, camera, rotations, centre)
-                         .max_reprojection_px;
+        o.error_px = against_ref(o.result.camera_from_model).max_reprojection_px;
         o.correct = o.error_px <= a.max_reprojection_px;
         f.starts_accepted.push_back(o);
       }
