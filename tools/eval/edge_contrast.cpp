@@ -1,0 +1,69 @@
+#include "tools/eval/edge_contrast.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "core/wireframe/visibility.hpp"
+
+namespace tribors::tools {
+namespace {
+
+bool Bilinear(const cv::Mat& g, const Eigen::Vector2d& q, double* v) {
+  const double x = q.x(), y = q.y();
+  if (!(x >= 0 && y >= 0 && x < g.cols - 1 && y < g.rows - 1)) return false;
+  const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+  const double ax = x - ix, ay = y - iy;
+  const std::uint8_t* r0 = g.ptr<std::uint8_t>(iy) + ix;
+  const std::uint8_t* r1 = g.ptr<std::uint8_t>(iy + 1) + ix;
+  *v = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+  return true;
+}
+
+}  // namespace
+
+double StepContrast(const cv::Mat& grey, const Eigen::Vector2d& p0, const Eigen::Vector2d& p1) {
+  if (grey.empty() || grey.type() != CV_8UC1) return -1;
+  const Eigen::Vector2d d = p1 - p0;
+  const double len = d.norm();
+  if (!(len >= 7)) return -1;
+  const Eigen::Vector2d u = d / len, n(-u.y(), u.x());
+  std::vector<double> steps;
+  for (double t = 3; t <= len - 3; t += 2) {
+    const Eigen::Vector2d c = p0 + t * u;
+    double a2 = 0, a3 = 0, b2 = 0, b3 = 0;
+    if (!Bilinear(grey, c + 2 * n, &a2) || !Bilinear(grey, c + 3 * n, &a3) ||
+        !Bilinear(grey, c - 2 * n, &b2) || !Bilinear(grey, c - 3 * n, &b3))
+      continue;
+    steps.push_back(std::abs(0.5 * (a2 + a3) - 0.5 * (b2 + b3)));
+  }
+  if (steps.empty()) return -1;
+  const auto mid = steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2);
+  std::nth_element(steps.begin(), mid, steps.end());
+  return *mid;
+}
+
+std::vector<double> VisibleEdgeContrasts(const cv::Mat& grey, const Wireframe& model,
+                                         const Pose& camera_from_model, const Camera& camera,
+                                         const EdgeCountOptions& o) {
+  Visibility vis(model);
+  std::vector<VisiblePiece> pieces(vis.MaxPieces());
+  const int n = vis.Compute(camera_from_model, camera, pieces);
+  pieces.resize(static_cast<std::size_t>(std::max(n, 0)));
+  MarkCoincident(pieces, o.coincident_px, o.coincident_deg);
+  std::map<std::uint32_t, const VisiblePiece*> longest;  // per edge
+  for (const VisiblePiece& p : pieces) {
+    if (p.kind == EdgeKind::kFlat || p.coincident || (p.p1 - p.p0).norm() < o.min_piece_px)
+      continue;
+    const VisiblePiece*& l = longest[p.edge];
+    if (!l || (p.p1 - p.p0).norm() > (l->p1 - l->p0).norm()) l = &p;
+  }
+  std::vector<double> out;
+  for (const auto& [edge, p] : longest) {
+    const double c = StepContrast(grey, p->p0, p->p1);
+    if (c >= 0) out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace tribors::tools

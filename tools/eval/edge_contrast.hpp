@@ -1,0 +1,38 @@
+#pragma once
+/// How visible a part's edges are in an image at a known pose (`tribors eval --verify-truth`):
+/// the grey-level step across each visible edge, measured on the raw image at the reference pose.
+/// An edge whose step is below the image noise cannot be found by any line or gradient test, so
+/// the misses of a suite can be split by how many such faint edges their true pose shows.
+
+#include <opencv2/core/mat.hpp>
+#include <vector>
+
+#include "core/geometry/camera.hpp"
+#include "core/geometry/pose.hpp"
+#include "core/wireframe/wireframe.hpp"
+
+namespace tribors::tools {
+
+/// The step across the segment p0-p1 of the 8-bit image `grey`: the median, over samples every
+/// 2 px along it (3 px clear of its ends), of |mean grey 2-3 px on one side - mean grey 2-3 px on
+/// the other| (bilinear). Samples whose points leave the image are skipped; a negative value
+/// when none is left, the segment is shorter than 7 px or the image is not 8-bit grey.
+double StepContrast(const cv::Mat& grey, const Eigen::Vector2d& p0, const Eigen::Vector2d& p1);
+
+/// Which visible pieces count as edges, as the verifier counts them (pass RecognizerOptions'
+/// and EdgeMatchOptions' values): pieces shorter than min_piece_px are left out, and so are
+/// pieces within coincident_px / coincident_deg of a longer one (MarkCoincident).
+struct EdgeCountOptions {
+  double min_piece_px = 10.0;
+  double coincident_px = 3.0;
+  double coincident_deg = 3.0;
+};
+
+/// StepContrast() of each edge of `model` visible at `camera_from_model` (hidden lines removed,
+/// flat edges and the pieces `o` leaves out ignored; an edge in several pieces takes its
+/// longest), one value per such edge.
+std::vector<double> VisibleEdgeContrasts(const cv::Mat& grey, const Wireframe& model,
+                                         const Pose& camera_from_model, const Camera& camera,
+                                         const EdgeCountOptions& o = {});
+
+}  // namespace tribors::tools
