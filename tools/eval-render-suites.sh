@@ -10,6 +10,8 @@
 #   held-out seeds 14-21, odd seeds with an occluder each: no threshold was chosen on them
 # "true pose verifies": the verifier, started at the reference pose, accepts a pose within 5 px
 # (`tribors eval --verify-truth`); a miss where it does is the search's, otherwise the verifier's.
+# "no faint edge": the renders whose visible edges (as the verifier counts them) all have a median
+# grey step of at least 5 levels at the true pose (eval's by_faint_edges group 0).
 # Reads the CAD file from visp-images-data (GPL-2, never copied into the repository).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,9 +34,9 @@ for s in 14 15 16 17 18 19 20 21; do
   SUITES+=$'\n'"S$s $s 200 $((s % 2)) held-out"
 done
 
-printf '| suite | seed | views | occluder | kind | correct | true pose verifies | misses: search / verifier | median rotation | median translation |\n'
-printf '|---|---|---|---|---|---|---|---|---|---|\n'
-declare -A correct total at_truth
+printf '| suite | seed | views | occluder | kind | correct | true pose verifies | misses: search / verifier | no faint edge: correct | median rotation | median translation |\n'
+printf '|---|---|---|---|---|---|---|---|---|---|---|\n'
+declare -A correct total at_truth clear_correct clear_total
 while read -r name seed views occ kind; do
   dir="$OUT/$name"
   if [ ! -f "$dir/poses.txt" ]; then
@@ -48,16 +50,22 @@ while read -r name seed views occ kind; do
 import json, sys
 d = json.load(sys.stdin)
 v = d["verify_truth"]
+g0 = v["by_faint_edges"][0]
 print(d["correct"], d["graded"], v["verified"], v["misses_search"], v["misses_verifier"],
+      g0["correct"], g0["graded"],
       "%.2f" % d["rotation_deg_median"], "%.2f" % d["translation_pct_median"])')
-  read -r c g vt ms mv rot tr <<<"$row"
-  printf '| %s | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s deg | %s %% |\n' "$name" "$seed" \
-    "$views" "$([ "$occ" = 1 ] && echo yes || echo no)" "$kind" "$c" "$g" "$vt" "$ms" "$mv" "$rot" "$tr"
+  read -r c g vt ms mv c0 g0 rot tr <<<"$row"
+  printf '| %s | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s / %s | %s deg | %s %% |\n' "$name" \
+    "$seed" "$views" "$([ "$occ" = 1 ] && echo yes || echo no)" "$kind" "$c" "$g" "$vt" "$ms" "$mv" \
+    "$c0" "$g0" "$rot" "$tr"
   correct[$kind]=$((${correct[$kind]:-0} + c))
   total[$kind]=$((${total[$kind]:-0} + g))
   at_truth[$kind]=$((${at_truth[$kind]:-0} + vt))
+  clear_correct[$kind]=$((${clear_correct[$kind]:-0} + c0))
+  clear_total[$kind]=$((${clear_total[$kind]:-0} + g0))
 done <<<"$SUITES"
 for kind in tuned held-out; do
-  python3 -c "import sys; c, t, v = map(int, sys.argv[2:5]); print(f'{sys.argv[1]}: {c} / {t} ({100 * c / t:.1f}%); the true pose verifies on {v} ({100 * v / t:.1f}%)')" \
-    "$kind" "${correct[$kind]}" "${total[$kind]}" "${at_truth[$kind]}"
+  python3 -c "import sys; c, t, v, c0, t0 = map(int, sys.argv[2:7]); print(f'{sys.argv[1]}: {c} / {t} ({100 * c / t:.1f}%); the true pose verifies on {v} ({100 * v / t:.1f}%); no faint edge: {c0} / {t0} ({100 * c0 / max(t0, 1):.1f}%)')" \
+    "$kind" "${correct[$kind]}" "${total[$kind]}" "${at_truth[$kind]}" "${clear_correct[$kind]}" \
+    "${clear_total[$kind]}"
 done

@@ -3,6 +3,7 @@
 // synthetic-vs-real experiment (per model, the share of triplets whose best image triplets lead
 // to a verified, correct match), for several models side by side.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -23,6 +24,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/eval/edge_contrast.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/render/view_options.hpp"
 #include "tools/render/view_sampling.hpp"
@@ -35,6 +37,7 @@ struct EvalArgs {
   std::string camera, truth, symmetry = "auto", contact_sheet;
   std::vector<std::string> images, negatives;
   double max_reprojection_px = 5.0;
+  double faint_grey = 5.0;  ///< --faint-grey: an edge with a smaller step at the true pose is faint
   SearchArgs search;
   bool json = false;
   bool triplet_rates = false, verbose = false;
@@ -65,7 +68,12 @@ struct FrameOutcome {
   /// even the true pose.
   Result at_truth;
   bool truth_correct = false;
+  int edges_at_truth = 0;  ///< visible edges at the reference pose whose step was measured
+  int faint_at_truth = 0;  ///< of them, with a step below --faint-grey
 };
+
+/// The groups of --verify-truth's split by faint edges at the true pose: 0, 1, 2 or more.
+constexpr int kFaintGroups = 3;
 
 cv::Mat Thumb(const cv::Mat& grey, const Recognizer& rec, const Result& r, bool correct,
               bool graded) {
@@ -120,6 +128,8 @@ struct GradedModel {
 void RunEval(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
+  if (!(a.faint_grey > 0 && a.faint_grey <= 255))
+    BadOption("--faint-grey", std::to_string(a.faint_grey), "grey levels in (0, 255]");
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
@@ -171,6 +181,13 @@ void RunEval(const EvalArgs& a) {
       f.truth_correct =
           f.at_truth.status == Status::kMatch &&
           against_ref(f.at_truth.camera_from_model).max_reprojection_px <= a.max_reprojection_px;
+      const RecognizerOptions ro;
+      const EdgeCountOptions counted{EdgeMatchOptions{}.min_piece_px, ro.coincident_px,
+                                     ro.round_angle_deg[3]};
+      const std::vector<double> steps = VisibleEdgeContrasts(img, wire, *ref, camera, counted);
+      f.edges_at_truth = static_cast<int>(steps.size());
+      f.faint_at_truth = static_cast<int>(
+          std::count_if(steps.begin(), steps.end(), [&](double c) { return c < a.faint_grey; }));
     }
     if (a.wrong_starts && ref)
       for (const WrongStart& s : WrongStarts(*ref, centre, size)) {
@@ -193,6 +210,7 @@ void RunEval(const EvalArgs& a) {
 
   int graded = 0, correct = 0, matched = 0, false_accepts = 0;
   int truth_verified = 0, search_misses = 0, verifier_misses = 0;
+  std::array<int, kFaintGroups> faint_graded{}, faint_correct{}, faint_verified{};
   std::vector<double> times, rot, trans, reproj;
   std::vector<double> sigma, error_over_sigma;  // of the correct matches
   for (const auto& f : pos) {
@@ -203,6 +221,12 @@ void RunEval(const EvalArgs& a) {
     correct += f.correct;
     truth_verified += f.truth_correct;
     if (!f.correct) ++(f.truth_correct ? search_misses : verifier_misses);
+    if (a.verify_truth) {
+      const int g = std::min(f.faint_at_truth, kFaintGroups - 1);
+      ++faint_graded[g];
+      faint_correct[g] += f.correct;
+      faint_verified[g] += f.truth_correct;
+    }
     if (f.correct) {
       rot.push_back(f.error.rotation_deg);
       trans.push_back(f.error.translation_pct);
@@ -256,6 +280,8 @@ void RunEval(const EvalArgs& a) {
       nlohmann::json t = ResultJson(f.image, f.at_truth, gm.model.ObjectName(0));
       t.erase("image");
       t["correct"] = f.truth_correct;
+      t["edges"] = f.edges_at_truth;
+      t["faint_edges"] = f.faint_at_truth;
       j["at_truth"] = t;
     }
     per.push_back(j);
@@ -292,11 +318,18 @@ void RunEval(const EvalArgs& a) {
         {"accepted_wrong", wrong}};
   }
 
-  if (a.verify_truth)
-    out["verify_truth"] = {{"verified", truth_verified},
-                           {"graded", graded},
-                           {"misses_search", search_misses},
-                           {"misses_verifier", verifier_misses}};
+  if (a.verify_truth) {
+    nlohmann::json groups = nlohmann::json::array();
+    for (int g = 0; g < kFaintGroups; ++g)
+      groups.push_back(
+          {{"faint_edges", g == kFaintGroups - 1 ? std::to_string(g) + "+" : std::to_string(g)},
+           {"graded", faint_graded[g]},
+           {"correct", faint_correct[g]},
+           {"verified", faint_verified[g]}});
+    out["verify_truth"] = {{"verified", truth_verified},     {"graded", graded},
+                           {"misses_search", search_misses}, {"misses_verifier", verifier_misses},
+                           {"faint_grey", a.faint_grey},     {"by_faint_edges", groups}};
+  }
 
   if (!a.contact_sheet.empty()) {
     std::vector<cv::Mat> thumbs;
@@ -348,6 +381,16 @@ void RunEval(const EvalArgs& a) {
         "  at true pose     %d / %d verified correct; misses: %d search (the true pose verifies), "
         "%d verifier\n",
         truth_verified, graded, search_misses, verifier_misses);
+  if (a.verify_truth) {
+    std::printf(
+        "  by faint edges   (visible edges with a step < %.1f grey at the true pose) "
+        "graded / correct / true pose verifies:",
+        a.faint_grey);
+    for (int g = 0; g < kFaintGroups; ++g)
+      std::printf("%s %d%s: %d / %d / %d", g > 0 ? "," : "", g, g == kFaintGroups - 1 ? "+" : "",
+                  faint_graded[g], faint_correct[g], faint_verified[g]);
+    std::printf("\n");
+  }
   if (a.wrong_starts)
     std::printf(
         "  wrong starts     %d verified: %d refined back onto the object, %d accepted wrong "
@@ -566,6 +609,8 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
 void RunTripletRates(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
+  if (!(a.faint_grey > 0 && a.faint_grey <= 255))
+    BadOption("--faint-grey", std::to_string(a.faint_grey), "grey levels in (0, 255]");
   if (a.triplet_k < 1 || a.triplet_k > Recognizer::kMaxTrialCandidates)
     BadOption("--triplet-k", std::to_string(a.triplet_k),
               "1.." + std::to_string(Recognizer::kMaxTrialCandidates));
@@ -785,7 +830,11 @@ void AddEvalCommand(CLI::App& app) {
                 "by about half the object, turned 20-30 deg) and count the poses accepted wrong");
   cmd->add_flag("--verify-truth", a->verify_truth,
                 "also verify from each reference pose itself: splits the misses into those of "
-                "the search (the true pose verifies) and those of the verifier");
+                "the search (the true pose verifies) and those of the verifier, and splits the "
+                "frames by how many visible edges are faint at the true pose");
+  cmd->add_option("--faint-grey", a->faint_grey,
+                  "with --verify-truth: an edge whose median grey step at the true pose is below "
+                  "this is faint (default 5)");
   cmd->callback([a]() {
     if (a->symmetry != "auto") ParseSymmetry(a->symmetry);
     if (a->triplet_rates) {

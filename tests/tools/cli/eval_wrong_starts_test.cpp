@@ -106,6 +106,24 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
   }
   EXPECT_EQ(verified_frames, verified);
   EXPECT_EQ(search_frames, search);
+  // The split by faint edges at the true pose adds up to the totals, frame by frame.
+  ASSERT_EQ(v["by_faint_edges"].size(), 3u) << v;
+  int group_graded = 0, group_correct = 0, group_verified = 0;
+  for (const auto& g : v["by_faint_edges"]) {
+    group_graded += g["graded"].get<int>();
+    group_correct += g["correct"].get<int>();
+    group_verified += g["verified"].get<int>();
+  }
+  EXPECT_EQ(group_graded, graded);
+  EXPECT_EQ(group_correct, correct);
+  EXPECT_EQ(group_verified, verified);
+  for (const auto& f : j["per_frame"]) {
+    const int edges = f["at_truth"]["edges"], faint = f["at_truth"]["faint_edges"];
+    EXPECT_GE(edges, 4) << f;  // the real cube shows at least a face at every reference pose
+    EXPECT_LE(edges, 9) << f;
+    EXPECT_GE(faint, 0) << f;
+    EXPECT_LE(faint, edges) << f;
+  }
   // The correct matches' vertex_sigma_px against their error: both summaries are there.
   EXPECT_GT(j["vertex_sigma_px"]["p50"].get<double>(), 0.0) << r.out;
   EXPECT_GE(j["vertex_sigma_px"]["p90"].get<double>(), j["vertex_sigma_px"]["p50"].get<double>());
@@ -125,6 +143,11 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
             std::string::npos)
       << table.out;
   EXPECT_NE(table.out.find("  pose sigma       p50 "), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("  by faint edges   "), std::string::npos) << table.out;
+  const CliRun bad_grey = Tribors("eval --verify-truth --faint-grey -1 --model " + model_ +
+                                  " --camera " + cam() + " --truth " + truth() + images());
+  EXPECT_EQ(bad_grey.exit_code, 2);
+  EXPECT_NE(bad_grey.err.find("--faint-grey"), std::string::npos) << bad_grey.err;
   const CliRun plain = Tribors("eval --json --budget-ms 0 --model " + model_ + " --camera " +
                                cam() + " --truth " + truth() + images());
   ASSERT_EQ(plain.exit_code, 0) << plain.err;
