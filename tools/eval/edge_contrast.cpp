@@ -5,18 +5,16 @@
 #include <map>
 
 #include "core/wireframe/visibility.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/eval/grey_at.hpp"
 
 namespace tribors::tools {
 namespace {
 
-bool Bilinear(const cv::Mat& g, const Eigen::Vector2d& q, double* v) {
-  const double x = q.x(), y = q.y();
-  if (!(x >= 0 && y >= 0 && x < g.cols - 1 && y < g.rows - 1)) return false;
-  const int ix = static_cast<int>(x), iy = static_cast<int>(y);
-  const double ax = x - ix, ay = y - iy;
-  const std::uint8_t* r0 = g.ptr<std::uint8_t>(iy) + ix;
-  const std::uint8_t* r1 = g.ptr<std::uint8_t>(iy + 1) + ix;
-  *v = (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+/// GreyAt() where the 2x2 neighbourhood lies inside the image; false elsewhere.
+bool Inside(const ImageView& g, const Eigen::Vector2d& q, double* v) {
+  if (!(q.x() >= 0 && q.y() >= 0 && q.x() < g.width - 1 && q.y() < g.height - 1)) return false;
+  *v = GreyAt(g, q);
   return true;
 }
 
@@ -24,6 +22,7 @@ bool Bilinear(const cv::Mat& g, const Eigen::Vector2d& q, double* v) {
 
 double StepContrast(const cv::Mat& grey, const Eigen::Vector2d& p0, const Eigen::Vector2d& p1) {
   if (grey.empty() || grey.type() != CV_8UC1) return -1;
+  const ImageView g = View(grey);
   const Eigen::Vector2d d = p1 - p0;
   const double len = d.norm();
   if (!(len >= 7)) return -1;
@@ -32,8 +31,8 @@ double StepContrast(const cv::Mat& grey, const Eigen::Vector2d& p0, const Eigen:
   for (double t = 3; t <= len - 3; t += 2) {
     const Eigen::Vector2d c = p0 + t * u;
     double a2 = 0, a3 = 0, b2 = 0, b3 = 0;
-    if (!Bilinear(grey, c + 2 * n, &a2) || !Bilinear(grey, c + 3 * n, &a3) ||
-        !Bilinear(grey, c - 2 * n, &b2) || !Bilinear(grey, c - 3 * n, &b3))
+    if (!Inside(g, c + 2 * n, &a2) || !Inside(g, c + 3 * n, &a3) || !Inside(g, c - 2 * n, &b2) ||
+        !Inside(g, c - 3 * n, &b3))
       continue;
     steps.push_back(std::abs(0.5 * (a2 + a3) - 0.5 * (b2 + b3)));
   }

@@ -12,6 +12,7 @@
 #include "core/wireframe/visibility.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/error.hpp"
+#include "tools/eval/grey_at.hpp"
 
 namespace tribors::tools {
 
@@ -27,19 +28,6 @@ Line2 MakeLine(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   Line2 l{a, b, Eigen::Vector2d(1, 0), (b - a).norm()};
   if (l.length > 0) l.dir = (b - a) / l.length;
   return l;
-}
-
-/// Bilinear grey value, clamped to the image.
-double GreyAt(const ImageView& img, const Eigen::Vector2d& p) {
-  const double x = std::clamp(p.x(), 0.0, img.width - 1.0);
-  const double y = std::clamp(p.y(), 0.0, img.height - 1.0);
-  const int x0 = std::min(static_cast<int>(x), std::max(0, img.width - 2));
-  const int y0 = std::min(static_cast<int>(y), std::max(0, img.height - 2));
-  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
-  const double fx = x - x0, fy = y - y0;
-  const double top = (1 - fx) * img.at(x0, y0) + fx * img.at(x1, y0);
-  const double bottom = (1 - fx) * img.at(x0, y1) + fx * img.at(x1, y1);
-  return (1 - fy) * top + fy * bottom;
 }
 
 /// True when the image steps by at least min_step_grey across the line through `q` (normal `n`)
