@@ -125,11 +125,16 @@ struct GradedModel {
   std::unique_ptr<Recognizer> rec;
 };
 
-void RunEval(const EvalArgs& a) {
+/// The grading options, checked the same way in both modes: --max-error-px and --faint-grey.
+void CheckGradingArgs(const EvalArgs& a) {
   if (!(a.max_reprojection_px > 0))
     BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
   if (!(a.faint_grey > 0 && a.faint_grey <= 255))
     BadOption("--faint-grey", std::to_string(a.faint_grey), "grey levels in (0, 255]");
+}
+
+void RunEval(const EvalArgs& a) {
+  CheckGradingArgs(a);
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   const std::string& model_path = a.models.at(0);
@@ -149,6 +154,10 @@ void RunEval(const EvalArgs& a) {
   if (a.verify_truth && truth.empty())
     BadOption("--verify-truth", "set", "--truth with the images' reference poses");
 
+  // Edges counted at the true pose as the verifier counts them (--verify-truth's faint edges).
+  const RecognizerOptions ro;
+  const EdgeCountOptions counted{EdgeMatchOptions{}.min_piece_px, ro.coincident_px,
+                                 ro.round_angle_deg[3]};
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
     f.image = path;
@@ -181,9 +190,6 @@ void RunEval(const EvalArgs& a) {
       f.truth_correct =
           f.at_truth.status == Status::kMatch &&
           against_ref(f.at_truth.camera_from_model).max_reprojection_px <= a.max_reprojection_px;
-      const RecognizerOptions ro;
-      const EdgeCountOptions counted{EdgeMatchOptions{}.min_piece_px, ro.coincident_px,
-                                     ro.round_angle_deg[3]};
       const std::vector<double> steps = VisibleEdgeContrasts(img, wire, *ref, camera, counted);
       f.edges_at_truth = static_cast<int>(steps.size());
       f.faint_at_truth = static_cast<int>(
@@ -607,10 +613,7 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
 }
 
 void RunTripletRates(const EvalArgs& a) {
-  if (!(a.max_reprojection_px > 0))
-    BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
-  if (!(a.faint_grey > 0 && a.faint_grey <= 255))
-    BadOption("--faint-grey", std::to_string(a.faint_grey), "grey levels in (0, 255]");
+  CheckGradingArgs(a);
   if (a.triplet_k < 1 || a.triplet_k > Recognizer::kMaxTrialCandidates)
     BadOption("--triplet-k", std::to_string(a.triplet_k),
               "1.." + std::to_string(Recognizer::kMaxTrialCandidates));
