@@ -77,6 +77,11 @@ struct RecognizerOptions {
   /// [px] visible pieces this close to (and along) a longer one of another edge count as that
   /// edge (MarkCoincident): a face seen edge-on shows one image edge, not two.
   double coincident_px = 3.0;
+  /// [px] a segment or fitted line on a visible piece that another piece was folded into
+  /// (above) is tied to that other piece's model edge when it lies within this distance of it
+  /// and nearer it than to the kept piece (the silhouette of a sliver, not the crease beside it).
+  /// 0 ties it to the kept piece always.
+  double coincident_partner_px = 1.0;
   /// Gradient evidence (moving-edge style): refinement rounds on lines fitted to the grey-level
   /// steps found within +-evidence_search_px of the predicted edges, then the supported share of
   /// samples within +-evidence_final_px. A step supports an edge when it is at least

@@ -299,6 +299,55 @@ struct Recognizer::Impl {
     bool valid = false;
   };
 
+  /// The piece whose model edge a correspondence with the image line through `a` and `b` should
+  /// use: pieces[keeper] itself, or a piece MarkCoincident() folded into it (the near and far
+  /// edges of a face seen almost edge-on, a few px apart) when the line lies within
+  /// options.coincident_partner_px of that one and nearer it. Only one image edge shows where
+  /// two model edges nearly coincide, and it is often the silhouette, not the longer edge kept
+  /// (the crease next to it may have no grey step at all); tying it to the kept edge pulls the
+  /// pose by the sliver's width.
+  const VisiblePiece& NearerOfCoincident(int keeper, const Eigen::Vector2d& a,
+                                         const Eigen::Vector2d& b) const {
+    const VisiblePiece& p = pieces[static_cast<std::size_t>(keeper)];
+    if (!(options.coincident_partner_px > 0)) return p;
+    auto distance = [&](const VisiblePiece& q) {  // mean distance of a, b to q's line
+      const Eigen::Vector2d d = q.p1 - q.p0;
+      const double len = d.norm();
+      if (!(len > 0)) return std::numeric_limits<double>::infinity();
+      const Eigen::Vector2d u = d / len;
+      auto off = [&](const Eigen::Vector2d& x) {
+        const Eigen::Vector2d r = x - q.p0;
+        return std::abs(u.x() * r.y() - u.y() * r.x());
+      };
+      return 0.5 * (off(a) + off(b));
+    };
+    const Eigen::Vector2d pd = p.p1 - p.p0;
+    const double plen = pd.norm();
+    if (!(plen > 0)) return p;
+    const Eigen::Vector2d pu = pd / plen;
+    const double sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
+    const VisiblePiece* best = &p;
+    double best_d = distance(p);
+    for (int j = 0; j < num_pieces; ++j) {
+      const VisiblePiece& q = pieces[static_cast<std::size_t>(j)];
+      if (!q.coincident || q.edge == p.edge || q.kind == EdgeKind::kFlat) continue;
+      // Folded into p: both end points near p's line, nearly parallel to it.
+      const Eigen::Vector2d qd = q.p1 - q.p0;
+      const double qlen = qd.norm();
+      if (!(qlen > 0) || std::abs(pu.x() * qd.y() - pu.y() * qd.x()) > sin_max * qlen) continue;
+      const Eigen::Vector2d r0 = q.p0 - p.p0, r1 = q.p1 - p.p0;
+      if (std::abs(pu.x() * r0.y() - pu.y() * r0.x()) > options.coincident_px ||
+          std::abs(pu.x() * r1.y() - pu.y() * r1.x()) > options.coincident_px)
+        continue;
+      const double dq = distance(q);
+      if (dq < best_d && dq <= options.coincident_partner_px) {
+        best_d = dq;
+        best = &q;
+      }
+    }
+    return *best;
+  }
+
   /// Matches the visible edges at `pose` with the given tolerances; fills correspondences.
   /// *explained is the share of the visible edge length covered by the matched segments,
   /// *covered_px (optional) that length.
@@ -329,10 +378,11 @@ struct Recognizer::Impl {
     const Wireframe& w = wireframes[object];
     for (int i = 0; i < n; ++i) {
       const EdgeMatch& m = matches[i];
-      const VisiblePiece& p = pieces[m.piece];
-      const WireEdge& e = w.edges[m.edge];
-      const Eigen::Vector3d A = w.vertices[e.a], B = w.vertices[e.b];
       const Line2& l = all_lines[m.segment];
+      const VisiblePiece& p =
+          NearerOfCoincident(static_cast<int>(m.piece), {l.x1, l.y1}, {l.x2, l.y2});
+      const WireEdge& e = w.edges[p.edge];
+      const Eigen::Vector3d A = w.vertices[e.a], B = w.vertices[e.b];
       correspondences[i] = {A + p.s0 * (B - A),
                             A + p.s1 * (B - A),
                             {l.x1, l.y1},
@@ -488,13 +538,15 @@ struct Recognizer::Impl {
       }
       if (std::abs(dir.dot(u)) < std::cos(options.round_angle_deg[0] * std::numbers::pi / 180))
         continue;
-      const WireEdge& we = w.edges[p.edge];
-      const Eigen::Vector3d A = w.vertices[we.a], B = w.vertices[we.b];
       ev->fitted_edges += p.edge != last_fit_edge;  // pieces of one edge are consecutive
       last_fit_edge = p.edge;
+      const VisiblePiece& q = NearerOfCoincident(i, centre + dir * dir.dot(p.p0 - centre),
+                                                 centre + dir * dir.dot(p.p1 - centre));
+      const WireEdge& we = w.edges[q.edge];
+      const Eigen::Vector3d A = w.vertices[we.a], B = w.vertices[we.b];
       edge_fits[static_cast<std::size_t>(fits++)] = {
-          A + p.s0 * (B - A), A + p.s1 * (B - A), centre + dir * dir.dot(p.p0 - centre),
-          centre + dir * dir.dot(p.p1 - centre), p.kind == EdgeKind::kSilhouette ? 1.0 : 0.8};
+          A + q.s0 * (B - A), A + q.s1 * (B - A), centre + dir * dir.dot(q.p0 - centre),
+          centre + dir * dir.dot(q.p1 - centre), q.kind == EdgeKind::kSilhouette ? 1.0 : 0.8};
     }
     ev->share = total > 0 ? static_cast<double>(supported) / total : 0.0;
     ev->continuation = beyond > 0 ? static_cast<double>(continued) / beyond : 0.0;

@@ -233,7 +233,7 @@ TEST_F(RecognizeCube, FewWrongButCloseStartsPassVerification) {
       tried, back, wrong, loose_wrong);
   EXPECT_GT(back, 0);
   EXPECT_LE(wrong, tried * 15 / 1000);        // measured 8 of 1,034 (16 before evidence_trim_px)
-  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 15 (32 before evidence_trim_px)
+  EXPECT_GT(loose_wrong, wrong + wrong / 2);  // measured 18 (32 before evidence_trim_px)
 }
 
 // A calibration target (mire-2, every 5th frame of 101-251, resized to 640x480; of every 5th
@@ -634,7 +634,7 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
       "reference poses accepted: %d / %d (%d within 5 px after refinement), with edges matched "
       "to segments only: %d\n",
       accepted, total, correct, segments_accepted);
-  EXPECT_LT(segments_accepted, accepted);  // measured 22 and 24
+  EXPECT_LT(segments_accepted, accepted);  // measured 21 and 24
   EXPECT_GE(correct, total - 2);           // measured 24 (the references have their own error)
   EXPECT_GE(correct, accepted - 1);
 }
@@ -645,18 +645,40 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
 // so the fitted edges count (fitted_edges_tight_*); without that route fewer true poses pass.
 // (That the route lets no more wrong-but-close poses through on the textured real cube than an
 // evidence of 0.8 alone would is FewWrongButCloseStartsPassVerification's gate.)
+/// The R12 suite, rendered once for the tests that use it.
+const std::vector<Render>& R12Renders(const Wireframe& cube, const Camera& camera) {
+  static const std::vector<Render> renders = SuiteRenders(cube, camera, 200, 12, 0);
+  return renders;
+}
+
 TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
   RecognizerOptions no_tight;
   no_tight.fitted_edges_tight_evidence = 2;
-  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, 12, 0),
-                                     no_tight, [](const Result& a) {
-                                       const RecognizerOptions d;
-                                       EXPECT_GE(a.evidence, d.fitted_edges_tight_evidence);
-                                       EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
-                                     });
+  const RouteCounts c =
+      CompareRoute(R12Renders(model_->cube, model_->camera), no_tight, [](const Result& a) {
+        const RecognizerOptions d;
+        EXPECT_GE(a.evidence, d.fitted_edges_tight_evidence);
+        EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+      });
   std::printf("true poses of 200 renders accepted within 5 px: %d, %d without the tight route\n",
               c.with, c.without);
-  EXPECT_GE(c.only_with, 1);  // measured 3 (194 against 191)
+  EXPECT_GE(c.only_with, 1);  // measured 3 (196 against 193)
+}
+
+// A face seen almost edge-on shows as a sliver a few px wide: MarkCoincident folds the sliver's
+// outer edge (a silhouette) into the longer face edge beside it, and one image edge shows where
+// the two lie. When the crease between the faces has little step, that image edge is the
+// silhouette; tied to the kept crease, its segment (and the line fitted to its steps) pulls the
+// true pose by the sliver's width until it fails. Tied to the nearer of the two
+// (RecognizerOptions::coincident_partner_px), more true poses of R12 verify, and none fewer.
+TEST_F(RecognizeCube, ASliverSegmentIsTiedToTheNearerOfTheFoldedEdges) {
+  RecognizerOptions kept_edge_only;
+  kept_edge_only.coincident_partner_px = 0;
+  const RouteCounts c =
+      CompareRoute(R12Renders(model_->cube, model_->camera), kept_edge_only, [](const Result&) {});
+  std::printf("true poses of 200 renders verified within 5 px: %d, %d tied to the kept edge\n",
+              c.with, c.without);
+  EXPECT_GE(c.only_with, 1);  // measured 2 (196 against 194)
 }
 
 // An occluder over edges of the part takes their steps off the true pose's evidence. A pose
@@ -740,8 +762,8 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
   }
   std::printf("face-on renders: %d / %zu correct, median error %.2f px\n", correct, renders.size(),
               Percentile(errors, 50));
-  EXPECT_GE(correct, 18);                  // measured 20
-  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.3
+  EXPECT_GE(correct, 18);                  // measured 21
+  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.1
 }
 
 // Result::vertex_sigma_px, the pose's 1-sigma vertex uncertainty from its covariance: it is
