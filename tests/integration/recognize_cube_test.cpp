@@ -639,18 +639,18 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
   EXPECT_GE(correct, accepted - 1);
 }
 
-// Renders whose faces meet the background at nearly its grey (the R12 suite: seed 12, 200
-// views): some true poses show only 5 of 9 edges as segments, the other edges as steps at an
-// evidence of 0.81-0.84, below fitted_edges_evidence. Their segments fit the pose within 0.6 px,
-// so the fitted edges count (fitted_edges_tight_*); without that route fewer true poses pass.
-// (That the route lets no more wrong-but-close poses through on the textured real cube than an
-// evidence of 0.8 alone would is FewWrongButCloseStartsPassVerification's gate.)
 /// The R12 suite, rendered once for the tests that use it.
 const std::vector<Render>& R12Renders(const Wireframe& cube, const Camera& camera) {
   static const std::vector<Render> renders = SuiteRenders(cube, camera, 200, 12, 0);
   return renders;
 }
 
+// Renders whose faces meet the background at nearly its grey (the R12 suite: seed 12, 200
+// views): some true poses show only 5 of 9 edges as segments, the other edges as steps at an
+// evidence of 0.81-0.84, below fitted_edges_evidence. Their segments fit the pose within 0.6 px,
+// so the fitted edges count (fitted_edges_tight_*); without that route fewer true poses pass.
+// (That the route lets no more wrong-but-close poses through on the textured real cube than an
+// evidence of 0.8 alone would is FewWrongButCloseStartsPassVerification's gate.)
 TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
   RecognizerOptions no_tight;
   no_tight.fitted_edges_tight_evidence = 2;
