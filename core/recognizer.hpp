@@ -95,7 +95,11 @@ struct RecognizerOptions {
   int evidence_final_rounds = 1;
   double evidence_search_px = 3.0;
   double evidence_final_px = 1.5;
-  double evidence_step = 0.5;
+  /// 0.35 instead of 0.5 (stop 25): a faint edge, a few grey levels against the clutter behind
+  /// it, steps by less than half the edge threshold at most samples. Over four models and 16
+  /// held-out render suites (12,800 renders) 94 more correct, no false accept on the 180
+  /// negatives even with 1,024 hypotheses, real frames unchanged (README, "Recognition").
+  double evidence_step = 0.35;
   double evidence_fit_share = 0.4;
   /// [px] The line fitted to a piece's steps is fitted again through the steps within this
   /// distance of it (0 = off); a piece with fewer than half of its steps there gets no line. A

@@ -397,7 +397,8 @@ TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   std::printf(
       "renders: %d / %zu correct (%d / %d with an occluder), median rotation error %.2f deg\n",
       correct, renders.size(), correct_occluded, occluded, median_rotation);
-  // Regression gates below the measured 38 / 40 and 20 / 20 (README: the 100-render suites).
+  // Regression gates below the measured 39 / 40 (38 before stop 25) and 20 / 20 (README: the
+  // 100-render suites).
   EXPECT_GE(correct, 35);
   EXPECT_GE(correct_occluded, 17);
   EXPECT_LE(median_rotation, 0.5);  // the target; measured 0.19 deg (0.30 before
@@ -426,7 +427,7 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
   }
   std::printf("%zu frames: %d matches, %d of them at the first hypothesis\n", frames.size(),
               matches, one_hypothesis);
-  // The shortcut is taken only for matches at the first hypothesis: measured 50 of 100 with this
+  // The shortcut is taken only for matches at the first hypothesis: measured 48 of 101 with this
   // small test model (241 of 386 frames with the demo model).
   EXPECT_GE(3 * one_hypothesis, matches);
 }
@@ -576,7 +577,8 @@ TEST_F(RecognizeCube, TimeBudgetEndsTheSearchWithTimeout) {
 
 // The verifier accepts the true pose of renders where an edge has almost no contrast (random
 // face albedo against a cluttered background of the same grey): the evidence threshold leaves
-// room for such edges (with min_evidence 0.8, 5 of these 40 true poses were rejected).
+// room for such edges (with min_evidence 0.8, 5 of these 40 true poses were rejected until
+// stop 25; with the lower step threshold of stop 25, 1).
 TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   auto rec = MakeRecognizer();
   int accepted = 0, correct = 0, total = 0;
@@ -594,18 +596,47 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
   }
   std::printf("true poses accepted: %d / %d, %d of them within 5 px after refinement\n", accepted,
               total, correct);
-  EXPECT_GE(correct, 36);  // measured 37 (one refinement drifts 9 px from an occluded start)
+  EXPECT_GE(correct, 36);  // measured 38 (37 before stop 25)
 
-  // The previous threshold rejects some of them: the test tells the thresholds apart.
+  // Stricter evidence rejects some of them: the test tells the settings apart. Before stop 25 a
+  // sample supported an edge from a step of half the frame's edge threshold (now 0.35), and
+  // before stop 15 the evidence needed was 0.8.
   RecognizerOptions strict;
+  strict.evidence_step = 0.5;
   strict.min_evidence = 0.8;
   strict.min_evidence_tight = 0.8;  // and no route with less
   auto strict_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict);
   int strict_accepted = 0;
   for (const Render& r : renders)
     strict_accepted += strict_rec->VerifyFrom(View(r.image), 0, r.truth).status == Status::kMatch;
-  std::printf("with min_evidence 0.8: %d / %d\n", strict_accepted, total);
-  EXPECT_LT(strict_accepted, accepted);
+  std::printf("with steps of 0.5 x the edge threshold and min_evidence 0.8: %d / %d\n",
+              strict_accepted, total);
+  EXPECT_LT(strict_accepted, accepted);  // measured 37 and 39
+}
+
+// A sample along a predicted edge supports it when the grey level steps across the edge by at
+// least RecognizerOptions::evidence_step x the frame's edge threshold. A faint edge (a face a few
+// grey levels from the clutter behind it, blurred) steps by less than half that threshold at
+// most of its samples; at 0.35 x (0.5 until stop 25) more true poses of the seed-17 suite (200
+// views, an occluder each, faint edges common) verify. Over four models' 3,200 held-out renders
+// the share correct rose by about 0.8 points with no false accept (README, "Recognition").
+TEST_F(RecognizeCube, AStepThresholdBelowHalfTheEdgeThresholdVerifiesMoreFaintTruePoses) {
+  RecognizerOptions half;
+  half.evidence_step = 0.5;
+  auto rec = MakeRecognizer();
+  auto half_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, half);
+  int with = 0, with_half = 0;
+  for (const Render& r : SuiteRenders(model_->cube, model_->camera, 200, 17, 1)) {
+    auto ok = [&](const Result& a) {
+      return a.status == Status::kMatch &&
+             Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+    };
+    with += ok(rec->VerifyFrom(View(r.image), 0, r.truth));
+    with_half += ok(half_rec->VerifyFrom(View(r.image), 0, r.truth));
+  }
+  std::printf("true poses of 200 renders verified within 5 px: %d, %d with steps of 0.5 x\n", with,
+              with_half);
+  EXPECT_GT(with, with_half);  // measured 193 against 190
 }
 
 // Real frames 160-184: the cube nearly face-on from 0.7 m, the crease between two faces with
@@ -634,8 +665,8 @@ TEST_F(RecognizeCube, EdgesFoundByTheirStepsCountWhenTheEvidenceIsStrong) {
       "reference poses accepted: %d / %d (%d within 5 px after refinement), with edges matched "
       "to segments only: %d\n",
       accepted, total, correct, segments_accepted);
-  EXPECT_LT(segments_accepted, accepted);  // measured 21 and 24
-  EXPECT_GE(correct, total - 2);           // measured 24 (the references have their own error)
+  EXPECT_LT(segments_accepted, accepted);  // measured 22 and 25 (21 and 24 before stop 25)
+  EXPECT_GE(correct, total - 2);           // measured 25 (the references have their own error)
   EXPECT_GE(correct, accepted - 1);
 }
 
@@ -662,7 +693,7 @@ TEST_F(RecognizeCube, FaintEdgesCountWhenThePoseFitsItsSegmentsTightly) {
       });
   std::printf("true poses of 200 renders accepted within 5 px: %d, %d without the tight route\n",
               c.with, c.without);
-  EXPECT_GE(c.only_with, 1);  // measured 3 (196 against 193)
+  EXPECT_GE(c.only_with, 1);  // measured 2 (195 against 193)
 }
 
 // A face seen almost edge-on shows as a sliver a few px wide: MarkCoincident folds the sliver's
@@ -678,17 +709,18 @@ TEST_F(RecognizeCube, ASliverSegmentIsTiedToTheNearerOfTheFoldedEdges) {
       CompareRoute(R12Renders(model_->cube, model_->camera), kept_edge_only, [](const Result&) {});
   std::printf("true poses of 200 renders verified within 5 px: %d, %d tied to the kept edge\n",
               c.with, c.without);
-  EXPECT_GE(c.only_with, 1);  // measured 2 (196 against 194)
+  EXPECT_GE(c.only_with, 1);  // measured 2 (195 against 193)
 }
 
 // An occluder over edges of the part takes their steps off the true pose's evidence. A pose
 // with segments on more edges than a flat quadrilateral shows (min_evidence_tight_matched) that
-// fit it tightly needs only min_evidence_tight: the RO suite (seed 11, 100 views, an occluder
-// each) has true poses accepted only that way.
+// fit it tightly needs only min_evidence_tight: the seed-21 suite (200 views, an occluder each)
+// has true poses accepted only that way. (The RO suite, seed 11 with 100 views, had one until
+// the lower step threshold of stop 25 raised its evidence above min_evidence.)
 TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
   RecognizerOptions no_tight;
   no_tight.min_evidence_tight = 1;
-  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 100, 11, 1),
+  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, 21, 1),
                                      no_tight, [](const Result& a) {
                                        const RecognizerOptions d;
                                        EXPECT_GE(a.evidence, d.min_evidence_tight);
@@ -696,9 +728,9 @@ TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
                                        EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
                                        EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
                                      });
-  std::printf("true poses of 100 occluded renders accepted within 5 px: %d, %d without\n", c.with,
+  std::printf("true poses of 200 occluded renders accepted within 5 px: %d, %d without\n", c.with,
               c.without);
-  EXPECT_GE(c.only_with, 1);  // measured 1 (98 against 97)
+  EXPECT_GE(c.only_with, 1);  // measured 2 (192 against 190)
 }
 
 // A flat square (here a black square cut out of a drawn disc) looks like a face-on cube whose
@@ -763,7 +795,7 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
   std::printf("face-on renders: %d / %zu correct, median error %.2f px\n", correct, renders.size(),
               Percentile(errors, 50));
   EXPECT_GE(correct, 18);                  // measured 21
-  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.1
+  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 0.96
 }
 
 // Result::vertex_sigma_px, the pose's 1-sigma vertex uncertainty from its covariance: it is
