@@ -192,8 +192,10 @@ struct RecognizerOptions {
   /// face, a sliver on the wrong side) from ending it; the matched share one a pose that explains
   /// its few matched edges well but leaves others without a segment (one face of the object
   /// taken for a frontal view, a side face made a sliver).
+  /// confident_evidence 0.9 instead of 0.8 since the lower evidence_step of stop 25 raised the
+  /// evidence of every pose: over four models and 12,800 held-out renders 17 more correct.
   double confident_score = 0.65;
-  double confident_evidence = 0.8;
+  double confident_evidence = 0.9;
   double confident_matched_share = 0.75;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.

@@ -427,7 +427,7 @@ TEST_F(RecognizeCube, FirstHypothesisFirstGivesTheWholeBatchResult) {
   }
   std::printf("%zu frames: %d matches, %d of them at the first hypothesis\n", frames.size(),
               matches, one_hypothesis);
-  // The shortcut is taken only for matches at the first hypothesis: measured 48 of 101 with this
+  // The shortcut is taken only for matches at the first hypothesis: measured 46 of 101 with this
   // small test model (241 of 386 frames with the demo model).
   EXPECT_GE(3 * one_hypothesis, matches);
 }
@@ -795,7 +795,7 @@ TEST_F(RecognizeCube, FaceOnViewsWithSliversOfTheSideFaces) {
   std::printf("face-on renders: %d / %zu correct, median error %.2f px\n", correct, renders.size(),
               Percentile(errors, 50));
   EXPECT_GE(correct, 18);                  // measured 21
-  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 0.96
+  EXPECT_LE(Percentile(errors, 50), 2.0);  // measured 1.0
 }
 
 // Result::vertex_sigma_px, the pose's 1-sigma vertex uncertainty from its covariance: it is
