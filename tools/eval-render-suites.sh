@@ -7,7 +7,9 @@
 # Suites (200 views at 0.4-0.8 m, textured faces, clutter; the seed-11 ones 100 views):
 #   tuned    seed 11, seed 11 with an occluder, seed 12, seed 13: the sets the thresholds of stops
 #            14-21 were measured on (README, "Recognition")
-#   held-out seeds 14-21, odd seeds with an occluder each: no threshold was chosen on them
+#   held-out seeds 14-21, odd seeds with an occluder each: first run at stop 21; stop 25 chose
+#            evidence_step on them (with the tuned ones)
+#   fresh    seeds 22-29, rendered the same way: first run at stop 25, only to check that choice
 # "true pose verifies": the verifier, started at the reference pose, accepts a pose within 5 px
 # (`tribors eval --verify-truth`); a miss where it does is the search's, otherwise the verifier's.
 # "no faint edge": the renders whose visible edges (as the verifier counts them) all have a median
@@ -32,6 +34,9 @@ R12 12 200 0 tuned
 R13 13 200 0 tuned"
 for s in 14 15 16 17 18 19 20 21; do
   SUITES+=$'\n'"S$s $s 200 $((s % 2)) held-out"
+done
+for s in 22 23 24 25 26 27 28 29; do
+  SUITES+=$'\n'"S$s $s 200 $((s % 2)) fresh"
 done
 
 printf '| suite | seed | views | occluder | kind | correct | true pose verifies | misses: search / verifier | no faint edge: correct | median rotation | median translation |\n'
@@ -64,7 +69,7 @@ print(d["correct"], d["graded"], v["verified"], v["misses_search"], v["misses_ve
   clear_correct[$kind]=$((${clear_correct[$kind]:-0} + c0))
   clear_total[$kind]=$((${clear_total[$kind]:-0} + g0))
 done <<<"$SUITES"
-for kind in tuned held-out; do
+for kind in tuned held-out fresh; do
   python3 -c "import sys; c, t, v, c0, t0 = map(int, sys.argv[2:7]); print(f'{sys.argv[1]}: {c} / {t} ({100 * c / t:.1f}%); the true pose verifies on {v} ({100 * v / t:.1f}%); no faint edge: {c0} / {t0} ({100 * c0 / max(t0, 1):.1f}%)')" \
     "$kind" "${correct[$kind]}" "${total[$kind]}" "${at_truth[$kind]}" "${clear_correct[$kind]}" \
     "${clear_total[$kind]}"
