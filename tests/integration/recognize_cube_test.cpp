@@ -83,13 +83,15 @@ class RecognizeCube : public ::testing::Test {
   }
 
   /// Verification from the true pose of each render with the default options and with
-  /// `without` (an acceptance route turned off): how many end within 5 px either way. The route
-  /// may only add acceptances; each pose only it accepts is printed and passed to `check`.
+  /// `without` (an acceptance route turned off): how many end within 5 px either way. Unless
+  /// `only_adds` is false (a setting that is not a route), the route may only add acceptances;
+  /// each pose only it accepts is printed and passed to `check`.
   struct RouteCounts {
     int with = 0, without = 0, only_with = 0;
   };
   template <typename Renders, typename Check>
-  RouteCounts CompareRoute(const Renders& renders, const RecognizerOptions& without, Check check) {
+  RouteCounts CompareRoute(const Renders& renders, const RecognizerOptions& without, Check check,
+                           bool only_adds = true) {
     auto rec = MakeRecognizer();
     auto without_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, without);
     RouteCounts c;
@@ -102,7 +104,9 @@ class RecognizeCube : public ::testing::Test {
                         Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
       c.with += ok_a;
       c.without += ok_b;
-      EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
+      if (only_adds) {
+        EXPECT_TRUE(ok_a || !ok_b) << "the route only adds acceptances";
+      }
       if (ok_a && !ok_b) {
         ++c.only_with;
         std::printf("accepted only through the route: evidence %.2f, residual %.2f px, %d lines\n",
@@ -618,25 +622,17 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
 // least RecognizerOptions::evidence_step x the frame's edge threshold. A faint edge (a face a few
 // grey levels from the clutter behind it, blurred) steps by less than half that threshold at
 // most of its samples; at 0.35 x (0.5 until stop 25) more true poses of the seed-17 suite (200
-// views, an occluder each, faint edges common) verify. Over four models' 3,200 held-out renders
-// the share correct rose by about 0.8 points with no false accept (README, "Recognition").
+// views, an occluder each, faint edges common) verify. Over the sixteen held-out and fresh suites
+// (3,200 renders) with four models, 94 more were correct, with no false accept (README,
+// "Recognition").
 TEST_F(RecognizeCube, AStepThresholdBelowHalfTheEdgeThresholdVerifiesMoreFaintTruePoses) {
   RecognizerOptions half;
   half.evidence_step = 0.5;
-  auto rec = MakeRecognizer();
-  auto half_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, half);
-  int with = 0, with_half = 0;
-  for (const Render& r : SuiteRenders(model_->cube, model_->camera, 200, 17, 1)) {
-    auto ok = [&](const Result& a) {
-      return a.status == Status::kMatch &&
-             Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
-    };
-    with += ok(rec->VerifyFrom(View(r.image), 0, r.truth));
-    with_half += ok(half_rec->VerifyFrom(View(r.image), 0, r.truth));
-  }
-  std::printf("true poses of 200 renders verified within 5 px: %d, %d with steps of 0.5 x\n", with,
-              with_half);
-  EXPECT_GT(with, with_half);  // measured 193 against 190
+  const RouteCounts c = CompareRoute(
+      SuiteRenders(model_->cube, model_->camera, 200, 17, 1), half, [](const Result&) {}, false);
+  std::printf("true poses of 200 renders verified within 5 px: %d, %d with steps of 0.5 x\n",
+              c.with, c.without);
+  EXPECT_GT(c.with, c.without);  // measured 193 against 190
 }
 
 // Real frames 160-184: the cube nearly face-on from 0.7 m, the crease between two faces with
