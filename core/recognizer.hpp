@@ -96,9 +96,9 @@ struct RecognizerOptions {
   double evidence_search_px = 3.0;
   double evidence_final_px = 1.5;
   /// 0.35 instead of 0.5 (stop 25): a faint edge, a few grey levels against the clutter behind
-  /// it, steps by less than half the edge threshold at most samples. Over four models and 16
-  /// held-out render suites (12,800 renders) 94 more correct, no false accept on the 180
-  /// negatives even with 1,024 hypotheses, real frames unchanged (README, "Recognition").
+  /// it, steps by less than half the edge threshold at most samples. With four models on the 16
+  /// held-out and fresh render suites (3,200 renders each) 94 more correct, no false accept on
+  /// the 180 negatives even with 1,024 hypotheses, real frames unchanged (README, "Recognition").
   double evidence_step = 0.35;
   double evidence_fit_share = 0.4;
   /// [px] The line fitted to a piece's steps is fitted again through the steps within this
@@ -193,7 +193,7 @@ struct RecognizerOptions {
   /// its few matched edges well but leaves others without a segment (one face of the object
   /// taken for a frontal view, a side face made a sliver).
   /// confident_evidence 0.9 instead of 0.8 since the lower evidence_step of stop 25 raised the
-  /// evidence of every pose: over four models and 12,800 held-out renders 17 more correct.
+  /// evidence of every pose: with four models on the same 16 suites 17 more correct.
   double confident_score = 0.65;
   double confident_evidence = 0.9;
   double confident_matched_share = 0.75;
