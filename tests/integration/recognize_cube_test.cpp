@@ -604,7 +604,7 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
 
   // Stricter evidence rejects some of them: the test tells the settings apart. Before stop 25 a
   // sample supported an edge from a step of half the frame's edge threshold (now 0.35), and
-  // before stop 15 the evidence needed was 0.8.
+  // before 904fee1 the evidence needed was 0.8.
   RecognizerOptions strict;
   strict.evidence_step = 0.5;
   strict.min_evidence = 0.8;
