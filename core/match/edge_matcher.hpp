@@ -7,7 +7,11 @@
 /// piece's infinite line, and at least `min_overlap` of its length projects onto the piece.
 /// Candidates are then assigned greedily by overlap length (longest first): every edge gets at
 /// most one segment and every segment at most one edge. Memory is sized at construction;
-/// Match() allocates nothing.
+/// Index() and Match() allocate nothing.
+///
+/// Index() sorts the segments by direction once (per frame), so that each piece tests only the
+/// segments within its angle window by distance and overlap instead of all of them: the
+/// verifier matches the same frame's segments at many poses.
 
 #include <cstdint>
 #include <span>
@@ -43,17 +47,35 @@ class EdgeMatcher {
  public:
   EdgeMatcher(int max_edges, int max_segments, int max_candidates = 8192);
 
-  /// Matches `pieces` (edges may appear in several pieces) against `segments`; writes at most
-  /// out.size() matches, returns how many. Candidates beyond capacity are dropped (counted in
-  /// dropped_candidates()).
+  /// Indexes `segments` (the first max_segments of them) by direction for the Match() calls
+  /// that follow; EdgeMatch::segment indexes this span. The span's contents are copied.
+  void Index(std::span<const Line2> segments);
+
+  /// Matches `pieces` (edges may appear in several pieces) against the indexed segments; writes
+  /// at most out.size() matches, returns how many. Candidates beyond capacity are dropped
+  /// (counted in dropped_candidates()).
+  int Match(std::span<const VisiblePiece> pieces, const EdgeMatchOptions& options,
+            std::span<EdgeMatch> out);
+
+  /// Index(segments), then Match(pieces, options, out).
   int Match(std::span<const VisiblePiece> pieces, std::span<const Line2> segments,
             const EdgeMatchOptions& options, std::span<EdgeMatch> out);
 
   [[nodiscard]] int dropped_candidates() const { return dropped_; }
 
  private:
+  /// An indexed segment: what the tests need, kept in direction order.
+  struct Indexed {
+    double angle = 0;  ///< [rad] direction in [0, pi)
+    double x1 = 0, y1 = 0, x2 = 0, y2 = 0, length = 0;
+    std::uint32_t segment = 0;
+  };
   const EdgeMatch* FindCandidate(std::size_t n, std::uint32_t piece, std::uint32_t segment) const;
   void Uncross(std::size_t n, std::span<EdgeMatch> m) const;
+  std::vector<Indexed> indexed_;
+  std::vector<double> angles_;  ///< of indexed_, ascending
+  std::size_t num_indexed_ = 0;
+  std::size_t num_segments_ = 0;  ///< segments given to Index() (and kept)
   std::vector<EdgeMatch> candidates_;
   std::vector<std::uint8_t> edge_used_;
   std::vector<std::uint8_t> segment_used_;

@@ -359,9 +359,8 @@ struct Recognizer::Impl {
     mo.max_angle_deg = tol_deg;
     MarkCoincident(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)),
                    options.coincident_px, mo.max_angle_deg);
-    const std::span<const Line2> lines(all_lines.data(), segments.size());
-    const int n = matcher.Match(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)),
-                                lines, mo, matches);
+    const int n =
+        matcher.Match(std::span(pieces.data(), static_cast<std::size_t>(num_pieces)), mo, matches);
     double visible = 0, covered = 0;
     int edges = 0;
     std::uint32_t last_edge = ~0u;
@@ -708,6 +707,7 @@ struct Recognizer::Impl {
       all_lines[i] = {s.x1, s.y1, s.x2, s.y2};
       order[i] = static_cast<std::uint32_t>(i);
     }
+    matcher.Index(std::span(all_lines.data(), ns));
     const std::size_t k =
         std::min<std::size_t>(ns, static_cast<std::size_t>(limits.search_segments));
     std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k),

@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <tuple>
+
 namespace tribors {
 namespace {
 
@@ -82,6 +87,101 @@ TEST(EdgeMatcher, NearParallelEdgesDoNotTakeEachOthersSegments) {
   ASSERT_EQ(m.Match(pieces, close, o, out), 2);
   EXPECT_EQ(out[0].edge, 0u);
   EXPECT_EQ(out[0].segment, 0u);
+}
+
+/// The matching rule as the header states it, tried for every piece and segment: the reference
+/// for the direction index (uncross off).
+std::vector<std::tuple<std::uint32_t, std::uint32_t, std::uint32_t>> ReferenceMatch(
+    const std::vector<VisiblePiece>& pieces, const std::vector<Line2>& segs,
+    const EdgeMatchOptions& o) {
+  struct C {
+    double overlap;
+    std::uint32_t edge, segment, piece;
+  };
+  std::vector<C> cands;
+  for (std::uint32_t pi = 0; pi < pieces.size(); ++pi) {
+    const Eigen::Vector2d a = pieces[pi].p0, d = pieces[pi].p1 - a;
+    const double len = d.norm();
+    if (len < o.min_piece_px) continue;
+    const Eigen::Vector2d u = d / len;
+    for (std::uint32_t s = 0; s < segs.size(); ++s) {
+      const Eigen::Vector2d q0(segs[s].x1, segs[s].y1), q1(segs[s].x2, segs[s].y2);
+      auto off = [&](const Eigen::Vector2d& q) {
+        return std::abs(u.x() * (q - a).y() - u.y() * (q - a).x());
+      };
+      const double slen = (q1 - q0).norm();
+      const double angle = std::acos(std::min(1.0, std::abs(u.dot(q1 - q0)) / slen));
+      const double t0 = u.dot(q0 - a), t1 = u.dot(q1 - a);
+      const double overlap = std::min(std::max(t0, t1), len) - std::max(std::min(t0, t1), 0.0);
+      if (off(q0) <= o.max_distance_px && off(q1) <= o.max_distance_px &&
+          angle <= o.max_angle_deg * std::numbers::pi / 180.0 && overlap >= o.min_overlap * slen)
+        cands.push_back({overlap, pieces[pi].edge, s, pi});
+    }
+  }
+  std::sort(cands.begin(), cands.end(), [](const C& x, const C& y) {
+    return std::tie(y.overlap, x.edge, x.segment, x.piece) <
+           std::tie(x.overlap, y.edge, y.segment, y.piece);
+  });
+  std::vector<std::tuple<std::uint32_t, std::uint32_t, std::uint32_t>> out;
+  std::vector<bool> edge_used(64), seg_used(segs.size());
+  for (const C& c : cands) {
+    if (edge_used[c.edge] || seg_used[c.segment]) continue;
+    edge_used[c.edge] = seg_used[c.segment] = true;
+    out.emplace_back(c.edge, c.segment, c.piece);
+  }
+  return out;
+}
+
+// Random pieces in every direction (with some just either side of 0 = 180 degrees, where the
+// direction index wraps) and segments near them, many just inside or outside the angle and
+// distance limits: the indexed matcher finds what trying every segment finds. One Index() serves
+// many Match() calls.
+TEST(EdgeMatcher, TheDirectionIndexFindsWhatTryingEverySegmentFinds) {
+  std::uint32_t seed = 4242;
+  auto next = [&seed] {
+    seed = seed * 1664525u + 1013904223u;
+    return (seed >> 8) / double(1 << 24);
+  };
+  EdgeMatchOptions o;
+  o.uncross = false;
+  EdgeMatcher m(64, 512);
+  std::vector<EdgeMatch> out(64);
+  int matched = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<VisiblePiece> pieces;
+    for (std::uint32_t e = 0; e < 24; ++e) {
+      const double dir = e < 4 ? (e % 2 ? std::numbers::pi - 0.01 * next() : 0.01 * next())
+                               : std::numbers::pi * next();
+      const double len = 15 + 150 * next();
+      const double x = 100 + 400 * next(), y = 100 + 300 * next();
+      pieces.push_back(Piece(e, x, y, x + len * std::cos(dir), y + len * std::sin(dir)));
+    }
+    std::vector<Line2> segs;
+    while (segs.size() < 500) {
+      const VisiblePiece& p = pieces[static_cast<std::size_t>(next() * 24) % 24];
+      const Eigen::Vector2d d = p.p1 - p.p0, u = d.normalized(), n(-u.y(), u.x());
+      const double turn = (next() - 0.5) * 12 * std::numbers::pi / 180;  // +-6 degrees
+      const Eigen::Vector2d v(std::cos(turn) * u.x() - std::sin(turn) * u.y(),
+                              std::sin(turn) * u.x() + std::cos(turn) * u.y());
+      const Eigen::Vector2d c = p.p0 + next() * d + (next() - 0.5) * 6 * n;
+      const double half = 3 + 0.4 * d.norm() * next();
+      const Eigen::Vector2d a = c - half * v, b = c + half * v;
+      segs.push_back(next() < 0.5 ? Line2{a.x(), a.y(), b.x(), b.y()}
+                                  : Line2{b.x(), b.y(), a.x(), a.y()});
+    }
+    const auto want = ReferenceMatch(pieces, segs, o);
+    m.Index(segs);
+    for (int rerun = 0; rerun < 2; ++rerun) {
+      const int n = m.Match(pieces, o, out);
+      ASSERT_EQ(static_cast<std::size_t>(n), want.size()) << "trial " << trial;
+      for (int i = 0; i < n; ++i) {
+        EXPECT_EQ(std::make_tuple(out[i].edge, out[i].segment, out[i].piece), want[i])
+            << "trial " << trial << " match " << i;
+      }
+      matched += n;
+    }
+  }
+  EXPECT_GT(matched, 40 * 2 * 12);
 }
 
 }  // namespace
