@@ -71,9 +71,69 @@ Eigen::Vector3d InwardDirection(const Wireframe& model, std::int32_t f, std::uin
   return len > 0 ? Eigen::Vector3d(inward / len) : Eigen::Vector3d::Zero();
 }
 
+/// Relative to the model diameter: how far outside a face's plane a vertex may lie and the model
+/// still counts as convex (planarity of real CAD faces is not exact).
+constexpr double kConvexTolRel = 1e-6;
+
+/// True when the triangles form a closed mesh (every triangle side shared by exactly two
+/// triangles) and every vertex lies on the inner side of every face's plane. Fills the outward
+/// normal and one vertex of each face.
+bool IsConvex(const Wireframe& model, std::vector<Eigen::Vector3d>* normals,
+              std::vector<std::uint32_t>* face_vertex) {
+  const std::size_t nf = model.faces.size(), nv = model.vertices.size();
+  if (nf < 4 || nv < 4 || model.triangles.empty()) return false;
+  for (const auto& e : model.edges) {
+    if (e.face0 < 0 || e.face1 < 0 || e.face0 == e.face1 || e.extra_faces > 0 ||
+        static_cast<std::size_t>(e.face0) >= nf || static_cast<std::size_t>(e.face1) >= nf)
+      return false;
+  }
+  // Closed: each undirected triangle side appears exactly twice.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> sides;
+  sides.reserve(3 * model.triangles.size());
+  for (const auto& t : model.triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = t.v[k], b = t.v[(k + 1) % 3];
+      sides.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  }
+  std::sort(sides.begin(), sides.end());
+  for (std::size_t i = 0; i < sides.size(); i += 2) {
+    if (i + 1 >= sides.size() || sides[i] != sides[i + 1] ||
+        (i + 2 < sides.size() && sides[i + 2] == sides[i]))
+      return false;
+  }
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& v : model.vertices)
+    centroid += v;
+  centroid /= static_cast<double>(nv);
+  const double tol = kConvexTolRel * model.Diameter();
+  normals->assign(nf, Eigen::Vector3d::Zero());
+  face_vertex->assign(nf, 0);
+  std::vector<std::uint8_t> has_triangle(nf, 0);
+  for (const auto& t : model.triangles) {
+    if (t.face >= nf) return false;
+    if (!has_triangle[t.face]) (*face_vertex)[t.face] = t.v[0];
+    has_triangle[t.face] = 1;
+  }
+  for (std::size_t f = 0; f < nf; ++f) {
+    if (!has_triangle[f]) return false;
+    Eigen::Vector3d n = model.FaceNormal(f);
+    if (n.isZero()) return false;
+    const Eigen::Vector3d& p = model.vertices[(*face_vertex)[f]];
+    const double c = n.dot(centroid - p);
+    if (std::abs(c) <= tol) return false;  // a face through the centroid: flat model
+    if (c > 0) n = -n;
+    for (const auto& v : model.vertices) {
+      if (n.dot(v - p) > tol) return false;
+    }
+    (*normals)[f] = n;
+  }
+  return true;
+}
+
 }  // namespace
 
-Visibility::Visibility(const Wireframe& model, double depth_tolerance_m)
+Visibility::Visibility(const Wireframe& model, double depth_tolerance_m, bool convex_shortcut)
     : vertices_(model.vertices) {
   const double diameter = model.Diameter();
   depth_tol_m_ = depth_tolerance_m >= 0 ? depth_tolerance_m : kDepthToleranceRel * diameter;
@@ -128,6 +188,8 @@ Visibility::Visibility(const Wireframe& model, double depth_tolerance_m)
     max_pieces_ += bound + 1;
   }
 
+  convex_ = convex_shortcut && IsConvex(model, &face_normals_, &face_vertices_);
+  face_front_.resize(model.faces.size());
   cam_vertices_.resize(vertices_.size());
   tri_scratch_.resize(tris_.size());
   intervals_.resize(tris_.size());
@@ -158,6 +220,10 @@ int Visibility::Compute(const Pose& camera_from_model, const Camera& camera,
   const Eigen::Matrix3d& R = camera_from_model.R;
   for (std::size_t i = 0; i < vertices_.size(); ++i) {
     cam_vertices_[i] = R * vertices_[i] + camera_from_model.t;
+  }
+  if (convex_) {
+    int written = 0;
+    if (ComputeConvex(R, camera, out, min_length_px, near, &written)) return written;
   }
 
   for (std::size_t t = 0; t < tris_.size(); ++t) {
@@ -268,6 +334,50 @@ int Visibility::Compute(const Pose& camera_from_model, const Camera& camera,
     if (hi > cursor + kMinParam && !emit(cursor, hi)) return -1;
   }
   return static_cast<int>(count);
+}
+
+bool Visibility::ComputeConvex(const Eigen::Matrix3d& R, const Camera& camera,
+                               std::span<VisiblePiece> out, double min_length_px, double near,
+                               int* count) {
+  for (const auto& v : cam_vertices_) {
+    if (!(v.z() > near)) return false;
+  }
+  bool any_front = false;
+  for (std::size_t f = 0; f < face_normals_.size(); ++f) {
+    // The camera centre (the origin) lies outside the face's plane.
+    face_front_[f] = (R * face_normals_[f]).dot(cam_vertices_[face_vertices_[f]]) < 0;
+    any_front = any_front || face_front_[f];
+  }
+  if (!any_front) return false;  // the camera is inside the model
+  std::size_t n = 0;
+  for (std::size_t ei = 0; ei < edges_.size(); ++ei) {
+    const EdgeData& e = edges_[ei];
+    if (!face_front_[static_cast<std::size_t>(e.face0)] &&
+        !face_front_[static_cast<std::size_t>(e.face1)])
+      continue;
+    const Eigen::Vector3d& A = cam_vertices_[e.a];
+    const Eigen::Vector3d& B = cam_vertices_[e.b];
+    // As the general method computes the end points (A + 1 (B - A) can differ from B in the last
+    // bit), so that both give the same pieces to the bit.
+    const Eigen::Vector3d D = B - A;
+    const Eigen::Vector2d p0 = camera.Project(A + 0.0 * D);
+    const Eigen::Vector2d p1 = camera.Project(A + 1.0 * D);
+    if (!((p1 - p0).norm() >= min_length_px)) continue;
+    if (n >= out.size()) {
+      *count = -1;
+      return true;
+    }
+    VisiblePiece& piece = out[n++];
+    piece.edge = static_cast<std::uint32_t>(ei);
+    piece.s0 = 0;
+    piece.s1 = 1;
+    piece.p0 = p0;
+    piece.p1 = p1;
+    piece.kind = Classify(e, R, A, B);
+    piece.coincident = false;
+  }
+  *count = static_cast<int>(n);
+  return true;
 }
 
 void MarkCoincident(std::span<VisiblePiece> pieces, double max_distance_px, double max_angle_deg) {

@@ -15,6 +15,11 @@
 /// the part of the edge in front of the near plane. A face seen exactly edge-on hides nothing
 /// and leaves its edges outlines (kSilhouette); faces seen edge-on or from behind still hide
 /// what lies behind them. Triangles are culled by their 2D bounds and nearest depth.
+///
+/// Convex models (a closed triangle mesh with every vertex on the inner side of every face's
+/// plane, e.g. a cube) take a shortcut when the whole model is in front of the near plane and the
+/// camera is outside it: an edge is then visible, whole, exactly when one of its two faces faces
+/// the camera, so no edge is tested against the triangles.
 
 #include <Eigen/Core>
 #include <array>
@@ -52,8 +57,10 @@ class Visibility {
   /// Copies what it needs from `model` (a Finalize()d wireframe) into flat arrays; all memory is
   /// allocated here. `depth_tolerance_m` [m]: how far behind a triangle's plane a point must lie
   /// to be hidden by it, so that edges lying on (or touching) a face are not hidden by it;
-  /// negative selects kDepthToleranceRel x the model diameter.
-  explicit Visibility(const Wireframe& model, double depth_tolerance_m = -1.0);
+  /// negative selects kDepthToleranceRel x the model diameter. `convex_shortcut` false: always
+  /// the general method (the shortcut's tests compare the two).
+  explicit Visibility(const Wireframe& model, double depth_tolerance_m = -1.0,
+                      bool convex_shortcut = true);
 
   /// Visible pieces of all edges for `camera_from_model`. Edge parts behind the camera's near
   /// plane (z < near_m) are clipped. Pieces shorter than `min_length_px` are dropped. Writes at
@@ -67,6 +74,9 @@ class Visibility {
 
   /// The depth tolerance in use [m].
   [[nodiscard]] double depth_tolerance() const { return depth_tol_m_; }
+
+  /// True when Compute() takes the convex shortcut where it applies (see above).
+  [[nodiscard]] bool convex() const { return convex_; }
 
   /// Default depth tolerance relative to the model diameter.
   static constexpr double kDepthToleranceRel = 1e-4;
@@ -97,6 +107,9 @@ class Visibility {
     bool valid = false;                   ///< false when seen exactly edge-on
     bool boxed = false;                   ///< all vertices in front of the near plane
   };
+  /// The convex shortcut; false (nothing written) when it does not apply to this pose.
+  bool ComputeConvex(const Eigen::Matrix3d& R, const Camera& camera, std::span<VisiblePiece> out,
+                     double min_length_px, double near, int* count);
   EdgeKind Classify(const EdgeData& e, const Eigen::Matrix3d& R, const Eigen::Vector3d& A,
                     const Eigen::Vector3d& B) const;
 
@@ -105,6 +118,10 @@ class Visibility {
   std::vector<TriData> tris_;
   double depth_tol_m_ = 0;
   std::size_t max_pieces_ = 0;
+  bool convex_ = false;
+  std::vector<Eigen::Vector3d> face_normals_;  ///< convex models: outward unit normals
+  std::vector<std::uint32_t> face_vertices_;   ///< convex models: one vertex of each face
+  std::vector<std::uint8_t> face_front_;       ///< scratch: the face faces the camera
   // Scratch, sized once.
   std::vector<Eigen::Vector3d> cam_vertices_;
   std::vector<TriScratch> tri_scratch_;

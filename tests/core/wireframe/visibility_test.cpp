@@ -278,6 +278,74 @@ TEST(VisibilityTest, MaxPiecesBoundsARandomSweep) {
   EXPECT_GT(total, 200 * 6);
 }
 
+// The convex shortcut (an edge is visible, whole, when one of its faces faces the camera) must
+// give what the general hidden-line method gives, piece for piece, over poses from every side,
+// near and far, including ones where the cube reaches behind the near plane or the camera is
+// inside it (the shortcut steps aside there). The one difference allowed: with the camera within
+// a few cm of the box the general method keeps slivers of hidden edges at a vertex, where they
+// lie within its depth tolerance of the face in front (parameter length < 1e-3); the shortcut
+// hides them. At 1 m and more there are none.
+TEST(VisibilityTest, ConvexShortcutGivesTheGeneralMethodsPieces) {
+  const Wireframe cube = Box({-0.5, -0.3, -0.4}, {0.5, 0.3, 0.4});
+  Visibility fast(cube), general(cube, -1.0, false);
+  ASSERT_TRUE(fast.convex());
+  ASSERT_FALSE(general.convex());
+  std::vector<VisiblePiece> a(fast.MaxPieces()), b(general.MaxPieces());
+  std::uint32_t seed = 777;
+  auto next = [&seed] {
+    seed = seed * 1664525u + 1013904223u;
+    return (seed >> 8) / double(1 << 24);
+  };
+  int compared = 0, pieces = 0, near_slivers = 0, far_slivers = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector3d dir =
+        Eigen::Vector3d(next() - 0.5, next() - 0.5, next() - 0.5).normalized();
+    const bool near = i % 10 == 0;
+    const double distance = near ? 0.2 + 0.6 * next() : 1.0 + 9.0 * next();
+    const Eigen::Vector3d target(0.4 * (next() - 0.5), 0.4 * (next() - 0.5), 0);
+    const Eigen::Vector3d up =
+        Eigen::Vector3d(next() - 0.5, next() - 0.5, next() - 0.5).normalized();
+    if (std::abs(up.dot(dir)) > 0.95) continue;
+    const Pose pose = Pose::LookAt(target + distance * dir, target, up);
+    const int na = fast.Compute(pose, TestCamera(), a);
+    const int nb = general.Compute(pose, TestCamera(), b);
+    ASSERT_GE(na, 0);
+    ASSERT_GE(nb, na) << "pose " << i;
+    int k = 0;
+    for (int j = 0; j < nb; ++j) {
+      if (k < na && a[k].edge == b[j].edge) {
+        EXPECT_EQ(a[k].kind, b[j].kind) << "pose " << i << " edge " << a[k].edge;
+        EXPECT_NEAR(a[k].s0, b[j].s0, 1e-9) << "pose " << i << " edge " << a[k].edge;
+        EXPECT_NEAR(a[k].s1, b[j].s1, 1e-9) << "pose " << i << " edge " << a[k].edge;
+        EXPECT_NEAR((a[k].p0 - b[j].p0).norm(), 0.0, 1e-6) << "pose " << i;
+        EXPECT_NEAR((a[k].p1 - b[j].p1).norm(), 0.0, 1e-6) << "pose " << i;
+        ++k;
+      } else {
+        EXPECT_LT(b[j].s1 - b[j].s0, 1e-3) << "pose " << i << " edge " << b[j].edge;
+        ++(near ? near_slivers : far_slivers);
+      }
+    }
+    EXPECT_EQ(k, na) << "pose " << i;
+    ++compared;
+    pieces += na;
+  }
+  EXPECT_GT(compared, 2800);
+  EXPECT_GT(pieces, compared * 4);
+  EXPECT_EQ(far_slivers, 0);
+  EXPECT_LT(near_slivers, 100);
+}
+
+TEST(VisibilityTest, OnlyClosedConvexModelsTakeTheShortcut) {
+  EXPECT_TRUE(Visibility(Box({0, 0, 0}, {1, 2, 3})).convex());
+  EXPECT_FALSE(Visibility(LPrism()).convex());  // the inner corner
+  Wireframe open = Box({0, 0, 0}, {1, 1, 1});   // a box without its lid: one can see inside
+  open.faces.pop_back();
+  open.edges.clear();
+  std::string error;
+  ASSERT_TRUE(open.Finalize(&error)) << error;
+  EXPECT_FALSE(Visibility(open).convex());
+}
+
 VisiblePiece Piece(std::uint32_t edge, Eigen::Vector2d a, Eigen::Vector2d b,
                    EdgeKind kind = EdgeKind::kSilhouette) {
   VisiblePiece p;
