@@ -7,8 +7,13 @@
 // and correct against the reference poses (max vertex error <= 5 px modulo the cube's rotations).
 // The aim: complete recognition in less time than LSD needs just to find lines.
 //
+// Then the same on frames without the cube, where the search runs to its hypothesis limit (the
+// slowest frames of a cell): the 43 640x480 frames of other ViSP scenes (the castle sequence,
+// the AprilTag images, the calibration grids), plus the *.pgm frames of --negatives-dir (e.g.
+// tools/make-negatives.py's out/negatives). Every match there is a false accept.
+//
 //   recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]
-//                     [--search-segments S] [--max-hypotheses H]
+//                     [--search-segments S] [--max-hypotheses H] [--negatives-dir DIR]
 //
 // Without --model the cube is trained in-process with `tribors train`'s defaults and
 // --distance 0.4:0.8 (the README's model).
@@ -18,6 +23,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -45,7 +51,7 @@ int Usage() {
   std::fprintf(
       stderr,
       "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B] "
-      "[--search-segments S] [--max-hypotheses H]\n");
+      "[--search-segments S] [--max-hypotheses H] [--negatives-dir DIR]\n");
   return 2;
 }
 
@@ -53,7 +59,7 @@ int Usage() {
 
 int main(int argc, char** argv) {
   using namespace tribors;
-  std::string model_path;
+  std::string model_path, negatives_dir;
   int reps = 3, frames = 186, batch = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
@@ -72,6 +78,8 @@ int main(int argc, char** argv) {
       search_segments = std::clamp(std::atoi(argv[++i]), 3, 1024);
     } else if (a == "--max-hypotheses") {
       max_hypotheses = std::clamp(std::atoi(argv[++i]), 1, 100000);
+    } else if (a == "--negatives-dir") {
+      negatives_dir = argv[++i];
     } else {
       return Usage();
     }
@@ -125,40 +133,102 @@ int main(int argc, char** argv) {
   }
   auto lsd = cv::createLineSegmentDetector(cv::LSD_REFINE_STD);
   std::vector<cv::Vec4f> lines;
-  std::vector<double> t_rec, t_seg, t_lsd;
-  int matched = 0, correct = 0;
-  for (int r = 0; r < reps; ++r) {
-    for (int f = 0; f < frames; ++f) {
-      const cv::Mat& img = imgs[static_cast<std::size_t>(f)];
-      const auto l0 = WallClock::now();
-      lsd->detect(img, lines);
-      t_lsd.push_back(Ms(WallClock::now() - l0));
-      const Result res = rec.Recognize(tools::View(img));
-      t_rec.push_back(static_cast<double>(res.time_ns) * 1e-6);
-      t_seg.push_back(static_cast<double>(res.segments_ns) * 1e-6);
-      if (r == 0 && res.status == Status::kMatch) {
-        ++matched;
-        const auto it = truth.find(f);
-        if (it != truth.end())
-          correct +=
-              tools::ComparePoses(res.camera_from_model, it->second, cube, camera, syms, centre)
-                  .max_reprojection_px <= 5.0;
+  struct Times {
+    std::vector<double> rec, seg, lsd;
+  };
+  // Interleaved per frame: LSD, then the whole recognition; `on_result` sees the first
+  // repetition's results.
+  auto run = [&](const std::vector<cv::Mat>& set, Times* t, auto&& on_result) {
+    for (int r = 0; r < reps; ++r) {
+      for (std::size_t f = 0; f < set.size(); ++f) {
+        const auto l0 = WallClock::now();
+        lsd->detect(set[f], lines);
+        t->lsd.push_back(Ms(WallClock::now() - l0));
+        const Result res = rec.Recognize(tools::View(set[f]));
+        t->rec.push_back(static_cast<double>(res.time_ns) * 1e-6);
+        t->seg.push_back(static_cast<double>(res.segments_ns) * 1e-6);
+        if (r == 0) on_result(static_cast<int>(f), res);
       }
     }
-  }
+  };
   auto pct = [](const std::vector<double>& v, double p) { return tools::Percentile(v, p); };
+  auto table = [&](const Times& t) {
+    std::printf("%-34s %8s %8s %8s %8s\n", "", "p50 ms", "p90 ms", "p99 ms", "max ms");
+    std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "tribors recognition (whole)", pct(t.rec, 50),
+                pct(t.rec, 90), pct(t.rec, 99), pct(t.rec, 100));
+    std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "  of which line segments", pct(t.seg, 50),
+                pct(t.seg, 90), pct(t.seg, 99), pct(t.seg, 100));
+    std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "OpenCV LSD (lines only, baseline)",
+                pct(t.lsd, 50), pct(t.lsd, 90), pct(t.lsd, 99), pct(t.lsd, 100));
+    std::printf("ratio recognition / LSD: p50 %.3f, p99 %.3f\n", pct(t.rec, 50) / pct(t.lsd, 50),
+                pct(t.rec, 99) / pct(t.lsd, 99));
+  };
+
+  Times cube_times;
+  int matched = 0, correct = 0;
+  run(imgs, &cube_times, [&](int f, const Result& res) {
+    if (res.status != Status::kMatch) return;
+    ++matched;
+    const auto it = truth.find(f);
+    if (it != truth.end())
+      correct += tools::ComparePoses(res.camera_from_model, it->second, cube, camera, syms, centre)
+                     .max_reprojection_px <= 5.0;
+  });
   std::printf("%d frames x %d repetitions, one thread each, interleaved per frame\n", frames, reps);
-  std::printf("%-34s %8s %8s %8s %8s\n", "", "p50 ms", "p90 ms", "p99 ms", "max ms");
-  std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "tribors recognition (whole)", pct(t_rec, 50),
-              pct(t_rec, 90), pct(t_rec, 99), pct(t_rec, 100));
-  std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "  of which line segments", pct(t_seg, 50),
-              pct(t_seg, 90), pct(t_seg, 99), pct(t_seg, 100));
-  std::printf("%-34s %8.2f %8.2f %8.2f %8.2f\n", "OpenCV LSD (lines only, baseline)",
-              pct(t_lsd, 50), pct(t_lsd, 90), pct(t_lsd, 99), pct(t_lsd, 100));
-  std::printf("ratio recognition / LSD: p50 %.3f, p99 %.3f\n", pct(t_rec, 50) / pct(t_lsd, 50),
-              pct(t_rec, 99) / pct(t_lsd, 99));
+  table(cube_times);
   std::printf("matched %d / %d, correct %d (max vertex error <= 5 px)\n", matched, frames, correct);
-  const bool ok = pct(t_rec, 50) <= 10.0 && pct(t_rec, 99) <= 25.0;
+  const bool ok = pct(cube_times.rec, 50) <= 10.0 && pct(cube_times.rec, 99) <= 25.0;
   std::printf("targets (p50 <= 10 ms, p99 <= 25 ms): %s\n", ok ? "met" : "NOT met");
+
+  // Frames of other scenes in visp-images-data: directory, file name prefix, extension.
+  struct Source {
+    const char* dir;
+    const char* prefix;
+    const char* extension;
+  };
+  std::vector<std::string> negative_paths;
+  for (const Source& src :
+       {Source{"mbt-depth/castel/castel", "image_", ".pgm"}, Source{"AprilTag", "AprilTag", ".pgm"},
+        Source{"AprilTag/benchmark/640x480", "", ".png"},
+        Source{"calibration", "grid36-0", ".pgm"}}) {
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(test::VispPath(src.dir), ec)) {
+      if (e.path().extension() == src.extension &&
+          e.path().filename().string().rfind(src.prefix, 0) == 0)
+        negative_paths.push_back(e.path().string());
+    }
+  }
+  std::vector<std::string> more;
+  if (!negatives_dir.empty()) {
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(negatives_dir, ec))
+      if (e.path().extension() == ".pgm") more.push_back(e.path().string());
+    if (ec) {
+      std::fprintf(stderr, "recognition_bench: --negatives-dir %s: %s\n", negatives_dir.c_str(),
+                   ec.message().c_str());
+      return 2;
+    }
+  }
+  negative_paths.insert(negative_paths.end(), more.begin(), more.end());
+  std::sort(negative_paths.begin(), negative_paths.end());
+  std::vector<cv::Mat> negatives;
+  for (const auto& path : negative_paths) {
+    cv::Mat img = tools::ReadGrey(path);
+    if (img.cols == camera.width() && img.rows == camera.height()) negatives.push_back(img);
+  }
+  Times neg_times;
+  int false_accepts = 0, rejected_hypotheses = 0;
+  run(negatives, &neg_times, [&](int, const Result& res) {
+    false_accepts += res.status == Status::kMatch;
+    rejected_hypotheses += res.hypotheses;
+  });
+  std::printf("\n%zu frames without the cube x %d repetitions (every match a false accept)\n",
+              negatives.size(), reps);
+  table(neg_times);
+  std::printf("false accepts %d / %zu, hypotheses verified per frame %.1f (mean)\n", false_accepts,
+              negatives.size(),
+              negatives.empty() ? 0.0
+                                : static_cast<double>(rejected_hypotheses) /
+                                      static_cast<double>(negatives.size()));
   return 0;
 }
