@@ -25,7 +25,8 @@ EdgeMatcher::EdgeMatcher(int max_edges, int max_segments, int max_candidates)
       angles_(static_cast<std::size_t>(std::max(max_segments, 1))),
       candidates_(static_cast<std::size_t>(std::max(max_candidates, 1))),
       edge_used_(static_cast<std::size_t>(std::max(max_edges, 1))),
-      segment_used_(static_cast<std::size_t>(std::max(max_segments, 1))) {}
+      segment_used_(static_cast<std::size_t>(std::max(max_segments, 1))),
+      edge_room_(static_cast<std::size_t>(std::max(max_edges, 1))) {}
 
 void EdgeMatcher::Index(std::span<const Line2> segments) {
   num_segments_ = std::min(segments.size(), segment_used_.size());
@@ -67,6 +68,7 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, const EdgeMatchOpti
   };
   std::size_t n = 0;
   dropped_ = 0;
+  std::fill(edge_room_.begin(), edge_room_.end(), 0.0);
   for (std::size_t pi = 0; pi < pieces.size(); ++pi) {
     const VisiblePiece& p = pieces[pi];
     if (o.skip_flat && p.kind == EdgeKind::kFlat) continue;
@@ -76,6 +78,7 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, const EdgeMatchOpti
     const double dx = p.p1.x() - px, dy = p.p1.y() - py;
     const double len = std::sqrt(dx * dx + dy * dy);
     if (len < o.min_piece_px) continue;
+    edge_room_[p.edge] += len;
     const double ux = dx / len, uy = dy / len;
     auto collect = [&](std::size_t begin, std::size_t end) {
       for (std::size_t i = begin; i < end; ++i) {
@@ -140,6 +143,20 @@ int EdgeMatcher::Match(std::span<const VisiblePiece> pieces, const EdgeMatchOpti
     out[written++] = c;
   }
   if (o.uncross) Uncross(n, out.first(static_cast<std::size_t>(written)));
+  // The other segments on matched edges, longest overlap first (the uncrossing swaps segments
+  // between matches, so the set of matched segments and edges stays as marked).
+  extra_px_ = 0;
+  for (int i = 0; i < written; ++i)
+    edge_room_[out[i].edge] -= out[i].overlap_px;
+  for (std::size_t i = 0; i < n; ++i) {
+    const EdgeMatch& c = candidates_[i];
+    if (!edge_used_[c.edge] || segment_used_[c.segment]) continue;
+    segment_used_[c.segment] = 1;
+    const double add = std::min(static_cast<double>(c.overlap_px), edge_room_[c.edge]);
+    if (add <= 0) continue;
+    edge_room_[c.edge] -= add;
+    extra_px_ += add;
+  }
   return written;
 }
 

@@ -6,7 +6,8 @@
 /// `max_angle_deg` of the piece's, both its end points lie within `max_distance_px` of the
 /// piece's infinite line, and at least `min_overlap` of its length projects onto the piece.
 /// Candidates are then assigned greedily by overlap length (longest first): every edge gets at
-/// most one segment and every segment at most one edge. Memory is sized at construction;
+/// most one segment and every segment at most one edge (further segments on a matched edge are
+/// reported as extra_covered_px()). Memory is sized at construction;
 /// Index() and Match() allocate nothing.
 ///
 /// Index() sorts the segments by direction once (per frame), so that each piece tests only the
@@ -63,6 +64,11 @@ class EdgeMatcher {
 
   [[nodiscard]] int dropped_candidates() const { return dropped_; }
 
+  /// [px] After Match(): the overlap of the segments left unassigned that lie on an edge which
+  /// has its one segment (the other pieces of an image edge broken by noise, texture or faint
+  /// contrast), each segment counted once, at most an edge's visible length with its match.
+  [[nodiscard]] double extra_covered_px() const { return extra_px_; }
+
  private:
   /// An indexed segment: what the tests need, kept in direction order.
   struct Indexed {
@@ -79,6 +85,8 @@ class EdgeMatcher {
   std::vector<EdgeMatch> candidates_;
   std::vector<std::uint8_t> edge_used_;
   std::vector<std::uint8_t> segment_used_;
+  std::vector<double> edge_room_;  ///< [px] per edge: visible length not yet covered
+  double extra_px_ = 0;
   int dropped_ = 0;
 };
 

@@ -389,6 +389,9 @@ struct Recognizer::Impl {
                             p.kind == EdgeKind::kSilhouette ? 1.0 : 0.8};
       covered += m.overlap_px;
     }
+    // Further segments on matched edges explain their length too: an image edge broken into
+    // pieces (faint contrast, texture) is explained by all of them, not only by its longest.
+    covered += matcher.extra_covered_px();
     *explained = visible > 0 ? std::min(1.0, covered / visible) : 0.0;
     if (covered_px) *covered_px = covered;
     return n;

@@ -89,6 +89,38 @@ TEST(EdgeMatcher, NearParallelEdgesDoNotTakeEachOthersSegments) {
   EXPECT_EQ(out[0].segment, 0u);
 }
 
+// An image edge broken into pieces: the longest is the edge's match, the others are reported as
+// extra coverage, each once and together at most the edge's visible length; segments of an edge
+// that has no match of its own add nothing.
+TEST(EdgeMatcher, FurtherPiecesOfAMatchedEdgeCountAsExtraCoverage) {
+  const std::vector<VisiblePiece> pieces{Piece(0, 0, 0, 100, 0), Piece(1, 0, 50, 100, 50)};
+  const std::vector<Line2> segs{
+      {0, 0.5, 40, 0.5},    // 0: edge 0's longest piece (40 px): its match
+      {45, 0.4, 75, 0.4},   // 1: a second piece (30 px): extra
+      {80, -0.5, 95, -0.5}  // 2: a third (15 px): extra
+  };
+  EdgeMatcher m(4, 8);
+  std::vector<EdgeMatch> out(4);
+  ASSERT_EQ(m.Match(pieces, segs, {}, out), 1);
+  EXPECT_EQ(out[0].segment, 0u);
+  EXPECT_NEAR(m.extra_covered_px(), 45.0, 1e-3);
+
+  // A double line along edge 0 (both sides of a thin stripe): the extra is capped at what the
+  // match leaves of the edge's 100 px.
+  const std::vector<Line2> doubled{{0, 1, 90, 1}, {5, -1, 95, -1}};
+  ASSERT_EQ(m.Match(pieces, doubled, {}, out), 1);
+  EXPECT_NEAR(out[0].overlap_px, 90.0, 1e-3);
+  EXPECT_NEAR(m.extra_covered_px(), 10.0, 1e-3);
+
+  // Room for one match only: edge 1's segment stays unassigned, and since edge 1 has no match
+  // it is not extra coverage either.
+  const std::vector<Line2> two{{0, 0.5, 60, 0.5}, {10, 50.5, 50, 50.5}};
+  std::vector<EdgeMatch> one(1);
+  ASSERT_EQ(m.Match(pieces, two, {}, one), 1);
+  EXPECT_EQ(one[0].edge, 0u);
+  EXPECT_NEAR(m.extra_covered_px(), 0.0, 1e-9);
+}
+
 /// The matching rule as the header states it, tried for every piece and segment: the reference
 /// for the direction index (uncross off).
 std::vector<std::tuple<std::uint32_t, std::uint32_t, std::uint32_t>> ReferenceMatch(
