@@ -180,47 +180,44 @@ int main(int argc, char** argv) {
   const bool ok = pct(cube_times.rec, 50) <= 10.0 && pct(cube_times.rec, 99) <= 25.0;
   std::printf("targets (p50 <= 10 ms, p99 <= 25 ms): %s\n", ok ? "met" : "NOT met");
 
-  // Frames of other scenes in visp-images-data: directory, file name prefix, extension.
-  struct Source {
-    const char* dir;
-    const char* prefix;
-    const char* extension;
-  };
+  // Frames of other scenes in visp-images-data, then those of --negatives-dir: directory, file
+  // name prefix, extension.
   std::vector<std::string> negative_paths;
-  for (const Source& src :
-       {Source{"mbt-depth/castel/castel", "image_", ".pgm"}, Source{"AprilTag", "AprilTag", ".pgm"},
-        Source{"AprilTag/benchmark/640x480", "", ".png"},
-        Source{"calibration", "grid36-0", ".pgm"}}) {
+  auto list = [&](const std::string& dir, const std::string& prefix, const std::string& ext) {
     std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(test::VispPath(src.dir), ec)) {
-      if (e.path().extension() == src.extension &&
-          e.path().filename().string().rfind(src.prefix, 0) == 0)
+    for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+      if (e.path().extension() == ext && e.path().filename().string().rfind(prefix, 0) == 0)
         negative_paths.push_back(e.path().string());
     }
-  }
-  std::vector<std::string> more;
+    return ec;
+  };
+  list(test::VispPath("mbt-depth/castel/castel"), "image_", ".pgm");
+  list(test::VispPath("AprilTag"), "AprilTag", ".pgm");
+  list(test::VispPath("AprilTag/benchmark/640x480"), "", ".png");
+  list(test::VispPath("calibration"), "grid36-0", ".pgm");
   if (!negatives_dir.empty()) {
-    std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(negatives_dir, ec))
-      if (e.path().extension() == ".pgm") more.push_back(e.path().string());
-    if (ec) {
+    if (const std::error_code ec = list(negatives_dir, "", ".pgm")) {
       std::fprintf(stderr, "recognition_bench: --negatives-dir %s: %s\n", negatives_dir.c_str(),
                    ec.message().c_str());
       return 2;
     }
   }
-  negative_paths.insert(negative_paths.end(), more.begin(), more.end());
   std::sort(negative_paths.begin(), negative_paths.end());
   std::vector<cv::Mat> negatives;
   for (const auto& path : negative_paths) {
     cv::Mat img = tools::ReadGrey(path);
-    if (img.cols == camera.width() && img.rows == camera.height()) negatives.push_back(img);
+    if (img.cols == camera.width() && img.rows == camera.height()) {
+      negatives.push_back(img);
+    } else {
+      std::fprintf(stderr, "recognition_bench: %s: %dx%d, expected the camera's %dx%d: skipped\n",
+                   path.c_str(), img.cols, img.rows, camera.width(), camera.height());
+    }
   }
   Times neg_times;
-  int false_accepts = 0, rejected_hypotheses = 0;
+  int false_accepts = 0, negative_hypotheses = 0;
   run(negatives, &neg_times, [&](int, const Result& res) {
     false_accepts += res.status == Status::kMatch;
-    rejected_hypotheses += res.hypotheses;
+    negative_hypotheses += res.hypotheses;
   });
   std::printf("\n%zu frames without the cube x %d repetitions (every match a false accept)\n",
               negatives.size(), reps);
@@ -228,7 +225,7 @@ int main(int argc, char** argv) {
   std::printf("false accepts %d / %zu, hypotheses verified per frame %.1f (mean)\n", false_accepts,
               negatives.size(),
               negatives.empty() ? 0.0
-                                : static_cast<double>(rejected_hypotheses) /
+                                : static_cast<double>(negative_hypotheses) /
                                       static_cast<double>(negatives.size()));
   return 0;
 }
