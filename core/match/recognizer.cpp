@@ -150,6 +150,7 @@ struct Recognizer::Impl {
   std::vector<TripletMatch> cached;  // per triplet: matches_per_triplet slots
   std::uint64_t frame_number = 0;
   CostOptions cost;
+  double fold_sin_max = 0;  // sin(round_angle_deg[0]): NearerOfCoincident's parallel test
 
   Impl(const model::ModelView& m, const Camera& cam, const RecognizerLimits& l,
        const RecognizerOptions& o, Clock& c)
@@ -184,6 +185,7 @@ struct Recognizer::Impl {
 
   void Build() {
     if (!limits.IsValid(&error)) return;
+    fold_sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
     const CollinearGroupOptions& g = options.search_groups;
     if (!(g.max_angle_deg >= 0 && g.max_angle_deg <= 30) ||
         !(g.max_offset_px >= 0 && g.max_offset_px <= 10) ||
@@ -339,7 +341,6 @@ struct Recognizer::Impl {
     const double plen = pd.norm();
     if (!(plen > 0)) return p;
     const Eigen::Vector2d pu = pd / plen;
-    const double sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
     const VisiblePiece* best = &p;
     double best_d = distance(p);
     for (int j = 0; j < num_pieces; ++j) {
@@ -348,7 +349,8 @@ struct Recognizer::Impl {
       // Folded into p: both end points near p's line, nearly parallel to it.
       const Eigen::Vector2d qd = q.p1 - q.p0;
       const double qlen = qd.norm();
-      if (!(qlen > 0) || std::abs(pu.x() * qd.y() - pu.y() * qd.x()) > sin_max * qlen) continue;
+      if (!(qlen > 0) || std::abs(pu.x() * qd.y() - pu.y() * qd.x()) > fold_sin_max * qlen)
+        continue;
       const Eigen::Vector2d r0 = q.p0 - p.p0, r1 = q.p1 - p.p0;
       if (std::abs(pu.x() * r0.y() - pu.y() * r0.x()) > options.coincident_px ||
           std::abs(pu.x() * r1.y() - pu.y() * r1.x()) > options.coincident_px)
