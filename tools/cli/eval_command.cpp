@@ -157,8 +157,8 @@ void RunEval(const EvalArgs& a) {
 
   // Edges counted at the true pose as the verifier counts them (--verify-truth's faint edges).
   const RecognizerOptions ro;
-  const EdgeCountOptions counted{EdgeMatchOptions{}.min_piece_px, ro.coincident_px,
-                                 ro.round_angle_deg[3]};
+  EdgeContrasts contrasts(wire, EdgeCountOptions{EdgeMatchOptions{}.min_piece_px, ro.coincident_px,
+                                                 ro.round_angle_deg[3]});
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
     f.image = path;
@@ -191,7 +191,7 @@ void RunEval(const EvalArgs& a) {
       f.truth_correct =
           f.at_truth.status == Status::kMatch &&
           against_ref(f.at_truth.camera_from_model).max_reprojection_px <= a.max_reprojection_px;
-      const std::vector<double> steps = VisibleEdgeContrasts(img, wire, *ref, camera, counted);
+      const std::vector<double> steps = contrasts.Measure(img, *ref, camera);
       f.edges_at_truth = static_cast<int>(steps.size());
       f.faint_at_truth = static_cast<int>(
           std::count_if(steps.begin(), steps.end(), [&](double c) { return c < a.faint_grey; }));

@@ -42,13 +42,14 @@ double StepContrast(const cv::Mat& grey, const Eigen::Vector2d& p0, const Eigen:
   return *mid;
 }
 
-std::vector<double> VisibleEdgeContrasts(const cv::Mat& grey, const Wireframe& model,
-                                         const Pose& camera_from_model, const Camera& camera,
-                                         const EdgeCountOptions& o) {
-  Visibility vis(model);
-  std::vector<VisiblePiece> pieces(vis.MaxPieces());
-  const int n = vis.Compute(camera_from_model, camera, pieces);
-  pieces.resize(static_cast<std::size_t>(std::max(n, 0)));
+EdgeContrasts::EdgeContrasts(const Wireframe& model, const EdgeCountOptions& o)
+    : options_(o), visibility_(model), pieces_(visibility_.MaxPieces()) {}
+
+std::vector<double> EdgeContrasts::Measure(const cv::Mat& grey, const Pose& camera_from_model,
+                                           const Camera& camera) {
+  const EdgeCountOptions& o = options_;
+  const int n = std::max(0, visibility_.Compute(camera_from_model, camera, pieces_));
+  const std::span<VisiblePiece> pieces(pieces_.data(), static_cast<std::size_t>(n));
   MarkCoincident(pieces, o.coincident_px, o.coincident_deg);
   std::map<std::uint32_t, const VisiblePiece*> longest;  // per edge
   for (const VisiblePiece& p : pieces) {
@@ -63,6 +64,12 @@ std::vector<double> VisibleEdgeContrasts(const cv::Mat& grey, const Wireframe& m
     if (c >= 0) out.push_back(c);
   }
   return out;
+}
+
+std::vector<double> VisibleEdgeContrasts(const cv::Mat& grey, const Wireframe& model,
+                                         const Pose& camera_from_model, const Camera& camera,
+                                         const EdgeCountOptions& o) {
+  return EdgeContrasts(model, o).Measure(grey, camera_from_model, camera);
 }
 
 }  // namespace tribors::tools

@@ -9,6 +9,7 @@
 
 #include "core/geometry/camera.hpp"
 #include "core/geometry/pose.hpp"
+#include "core/wireframe/visibility.hpp"
 #include "core/wireframe/wireframe.hpp"
 
 namespace tribors::tools {
@@ -28,9 +29,23 @@ struct EdgeCountOptions {
   double coincident_deg = 3.0;
 };
 
-/// StepContrast() of each edge of `model` visible at `camera_from_model` (hidden lines removed,
-/// flat edges and the pieces `o` leaves out ignored; an edge in several pieces takes its
-/// longest), one value per such edge.
+/// StepContrast() of each edge of the model visible at a pose (hidden lines removed, flat edges
+/// and the pieces `o` leaves out ignored; an edge in several pieces takes its longest), one
+/// value per such edge. Built once per model (its hidden-line removal is set up once); keeps a
+/// reference to `model`.
+class EdgeContrasts {
+ public:
+  explicit EdgeContrasts(const Wireframe& model, const EdgeCountOptions& o = {});
+  std::vector<double> Measure(const cv::Mat& grey, const Pose& camera_from_model,
+                              const Camera& camera);
+
+ private:
+  EdgeCountOptions options_;
+  Visibility visibility_;
+  std::vector<VisiblePiece> pieces_;
+};
+
+/// EdgeContrasts(model, o).Measure(grey, camera_from_model, camera), for a single image.
 std::vector<double> VisibleEdgeContrasts(const cv::Mat& grey, const Wireframe& model,
                                          const Pose& camera_from_model, const Camera& camera,
                                          const EdgeCountOptions& o = {});

@@ -103,5 +103,25 @@ TEST(VisibleEdgeContrasts, TheFrontFaceOfACubeSeenFaceOn) {
   EXPECT_EQ(VisibleEdgeContrasts(flat, cube, turned(10), camera).size(), 7u);
 }
 
+TEST(EdgeContrasts, OneMeterServesManyPosesAsSingleCallsDo) {
+  // eval measures every frame with one EdgeContrasts: each Measure() must be what a fresh one
+  // gives, whatever poses came before (more pieces, then fewer).
+  const Wireframe cube = Cube();
+  const Camera camera(640, 480, 500, 500, 320, 240);
+  cv::Mat img(480, 640, CV_8UC1, cv::Scalar(90));
+  cv::rectangle(img, cv::Rect(260, 180, 120, 110), cv::Scalar(150), cv::FILLED);
+  EdgeContrasts meter(cube);
+  for (const double deg : {10.0, 35.0, 0.0, 60.0, 7.0}) {
+    Pose p;
+    p.R = (Eigen::AngleAxisd(deg * std::numbers::pi / 180, Eigen::Vector3d::UnitY()) *
+           Eigen::AngleAxisd(0.5 * deg * std::numbers::pi / 180, Eigen::Vector3d::UnitX()))
+              .toRotationMatrix();
+    p.t = Eigen::Vector3d(-0.05, -0.05, 0.5);
+    const std::vector<double> once = VisibleEdgeContrasts(img, cube, p, camera);
+    EXPECT_EQ(meter.Measure(img, p, camera), once) << deg << " deg";
+    EXPECT_GE(once.size(), 4u) << deg << " deg";
+  }
+}
+
 }  // namespace
 }  // namespace tribors::tools
