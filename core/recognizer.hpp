@@ -22,7 +22,6 @@
 #include "core/geometry/camera.hpp"
 #include "core/geometry/pose.hpp"
 #include "core/image.hpp"
-#include "core/lines/collinear_groups.hpp"
 #include "core/lines/segment_detector.hpp"
 #include "core/match/edge_matcher.hpp"
 #include "core/model/model_view.hpp"
@@ -71,12 +70,6 @@ struct RecognizerOptions {
   SegmentDetectorOptions lines;  ///< max_width/max_height are set from the camera
   CostOptions cost;              ///< scale range widened from the model's distance range
   double max_triplet_cost = 40;  ///< image triplets costing more are not hypotheses
-  /// The triplet search takes groups of collinear segments (the pieces of one broken edge,
-  /// collinear_groups.hpp), ranked by their pieces' summed length, each as the line spanning its
-  /// pieces; the verifier still matches the segments themselves. max_gap_px = 0: the segments,
-  /// longest first. Stop 27, demo model: held-out 1,538 -> 1,542, fresh 1,556 -> 1,561 of 1,600;
-  /// the search's misses (the true pose verifies) 40 -> 30 of 3,200 (README, "Recognition").
-  CollinearGroupOptions search_groups{.max_gap_px = 48.0f};
   /// Verification rounds: matching tolerances [px] from loose to tight.
   double round_tolerance_px[4] = {10.0, 6.0, 3.5, 2.5};
   double round_angle_deg[4] = {10.0, 6.0, 4.0, 3.0};

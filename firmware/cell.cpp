@@ -59,7 +59,6 @@ RecognizerLimits LimitsOf(const RecognitionSettings& s) {
 
 RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   RecognizerOptions o;
-  o.search_groups.max_gap_px = static_cast<float>(s.search_group_gap_px);
   o.min_matched = s.min_matched;
   o.min_explained = s.min_explained;
   o.max_residual_px = s.max_residual_px;

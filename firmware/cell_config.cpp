@@ -472,7 +472,6 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
   if (!Table(root, "recognition", &s)) return false;
   if (!Keys(s, {"time_budget_ms",
                 "search_segments",
-                "search_group_gap_px",
                 "max_hypotheses",
                 "stall_hypotheses",
                 "batch_triplets",
@@ -498,7 +497,6 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
   const char* from_model = "-1 = from the model";
   if (!(Number(s, "time_budget_ms", 0, 10000, &r.time_budget_ms) &&
         Int(s, "search_segments", 3, 512, &r.search_segments) &&
-        Number(s, "search_group_gap_px", 0, 200, &r.search_group_gap_px) &&
         Int(s, "max_hypotheses", 1, 4096, &r.max_hypotheses) &&
         Int(s, "stall_hypotheses", 0, 4096, &r.stall_hypotheses) &&
         Int(s, "batch_triplets", 1, 64, &r.batch_triplets) &&

@@ -12,8 +12,7 @@
 ///                   reconnect_initial_ms, reconnect_max_ms
 ///   [calibration]   file (required): OpenCV YAML
 ///   [model]         files (required, 1..16): list of .trbm paths, job i = files[i]; job: start job
-///   [recognition]   time_budget_ms, search_segments, search_group_gap_px, max_hypotheses,
-///                   stall_hypotheses,
+///   [recognition]   time_budget_ms, search_segments, max_hypotheses, stall_hypotheses,
 ///                   batch_triplets, matches_per_triplet, max_segments, min_matched, min_explained,
 ///                   max_residual_px, min_matched_share, fitted_edges_evidence,
 ///                   fitted_edges_tight_evidence, fitted_edges_tight_residual_px,
@@ -44,7 +43,6 @@
 ///     "hardware"); the camera's trigger mode is always derived from trigger.mode.
 ///   model: files 1..16 non-empty entries, job 0..files-1.
 ///   recognition: time_budget_ms 0..10000, search_segments 3..512 (<= max_segments),
-///     search_group_gap_px 0..200 (0 = the search takes the segments as found),
 ///     max_hypotheses 1..4096, stall_hypotheses 0..4096 (0 = off), batch_triplets 1..64,
 ///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
 ///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,
@@ -100,8 +98,6 @@ struct CameraSettings {
 struct RecognitionSettings {
   double time_budget_ms = 25;  ///< 0 = unlimited
   int search_segments = 80;
-  /// [px] the triplet search joins collinear pieces of an edge over gaps up to this (0 = off)
-  double search_group_gap_px = RecognizerOptions{}.search_groups.max_gap_px;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;  ///< 0 = off
   int batch_triplets = 4;

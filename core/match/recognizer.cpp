@@ -9,7 +9,6 @@
 #include <vector>
 
 #include "core/fixed_vector.hpp"
-#include "core/lines/collinear_groups.hpp"
 #include "core/match/pose_score.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/pose/pose_uncertainty.hpp"
@@ -123,7 +122,6 @@ struct Recognizer::Impl {
   std::vector<std::uint32_t> order;  // segment indices, longest first
   std::vector<Line2> search_lines;
   TripletSearch search;
-  CollinearGrouper grouper;
 
   std::vector<Wireframe> wireframes;
   std::vector<Visibility> visibility;
@@ -165,8 +163,6 @@ struct Recognizer::Impl {
         order(static_cast<std::size_t>(l.max_segments)),
         search_lines(static_cast<std::size_t>(l.search_segments)),
         search(l.search_segments),
-        grouper(o.search_groups.max_gap_px > 0 ? static_cast<std::size_t>(l.max_segments) : 0,
-                o.search_groups),
         matcher(MaxEdges(m), l.max_segments) {}
 
   static SegmentDetectorOptions DetectorOptions(SegmentDetectorOptions o, const Camera& cam,
@@ -186,16 +182,6 @@ struct Recognizer::Impl {
   void Build() {
     if (!limits.IsValid(&error)) return;
     fold_sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
-    const CollinearGroupOptions& g = options.search_groups;
-    if (!(g.max_angle_deg >= 0 && g.max_angle_deg <= 30) ||
-        !(g.max_offset_px >= 0 && g.max_offset_px <= 10) ||
-        !(g.max_gap_px >= 0 && g.max_gap_px <= 200) ||
-        !(g.max_gap_ratio >= 0 && g.max_gap_ratio <= 100)) {
-      error =
-          "search_groups: expected max_angle_deg 0..30, max_offset_px 0..10, max_gap_px 0..200, "
-          "max_gap_ratio 0..100";
-      return;
-    }
     const model::CameraRecord& c = model.camera();
     if (static_cast<int>(c.width) != camera.width() ||
         static_cast<int>(c.height) != camera.height()) {
@@ -724,40 +710,21 @@ struct Recognizer::Impl {
     for (std::size_t i = 0; i < ns; ++i) {
       const Segment& s = segments[i];
       all_lines[i] = {s.x1, s.y1, s.x2, s.y2};
+      order[i] = static_cast<std::uint32_t>(i);
     }
     matcher.Index(std::span(all_lines.data(), ns));
-    std::size_t k = 0;
-    if (options.search_groups.max_gap_px > 0) {
-      const std::span<const SegmentGroup> g = grouper.Group(std::span(segments.data(), ns));
-      k = LongestFirst(g.size(), [&](std::uint32_t i) { return g[i].support_px; });
-      for (std::size_t i = 0; i < k; ++i) {
-        const SegmentGroup& q = g[order[i]];
-        search_lines[i] = {q.x1, q.y1, q.x2, q.y2};
-      }
-    } else {
-      k = LongestFirst(ns, [&](std::uint32_t i) { return segments[i].length(); });
-      for (std::size_t i = 0; i < k; ++i)
-        search_lines[i] = all_lines[order[i]];
-    }
-    search.SetSegments(std::span(search_lines.data(), k));
-    return true;
-  }
-
-  /// Orders 0..n-1 into order[] by length(i), longest first (ties by index), as far as the
-  /// search_segments the search takes; returns how many that is.
-  template <typename Length>
-  std::size_t LongestFirst(std::size_t n, Length length) {
-    for (std::size_t i = 0; i < n; ++i)
-      order[i] = static_cast<std::uint32_t>(i);
     const std::size_t k =
-        std::min<std::size_t>(n, static_cast<std::size_t>(limits.search_segments));
+        std::min<std::size_t>(ns, static_cast<std::size_t>(limits.search_segments));
     std::partial_sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(k),
-                      order.begin() + static_cast<std::ptrdiff_t>(n),
+                      order.begin() + static_cast<std::ptrdiff_t>(ns),
                       [&](std::uint32_t a, std::uint32_t b) {
-                        const float la = length(a), lb = length(b);
+                        const float la = segments[a].length(), lb = segments[b].length();
                         return la != lb ? la > lb : a < b;
                       });
-    return k;
+    for (std::size_t i = 0; i < k; ++i)
+      search_lines[i] = all_lines[order[i]];
+    search.SetSegments(std::span(search_lines.data(), k));
+    return true;
   }
 
   /// The best image triplets for the statistics of model triplet `t` (Eq. 1-3), costing at most

@@ -67,7 +67,6 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.start_job, 0);
   EXPECT_EQ(c.recognition.time_budget_ms, 25);
   EXPECT_EQ(c.recognition.search_segments, 80);
-  EXPECT_EQ(c.recognition.search_group_gap_px, 48.0);
   EXPECT_EQ(c.recognition.max_hypotheses, 256);
   EXPECT_EQ(c.recognition.stall_hypotheses, 48);
   EXPECT_EQ(c.recognition.batch_triplets, d.recognition.batch_triplets);
@@ -169,7 +168,6 @@ TEST(CellConfig, FullConfigValues) {
 [recognition]
 time_budget_ms = 12.5
 search_segments = 100
-search_group_gap_px = 0
 min_matched = 6
 min_explained = 0.4
 [trigger]
@@ -214,7 +212,6 @@ every = 10
   ASSERT_TRUE(Parse(text, &c, &error)) << error;
   EXPECT_EQ(c.recognition.time_budget_ms, 12.5);
   EXPECT_EQ(c.recognition.search_segments, 100);
-  EXPECT_EQ(c.recognition.search_group_gap_px, 0.0);
   EXPECT_EQ(c.recognition.min_matched, 6);
   EXPECT_EQ(c.recognition.min_explained, 0.4);
   EXPECT_EQ(c.trigger, TriggerSource::kCamera);
@@ -361,8 +358,6 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.confident_evidence: 1.2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_matched_share = -1\n"),
             "t.toml:8: recognition.confident_matched_share: -1 is out of range (0..1)");
-  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nsearch_group_gap_px = 250\n"),
-            "t.toml:8: recognition.search_group_gap_px: 250 is out of range (0..200)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nstall_hypotheses = -1\n"),
             "t.toml:8: recognition.stall_hypotheses: -1 is out of range (0..4096)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),

@@ -88,7 +88,7 @@ void RunDetect(const DetectArgs& a) {
   std::string error;
   if (!model.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
   const RecognizerLimits limits = WithSearchArgs({}, a.search);
-  RecognizerOptions options = WithSearchGroups(RecognizerOptions{}, a.search);
+  RecognizerOptions options;
   options.min_matched = a.min_matched;
   options.min_explained = a.min_explained;
   options.max_residual_px = a.max_residual;

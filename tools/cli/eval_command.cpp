@@ -112,8 +112,7 @@ struct GradedModel {
     wire = model::ToWireframe(model, 0);
     centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
     const RecognizerLimits limits = WithSearchArgs({}, a.search);
-    rec = std::make_unique<Recognizer>(model, camera, limits,
-                                       WithSearchGroups(RecognizerOptions{}, a.search), clock);
+    rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
   }
   MappedFile file;

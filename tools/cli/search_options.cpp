@@ -18,9 +18,6 @@ void AddSearchOptions(CLI::App* cmd, SearchArgs* a) {
   cmd->add_option("--search-segments", a->search_segments,
                   "the longest segments the triplet search indexes (fewer: faster, small or "
                   "broken parts found less often)");
-  cmd->add_option("--search-group-gap", a->search_group_gap,
-                  "[px] the search joins collinear pieces of an edge over gaps up to this "
-                  "(0 = the segments as found)");
 }
 
 void CheckSearchArgs(const SearchArgs& a) {
@@ -35,9 +32,6 @@ void CheckSearchArgs(const SearchArgs& a) {
     BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
   if (a.search_segments < 3 || a.search_segments > 1024)
     BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
-  if (!(a.search_group_gap >= 0 && a.search_group_gap <= 200))
-    BadOption("--search-group-gap", std::to_string(a.search_group_gap),
-              "a gap in 0..200 px (0 = off)");
 }
 
 RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a) {
@@ -47,11 +41,6 @@ RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a) {
   limits.batch_triplets = a.batch_triplets;
   limits.search_segments = a.search_segments;
   return limits;
-}
-
-RecognizerOptions WithSearchGroups(RecognizerOptions options, const SearchArgs& a) {
-  options.search_groups.max_gap_px = static_cast<float>(a.search_group_gap);
-  return options;
 }
 
 }  // namespace tribors::tools

@@ -15,11 +15,9 @@ struct SearchArgs {
   int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;
   int batch_triplets = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
-  double search_group_gap = RecognizerOptions{}.search_groups.max_gap_px;
 };
 
-/// --budget-ms, --max-hypotheses, --stall-hypotheses, --batch-triplets, --search-segments,
-/// --search-group-gap.
+/// --budget-ms, --max-hypotheses, --stall-hypotheses, --batch-triplets, --search-segments.
 void AddSearchOptions(CLI::App* cmd, SearchArgs* a);
 
 /// Throws (BadOption) for a value out of range, before any file is read.
@@ -27,8 +25,5 @@ void CheckSearchArgs(const SearchArgs& a);
 
 /// The limits with the five values set (the others left as given).
 RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a);
-
-/// The options with the search's grouping gap set (the others left as given).
-RecognizerOptions WithSearchGroups(RecognizerOptions options, const SearchArgs& a);
 
 }  // namespace tribors::tools
