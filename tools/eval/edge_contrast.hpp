@@ -31,8 +31,8 @@ struct EdgeCountOptions {
 
 /// StepContrast() of each edge of the model visible at a pose (hidden lines removed, flat edges
 /// and the pieces `o` leaves out ignored; an edge in several pieces takes its longest), one
-/// value per such edge. Built once per model (its hidden-line removal is set up once); keeps a
-/// reference to `model`.
+/// value per such edge. Built once per model (its hidden-line removal is set up once; the
+/// model need not outlive it).
 class EdgeContrasts {
  public:
   explicit EdgeContrasts(const Wireframe& model, const EdgeCountOptions& o = {});
