@@ -845,7 +845,8 @@ struct Recognizer::Impl {
   /// An accepted pose good enough to end the search.
   bool Confident(const Verified& v) const {
     return v.explained >= options.confident_score && v.evidence >= options.confident_evidence &&
-           v.matched >= options.confident_matched_share * v.visible_edges;
+           v.matched >= options.confident_matched_share * v.visible_edges &&
+           v.matched >= options.confident_min_matched;
   }
 
   /// The evidence a verified pose needs: less when more edges than a flat quadrilateral shows

@@ -382,6 +382,34 @@ std::vector<Render> SuiteRenders(const Wireframe& cube, const Camera& camera, in
       [occluders](std::size_t) { return occluders; });
 }
 
+// A clutter quadrilateral fits a cube seen face-on perfectly (evidence 1, all 4 of its edges):
+// it does not end the search (RecognizerOptions::confident_min_matched), and the cube elsewhere
+// in the frame, showing two faces, wins on the segment length it explains. Held-out render
+// S20/134 of the README's suites, where the quadrilateral is the first hypothesis.
+TEST_F(RecognizeCube, AClutterSquareDoesNotEndTheSearchBeforeTheCube) {
+  const Render r = SuiteRenders(model_->cube, model_->camera, 200, 20, 0)[134];
+  RecognizerOptions early;
+  early.confident_min_matched = 0;
+  const Result a = MakeRecognizer()->Recognize(View(r.image));
+  const Result b =
+      MakeRecognizer(RecognizerLimits{}.max_hypotheses, early)->Recognize(View(r.image));
+  auto error = [&](const Result& x) {
+    return x.status == Status::kMatch ? Compare(x.camera_from_model, r.truth).max_reprojection_px
+                                      : -1.0;
+  };
+  std::printf(
+      "%d lines, %d hypotheses, error %.1f px; with confident_min_matched 0: %d lines, %d "
+      "hypotheses, error %.1f px\n",
+      a.lines_matched, a.hypotheses, error(a), b.lines_matched, b.hypotheses, error(b));
+  EXPECT_EQ(b.hypotheses, 1) << "the scene: the quadrilateral is the first hypothesis";
+  EXPECT_EQ(b.lines_matched, 4);
+  EXPECT_GT(error(b), 50.0);
+  ASSERT_EQ(a.status, Status::kMatch);
+  EXPECT_GT(a.hypotheses, 1);
+  EXPECT_GT(a.lines_matched, 4);
+  EXPECT_LE(error(a), 5.0);
+}
+
 TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
   auto rec = MakeRecognizer();
   const std::vector<Render> renders = CubeRenders(model_->cube, model_->camera);
