@@ -487,6 +487,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "confident_score",
                 "confident_evidence",
                 "confident_matched_share",
+                "confident_min_matched",
                 "min_evidence",
                 "min_evidence_tight",
                 "min_evidence_tight_matched",
@@ -512,6 +513,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "confident_score", 0, 1, &r.confident_score) &&
         Number(s, "confident_evidence", 0, 1, &r.confident_evidence) &&
         Number(s, "confident_matched_share", 0, 1, &r.confident_matched_share) &&
+        Int(s, "confident_min_matched", 0, 1000, &r.confident_min_matched) &&
         Number(s, "min_evidence", 0, 1, &r.min_evidence) &&
         Number(s, "min_evidence_tight", 0, 1, &r.min_evidence_tight) &&
         Int(s, "min_evidence_tight_matched", 3, 1000, &r.min_evidence_tight_matched) &&
