@@ -829,7 +829,8 @@ struct Recognizer::Impl {
 
   /// What accepted poses compete on (AcceptedPoseScore, core/match/pose_score.hpp).
   double Score(const Verified& v) const {
-    return AcceptedPoseScore(v.covered_px, v.evidence, v.residual, options.score_residual_px);
+    return AcceptedPoseScore(v.covered_px, v.matched, v.evidence, v.residual,
+                             options.score_residual_px);
   }
 
   /// Visible edges the image shows: those matched to a segment, or, when the steps along the
