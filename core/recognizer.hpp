@@ -168,6 +168,16 @@ struct RecognizerOptions {
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
   double min_matched_share = 0.6;
+  /// A pose with segments on at least min_evidence_tight_matched edges that fit it within
+  /// fitted_edges_tight_residual_px RMS and an evidence of at least min_evidence needs only this
+  /// share (at or above min_matched_share: off). Renders whose faces meet the background at
+  /// nearly its grey show 5 of 9 edges as segments at 0.1-0.45 px (evidence 0.73-0.79), and
+  /// lacked the 6th; the castle frames' cube poses on the box-shaped tower, which pass 0.5 alone,
+  /// fit their 5 segments at 1.05-1.2 px, and the one AprilTag pose within the residual has an
+  /// evidence of 0.61. With 0.5: over four models 11 more of 8,800 renders correct and 2 fewer,
+  /// no false accept at 256 and 1,024 hypotheses, real frames unchanged, wrong starts 35 / 10 /
+  /// 4 / 31 -> 35 / 10 / 4 / 32 (README, "Recognition").
+  double min_matched_share_tight = 0.5;
   /// When at least this share of the edge samples finds a step (Result::evidence), an edge that
   /// got a line fitted to its steps counts toward min_matched_share as if matched: a faint edge
   /// (a crease of almost no contrast, a face at nearly the background's grey) has steps the

@@ -63,6 +63,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.min_explained = s.min_explained;
   o.max_residual_px = s.max_residual_px;
   o.min_matched_share = s.min_matched_share;
+  o.min_matched_share_tight = s.min_matched_share_tight;
   o.fitted_edges_evidence = s.fitted_edges_evidence;
   o.fitted_edges_tight_evidence = s.fitted_edges_tight_evidence;
   o.fitted_edges_tight_residual_px = s.fitted_edges_tight_residual_px;

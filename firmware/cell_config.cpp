@@ -481,6 +481,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "min_explained",
                 "max_residual_px",
                 "min_matched_share",
+                "min_matched_share_tight",
                 "fitted_edges_evidence",
                 "fitted_edges_tight_evidence",
                 "fitted_edges_tight_residual_px",
@@ -507,6 +508,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "min_explained", 0, 1, &r.min_explained, from_model) &&
         Number(s, "max_residual_px", 0.1, 100, &r.max_residual_px, from_model) &&
         Number(s, "min_matched_share", 0, 1, &r.min_matched_share) &&
+        Number(s, "min_matched_share_tight", 0, 1, &r.min_matched_share_tight) &&
         Number(s, "fitted_edges_evidence", 0, 2, &r.fitted_edges_evidence) &&
         Number(s, "fitted_edges_tight_evidence", 0, 2, &r.fitted_edges_tight_evidence) &&
         Number(s, "fitted_edges_tight_residual_px", 0, 10, &r.fitted_edges_tight_residual_px) &&

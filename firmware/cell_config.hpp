@@ -14,7 +14,8 @@
 ///   [model]         files (required, 1..16): list of .trbm paths, job i = files[i]; job: start job
 ///   [recognition]   time_budget_ms, search_segments, max_hypotheses, stall_hypotheses,
 ///                   batch_triplets, matches_per_triplet, max_segments, min_matched, min_explained,
-///                   max_residual_px, min_matched_share, fitted_edges_evidence,
+///                   max_residual_px, min_matched_share, min_matched_share_tight,
+///                   fitted_edges_evidence,
 ///                   fitted_edges_tight_evidence, fitted_edges_tight_residual_px,
 ///                   confident_score, confident_evidence, confident_matched_share,
 ///                   confident_min_matched,
@@ -47,6 +48,7 @@
 ///     max_hypotheses 1..4096, stall_hypotheses 0..4096 (0 = off), batch_triplets 1..64,
 ///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
 ///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,
+///     min_matched_share_tight,
 ///     confident_score, confident_evidence, confident_matched_share, min_evidence,
 ///     max_continuation, min_evidence_margin 0..1, fitted_edges_evidence and
 ///     fitted_edges_tight_evidence 0..2 (above 1: off), fitted_edges_tight_residual_px 0..10,
@@ -109,6 +111,7 @@ struct RecognitionSettings {
   double min_explained = -1;
   double max_residual_px = -1;
   double min_matched_share = 0.6;
+  double min_matched_share_tight = RecognizerOptions{}.min_matched_share_tight;
   double fitted_edges_evidence = RecognizerOptions{}.fitted_edges_evidence;
   double fitted_edges_tight_evidence = RecognizerOptions{}.fitted_edges_tight_evidence;
   double fitted_edges_tight_residual_px = RecognizerOptions{}.fitted_edges_tight_residual_px;

@@ -859,12 +859,22 @@ struct Recognizer::Impl {
                  : options.min_evidence;
   }
 
+  /// The share of its visible edges a verified pose must have found: less when at least
+  /// min_evidence_tight_matched segments fit it tightly and the evidence needs no lowering.
+  double MinMatchedShare(const Verified& v) const {
+    const bool tight = v.matched >= options.min_evidence_tight_matched &&
+                       v.residual <= options.fitted_edges_tight_residual_px &&
+                       v.evidence >= options.min_evidence;
+    return tight ? std::min(options.min_matched_share, options.min_matched_share_tight)
+                 : options.min_matched_share;
+  }
+
   /// The acceptance test of a verified pose.
   bool Accepted(const ClassData& cd, const Verified& v) const {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
            v.residual <= std::max(cd.max_residual_px, options.min_residual_limit_px) &&
-           EdgesFound(v) >= options.min_matched_share * v.visible_edges &&
-           v.evidence >= MinEvidence(v) && v.continuation <= options.max_continuation &&
+           EdgesFound(v) >= MinMatchedShare(v) * v.visible_edges && v.evidence >= MinEvidence(v) &&
+           v.continuation <= options.max_continuation &&
            v.evidence - v.continuation >= options.min_evidence_margin;
   }
 

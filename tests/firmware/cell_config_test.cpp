@@ -83,6 +83,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.confident_evidence, 0.9);
   EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
   EXPECT_EQ(c.recognition.confident_min_matched, 5);
+  EXPECT_EQ(c.recognition.min_matched_share_tight, 0.5);
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
   EXPECT_EQ(c.recognition.min_evidence_tight, 0.6);
   EXPECT_EQ(c.recognition.min_evidence_tight_matched, 5);
@@ -359,6 +360,8 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.confident_evidence: 1.2 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_matched_share = -1\n"),
             "t.toml:8: recognition.confident_matched_share: -1 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_matched_share_tight = 1.5\n"),
+            "t.toml:8: recognition.min_matched_share_tight: 1.5 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_min_matched = -1\n"),
             "t.toml:8: recognition.confident_min_matched: -1 is out of range (0..1000)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nstall_hypotheses = -1\n"),

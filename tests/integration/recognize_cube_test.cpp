@@ -757,6 +757,24 @@ TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
   EXPECT_GE(c.only_with, 1);  // measured 2 (192 against 190)
 }
 
+// Faces at nearly the background's grey again (held-out suite S17, an occluder each): true poses
+// with 5 of 9 edges as segments, fitting them within 0.6 px at an evidence of 0.7 or more, lack
+// a 6th for min_matched_share; such poses need only min_matched_share_tight.
+TEST_F(RecognizeCube, TightPosesWithFiveSegmentsNeedHalfTheirEdges) {
+  RecognizerOptions no_tight;
+  no_tight.min_matched_share_tight = 1;
+  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, 17, 1),
+                                     no_tight, [](const Result& a) {
+                                       const RecognizerOptions d;
+                                       EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
+                                       EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+                                       EXPECT_GE(a.evidence, d.min_evidence);
+                                     });
+  std::printf("true poses of 200 occluded renders accepted within 5 px: %d, %d without\n", c.with,
+              c.without);
+  EXPECT_GE(c.only_with, 1);  // measured 1 (194 against 193)
+}
+
 // A flat square (here a black square cut out of a drawn disc) looks like a face-on cube whose
 // edges against the black lack steps: with an evidence of 0.45 enough, the search accepts it
 // with at most 4 lines. The route with less evidence needs 5, so it stays a reject.
