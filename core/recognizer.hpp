@@ -207,13 +207,13 @@ struct RecognizerOptions {
   double confident_score = 0.65;
   double confident_evidence = 0.9;
   double confident_matched_share = 0.75;
-  /// ... and segments on at least this many edges: a lone quadrilateral (a clutter square, a tag,
-  /// a box face) fits a cube seen face-on perfectly, evidence 1.0 and all of its 4 edges, and
-  /// ended the search at its first hypothesis on renders where the cube stood elsewhere in the
-  /// frame, showing 6-7 edges. The search now goes on (the stall ends it) and the poses compete
-  /// on explained length. With 5: over four models (seeds 1-4) on the 20 render suites 8 more
-  /// of 8,800 renders correct and 2 fewer, real frames, false accepts and latency unchanged
-  /// (README, "Recognition").
+  /// A confident hit also has segments on at least this many edges: a lone quadrilateral (a
+  /// clutter square, a tag, a box face) fits a cube seen face-on perfectly, evidence 1.0 and all
+  /// of its 4 edges, and ended the search at its first hypothesis on renders where the cube stood
+  /// elsewhere in the frame, showing 6-7 edges. The search now goes on (the stall ends it) and
+  /// the accepted poses compete (AcceptedPoseScore). With 5: over four models (seeds 1-4) on the 20
+  /// render suites 8 more of 8,800 renders correct and 2 fewer, real frames, false accepts and
+  /// latency unchanged (README, "Recognition").
   int confident_min_matched = 5;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
