@@ -117,6 +117,11 @@ class RecognizeCube : public ::testing::Test {
     return c;
   }
 
+  /// CompareRoute() on the 200 renders of the README's suite of `seed` (an occluder each for odd
+  /// seeds; defined below SuiteRenders()), the counts printed.
+  template <typename Check>
+  RouteCounts CompareRouteOnSuite(int seed, const RecognizerOptions& without, Check check);
+
   static test::CubeModel* model_;
   static std::map<int, Pose>* truth_;
   model::ModelView view_;
@@ -408,6 +413,17 @@ TEST_F(RecognizeCube, AClutterSquareDoesNotEndTheSearchBeforeTheCube) {
   EXPECT_GT(a.hypotheses, 1);
   EXPECT_GT(a.lines_matched, 4);
   EXPECT_LE(error(a), 5.0);
+}
+
+template <typename Check>
+RecognizeCube::RouteCounts RecognizeCube::CompareRouteOnSuite(int seed,
+                                                              const RecognizerOptions& without,
+                                                              Check check) {
+  const RouteCounts c =
+      CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, seed, seed % 2), without, check);
+  std::printf("true poses of the 200 renders of seed %d accepted within 5 px: %d, %d without\n",
+              seed, c.with, c.without);
+  return c;
 }
 
 TEST_F(RecognizeCube, RendersWithClutterAndOccludersHaveKnownAnswers) {
@@ -744,16 +760,13 @@ TEST_F(RecognizeCube, ASliverSegmentIsTiedToTheNearerOfTheFoldedEdges) {
 TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
   RecognizerOptions no_tight;
   no_tight.min_evidence_tight = 1;
-  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, 21, 1),
-                                     no_tight, [](const Result& a) {
-                                       const RecognizerOptions d;
-                                       EXPECT_GE(a.evidence, d.min_evidence_tight);
-                                       EXPECT_LT(a.evidence, d.min_evidence);
-                                       EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
-                                       EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
-                                     });
-  std::printf("true poses of 200 occluded renders accepted within 5 px: %d, %d without\n", c.with,
-              c.without);
+  const RouteCounts c = CompareRouteOnSuite(21, no_tight, [](const Result& a) {
+    const RecognizerOptions d;
+    EXPECT_GE(a.evidence, d.min_evidence_tight);
+    EXPECT_LT(a.evidence, d.min_evidence);
+    EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
+    EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+  });
   EXPECT_GE(c.only_with, 1);  // measured 2 (192 against 190)
 }
 
@@ -763,15 +776,12 @@ TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
 TEST_F(RecognizeCube, TightPosesWithFiveSegmentsNeedHalfTheirEdges) {
   RecognizerOptions no_tight;
   no_tight.min_matched_share_tight = 1;
-  const RouteCounts c = CompareRoute(SuiteRenders(model_->cube, model_->camera, 200, 17, 1),
-                                     no_tight, [](const Result& a) {
-                                       const RecognizerOptions d;
-                                       EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
-                                       EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
-                                       EXPECT_GE(a.evidence, d.min_evidence);
-                                     });
-  std::printf("true poses of 200 occluded renders accepted within 5 px: %d, %d without\n", c.with,
-              c.without);
+  const RouteCounts c = CompareRouteOnSuite(17, no_tight, [](const Result& a) {
+    const RecognizerOptions d;
+    EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
+    EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+    EXPECT_GE(a.evidence, d.min_evidence);
+  });
   EXPECT_GE(c.only_with, 1);  // measured 1 (194 against 193)
 }
 
