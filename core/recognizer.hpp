@@ -210,11 +210,13 @@ struct RecognizerOptions {
   /// A confident hit also has segments on at least this many edges: a lone quadrilateral (a
   /// clutter square, a tag, a box face) fits a cube seen face-on perfectly, evidence 1.0 and all
   /// of its 4 edges, and ended the search at its first hypothesis on renders where the cube stood
-  /// elsewhere in the frame, showing 6-7 edges. The search now goes on (the stall ends it) and
-  /// the accepted poses compete (AcceptedPoseScore). With 5: over four models (seeds 1-4) on the 20
-  /// render suites 8 more of 8,800 renders correct and 2 fewer, real frames, false accepts and
-  /// latency unchanged (README, "Recognition").
-  int confident_min_matched = 5;
+  /// elsewhere in the frame, showing 6-7 edges; a face-on view with one sliver (5 edges) ended
+  /// it at a tilt its slivers barely fix, 5-13 px off at the hidden vertices (vertex sigma up to
+  /// 10 px). The search now goes on (the stall ends it) and the accepted poses compete
+  /// (AcceptedPoseScore). Over four models (seeds 1-4) on the 20 render suites, with 5: 8 more
+  /// of 8,800 renders correct and 2 fewer; 6 instead of 5: 8 more, none fewer; real frames,
+  /// false accepts and latency unchanged either way (7 loses real frames) (README, "Recognition").
+  int confident_min_matched = 6;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
   bool first_hypothesis_first = true;

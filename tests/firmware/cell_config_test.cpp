@@ -82,7 +82,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.confident_score, 0.65);
   EXPECT_EQ(c.recognition.confident_evidence, 0.9);
   EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
-  EXPECT_EQ(c.recognition.confident_min_matched, 5);
+  EXPECT_EQ(c.recognition.confident_min_matched, 6);
   EXPECT_EQ(c.recognition.min_matched_share_tight, 0.5);
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
   EXPECT_EQ(c.recognition.min_evidence_tight, 0.6);
