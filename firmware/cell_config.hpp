@@ -15,12 +15,11 @@
 ///   [recognition]   time_budget_ms, search_segments, max_hypotheses, stall_hypotheses,
 ///                   batch_triplets, matches_per_triplet, max_segments, min_matched, min_explained,
 ///                   max_residual_px, min_matched_share, min_matched_share_tight,
-///                   fitted_edges_evidence,
-///                   fitted_edges_tight_evidence, fitted_edges_tight_residual_px,
-///                   confident_score, confident_evidence, confident_matched_share,
-///                   confident_min_matched,
-///                   min_evidence, min_evidence_tight, min_evidence_tight_matched,
-///                   max_continuation, min_evidence_margin
+///                   fitted_edges_evidence, fitted_edges_tight_evidence,
+///                   fitted_edges_tight_residual_px, confident_score, confident_evidence,
+///                   confident_matched_share, confident_min_matched, min_evidence,
+///                   min_evidence_tight, min_evidence_tight_matched, max_continuation,
+///                   min_evidence_margin
 ///   [trigger]       mode = "free_run"|"modbus"|"gpio"|"camera"; overwrite_unacknowledged (bool)
 ///   [modbus]        enabled, listen_address, port, max_clients, allowed_clients (list),
 ///                   word_order = "high_first"|"low_first", unit_id, idle_timeout_ms
@@ -48,9 +47,8 @@
 ///     max_hypotheses 1..4096, stall_hypotheses 0..4096 (0 = off), batch_triplets 1..64,
 ///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
 ///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,
-///     min_matched_share_tight,
-///     confident_score, confident_evidence, confident_matched_share, min_evidence,
-///     max_continuation, min_evidence_margin 0..1, fitted_edges_evidence and
+///     min_matched_share_tight, confident_score, confident_evidence, confident_matched_share,
+///     min_evidence, max_continuation, min_evidence_margin 0..1, fitted_edges_evidence and
 ///     fitted_edges_tight_evidence 0..2 (above 1: off), fitted_edges_tight_residual_px 0..10,
 ///     min_evidence_tight 0..1 (at or above min_evidence: off), min_evidence_tight_matched 3..1000,
 ///     confident_min_matched 0..1000.

@@ -850,23 +850,25 @@ struct Recognizer::Impl {
            v.matched >= options.confident_min_matched;
   }
 
-  /// The evidence a verified pose needs: less when more edges than a flat quadrilateral shows
-  /// fit it tightly.
-  double MinEvidence(const Verified& v) const {
-    const bool tight = v.matched >= options.min_evidence_tight_matched &&
-                       v.residual <= options.fitted_edges_tight_residual_px;
-    return tight ? std::min(options.min_evidence, options.min_evidence_tight)
-                 : options.min_evidence;
+  /// Segments on more edges than a flat quadrilateral shows (min_evidence_tight_matched), fitting
+  /// the pose within fitted_edges_tight_residual_px RMS.
+  bool FitsTightly(const Verified& v) const {
+    return v.matched >= options.min_evidence_tight_matched &&
+           v.residual <= options.fitted_edges_tight_residual_px;
   }
 
-  /// The share of its visible edges a verified pose must have found: less when at least
-  /// min_evidence_tight_matched segments fit it tightly and the evidence needs no lowering.
+  /// The evidence a verified pose needs: less when it fits tightly.
+  double MinEvidence(const Verified& v) const {
+    return FitsTightly(v) ? std::min(options.min_evidence, options.min_evidence_tight)
+                          : options.min_evidence;
+  }
+
+  /// The share of its visible edges a verified pose must have found: less when it fits tightly
+  /// and its evidence needs no lowering.
   double MinMatchedShare(const Verified& v) const {
-    const bool tight = v.matched >= options.min_evidence_tight_matched &&
-                       v.residual <= options.fitted_edges_tight_residual_px &&
-                       v.evidence >= options.min_evidence;
-    return tight ? std::min(options.min_matched_share, options.min_matched_share_tight)
-                 : options.min_matched_share;
+    return FitsTightly(v) && v.evidence >= options.min_evidence
+               ? std::min(options.min_matched_share, options.min_matched_share_tight)
+               : options.min_matched_share;
   }
 
   /// The acceptance test of a verified pose.

@@ -389,8 +389,9 @@ std::vector<Render> SuiteRenders(const Wireframe& cube, const Camera& camera, in
 
 // A clutter quadrilateral fits a cube seen face-on perfectly (evidence 1, all 4 of its edges):
 // it does not end the search (RecognizerOptions::confident_min_matched), and the cube elsewhere
-// in the frame, showing two faces, wins on the segment length it explains. Held-out render
-// S20/134 of the README's suites, where the quadrilateral is the first hypothesis.
+// in the frame, showing two faces, wins on the segment length and the edges it explains
+// (AcceptedPoseScore). Held-out render S20/134 of the README's suites, where the quadrilateral
+// is the first hypothesis.
 TEST_F(RecognizeCube, AClutterSquareDoesNotEndTheSearchBeforeTheCube) {
   const Render r = SuiteRenders(model_->cube, model_->camera, 200, 20, 0)[134];
   RecognizerOptions early;
