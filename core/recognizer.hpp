@@ -217,6 +217,16 @@ struct RecognizerOptions {
   /// of 8,800 renders correct and 2 fewer; 6 instead of 5: 8 more, none fewer; real frames,
   /// false accepts and latency unchanged either way (7 loses real frames) (README, "Recognition").
   int confident_min_matched = 6;
+  /// A verified pose is accepted only when the depth of the object's centre lies within the
+  /// model's trained distance range widened by this share, [min / (1 + m), max x (1 + m)]:
+  /// outside it a part seen nearly frontally leaves depth weakly constrained, and squares and
+  /// box corners that fit the cube's outline do so at any scale. The median translation error
+  /// on the render suites is about 0.1% of the distance. 0.1 instead of the former [0.8 x min,
+  /// 1.25 x max]: over four models (seeds 1-4) 4 more of 8,800 renders correct (far poses on
+  /// clutter no longer win over the cube), none fewer, real frames and false accepts unchanged;
+  /// with 128 search segments (not the default) one false accept fewer, a castle pose at
+  /// 0.95 m (README, "Recognition").
+  double distance_margin = 0.1;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
   bool first_hypothesis_first = true;

@@ -71,6 +71,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.confident_evidence = s.confident_evidence;
   o.confident_matched_share = s.confident_matched_share;
   o.confident_min_matched = s.confident_min_matched;
+  o.distance_margin = s.distance_margin;
   o.min_evidence = s.min_evidence;
   o.min_evidence_tight = s.min_evidence_tight;
   o.min_evidence_tight_matched = s.min_evidence_tight_matched;

@@ -489,6 +489,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "confident_evidence",
                 "confident_matched_share",
                 "confident_min_matched",
+                "distance_margin",
                 "min_evidence",
                 "min_evidence_tight",
                 "min_evidence_tight_matched",
@@ -516,6 +517,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "confident_evidence", 0, 1, &r.confident_evidence) &&
         Number(s, "confident_matched_share", 0, 1, &r.confident_matched_share) &&
         Int(s, "confident_min_matched", 0, 1000, &r.confident_min_matched) &&
+        Number(s, "distance_margin", 0, 1, &r.distance_margin) &&
         Number(s, "min_evidence", 0, 1, &r.min_evidence) &&
         Number(s, "min_evidence_tight", 0, 1, &r.min_evidence_tight) &&
         Int(s, "min_evidence_tight_matched", 3, 1000, &r.min_evidence_tight_matched) &&

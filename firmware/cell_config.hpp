@@ -17,9 +17,9 @@
 ///                   max_residual_px, min_matched_share, min_matched_share_tight,
 ///                   fitted_edges_evidence, fitted_edges_tight_evidence,
 ///                   fitted_edges_tight_residual_px, confident_score, confident_evidence,
-///                   confident_matched_share, confident_min_matched, min_evidence,
-///                   min_evidence_tight, min_evidence_tight_matched, max_continuation,
-///                   min_evidence_margin
+///                   confident_matched_share, confident_min_matched, distance_margin,
+///                   min_evidence, min_evidence_tight, min_evidence_tight_matched,
+///                   max_continuation, min_evidence_margin
 ///   [trigger]       mode = "free_run"|"modbus"|"gpio"|"camera"; overwrite_unacknowledged (bool)
 ///   [modbus]        enabled, listen_address, port, max_clients, allowed_clients (list),
 ///                   word_order = "high_first"|"low_first", unit_id, idle_timeout_ms
@@ -51,7 +51,7 @@
 ///     min_evidence, max_continuation, min_evidence_margin 0..1, fitted_edges_evidence and
 ///     fitted_edges_tight_evidence 0..2 (above 1: off), fitted_edges_tight_residual_px 0..10,
 ///     min_evidence_tight 0..1 (at or above min_evidence: off), min_evidence_tight_matched 3..1000,
-///     confident_min_matched 0..1000.
+///     confident_min_matched 0..1000, distance_margin 0..1.
 ///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
 ///     gpio.trigger.
 ///   modbus: port 0..65535, max_clients 1..1024, allowed_clients 0..256 strings, unit_id 0..255,
@@ -117,6 +117,7 @@ struct RecognitionSettings {
   double confident_evidence = RecognizerOptions{}.confident_evidence;
   double confident_matched_share = RecognizerOptions{}.confident_matched_share;
   int confident_min_matched = RecognizerOptions{}.confident_min_matched;
+  double distance_margin = RecognizerOptions{}.distance_margin;
   double min_evidence = RecognizerOptions{}.min_evidence;
   double min_evidence_tight = RecognizerOptions{}.min_evidence_tight;
   int min_evidence_tight_matched = RecognizerOptions{}.min_evidence_tight_matched;

@@ -617,7 +617,8 @@ struct Recognizer::Impl {
     // nearly frontally leaves depth weakly constrained.
     const double depth = pose.apply(object_centre[cd.object]).z();
     const model::CameraRecord& cr = model.camera();
-    if (!(depth >= 0.8 * cr.min_distance && depth <= 1.25 * cr.max_distance)) return v;
+    const double widen = 1 + options.distance_margin;
+    if (!(depth >= cr.min_distance / widen && depth <= cr.max_distance * widen)) return v;
     v.pose = pose;
     v.matched = n;
     v.explained = explained;

@@ -83,6 +83,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.confident_evidence, 0.9);
   EXPECT_EQ(c.recognition.confident_matched_share, 0.75);
   EXPECT_EQ(c.recognition.confident_min_matched, 6);
+  EXPECT_EQ(c.recognition.distance_margin, 0.1);
   EXPECT_EQ(c.recognition.min_matched_share_tight, 0.5);
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
   EXPECT_EQ(c.recognition.min_evidence_tight, 0.6);
@@ -364,6 +365,8 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.min_matched_share_tight: 1.5 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nconfident_min_matched = -1\n"),
             "t.toml:8: recognition.confident_min_matched: -1 is out of range (0..1000)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\ndistance_margin = 1.5\n"),
+            "t.toml:8: recognition.distance_margin: 1.5 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nstall_hypotheses = -1\n"),
             "t.toml:8: recognition.stall_hypotheses: -1 is out of range (0..4096)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),

@@ -786,6 +786,41 @@ TEST_F(RecognizeCube, TightPosesWithFiveSegmentsNeedHalfTheirEdges) {
   EXPECT_GE(c.only_with, 1);  // measured 1 (194 against 193)
 }
 
+// A verified pose is accepted only within the model's trained distance range (0.4-0.8 m here)
+// widened by RecognizerOptions::distance_margin: true poses just beyond it (0.82-0.86 m) still
+// verify with the default 0.1, those well beyond it (0.95-0.99 m) only with a wider margin.
+TEST_F(RecognizeCube, PosesBeyondTheTrainedDistancesAreNotAccepted) {
+  auto rec = MakeRecognizer();
+  RecognizerOptions wide;
+  wide.distance_margin = 0.3;
+  auto wide_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, wide);
+  auto count = [&](Recognizer& r, const std::vector<Render>& renders) {
+    int correct = 0;
+    for (const Render& x : renders) {
+      const Result res = r.VerifyFrom(View(x.image), 0, x.truth);
+      correct += res.status == Status::kMatch &&
+                 Compare(res.camera_from_model, x.truth).max_reprojection_px <= 5.0;
+    }
+    return correct;
+  };
+  const auto seed = [](std::size_t i) { return 3000 + i; };
+  const auto none = [](std::size_t) { return 0; };
+  const std::vector<Render> near =
+      RendersOf(model_->cube, model_->camera, 12, 31, 0.82, 0.86, seed, none);
+  const std::vector<Render> far =
+      RendersOf(model_->cube, model_->camera, 12, 32, 0.95, 0.99, seed, none);
+  const int near_default = count(*rec, near), near_wide = count(*wide_rec, near);
+  const int far_default = count(*rec, far), far_wide = count(*wide_rec, far);
+  std::printf(
+      "true poses verified at 0.82-0.86 m: %d / 12 (margin 0.3: %d); at 0.95-0.99 m: "
+      "%d / 12 (margin 0.3: %d)\n",
+      near_default, near_wide, far_default, far_wide);
+  EXPECT_EQ(near_default, near_wide);
+  EXPECT_GE(near_default, 8);  // measured 10
+  EXPECT_EQ(far_default, 0);
+  EXPECT_GE(far_wide, 8);  // measured 11
+}
+
 // A flat square (here a black square cut out of a drawn disc) looks like a face-on cube whose
 // edges against the black lack steps: with an evidence of 0.45 enough, the search accepts it
 // with at most 4 lines. The route with less evidence needs 5, so it stays a reject.
