@@ -98,22 +98,22 @@ struct CameraSettings {
 };
 
 struct RecognitionSettings {
-  double time_budget_ms = 25;  ///< 0 = unlimited
-  int search_segments = 80;
+  double time_budget_ms = RecognizerLimits{}.time_budget_ms;  ///< 0 = unlimited
+  int search_segments = RecognizerLimits{}.search_segments;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
   int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;  ///< 0 = off
-  int batch_triplets = 4;
-  int matches_per_triplet = 3;
-  int max_segments = 2048;
+  int batch_triplets = RecognizerLimits{}.batch_triplets;
+  int matches_per_triplet = RecognizerLimits{}.matches_per_triplet;
+  int max_segments = RecognizerLimits{}.max_segments;
   double min_matched = -1;  ///< negative: from the model's training statistics
   double min_explained = -1;
   double max_residual_px = -1;
-  double min_matched_share = 0.6;
+  double min_matched_share = RecognizerOptions{}.min_matched_share;
   double min_matched_share_tight = RecognizerOptions{}.min_matched_share_tight;
   double fitted_edges_evidence = RecognizerOptions{}.fitted_edges_evidence;
   double fitted_edges_tight_evidence = RecognizerOptions{}.fitted_edges_tight_evidence;
   double fitted_edges_tight_residual_px = RecognizerOptions{}.fitted_edges_tight_residual_px;
-  double confident_score = 0.65;
+  double confident_score = RecognizerOptions{}.confident_score;
   double confident_evidence = RecognizerOptions{}.confident_evidence;
   double confident_matched_share = RecognizerOptions{}.confident_matched_share;
   int confident_min_matched = RecognizerOptions{}.confident_min_matched;
