@@ -77,6 +77,17 @@ class RecognizeCube : public ::testing::Test {
     return ComparePoses(estimate, truth, cube, model_->camera, SymmetryRotations(Symmetry::kCube),
                         centre);
   }
+  /// A match within 5 px of `truth` (the grading of `tribors eval`).
+  static bool NearTruth(const Result& res, const Pose& truth) {
+    return res.status == Status::kMatch &&
+           Compare(res.camera_from_model, truth).max_reprojection_px <= 5.0;
+  }
+  /// The conditions of the recognizer's tight fit (Impl::FitsTightly) on an accepted pose.
+  static void ExpectFitsTightly(const Result& a) {
+    const RecognizerOptions d;
+    EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
+    EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+  }
   /// Maximum vertex reprojection error against the reference of a real frame.
   static double Error(const Pose& estimate, int frame) {
     return Compare(estimate, truth_->at(frame)).max_reprojection_px;
@@ -98,10 +109,8 @@ class RecognizeCube : public ::testing::Test {
     for (const auto& r : renders) {
       const Result a = rec->VerifyFrom(View(r.image), 0, r.truth);
       const Result b = without_rec->VerifyFrom(View(r.image), 0, r.truth);
-      const bool ok_a = a.status == Status::kMatch &&
-                        Compare(a.camera_from_model, r.truth).max_reprojection_px <= 5.0;
-      const bool ok_b = b.status == Status::kMatch &&
-                        Compare(b.camera_from_model, r.truth).max_reprojection_px <= 5.0;
+      const bool ok_a = NearTruth(a, r.truth);
+      const bool ok_b = NearTruth(b, r.truth);
       c.with += ok_a;
       c.without += ok_b;
       if (only_adds) {
@@ -765,8 +774,7 @@ TEST_F(RecognizeCube, OccludedPosesWithManyTightEdgesNeedLessEvidence) {
     const RecognizerOptions d;
     EXPECT_GE(a.evidence, d.min_evidence_tight);
     EXPECT_LT(a.evidence, d.min_evidence);
-    EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
-    EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
+    ExpectFitsTightly(a);
   });
   EXPECT_GE(c.only_with, 1);  // measured 2 (192 against 190)
 }
@@ -778,10 +786,8 @@ TEST_F(RecognizeCube, TightPosesWithFiveSegmentsNeedHalfTheirEdges) {
   RecognizerOptions no_tight;
   no_tight.min_matched_share_tight = 1;
   const RouteCounts c = CompareRouteOnSuite(17, no_tight, [](const Result& a) {
-    const RecognizerOptions d;
-    EXPECT_GE(a.lines_matched, d.min_evidence_tight_matched);
-    EXPECT_LE(a.residual_px, d.fitted_edges_tight_residual_px);
-    EXPECT_GE(a.evidence, d.min_evidence);
+    ExpectFitsTightly(a);
+    EXPECT_GE(a.evidence, RecognizerOptions{}.min_evidence);
   });
   EXPECT_GE(c.only_with, 1);  // measured 1 (194 against 193)
 }
@@ -796,11 +802,8 @@ TEST_F(RecognizeCube, PosesBeyondTheTrainedDistancesAreNotAccepted) {
   auto wide_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, wide);
   auto count = [&](Recognizer& r, const std::vector<Render>& renders) {
     int correct = 0;
-    for (const Render& x : renders) {
-      const Result res = r.VerifyFrom(View(x.image), 0, x.truth);
-      correct += res.status == Status::kMatch &&
-                 Compare(res.camera_from_model, x.truth).max_reprojection_px <= 5.0;
-    }
+    for (const Render& x : renders)
+      correct += NearTruth(r.VerifyFrom(View(x.image), 0, x.truth), x.truth);
     return correct;
   };
   const auto seed = [](std::size_t i) { return 3000 + i; };
