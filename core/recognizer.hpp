@@ -52,13 +52,13 @@ struct RecognizerLimits {
   /// Hypotheses verified per frame at most. 256 instead of 128 since stall_hypotheses ends most
   /// searches that found a pose: over four models, 4 more of 1,600 renders and 1 more real frame
   /// correct, no false accept, rejects of frames without the object at p99 19.5 ms instead of
-  /// 12.7 ms (README, "Recognition").
+  /// 12.7 ms (docs/recognition-history.md).
   int max_hypotheses = 256;
   /// Once a pose is accepted, the search ends after this many further hypotheses found none
   /// that scores higher (0 = off: on to max_hypotheses or a confident hit). A frame whose best
   /// pose is accepted but not confident no longer runs all max_hypotheses: 48 takes the p99 of
-  /// the real cube sequence from about 12.5 to 9.7 ms at the same share correct (README,
-  /// "Recognition").
+  /// the real cube sequence from about 12.5 to 9.7 ms at the same share correct
+  /// (docs/recognition-history.md).
   int stall_hypotheses = 48;
   int batch_triplets = 4;       ///< model triplets per class per batch
   int matches_per_triplet = 3;  ///< best image triplets kept per model triplet
@@ -91,14 +91,15 @@ struct RecognizerOptions {
   /// Refinement rounds after those on lines fitted to the steps within +-evidence_final_px (a
   /// closer search, sub-pixel): with 1 instead of 0, median rotation error on the render sets
   /// 0.44 / 0.52 / 0.44 -> 0.24 / 0.38 / 0.29 deg and 4 more renders and 2 more real frames
-  /// correct (README, "Recognition").
+  /// correct (docs/recognition-history.md).
   int evidence_final_rounds = 1;
   double evidence_search_px = 3.0;
   double evidence_final_px = 1.5;
   /// 0.35 instead of 0.5 (stop 25): a faint edge, a few grey levels against the clutter behind
   /// it, steps by less than half the edge threshold at most samples. With four models on the 16
   /// held-out and fresh render suites (3,200 renders each) 94 more correct, no false accept on
-  /// the 180 negatives even with 1,024 hypotheses, real frames unchanged (README, "Recognition").
+  /// the 180 negatives even with 1,024 hypotheses, real frames unchanged
+  /// (docs/recognition-history.md).
   double evidence_step = 0.35;
   double evidence_fit_share = 0.4;
   /// [px] The line fitted to a piece's steps is fitted again through the steps within this
@@ -108,7 +109,7 @@ struct RecognizerOptions {
   /// several degrees of pose: render RO/48 drifted from its true pose to 10.6 px off at the
   /// hidden vertices in the rounds on steps, 0.9 px with 0.75. Over four models 9 more of
   /// 1,600 renders, 11 more of 800 unseen ones and 5 more of 744 real frames correct, wrong
-  /// starts accepted 49 -> 30 of 4,092 on the real frames (README, "Recognition").
+  /// starts accepted 49 -> 30 of 4,092 on the real frames (docs/recognition-history.md).
   double evidence_trim_px = 0.75;
   /// [px] Accepted poses compete on the segment length they explain x their evidence x
   /// 1 / (1 + (residual / score_residual_px)^2) (0 = no residual term). Without it a pose that
@@ -116,8 +117,8 @@ struct RecognizerOptions {
   /// true pose (0.26 px) once the search went on long enough, and a first pose 18 px off
   /// (1.03 px) kept its place until the stall ended the search just before the true one
   /// (0.17 px) came. With 1 px: over four models 1 more of 1,600 renders correct, unseen renders
-  /// and real frames unchanged; with the search not stalled, 1 more unseen render too (README,
-  /// "Recognition").
+  /// and real frames unchanged; with the search not stalled, 1 more unseen render too
+  /// (docs/recognition-history.md).
   double score_residual_px = 1.0;
   /// A hypothesis whose initial pose is within duplicate_start_deg of rotation and
   /// duplicate_start_depth_share x its distance of translation of one already verified on the
@@ -125,8 +126,8 @@ struct RecognizerOptions {
   /// (the cube's symmetric views, neighbouring classes) often give an image triplet the same
   /// start, and on frames without the object about 1 in 7 hypotheses was such a repeat. With 10
   /// deg and 5%: over four models 9 more of 6,400 held-out renders and 3 more of 800 seed-13
-  /// renders correct, the other sets and false accepts unchanged, no measurable time (README,
-  /// "Recognition").
+  /// renders correct, the other sets and false accepts unchanged, no measurable time
+  /// (docs/recognition-history.md).
   double duplicate_start_deg = 10;
   double duplicate_start_depth_share = 0.05;
   /// Acceptance thresholds; negative = from the model's training statistics.
@@ -143,7 +144,7 @@ struct RecognizerOptions {
   /// face and a background of nearly the same grey has no step, and 0.8 rejected such renders
   /// at their true pose; the highest evidence of a verified pose on 180 real frames without the
   /// object was 0.64 with 128 hypotheses (a calibration target reaches 0.70-0.74 with other
-  /// models or more hypotheses: min_evidence_margin) (README, "Recognition").
+  /// models or more hypotheses: min_evidence_margin) (docs/recognition-history.md).
   double min_evidence = 0.7;
   /// A pose with segments on at least min_evidence_tight_matched edges that fit it within
   /// fitted_edges_tight_residual_px RMS needs only min_evidence_tight (at or above min_evidence:
@@ -153,7 +154,7 @@ struct RecognizerOptions {
   /// 0.64); an occluder over two edges of the part takes steps off the true pose's evidence
   /// (render RO/90: 7 lines, residual 0.39 px, evidence 0.68). With 0.6 and 5: over four models 4
   /// more of 1,600 renders correct, no false accept, wrong-but-close starts accepted unchanged
-  /// (README, "Recognition").
+  /// (docs/recognition-history.md).
   double min_evidence_tight = 0.6;
   int min_evidence_tight_matched = 5;
   double max_continuation = 0.6;
@@ -163,7 +164,7 @@ struct RecognizerOptions {
   /// calibration target (`mire-2`) gave the only false accepts with 256-1024 hypotheses, at
   /// evidence 0.70-0.72 and continuation 0.47-0.53 (margin 0.19-0.24), where every accepted
   /// pose on the real cube frames and 700 renders, over four models, had a margin of at least
-  /// 0.43 (README, "Recognition").
+  /// 0.43 (docs/recognition-history.md).
   double min_evidence_margin = 0.3;
   /// Accept only when at least this share of the visible edges (pieces of at least 10 px) found
   /// a segment.
@@ -176,7 +177,7 @@ struct RecognizerOptions {
   /// fit their 5 segments at 1.05-1.2 px, and the one AprilTag pose within the residual has an
   /// evidence of 0.61. With 0.5: over four models 11 more of 8,800 renders correct and 2 fewer,
   /// no false accept at 256 and 1,024 hypotheses, real frames unchanged, wrong starts 35 / 10 /
-  /// 4 / 31 -> 35 / 10 / 4 / 32 (README, "Recognition").
+  /// 4 / 31 -> 35 / 10 / 4 / 32 (docs/recognition-history.md).
   double min_matched_share_tight = 0.5;
   /// When at least this share of the edge samples finds a step (Result::evidence), an edge that
   /// got a line fitted to its steps counts toward min_matched_share as if matched: a faint edge
@@ -193,7 +194,7 @@ struct RecognizerOptions {
   /// that an evidence of 0.8 alone lets through on the textured real cube fit their segments at
   /// 0.9-1.5 px (79 of 86 of them above 0.85 px). With 0.6: over four models 9 more of 1,600
   /// renders and 3 more of 800 unseen ones correct, real frames and false accepts unchanged,
-  /// wrong starts 48 -> 49 of 4,092 (README, "Recognition"). Above 1 turns it off.
+  /// wrong starts 48 -> 49 of 4,092 (docs/recognition-history.md). Above 1 turns it off.
   double fitted_edges_tight_evidence = 0.8;
   double fitted_edges_tight_residual_px = 0.6;
   /// A verified hit with at least this explained share, this evidence and segments on at least
@@ -215,7 +216,8 @@ struct RecognizerOptions {
   /// 10 px). The search now goes on (the stall ends it) and the accepted poses compete
   /// (AcceptedPoseScore). Over four models (seeds 1-4) on the 20 render suites, with 5: 8 more
   /// of 8,800 renders correct and 2 fewer; 6 instead of 5: 8 more, none fewer; real frames,
-  /// false accepts and latency unchanged either way (7 loses real frames) (README, "Recognition").
+  /// false accepts and latency unchanged either way (7 loses real frames)
+  /// (docs/recognition-history.md).
   int confident_min_matched = 6;
   /// A verified pose is accepted only when the depth of the object's centre lies within the
   /// model's trained distance range widened by this share, [min / (1 + m), max x (1 + m)]:
@@ -225,7 +227,7 @@ struct RecognizerOptions {
   /// 1.25 x max]: over four models (seeds 1-4) 4 more of 8,800 renders correct (far poses on
   /// clutter no longer win over the cube), none fewer, real frames and false accepts unchanged;
   /// with 128 search segments (not the default) one false accept fewer, a castle pose at
-  /// 0.95 m (README, "Recognition").
+  /// 0.95 m (docs/recognition-history.md).
   double distance_margin = 0.1;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.

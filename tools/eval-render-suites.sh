@@ -6,7 +6,7 @@
 #
 # Suites (200 views at 0.4-0.8 m, textured faces, clutter; the seed-11 ones 100 views):
 #   tuned    seed 11, seed 11 with an occluder, seed 12, seed 13: the sets the thresholds of stops
-#            14-21 were measured on (README, "Recognition")
+#            14-21 were measured on (docs/recognition-history.md)
 #   held-out seeds 14-21, odd seeds with an occluder each: first run at stop 21; stop 25 chose
 #            evidence_step on them (with the tuned ones)
 #   fresh    seeds 22-29, rendered the same way: first run at stop 25, only to check that choice

@@ -12,10 +12,10 @@ namespace tribors {
 /// all the visible faces. The edge count: each matched edge is one more independent
 /// confirmation, where the residual weight alone let a wrong-but-close pose with 4 tight edges
 /// outrank the true one with 6, whose sliver edges scatter more (render S18/19); over four
-/// models 13 more of 8,800 renders correct and 1 fewer, real frames unchanged (README,
-/// "Recognition"). The evidence weight: a pose that puts an edge on texture instead of the real
-/// edge explains about as much segment length but finds fewer steps along its edges. The
-/// residual weight: a pose that stretches its outline over a clutter square next to the part
+/// models 13 more of 8,800 renders correct and 1 fewer, real frames unchanged
+/// (docs/recognition-history.md). The evidence weight: a pose that puts an edge on texture instead
+/// of the real edge explains about as much segment length but finds fewer steps along its edges.
+/// The residual weight: a pose that stretches its outline over a clutter square next to the part
 /// explains more length, but its segments scatter about it.
 inline double AcceptedPoseScore(double covered_px, int matched_edges, double evidence,
                                 double residual_px, double score_residual_px) {

@@ -677,8 +677,8 @@ TEST_F(RecognizeCube, VerifierAcceptsTheTruePoseOfRendersWithFaintEdges) {
 // grey levels from the clutter behind it, blurred) steps by less than half that threshold at
 // most of its samples; at 0.35 x (0.5 until stop 25) more true poses of the seed-17 suite (200
 // views, an occluder each, faint edges common) verify. Over the sixteen held-out and fresh suites
-// (3,200 renders) with four models, 94 more were correct, with no false accept (README,
-// "Recognition").
+// (3,200 renders) with four models, 94 more were correct, with no false accept
+// (docs/recognition-history.md).
 TEST_F(RecognizeCube, AStepThresholdBelowHalfTheEdgeThresholdVerifiesMoreFaintTruePoses) {
   RecognizerOptions half;
   half.evidence_step = 0.5;
