@@ -14,6 +14,8 @@
 # (`tribors eval --verify-truth`); a miss where it does is the search's, otherwise the verifier's.
 # "no faint edge": the renders whose visible edges (as the verifier counts them) all have a median
 # grey step of at least 5 levels at the true pose (eval's by_faint_edges group 0).
+# Last, the share correct by the scene's contrast (tools/scene-contrast.py): each suite's eval
+# output is kept in OUT_DIR/SUITE/eval.json for it.
 # Reads the CAD file from visp-images-data (GPL-2, never copied into the repository).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -44,14 +46,16 @@ printf '|---|---|---|---|---|---|---|---|---|---|---|\n'
 declare -A correct total at_truth clear_correct clear_total
 while read -r name seed views occ kind; do
   dir="$OUT/$name"
-  if [ ! -f "$dir/poses.txt" ]; then
+  # Render when missing, or when rendered before the ground truth had each edge's contrast (the
+  # images come out bit for bit the same).
+  if [ ! -f "$dir/poses.txt" ] || ! grep -q '"contrast"' "$dir/render_00000.json" 2>/dev/null; then
     extra=()
     [ "$occ" = 1 ] && extra=(--occluders 1)
     "$T" render "$V/mbt/cube.cao" --camera "$CAMERA" -o "$dir" --views "$views" --distance 0.4:0.8 \
       --clutter --texture --seed "$seed" "${extra[@]}" --format pgm >/dev/null
   fi
   row=$("$T" eval --model "$MODEL" --camera "$CAMERA" --truth "$dir/poses.txt" "$dir"/render_*.pgm \
-    --budget-ms 0 --verify-truth --json | python3 -c '
+    --budget-ms 0 --verify-truth --json | tee "$dir/eval.json" | python3 -c '
 import json, sys
 d = json.load(sys.stdin)
 v = d["verify_truth"]
@@ -74,3 +78,11 @@ for kind in tuned held-out fresh; do
     "$kind" "${correct[$kind]}" "${total[$kind]}" "${at_truth[$kind]}" "${clear_correct[$kind]}" \
     "${clear_total[$kind]}"
 done
+echo
+echo "By the scene's contrast (tools/scene-contrast.py: each render's weakest visible edge, its grey"
+echo "step before occluders, blur and noise, from the ground truth; the renderer's noise is about 2.8):"
+declare -A dirs
+while read -r name seed views occ kind; do
+  dirs[$kind]+="${dirs[$kind]:+,}$OUT/$name"
+done <<<"$SUITES"
+python3 tools/scene-contrast.py "tuned=${dirs[tuned]}" "held-out=${dirs[held-out]}" "fresh=${dirs[fresh]}"

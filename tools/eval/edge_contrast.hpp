@@ -11,14 +11,9 @@
 #include "core/geometry/pose.hpp"
 #include "core/wireframe/visibility.hpp"
 #include "core/wireframe/wireframe.hpp"
+#include "tools/common/step_contrast.hpp"
 
 namespace tribors::tools {
-
-/// The step across the segment p0-p1 of the 8-bit image `grey`: the median, over samples every
-/// 2 px along it (3 px clear of its ends), of |mean grey 2-3 px on one side - mean grey 2-3 px on
-/// the other| (bilinear). Samples whose points leave the image are skipped; a negative value
-/// when none is left, the segment is shorter than 7 px or the image is not 8-bit grey.
-double StepContrast(const cv::Mat& grey, const Eigen::Vector2d& p0, const Eigen::Vector2d& p1);
 
 /// Which visible pieces count as edges, as the verifier counts them (pass RecognizerOptions'
 /// and EdgeMatchOptions' values): pieces shorter than min_piece_px are left out, and so are

@@ -12,7 +12,7 @@
 #include "core/wireframe/visibility.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/error.hpp"
-#include "tools/eval/grey_at.hpp"
+#include "tools/common/grey_at.hpp"
 
 namespace tribors::tools {
 

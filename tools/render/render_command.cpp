@@ -5,11 +5,15 @@
 //                          "camera": {"width", "height", "fx", "fy", "cx", "cy",
 //                                     "distortion": [k1, k2, p1, p2, k3]},
 //                          "edges": [{"edge": id, "kind": "silhouette"|"crease"|"flat"|"wire",
-//                                     "p0": [x, y], "p1": [x, y], "s": [s0, s1]}, ...]}
+//                                     "p0": [x, y], "p1": [x, y], "s": [s0, s1],
+//                                     "contrast": grey levels}, ...]}
 //   DIR/poses.txt         `i tx ty tz rx ry rz` per image (camera-from-model; ReadPoses format)
 // Pixels follow OpenCV (the centre of the top-left pixel is (0, 0)); p0/p1 are the (distorted)
-// projections of the visible piece's 3D end points, s0/s1 its range along the model edge. Image i
-// depends on (--seed, i) only, so any --threads gives the same files.
+// projections of the visible piece's 3D end points, s0/s1 its range along the model edge, contrast
+// its median grey step in the scene before occluders, blur and noise (StepContrast() on
+// Renderer::SceneImage(): what the lighting gives the edge, to set against --noise; null for a
+// piece shorter than 7 px). Image i depends on (--seed, i) only, so any --threads gives the same
+// files.
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -35,6 +39,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
+#include "tools/common/step_contrast.hpp"
 #include "tools/render/random.hpp"
 #include "tools/render/renderer.hpp"
 #include "tools/render/view_options.hpp"
@@ -83,8 +88,13 @@ double Round4(double v) {
   return std::round(v * 1e4) / 1e4;
 }
 
+double Round2(double v) {
+  return std::round(v * 1e2) / 1e2;
+}
+
 Json GroundTruth(const std::string& image, int index, std::uint64_t seed, const Pose& pose,
-                 const Camera& camera, std::span<const VisiblePiece> pieces) {
+                 const Camera& camera, std::span<const VisiblePiece> pieces,
+                 const cv::Mat& scene_grey) {
   Json R = Json::array(), t = Json::array();
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c)
@@ -92,12 +102,15 @@ Json GroundTruth(const std::string& image, int index, std::uint64_t seed, const 
   for (int i = 0; i < 3; ++i)
     t.push_back(pose.t[i]);
   Json edges = Json::array();
-  for (const VisiblePiece& p : pieces)
+  for (const VisiblePiece& p : pieces) {
+    const double contrast = StepContrast(scene_grey, p.p0, p.p1);
     edges.push_back({{"edge", p.edge},
                      {"kind", EdgeKindName(p.kind)},
                      {"p0", {Round4(p.p0.x()), Round4(p.p0.y())}},
                      {"p1", {Round4(p.p1.x()), Round4(p.p1.y())}},
-                     {"s", {p.s0, p.s1}}});
+                     {"s", {p.s0, p.s1}},
+                     {"contrast", contrast >= 0 ? Json(Round2(contrast)) : Json()}});
+  }
   return {{"image", image},
           {"index", index},
           {"seed", seed},
@@ -179,6 +192,7 @@ void RunRender(const RenderOptions& o) {
   auto work = [&] {
     try {
       Renderer renderer(model, camera);
+      cv::Mat scene_grey;
       for (std::size_t i; (i = next.fetch_add(1)) < poses.size();) {
         SceneParams scene = base;
         scene.seed = MixSeed(o.seed, i);
@@ -186,8 +200,9 @@ void RunRender(const RenderOptions& o) {
         std::snprintf(name, sizeof name, "render_%05zu", i);
         const std::string image = std::string(name) + "." + o.format;
         WriteImage(o.out + "/" + image, renderer.Render(poses[i], scene));
+        renderer.SceneImage().convertTo(scene_grey, CV_8UC1);  // rounded, saturated
         const auto gt = GroundTruth(image, static_cast<int>(i), scene.seed, poses[i], camera,
-                                    renderer.OccludedEdges(poses[i], o.min_edge_px));
+                                    renderer.OccludedEdges(poses[i], o.min_edge_px), scene_grey);
         const std::string json_path = o.out + "/" + name + ".json";
         std::ofstream(json_path) << gt.dump() << '\n';
         if (!std::ifstream(json_path)) throw InputError(Where(json_path, 0, "cannot write"));

@@ -434,6 +434,7 @@ struct Renderer::Impl {
   std::vector<Renderer::Quad> quads;          // occluders of the last image
   std::vector<VisiblePiece> occluded_pieces;  // OccludedEdges() output
   cv::Mat image_f, blurred_f;                 // CV_32FC1 image
+  cv::Mat scene_f;                            // CV_32FC1 image before occluders (SceneImage)
   cv::Mat out;                                // CV_8UC1 result
 
   Impl(const Wireframe& model, const Camera& cam) : camera(cam), visibility(model) {
@@ -1075,6 +1076,7 @@ struct Renderer::Impl {
     if (!all.empty())
       accum(cv::Rect(all.x0, all.y0, all.x1 - all.x0 + 1, all.y1 - all.y0 + 1))
           .setTo(cv::Scalar(0, 0));
+    image_f.copyTo(scene_f);
     DrawOccluders(pose, scene);
     const cv::Mat* src = &image_f;
     if (scene.blur_sigma_px > 0) {
@@ -1127,6 +1129,10 @@ std::span<const VisiblePiece> Renderer::VisibleEdges(const Pose& camera_from_mod
   int n = impl_->visibility.Compute(camera_from_model, impl_->camera, pieces, min_length_px);
   if (n < 0) n = static_cast<int>(pieces.size());
   return {pieces.data(), static_cast<std::size_t>(n)};
+}
+
+const cv::Mat& Renderer::SceneImage() const {
+  return impl_->scene_f;
 }
 
 std::span<const Renderer::Quad> Renderer::occluders() const {

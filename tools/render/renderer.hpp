@@ -147,6 +147,12 @@ class Renderer {
   std::span<const VisiblePiece> OccludedEdges(const Pose& camera_from_model,
                                               double min_length_px = 0.5);
 
+  /// The last Render()'s scene before occluders, blur and noise (CV_32FC1 grey levels, not
+  /// clamped; empty before the first Render()). Overwritten by the next call. Its steps across
+  /// the ground-truth edges are what the lights, albedos, texture and background give them,
+  /// whatever covers them: a condition of the scene, to set against `noise_sigma`.
+  [[nodiscard]] const cv::Mat& SceneImage() const;
+
   [[nodiscard]] const Camera& camera() const;
   /// Centre [m] (of the bounding box) and radius [m] (largest vertex distance to the centre) of
   /// the model, in the model frame.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -103,6 +104,15 @@ TEST(RenderCommandTest, WritesImagesGroundTruthAndPosesDeterministically) {
     for (const auto& e : gt["edges"]) {
       const std::string kind = e["kind"];
       EXPECT_TRUE(kind == "silhouette" || kind == "crease") << kind;
+      // The scene's grey step across the piece (null only for a piece too short to measure).
+      if (e["contrast"].is_null()) {
+        EXPECT_LT(std::hypot(e["p1"][0].get<double>() - e["p0"][0].get<double>(),
+                             e["p1"][1].get<double>() - e["p0"][1].get<double>()),
+                  7.0);
+      } else {
+        EXPECT_GE(e["contrast"].get<double>(), 0.0);
+        EXPECT_LE(e["contrast"].get<double>(), 255.0);
+      }
       for (const char* p : {"p0", "p1"}) {
         EXPECT_GT(e[p][0].get<double>(), 0);
         EXPECT_LT(e[p][0].get<double>(), 640);

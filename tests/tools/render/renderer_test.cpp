@@ -8,7 +8,9 @@
 #include <numbers>
 #include <opencv2/core.hpp>
 #include <stdexcept>
+#include <vector>
 
+#include "tools/common/step_contrast.hpp"
 #include "tools/render/random.hpp"
 
 namespace tribors::tools {
@@ -399,6 +401,41 @@ TEST(RendererTest, OccludersCoverPartOfTheModelAndLeaveTheGroundTruth) {
   EXPECT_GE(split_or_shortened, 4);  // occluders centred near the outline do cover edges
   s.occluders = 17;
   EXPECT_THROW(r.Render(pose, s), std::invalid_argument);
+}
+
+TEST(RendererTest, SceneImageIsTheSceneBeforeOccludersBlurAndNoise) {
+  const Wireframe cube = Box({0.05, 0.05, 0.05});
+  const Camera cam = TestCamera();
+  Renderer r(cube, cam);
+  EXPECT_TRUE(r.SceneImage().empty());
+  const double albedo = 0.8, ambient = 0.2, intensity = 0.6, bg = 0.2;
+  SceneParams s = CleanScene(Directional({0, 0, -1}, intensity));
+  const cv::Mat clean = r.Render(Frontal(0.5), s).clone();
+  ASSERT_EQ(r.SceneImage().type(), CV_32FC1);
+  cv::Mat scene;
+  r.SceneImage().convertTo(scene, CV_8UC1);
+  EXPECT_EQ(cv::norm(scene, clean, cv::NORM_INF), 0);  // no occluder, blur or noise: the image
+  // The front face's edges step by the Lambert grey minus the background's.
+  const double step = 255 * (albedo * (ambient + intensity) - bg);
+  const std::vector<VisiblePiece> pieces(r.VisibleEdges(Frontal(0.5)).begin(),
+                                         r.VisibleEdges(Frontal(0.5)).end());
+  ASSERT_EQ(pieces.size(), 4u);
+  for (const VisiblePiece& p : pieces)
+    EXPECT_NEAR(StepContrast(scene, p.p0, p.p1), step, 2 * kGreyTol) << "edge " << p.edge;
+  // Occluders, blur and noise change the image, not the scene.
+  s.occluders = 2;
+  s.occluder_size = 0.6;
+  s.blur_sigma_px = 0.8;
+  s.noise_sigma = 3;
+  const cv::Mat occluded = r.Render(Frontal(0.5), s).clone();
+  EXPECT_GT(cv::norm(occluded, clean, cv::NORM_L1), 640.0 * 480);
+  cv::Mat scene2;
+  r.SceneImage().convertTo(scene2, CV_8UC1);
+  EXPECT_EQ(cv::norm(scene2, scene, cv::NORM_INF), 0);
+  for (const VisiblePiece& p : r.OccludedEdges(Frontal(0.5))) {
+    if ((p.p1 - p.p0).norm() < 7) continue;  // too short to measure
+    EXPECT_NEAR(StepContrast(scene2, p.p0, p.p1), step, 2 * kGreyTol) << "edge " << p.edge;
+  }
 }
 
 TEST(RendererTest, InvalidSceneAndCameraThrow) {

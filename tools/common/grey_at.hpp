@@ -1,6 +1,6 @@
 #pragma once
 /// Bilinear grey value of an 8-bit image at a sub-pixel point, for the offline evaluation's
-/// measurements across edges (line recall, edge contrast).
+/// measurements across edges (line recall, edge contrast, the renderer's ground truth).
 
 #include <Eigen/Core>
 #include <algorithm>
