@@ -250,6 +250,14 @@ struct Result {
   /// too), 1-sigma image uncertainty from the pose covariance (MaxPointSigmaPx). Face-on views,
   /// whose tilt only perspective constrains, have the largest.
   float vertex_sigma_px = 0;
+  /// [grey levels] The lighting margin of a match: the grey-level step across its weakest
+  /// visible edge (per visible edge of 10 px or more, not lying on a longer one, the median over
+  /// samples every 2 px of |mean grey 2-3 px to one side - the same to the other|, on the
+  /// frame as the line extractor smooths it; the lowest of those). An edge that an occluder
+  /// covers measures low too. On the render suites, 99-99.7% are recognized where every edge
+  /// steps by 10 grey levels or more, most misses have an edge below 5 (README, "Recognition");
+  /// the real cube frames give 7.2-29. 0 for a reject.
+  float edge_contrast = 0;
   int hypotheses = 0;            ///< hypotheses verified
   int duplicate_starts = 0;      ///< hypotheses skipped: their initial pose was verified already
   int segments = 0;              ///< segments extracted

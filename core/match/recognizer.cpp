@@ -136,6 +136,7 @@ struct Recognizer::Impl {
   std::vector<LineCorrespondence> correspondences;
   std::vector<LineCorrespondence> edge_fits;  // per visible piece: line fitted to gradient maxima
   std::vector<Eigen::Vector2d> step_points;   // the steps found along the current piece
+  std::vector<double> contrast_samples;       // WeakestEdgeContrast(): steps along one piece
   std::vector<Hypothesis> batch;
   std::vector<Pose> starts;  // initial poses verified on this frame (DuplicateStart)
   int num_starts = 0;
@@ -206,6 +207,7 @@ struct Recognizer::Impl {
     // Steps are found only inside the frame, where a piece runs at most the diagonal (< width +
     // height) and is sampled every 2 px.
     step_points.resize(static_cast<std::size_t>(camera.width() + camera.height()));
+    contrast_samples.resize(step_points.size());
     matches.resize(max_edges);
     correspondences.resize(max_edges);
     best.resize(static_cast<std::size_t>(limits.matches_per_triplet));
@@ -476,6 +478,19 @@ struct Recognizer::Impl {
     return static_cast<int>(m0);
   }
 
+  /// Whether the gradient tests sample piece `p` (visible, not flat, not coincident, at least
+  /// min_piece_px long); if so, its length and unit direction and normal.
+  static bool SampledPiece(const VisiblePiece& p, double* len, Eigen::Vector2d* u,
+                           Eigen::Vector2d* n) {
+    if (p.kind == EdgeKind::kFlat || p.coincident) return false;
+    const Eigen::Vector2d d = p.p1 - p.p0;
+    *len = d.norm();
+    if (*len < EdgeMatchOptions{}.min_piece_px) return false;
+    *u = d / *len;
+    *n = {-u->y(), u->x()};
+    return true;
+  }
+
   struct Evidence {
     double share = 0;         ///< supported share of the samples along the visible edges
     double continuation = 0;  ///< share of samples beyond vertex ends that find the edge going on
@@ -501,11 +516,9 @@ struct Recognizer::Impl {
     std::uint32_t last_fit_edge = ~0u;
     for (int i = 0; i < num_pieces; ++i) {
       const VisiblePiece& p = pieces[i];
-      if (p.kind == EdgeKind::kFlat || p.coincident) continue;
-      const Eigen::Vector2d d = p.p1 - p.p0;
-      const double len = d.norm();
-      if (len < EdgeMatchOptions{}.min_piece_px) continue;
-      const Eigen::Vector2d u = d / len, n(-u.y(), u.x());
+      double len = 0;
+      Eigen::Vector2d u, n;
+      if (!SampledPiece(p, &len, &u, &n)) continue;
       std::size_t found = 0;
       int samples = 0;
       for (double t = 1.5; t <= len - 1.5; t += 2.0) {
@@ -1066,6 +1079,40 @@ struct Recognizer::Impl {
     double explained = 0;
     num_last_matches = MatchAt(cd.object, v.pose, options.round_tolerance_px[3],
                                options.round_angle_deg[3], &explained);
+    r.edge_contrast = static_cast<float>(WeakestEdgeContrast());
+  }
+
+  /// Result::edge_contrast at the pose of the last MatchAt(): over its visible, not coincident
+  /// pieces of at least min_piece_px, the lowest median (samples every 2 px, 3 px clear of the
+  /// ends) of |mean grey 2 and 3 px to one side - the same to the other| on the smoothed frame;
+  /// 0 when no piece can be measured. The definition of tools' StepContrast(), which the render
+  /// ground truth carries. Allocates nothing.
+  double WeakestEdgeContrast() {
+    const SmoothedFrame f = detector.smoothed();
+    if (f.pixels == nullptr) return 0;
+    double weakest = -1;
+    for (int i = 0; i < num_pieces; ++i) {
+      const VisiblePiece& p = pieces[i];
+      double len = 0;
+      Eigen::Vector2d u, n;
+      if (!SampledPiece(p, &len, &u, &n)) continue;
+      std::size_t m = 0;
+      for (double t = 3; t <= len - 3 && m < contrast_samples.size(); t += 2) {
+        const Eigen::Vector2d c = p.p0 + t * u;
+        const Eigen::Vector2d a2 = c + 2 * n, a3 = c + 3 * n, b2 = c - 2 * n, b3 = c - 3 * n;
+        double va2 = 0, va3 = 0, vb2 = 0, vb3 = 0;
+        if (!Sample(f, a2.x(), a2.y(), &va2) || !Sample(f, a3.x(), a3.y(), &va3) ||
+            !Sample(f, b2.x(), b2.y(), &vb2) || !Sample(f, b3.x(), b3.y(), &vb3))
+          continue;
+        contrast_samples[m++] = std::abs(va2 + va3 - vb2 - vb3) / (2 * 16.0);  // 16 x grey
+      }
+      if (m == 0) continue;
+      const auto begin = contrast_samples.begin();
+      const auto mid = begin + static_cast<std::ptrdiff_t>(m / 2);
+      std::nth_element(begin, mid, begin + static_cast<std::ptrdiff_t>(m));
+      weakest = weakest < 0 ? *mid : std::min(weakest, *mid);
+    }
+    return std::max(0.0, weakest);
   }
 
   int TryEveryTriplet(const ImageView& frame, int k, std::span<TripletTrial> out,

@@ -16,6 +16,7 @@
 #include "core/model/model_view.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
+#include "core/wireframe/visibility.hpp"
 #include "tests/support/cube_model.hpp"
 #include "tests/support/same_result.hpp"
 #include "tests/support/test_paths.hpp"
@@ -23,6 +24,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/common/step_contrast.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/render/random.hpp"
 #include "tools/render/renderer.hpp"
@@ -423,6 +425,65 @@ TEST_F(RecognizeCube, AClutterSquareDoesNotEndTheSearchBeforeTheCube) {
   EXPECT_GT(a.hypotheses, 1);
   EXPECT_GT(a.lines_matched, 4);
   EXPECT_LE(error(a), 5.0);
+}
+
+// Result::edge_contrast is the grey step across the match's weakest visible edge: on renders
+// without an occluder it follows the step the renderer's scene (before blur and noise) gives
+// that edge, measured the way the ground truth of `tribors render` measures it, and on the real
+// frames, whose every edge steps by 5 grey levels or more at the reference pose, it stays above
+// 4 (README, "Recognition").
+TEST_F(RecognizeCube, EdgeContrastIsTheStepAcrossTheWeakestVisibleEdge) {
+  const Wireframe& cube = model_->cube;
+  Renderer renderer(cube, model_->camera);
+  ViewRange range;
+  range.centre = 0.5 * (cube.BoundsMin() + cube.BoundsMax());
+  range.distance_min_m = 0.45;
+  range.distance_max_m = 0.75;
+  auto rec = MakeRecognizer();
+  std::vector<double> differences;
+  double lowest = 1e9, highest = 0;
+  std::size_t i = 0;
+  for (const Pose& view : SampleViews(range, 30, 57)) {
+    SceneParams scene;
+    scene.seed = 5700 + i++;
+    scene.texture = true;
+    scene.clutter = true;
+    const cv::Mat image = renderer.Render(view, scene).clone();
+    cv::Mat clean;
+    renderer.SceneImage().convertTo(clean, CV_8UC1);
+    const Result res = rec->Recognize(View(image));
+    if (!NearTruth(res, view)) continue;
+    std::vector<VisiblePiece> pieces(renderer.VisibleEdges(view).begin(),
+                                     renderer.VisibleEdges(view).end());
+    MarkCoincident(pieces, 3.0, 3.0);
+    double weakest = -1;
+    for (const VisiblePiece& p : pieces) {
+      if (p.kind == EdgeKind::kFlat || p.coincident || (p.p1 - p.p0).norm() < 10) continue;
+      const double c = StepContrast(clean, p.p0, p.p1);
+      if (c >= 0) weakest = weakest < 0 ? c : std::min(weakest, c);
+    }
+    ASSERT_GE(weakest, 0.0);
+    differences.push_back(std::abs(res.edge_contrast - weakest));
+    lowest = std::min(lowest, weakest);
+    highest = std::max(highest, weakest);
+  }
+  const double median = Percentile(differences, 50), p80 = Percentile(differences, 80);
+  std::printf(
+      "%zu correct matches, weakest edges %.1f-%.1f grey levels; |edge_contrast - scene| "
+      "median %.2f, 80th percentile %.2f\n",
+      differences.size(), lowest, highest, median, p80);
+  ASSERT_GE(differences.size(), 25u);
+  EXPECT_GT(highest - lowest, 10.0) << "the scenes span a range of contrasts";
+  EXPECT_LE(median, 1.5);
+  EXPECT_LE(p80, 3.0);
+  for (int f = 0; f <= 185; f += 15) {
+    const Result res = rec->Recognize(View(Frame(f)));
+    ASSERT_EQ(res.status, Status::kMatch) << "frame " << f;
+    EXPECT_GE(res.edge_contrast, 4.0F) << "frame " << f;
+    EXPECT_LE(res.edge_contrast, 255.0F) << "frame " << f;
+  }
+  const cv::Mat blank(model_->camera.height(), model_->camera.width(), CV_8UC1, cv::Scalar(90));
+  EXPECT_EQ(rec->Recognize(View(blank)).edge_contrast, 0.0F);  // a reject carries none
 }
 
 template <typename Check>

@@ -23,6 +23,7 @@ inline void ExpectSameResult(const Result& a, const Result& b, int frame) {
   EXPECT_EQ(a.evidence, b.evidence);
   EXPECT_EQ(a.lines_matched, b.lines_matched);
   EXPECT_EQ(a.vertex_sigma_px, b.vertex_sigma_px);
+  EXPECT_EQ(a.edge_contrast, b.edge_contrast);
   EXPECT_EQ(a.residual_px, b.residual_px);
   EXPECT_EQ(a.hypotheses, b.hypotheses);
   EXPECT_EQ(a.duplicate_starts, b.duplicate_starts);

@@ -31,6 +31,7 @@ nlohmann::json ResultJson(const std::string& image, const Result& r, std::string
     j["lines_matched"] = r.lines_matched;
     j["residual_px"] = Round(r.residual_px, 1e-3);
     j["vertex_sigma_px"] = Round(r.vertex_sigma_px, 1e-3);
+    j["edge_contrast"] = Round(r.edge_contrast, 1e-2);
   } else {
     j["reason"] = ToString(r.reason);
     if (r.hypotheses > 0 && r.lines_matched > 0) {  // what the best rejected hypothesis reached
