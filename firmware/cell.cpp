@@ -497,6 +497,7 @@ struct Cell::Impl {
       st.rz_deg = static_cast<float>(p.rz_deg);
       st.score = r->score;
       st.pose_sigma_px = r->vertex_sigma_px;
+      st.edge_contrast_grey = r->edge_contrast;
       st.lines_matched = static_cast<std::uint16_t>(r->lines_matched);
       st.view_class = static_cast<std::uint16_t>(r->view_class);
       st.object = static_cast<std::uint16_t>(r->object);
@@ -504,6 +505,7 @@ struct Cell::Impl {
       st.x_mm = st.y_mm = st.z_mm = st.rx_deg = st.ry_deg = st.rz_deg = 0;
       st.score = r ? r->score : 0;
       st.pose_sigma_px = 0;
+      st.edge_contrast_grey = 0;
       st.lines_matched = 0;
       st.view_class = st.object = 0;
     }
@@ -528,14 +530,18 @@ struct Cell::Impl {
         ++counters.faults;
     }
     if (config.log_results) {
-      if (code == io::ResultCode::kMatch)
+      if (code == io::ResultCode::kMatch) {
+        // Two formats of at most 14 conversions each (firmware/log.hpp: no allocation).
+        char pose[160];
+        std::snprintf(pose, sizeof pose, "x %.2f y %.2f z %.2f mm rx %.2f ry %.2f rz %.2f deg",
+                      st.x_mm, st.y_mm, st.z_mm, st.rx_deg, st.ry_deg, st.rz_deg);
         LogResult(
-            "result %u frame %llu job %d match view %u x %.2f y %.2f z %.2f mm rx %.2f ry %.2f "
-            "rz %.2f deg score %.3f lines %u sigma %.2f px %.2f ms",
-            st.result_id, static_cast<unsigned long long>(frame_id), job, st.view_class, st.x_mm,
-            st.y_mm, st.z_mm, st.rx_deg, st.ry_deg, st.rz_deg, st.score, st.lines_matched,
-            st.pose_sigma_px, st.processing_us / 1000.0);
-      else if (code == io::ResultCode::kReject)
+            "result %u frame %llu job %d match view %u %s score %.3f lines %u sigma %.2f px "
+            "contrast %.1f grey %.2f ms",
+            st.result_id, static_cast<unsigned long long>(frame_id), job, st.view_class, pose,
+            st.score, st.lines_matched, st.pose_sigma_px, st.edge_contrast_grey,
+            st.processing_us / 1000.0);
+      } else if (code == io::ResultCode::kReject)
         LogResult("result %u frame %llu job %d reject %s %.2f ms", st.result_id,
                   static_cast<unsigned long long>(frame_id), job, ToString(r->reason),
                   st.processing_us / 1000.0);

@@ -2,6 +2,12 @@
 /// tribors-cell's log: one line per event on stderr (results on stdout), printf-style, formatted
 /// into a fixed buffer and written with one write(2): no allocation, safe on the hot path, and
 /// journald keeps each line whole. Levels: error < warn < info < debug.
+///
+/// Keep each format to at most 14 conversions: once any library in the process registers a
+/// printf handler (one of OpenCV's codec dependencies does), glibc formats every call on its
+/// positional path, whose specification buffer on the stack holds 14; a 15th makes it malloc
+/// (cell_alloc_test caught it). Format a longer line in parts (snprintf into a local buffer,
+/// then "%s").
 
 #include <cstdarg>
 #include <string_view>

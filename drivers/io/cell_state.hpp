@@ -113,6 +113,7 @@ struct CellStatus {
   float rx_deg = 0, ry_deg = 0, rz_deg = 0;  ///< [deg] R = Rz(rz) * Ry(ry) * Rx(rx)
   float score = 0;                           ///< [0, 1]
   float pose_sigma_px = 0;                   ///< [px] Result::vertex_sigma_px of a match
+  float edge_contrast_grey = 0;              ///< [grey levels] Result::edge_contrast of a match
   std::uint16_t lines_matched = 0;
   std::uint16_t view_class = 0;
   std::uint16_t object = 0;

@@ -75,10 +75,10 @@ void PutI32(std::int32_t value, WordOrder order, std::uint16_t* out) {
   PutU32(static_cast<std::uint32_t>(value), order, out);
 }
 
-/// [px] in units of 1/100 px, saturated at 65535; negative and NaN -> 0.
-std::uint16_t CentiPixelsU16(float px) {
-  if (!(px > 0.0F)) return 0;
-  const double c = std::round(static_cast<double>(px) * 100.0);
+/// value x per_unit, rounded, saturated at 65535; negative and NaN -> 0 (1/100 px, 1/10 grey).
+std::uint16_t UnsignedFixedU16(float value, double per_unit) {
+  if (!(value > 0.0F)) return 0;
+  const double c = std::round(static_cast<double>(value) * per_unit);
   return c >= 65535.0 ? std::uint16_t{65535} : static_cast<std::uint16_t>(c);
 }
 
@@ -170,7 +170,8 @@ void EncodeInputRegisters(const CellStatus& status, std::uint16_t heartbeat, boo
   out[reg::kObject] = status.object;
   PutU32(status.missed_triggers, order, out + reg::kMissedTriggers);
   PutU32(status.frames, order, out + reg::kFrames);
-  out[reg::kPoseSigma] = CentiPixelsU16(status.pose_sigma_px);
+  out[reg::kPoseSigma] = UnsignedFixedU16(status.pose_sigma_px, 100.0);         // 1/100 px
+  out[reg::kEdgeContrast] = UnsignedFixedU16(status.edge_contrast_grey, 10.0);  // 1/10 grey
 }
 
 bool ModbusServerOptions::IsValid(std::string* error) const {

@@ -80,8 +80,9 @@ inline constexpr int kObject = 41;
 inline constexpr int kMissedTriggers = 42;
 inline constexpr int kFrames = 44;
 inline constexpr int kPoseSigma = 46;
+inline constexpr int kEdgeContrast = 47;
 /// Inputs 0 .. kResultRegisters - 1 hold one result: read them in one request.
-inline constexpr int kResultRegisters = 47;
+inline constexpr int kResultRegisters = 48;
 inline constexpr int kInputCount = 100;
 // Status bits (input 0).
 inline constexpr std::uint16_t kStReady = 1U << 0;

@@ -105,8 +105,11 @@ TEST(CellGige, FakeCameraToModbusResults) {
       EXPECT_EQ(regs[kLinesMatched], r.lines_matched);
       EXPECT_NEAR(regs[kPoseSigma], 100.0 * r.vertex_sigma_px, 0.5);
       EXPECT_GT(regs[kPoseSigma], 0);
+      EXPECT_NEAR(regs[kEdgeContrast], 10.0 * r.edge_contrast, 0.5);
+      EXPECT_GT(regs[kEdgeContrast], 0);
     } else {
       EXPECT_EQ(regs[kPoseSigma], 0);
+      EXPECT_EQ(regs[kEdgeContrast], 0);
     }
     ASSERT_EQ(modbus_write_register(ctx, kControl, kCtlTriggerEnable | kCtlResultAck), 1);
     ASSERT_TRUE(WaitStatus(ctx, kStResultValid, 0, regs));

@@ -197,6 +197,9 @@ TEST(CellPlc, HundredHandshakesEqualDetectOnTheSameFrames) {
       EXPECT_NEAR(r["score"].get<double>(), d["score"].get<double>(), 1e-4);
       // Input 46 in 1/100 px.
       EXPECT_NEAR(r["pose_sigma_px"].get<double>(), d["vertex_sigma_px"].get<double>(), 0.0051);
+      // Input 47 in 1/10 grey level (detect rounds to 1/100).
+      EXPECT_NEAR(r["edge_contrast"].get<double>(), d["edge_contrast"].get<double>(), 0.056);
+      EXPECT_GT(r["edge_contrast"].get<double>(), 0.0);
     } else {
       EXPECT_EQ(r["reason"], d["reason"]);
     }

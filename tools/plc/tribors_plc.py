@@ -23,7 +23,7 @@ from pymodbus.client import ModbusTcpClient
 # Register map (keep in step with drivers/io/modbus_server.hpp).
 HR_CONTROL, HR_JOB = 0, 1
 CTL_ENABLE, CTL_TRIGGER, CTL_ACK, CTL_CLEAR = 1, 2, 4, 8
-IR_COUNT = 47
+IR_COUNT = 48
 ST_READY, ST_TRIGGER_ACK, ST_BUSY, ST_RESULT_VALID = 1, 2, 4, 8
 ST_PASS, ST_REJECT, ST_ERROR, ST_ONLINE = 16, 32, 64, 128
 RESULT_CODES = {0: "none", 1: "match", 2: "reject", 3: "fault"}
@@ -73,6 +73,7 @@ class Plc:
             out["lines_matched"] = regs[37]
             out["view_class"] = regs[40]
             out["pose_sigma_px"] = regs[46] / 100.0
+            out["edge_contrast"] = regs[47] / 10.0
         elif code == "reject":
             out["reason"] = REJECT_REASONS.get(regs[7], str(regs[7]))
         else:
@@ -131,7 +132,8 @@ def run(args):
             print(f"#{result['result_id']:4d} match  x {result['x_mm']:8.2f} y {result['y_mm']:8.2f}"
                   f" z {result['z_mm']:8.2f} mm  rx {result['rx_deg']:7.2f} ry {result['ry_deg']:7.2f}"
                   f" rz {result['rz_deg']:7.2f} deg  score {result['score']:.2f}"
-                  f"  sigma {result['pose_sigma_px']:.2f} px  {result['cycle_ms']:6.2f} ms",
+                  f"  sigma {result['pose_sigma_px']:.2f} px  contrast {result['edge_contrast']:.1f}"
+                  f"  {result['cycle_ms']:6.2f} ms",
                   flush=True)
         else:
             why = result.get("reason", result.get("error"))

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <string>
 
 #include "drivers/io/modbus_server.hpp"
@@ -41,6 +42,7 @@ CellStatus SampleStatus() {
   s.rz_deg = -90.5F;  // -90500 mdeg = 0xFFFE9E7C
   s.score = 0.87654F;
   s.pose_sigma_px = 1.234F;
+  s.edge_contrast_grey = 12.34F;
   s.lines_matched = 37;
   s.view_class = 11;
   s.object = 1;
@@ -144,8 +146,10 @@ TEST(EncodeInputRegisters, IdsCountersAndPlainFields) {
   EXPECT_EQ(high[reg::kActiveJob], 2);
   EXPECT_EQ(high[reg::kScoreU16], 8765);
   EXPECT_EQ(high[reg::kLinesMatched], 37);
-  EXPECT_EQ(high[reg::kPoseSigma], 123);  // 1/100 px
-  EXPECT_EQ(low[reg::kPoseSigma], 123);   // one register: no word order
+  EXPECT_EQ(high[reg::kPoseSigma], 123);     // 1/100 px
+  EXPECT_EQ(low[reg::kPoseSigma], 123);      // one register: no word order
+  EXPECT_EQ(high[reg::kEdgeContrast], 123);  // 1/10 grey level
+  EXPECT_EQ(low[reg::kEdgeContrast], 123);
   EXPECT_EQ(high[reg::kViewClass], 11);
   EXPECT_EQ(high[reg::kObject], 1);
 
@@ -159,17 +163,27 @@ TEST(EncodeInputRegisters, IdsCountersAndPlainFields) {
   EXPECT_EQ(high[reg::kRejectReason], 7);
 }
 
+/// Each of `values` in `field` encodes to the matching `expected` in the one register `address`
+/// (a one-register value: the word order does not matter).
+void ExpectOneRegister(float CellStatus::*field, int address, std::span<const float> values,
+                       std::span<const std::uint16_t> expected) {
+  ASSERT_EQ(values.size(), expected.size());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    for (WordOrder order : {WordOrder::kHighFirst, WordOrder::kLowFirst}) {
+      CellStatus s;
+      s.*field = values[i];
+      Image image{};
+      EncodeInputRegisters(s, 0, false, 0, order, image);
+      EXPECT_EQ(image[address], expected[i]) << "register " << address << ", value " << values[i];
+    }
+  }
+}
+
 TEST(EncodeInputRegisters, ScoreU16IsClampedToTenThousandths) {
   const float scores[] = {0.0F,     1.0F, 0.5F,  0.99996F,
                           0.00004F, 1.5F, -0.1F, std::numeric_limits<float>::quiet_NaN()};
   const std::uint16_t expected[] = {0, 10000, 5000, 10000, 0, 10000, 0, 0};
-  for (int i = 0; i < 8; ++i) {
-    CellStatus s;
-    s.score = scores[i];
-    Image image{};
-    EncodeInputRegisters(s, 0, false, 0, WordOrder::kHighFirst, image);
-    EXPECT_EQ(image[reg::kScoreU16], expected[i]) << "score " << scores[i];
-  }
+  ExpectOneRegister(&CellStatus::score, reg::kScoreU16, scores, expected);
 }
 
 TEST(EncodeInputRegisters, PoseSigmaInHundredthsOfAPixelSaturates) {
@@ -178,13 +192,14 @@ TEST(EncodeInputRegisters, PoseSigmaInHundredthsOfAPixelSaturates) {
                           1000.0F, std::numeric_limits<float>::infinity(),
                           -1.0F,   std::numeric_limits<float>::quiet_NaN()};
   const std::uint16_t expected[] = {0, 55, 100, 65535, 65535, 65535, 0, 0};
-  for (int i = 0; i < 8; ++i) {
-    CellStatus s;
-    s.pose_sigma_px = sigmas[i];
-    Image image{};
-    EncodeInputRegisters(s, 0, false, 0, WordOrder::kLowFirst, image);
-    EXPECT_EQ(image[reg::kPoseSigma], expected[i]) << "sigma " << sigmas[i];
-  }
+  ExpectOneRegister(&CellStatus::pose_sigma_px, reg::kPoseSigma, sigmas, expected);
+}
+
+TEST(EncodeInputRegisters, EdgeContrastInTenthsOfAGreyLevelSaturates) {
+  const float contrasts[] = {0.0F,    0.04F, 9.96F, 255.0F,
+                             6553.5F, 1e9F,  -3.0F, std::numeric_limits<float>::quiet_NaN()};
+  const std::uint16_t expected[] = {0, 0, 100, 2550, 65535, 65535, 0, 0};
+  ExpectOneRegister(&CellStatus::edge_contrast_grey, reg::kEdgeContrast, contrasts, expected);
 }
 
 TEST(EncodeInputRegisters, EachStatusBit) {
