@@ -219,9 +219,11 @@ void RunEval(const EvalArgs& a) {
   std::array<int, kFaintGroups> faint_graded{}, faint_correct{}, faint_verified{};
   std::vector<double> times, rot, trans, reproj;
   std::vector<double> sigma, error_over_sigma;  // of the correct matches
+  std::vector<double> contrast;                 // of every match: the lighting margin
   for (const auto& f : pos) {
     times.push_back(static_cast<double>(f.result.time_ns) * 1e-6);
     matched += f.result.status == Status::kMatch;
+    if (f.result.status == Status::kMatch) contrast.push_back(f.result.edge_contrast);
     if (!f.has_truth) continue;
     ++graded;
     correct += f.correct;
@@ -264,6 +266,10 @@ void RunEval(const EvalArgs& a) {
   out["vertex_sigma_px"] = {{"p50", Percentile(sigma, 50)}, {"p90", Percentile(sigma, 90)}};
   out["error_over_sigma"] = {{"p50", Percentile(error_over_sigma, 50)},
                              {"p90", Percentile(error_over_sigma, 90)}};
+  // The matches' edge_contrast: how much the lighting leaves to spare on these frames.
+  out["edge_contrast"] = {{"min", Percentile(contrast, 0)},
+                          {"p10", Percentile(contrast, 10)},
+                          {"p50", Percentile(contrast, 50)}};
   out["latency_ms"] = {{"p50", Percentile(times, 50)},
                        {"p90", Percentile(times, 90)},
                        {"p99", Percentile(times, 99)},
@@ -372,6 +378,10 @@ void RunEval(const EvalArgs& a) {
       "(correct matches)\n",
       Percentile(sigma, 50), Percentile(sigma, 90), Percentile(error_over_sigma, 50),
       Percentile(error_over_sigma, 90));
+  std::printf(
+      "  edge contrast    min %.1f, p10 %.1f, p50 %.1f grey levels (the weakest visible edge of "
+      "each match)\n",
+      Percentile(contrast, 0), Percentile(contrast, 10), Percentile(contrast, 50));
   std::printf("  negatives        %zu, false accepts %d\n", neg.size(), false_accepts);
   for (const auto& f : neg)
     if (f.result.status == Status::kMatch)

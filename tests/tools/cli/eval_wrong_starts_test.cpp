@@ -2,6 +2,7 @@
 // the accepted ones are graded, those more than --max-error-px off are listed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -129,6 +130,16 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
   EXPECT_GE(j["vertex_sigma_px"]["p90"].get<double>(), j["vertex_sigma_px"]["p50"].get<double>());
   EXPECT_GT(j["error_over_sigma"]["p50"].get<double>(), 0.0) << r.out;
   EXPECT_LT(j["error_over_sigma"]["p50"].get<double>(), 20.0) << r.out;
+  // The matches' edge_contrast: the summary is that of the per-frame values.
+  std::vector<double> contrasts;
+  for (const auto& f : j["per_frame"])
+    if (f["status"] == "match") contrasts.push_back(f["edge_contrast"].get<double>());
+  ASSERT_FALSE(contrasts.empty()) << r.out;
+  EXPECT_NEAR(j["edge_contrast"]["min"].get<double>(),
+              *std::min_element(contrasts.begin(), contrasts.end()), 0.006);  // JSON: 1/100
+  EXPECT_GT(j["edge_contrast"]["min"].get<double>(), 0.0) << r.out;
+  EXPECT_GE(j["edge_contrast"]["p10"].get<double>(), j["edge_contrast"]["min"].get<double>());
+  EXPECT_GE(j["edge_contrast"]["p50"].get<double>(), j["edge_contrast"]["p10"].get<double>());
   // The real cube frames: the verifier accepts the reference pose of at least 3 of the 4.
   EXPECT_GE(verified, 3) << r.out;
   std::printf("at the reference pose %d of %d verified; misses: %d search, %d verifier\n", verified,
@@ -143,6 +154,7 @@ TEST_F(CliEvalWrongStarts, VerifyTruthSplitsTheMisses) {
             std::string::npos)
       << table.out;
   EXPECT_NE(table.out.find("  pose sigma       p50 "), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("  edge contrast    min "), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("  by faint edges   "), std::string::npos) << table.out;
   const CliRun bad_grey = Tribors("eval --verify-truth --faint-grey -1 --model " + model_ +
                                   " --camera " + cam() + " --truth " + truth() + images());
