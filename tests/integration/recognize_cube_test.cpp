@@ -3,6 +3,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -16,7 +17,6 @@
 #include "core/model/model_view.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/recognizer.hpp"
-#include "core/wireframe/visibility.hpp"
 #include "tests/support/cube_model.hpp"
 #include "tests/support/same_result.hpp"
 #include "tests/support/test_paths.hpp"
@@ -24,7 +24,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/steady_clock.hpp"
-#include "tools/common/step_contrast.hpp"
+#include "tools/eval/edge_contrast.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/render/random.hpp"
 #include "tools/render/renderer.hpp"
@@ -453,16 +453,10 @@ TEST_F(RecognizeCube, EdgeContrastIsTheStepAcrossTheWeakestVisibleEdge) {
     renderer.SceneImage().convertTo(clean, CV_8UC1);
     const Result res = rec->Recognize(View(image));
     if (!NearTruth(res, view)) continue;
-    std::vector<VisiblePiece> pieces(renderer.VisibleEdges(view).begin(),
-                                     renderer.VisibleEdges(view).end());
-    MarkCoincident(pieces, 3.0, 3.0);
-    double weakest = -1;
-    for (const VisiblePiece& p : pieces) {
-      if (p.kind == EdgeKind::kFlat || p.coincident || (p.p1 - p.p0).norm() < 10) continue;
-      const double c = StepContrast(clean, p.p0, p.p1);
-      if (c >= 0) weakest = weakest < 0 ? c : std::min(weakest, c);
-    }
-    ASSERT_GE(weakest, 0.0);
+    // The edges as the verifier counts them (10 px or more, not on a longer one), on the scene.
+    const std::vector<double> steps = VisibleEdgeContrasts(clean, cube, view, model_->camera);
+    ASSERT_FALSE(steps.empty());
+    const double weakest = *std::min_element(steps.begin(), steps.end());
     differences.push_back(std::abs(res.edge_contrast - weakest));
     lowest = std::min(lowest, weakest);
     highest = std::max(highest, weakest);
