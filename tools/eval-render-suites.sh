@@ -46,9 +46,9 @@ printf '|---|---|---|---|---|---|---|---|---|---|---|\n'
 declare -A correct total at_truth clear_correct clear_total
 while read -r name seed views occ kind; do
   dir="$OUT/$name"
-  # Render when missing, or when rendered before the ground truth had each edge's contrast (the
-  # images come out bit for bit the same).
-  if [ ! -f "$dir/poses.txt" ] || ! grep -q '"contrast"' "$dir/render_00000.json" 2>/dev/null; then
+  # Render when missing, or when rendered before the ground truth had each edge's contrast and
+  # coincident flag (the images come out bit for bit the same).
+  if [ ! -f "$dir/poses.txt" ] || ! grep -q '"coincident"' "$dir/render_00000.json" 2>/dev/null; then
     extra=()
     [ "$occ" = 1 ] && extra=(--occluders 1)
     "$T" render "$V/mbt/cube.cao" --camera "$CAMERA" -o "$dir" --views "$views" --distance 0.4:0.8 \

@@ -4,11 +4,12 @@
     tools/scene-contrast.py [--json] KIND=SUITE_DIR[,SUITE_DIR...] ...
 
 Each SUITE_DIR holds `tribors render` output (render_NNNNN.json with a "contrast" per visible
-edge piece: its median grey step in the scene before occluders, blur and noise) and eval.json,
-the `tribors eval --json` output on its images. A render's scene contrast is the lowest
-contrast of its visible edges, counted as the verifier counts them: pieces of at least 10 px,
-not flat, not lying on a longer piece of another edge (a face seen edge-on: core
-MarkCoincident() with the verifier's 3 px / 3 deg), the longest piece of each edge. Since the
+edge piece: its median grey step in the scene before occluders, blur and noise, and
+"coincident": whether the verifier folds it into a longer piece of another edge, core
+MarkCoincident()) and eval.json, the `tribors eval --json` output on its images. A render's
+scene contrast is the lowest contrast of its visible edges, counted as the verifier counts them:
+pieces of at least 10 px, not flat, not coincident (a face seen edge-on shows one image edge),
+the longest piece of each edge. Since the
 ground truth leaves out what an occluder covers and the contrast is measured without it, an
 occluded render keeps the contrast its lighting gives the edges that show.
 
@@ -22,9 +23,7 @@ import os
 import sys
 
 THRESHOLDS = [0, 3, 5, 8, 10, 12, 15, 20]
-MIN_PIECE_PX = 10.0       # RecognizerOptions / EdgeMatchOptions: shortest edge piece counted
-COINCIDENT_PX = 3.0       # MarkCoincident() as the verifier calls it
-COINCIDENT_DEG = 3.0
+MIN_PIECE_PX = 10.0       # EdgeMatchOptions: shortest edge piece counted
 
 
 def fail(msg):
@@ -46,42 +45,20 @@ def length(p):
     return math.hypot(p["p1"][0] - p["p0"][0], p["p1"][1] - p["p0"][1])
 
 
-def lies_on(p, q):
-    """p's end points within COINCIDENT_PX of q's line, nearly parallel, overlapping half of p."""
-    lq, lp = length(q), length(p)
-    if lq <= 0 or lp <= 0:
-        return False
-    ux, uy = (q["p1"][0] - q["p0"][0]) / lq, (q["p1"][1] - q["p0"][1]) / lq
-    ax, ay = q["p0"]
-
-    def off(x, y):
-        return abs((x - ax) * uy - (y - ay) * ux)
-
-    (cx, cy), (dx, dy) = p["p0"], p["p1"]
-    if off(cx, cy) > COINCIDENT_PX or off(dx, dy) > COINCIDENT_PX:
-        return False
-    cos = abs((dx - cx) * ux + (dy - cy) * uy) / lp
-    if math.degrees(math.acos(min(1.0, cos))) > COINCIDENT_DEG:
-        return False
-    t0, t1 = (cx - ax) * ux + (cy - ay) * uy, (dx - ax) * ux + (dy - ay) * uy
-    return max(0.0, min(max(t0, t1), lq) - max(min(t0, t1), 0.0)) >= 0.5 * lp
-
-
 def scene_contrast(gt, path):
     """Lowest contrast of the counted edges; None when no edge counts."""
     pieces = gt.get("edges")
     if not isinstance(pieces, list):
         fail(f"{path}: no \"edges\" list (not `tribors render` ground truth)")
-    pieces = [p for p in pieces if p.get("kind") != "flat" and length(p) >= MIN_PIECE_PX]
     longest = {}
     for p in pieces:
-        if "contrast" not in p:
-            fail(f"{path}: edge {p.get('edge')}: no \"contrast\" (rendered before it was "
-                 "written: render the suite again)")
-        if p["contrast"] is None:
+        for key in ("contrast", "coincident"):
+            if key not in p:
+                fail(f"{path}: edge {p.get('edge')}: no \"{key}\" (rendered before it was "
+                     "written: render the suite again)")
+        if p.get("kind") == "flat" or p["coincident"] or length(p) < MIN_PIECE_PX:
             continue
-        if any(q is not p and q["edge"] != p["edge"] and length(q) > length(p) and lies_on(p, q)
-               for q in pieces):
+        if p["contrast"] is None:
             continue
         e = p["edge"]
         if e not in longest or length(p) > length(longest[e]):

@@ -6,14 +6,16 @@
 //                                     "distortion": [k1, k2, p1, p2, k3]},
 //                          "edges": [{"edge": id, "kind": "silhouette"|"crease"|"flat"|"wire",
 //                                     "p0": [x, y], "p1": [x, y], "s": [s0, s1],
-//                                     "contrast": grey levels}, ...]}
+//                                     "contrast": grey levels, "coincident": bool}, ...]}
 //   DIR/poses.txt         `i tx ty tz rx ry rz` per image (camera-from-model; ReadPoses format)
 // Pixels follow OpenCV (the centre of the top-left pixel is (0, 0)); p0/p1 are the (distorted)
 // projections of the visible piece's 3D end points, s0/s1 its range along the model edge, contrast
 // its median grey step in the scene before occluders, blur and noise (StepContrast() on
 // Renderer::SceneImage(): what the lighting gives the edge, to set against --noise; null for a
-// piece shorter than 7 px). Image i depends on (--seed, i) only, so any --threads gives the same
-// files.
+// piece shorter than 7 px), coincident whether the verifier folds it into a longer piece of another
+// edge (core MarkCoincident() with RecognizerOptions' coincident_px and final-round angle: a face
+// seen edge-on shows one image edge, not two). Image i depends on (--seed, i) only, so any
+// --threads gives the same files.
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
@@ -34,6 +36,8 @@
 #include <thread>
 #include <vector>
 
+#include "core/recognizer.hpp"
+#include "core/wireframe/visibility.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/calibration.hpp"
@@ -101,15 +105,20 @@ Json GroundTruth(const std::string& image, int index, std::uint64_t seed, const 
       R.push_back(pose.R(r, c));
   for (int i = 0; i < 3; ++i)
     t.push_back(pose.t[i]);
+  // As the verifier marks them at its final matching round.
+  std::vector<VisiblePiece> marked(pieces.begin(), pieces.end());
+  const RecognizerOptions verifier;
+  MarkCoincident(marked, verifier.coincident_px, verifier.round_angle_deg[3]);
   Json edges = Json::array();
-  for (const VisiblePiece& p : pieces) {
+  for (const VisiblePiece& p : marked) {
     const double contrast = StepContrast(scene_grey, p.p0, p.p1);
     edges.push_back({{"edge", p.edge},
                      {"kind", EdgeKindName(p.kind)},
                      {"p0", {Round4(p.p0.x()), Round4(p.p0.y())}},
                      {"p1", {Round4(p.p1.x()), Round4(p.p1.y())}},
                      {"s", {p.s0, p.s1}},
-                     {"contrast", contrast >= 0 ? Json(Round2(contrast)) : Json()}});
+                     {"contrast", contrast >= 0 ? Json(Round2(contrast)) : Json()},
+                     {"coincident", p.coincident}});
   }
   return {{"image", image},
           {"index", index},

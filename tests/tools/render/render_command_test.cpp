@@ -113,6 +113,7 @@ TEST(RenderCommandTest, WritesImagesGroundTruthAndPosesDeterministically) {
         EXPECT_GE(e["contrast"].get<double>(), 0.0);
         EXPECT_LE(e["contrast"].get<double>(), 255.0);
       }
+      EXPECT_TRUE(e["coincident"].is_boolean()) << e;
       for (const char* p : {"p0", "p1"}) {
         EXPECT_GT(e[p][0].get<double>(), 0);
         EXPECT_LT(e[p][0].get<double>(), 640);
@@ -141,6 +142,54 @@ TEST(RenderCommandTest, WritesImagesGroundTruthAndPosesDeterministically) {
   const cv::Mat ia = cv::imread(a + "/render_00002.pgm", cv::IMREAD_UNCHANGED);
   const cv::Mat ic = cv::imread(c + "/render_00002.pgm", cv::IMREAD_UNCHANGED);
   EXPECT_LT(cv::countNonZero(ia != ic), 20);
+}
+
+double Length(const nlohmann::json& e) {
+  return std::hypot(e["p1"][0].get<double>() - e["p0"][0].get<double>(),
+                    e["p1"][1].get<double>() - e["p0"][1].get<double>());
+}
+
+/// Distance of point `x` ([x, y]) to the line through piece q.
+double DistanceToLine(const nlohmann::json& x, const nlohmann::json& q) {
+  const double qx = q["p0"][0], qy = q["p0"][1];
+  const double ux = (q["p1"][0].get<double>() - qx) / Length(q);
+  const double uy = (q["p1"][1].get<double>() - qy) / Length(q);
+  return std::abs((x[0].get<double>() - qx) * uy - (x[1].get<double>() - qy) * ux);
+}
+
+/// The views' pieces: how many are marked coincident, and whether each marked one lies within
+/// 3 px (the verifier's coincident_px) of a longer piece of another edge.
+int CountCoincident(const std::string& dir, int views) {
+  int marked = 0;
+  for (int i = 0; i < views; ++i) {
+    char name[40];
+    std::snprintf(name, sizeof name, "/render_%05d.json", i);
+    std::ifstream f(dir + name);
+    const auto gt = nlohmann::json::parse(f);
+    for (const auto& p : gt["edges"]) {
+      if (!p["coincident"].get<bool>()) continue;
+      ++marked;
+      bool on_longer = false;
+      for (const auto& q : gt["edges"])
+        on_longer |= q["edge"] != p["edge"] && Length(q) > Length(p) &&
+                     DistanceToLine(p["p0"], q) <= 3.0 && DistanceToLine(p["p1"], q) <= 3.0;
+      EXPECT_TRUE(on_longer) << name << ": edge " << p["edge"] << " marked without a longer one";
+    }
+  }
+  return marked;
+}
+
+TEST(RenderCommandTest, MarksThePiecesTheVerifierFoldsIntoALongerOne) {
+  // Nearly frontal, just above the top face's plane: the top face is a sliver about 1 px high,
+  // its far edge on the near one; one face seen edge-on shows one image edge.
+  const std::string flat = Out("coincident_flat"), open = Out("coincident_open");
+  const std::string common =
+      kCube + " --camera " + kCamera + " --views 4 --seed 3 --format pgm" + " --distance 0.5:0.5";
+  ASSERT_EQ(Render(common + " --azimuth 0:0.5 --elevation 5.2:6 -o " + flat), "");
+  EXPECT_EQ(CountCoincident(flat, 4), 4);  // the sliver's far edge in each view
+  // Three faces in full view: no piece lies on another.
+  ASSERT_EQ(Render(common + " --azimuth 30:60 --elevation 25:45 -o " + open), "");
+  EXPECT_EQ(CountCoincident(open, 4), 0);
 }
 
 }  // namespace
