@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   AddRecordingCommand(app);
   AddRefineCommand(app);
   AddFeaturesCommand(app);
+  AddCalibrateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

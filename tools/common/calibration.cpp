@@ -154,13 +154,14 @@ Camera LoadCalibration(const std::string& path) {
   }
 }
 
-void SaveCalibration(const std::string& path, const Camera& camera) {
+void SaveCalibration(const std::string& path, const Camera& camera, const std::string& comment) {
   cv::FileStorage fs;
   try {
     fs.open(path, cv::FileStorage::WRITE);
   } catch (const cv::Exception&) {
   }
   if (!fs.isOpened()) throw InputError(Where(path, 0, "cannot write calibration file"));
+  if (!comment.empty()) fs.writeComment(comment);
   fs << "image_width" << camera.width() << "image_height" << camera.height();
   cv::Mat K =
       (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0, 1);

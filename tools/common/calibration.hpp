@@ -11,7 +11,8 @@ namespace tribors::tools {
 
 /// Throws InputError `file: field: what was expected` on any problem.
 Camera LoadCalibration(const std::string& path);
-/// Writes the same format.
-void SaveCalibration(const std::string& path, const Camera& camera);
+/// Writes the same format, with `comment` (one line, if any) at the top.
+void SaveCalibration(const std::string& path, const Camera& camera,
+                     const std::string& comment = "");
 
 }  // namespace tribors::tools

@@ -255,6 +255,15 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --search-segments: expected a count in 3..1024, got '2'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --search-segments 1025 x.pgm"), 2,
              "tribors: --search-segments: expected a count in 3..1024, got '1025'");
+  ExpectExit(Tribors("calibrate x.pgm --target circles --grid 6x6 --spacing 0 -o c.yaml"), 2,
+             "tribors: --spacing: expected the point spacing, > 0");
+  // calibrate: images that do not show the target often enough are bad input, 3.
+  const std::string grid = tribors::test::VispPath("calibration/grid36-01.pgm");
+  ExpectExit(Tribors("calibrate " + grid + " " + grid +
+                     " --target circles --grid 6x6 --spacing "
+                     "0.03 -o " +
+                     tribors::test::TempDir() + "/exit_c.yaml"),
+             3, "tribors: the 6x6 circles was found in 2 of 2 images");
   // Input files: 3, the message starts with the file's name.
   ExpectExit(Tribors("lines --json /nonexistent/frame.pgm"), 3,
              "tribors: /nonexistent/frame.pgm: no such image file");

@@ -1,0 +1,61 @@
+#pragma once
+/// Camera intrinsics from images of a planar calibration target (`tribors calibrate`): the
+/// target's points found in each image (OpenCV's chessboard and circle-grid detectors, the
+/// chessboard corners refined to sub-pixel), then cv::calibrateCamera with the distortion model
+/// of the calibration files (k1 k2 p1 p2 k3; k3 fixed at 0 unless asked for: few views of a
+/// plane cannot pin it down and it spoils the image corners when free).
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "core/geometry/camera.hpp"
+#include "core/geometry/pose.hpp"
+
+namespace tribors::tools {
+
+enum class TargetKind {
+  kChessboard,  ///< cols x rows inner corners, `spacing` the square size
+  kCircles,     ///< symmetric grid of cols x rows circles, `spacing` the centre distance
+};
+
+struct Target {
+  TargetKind kind = TargetKind::kChessboard;
+  int cols = 0, rows = 0;  ///< points per row, rows
+  double spacing = 0;      ///< [m] (or any length unit: the poses come out in it)
+};
+
+/// "chessboard" / "circles" -> kind; false for anything else.
+bool ParseTargetKind(const std::string& name, TargetKind* kind);
+const char* TargetKindName(TargetKind kind);
+
+/// The target's points in its own plane (z = 0), row by row, in the order FindTarget() returns
+/// their images.
+std::vector<cv::Point3f> TargetPoints(const Target& target);
+
+/// The target's points in an 8-bit grey image, in TargetPoints() order; false when the whole
+/// grid is not found.
+bool FindTarget(const cv::Mat& grey, const Target& target, std::vector<cv::Point2f>* points);
+
+struct CalibrateOptions {
+  bool fit_k3 = false;           ///< free the third radial coefficient
+  bool fix_aspect = false;       ///< fx = fy (square pixels)
+  bool zero_tangential = false;  ///< p1 = p2 = 0
+};
+
+struct CalibrationFit {
+  Camera camera;
+  double rms_px = 0;  ///< over all points of all views
+  std::vector<double> view_rms_px;
+  std::vector<Pose> camera_from_target;  ///< per view
+  /// One standard deviation of fx, fy, cx, cy [px] and k1, k2, p1, p2, k3 (OpenCV's estimate
+  /// from the final Jacobian; 0 for a fixed parameter).
+  double sigma[9] = {};
+};
+
+/// Needs at least 3 views of the same target, all from images of `size`.
+CalibrationFit CalibrateIntrinsics(const std::vector<std::vector<cv::Point2f>>& views,
+                                   const Target& target, cv::Size size,
+                                   const CalibrateOptions& options);
+
+}  // namespace tribors::tools

@@ -1,0 +1,257 @@
+// `tribors calibrate IMAGE... --target chessboard|circles --grid COLSxROWS --spacing L -o FILE`:
+// the camera's intrinsics from images of a planar target, written as the OpenCV YAML calibration
+// that `tribors` and `tribors-cell` read. Prints per image whether the target was found and its
+// reprojection error, then the camera, the overall RMS error and one-sigma uncertainties.
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "tools/calibrate/calibrate.hpp"
+#include "tools/cli/commands.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/error.hpp"
+#include "tools/common/image_io.hpp"
+
+namespace tribors::tools {
+namespace {
+
+struct CalibrateArgs {
+  std::vector<std::string> images;
+  std::string target = "chessboard";
+  std::string grid;
+  double spacing = 0;
+  std::string out;
+  std::string overlay;
+  bool json = false;
+  CalibrateOptions options;
+};
+
+/// A view whose RMS error is this many times the median's is named as suspect.
+constexpr double kSuspectViewFactor = 3.0;
+/// An overall RMS error above this [px] is warned about.
+constexpr double kHighRmsPx = 1.0;
+
+[[noreturn]] void Bad(const std::string& option, const std::string& value,
+                      const std::string& expected) {
+  throw CLI::ValidationError(option, "expected " + expected + ", got '" + value + "'");
+}
+
+Target ParseTarget(const CalibrateArgs& a) {
+  Target t;
+  if (!ParseTargetKind(a.target, &t.kind)) Bad("--target", a.target, "chessboard or circles");
+  const std::string expected = "COLSxROWS, points per row and rows, each 3..64 (e.g. 9x6)";
+  const std::size_t x = a.grid.find('x');
+  if (x == std::string::npos) Bad("--grid", a.grid, expected);
+  try {
+    std::size_t used_c = 0, used_r = 0;
+    t.cols = std::stoi(a.grid.substr(0, x), &used_c);
+    t.rows = std::stoi(a.grid.substr(x + 1), &used_r);
+    if (used_c != x || used_r != a.grid.size() - x - 1) Bad("--grid", a.grid, expected);
+  } catch (const std::logic_error&) {
+    Bad("--grid", a.grid, expected);
+  }
+  if (t.cols < 3 || t.cols > 64 || t.rows < 3 || t.rows > 64) Bad("--grid", a.grid, expected);
+  if (!(a.spacing > 0) || !std::isfinite(a.spacing))
+    Bad("--spacing", std::to_string(a.spacing), "the point spacing, > 0 (e.g. 0.025 for 25 mm)");
+  t.spacing = a.spacing;
+  return t;
+}
+
+double Round(double v, double unit) {
+  return std::round(v / unit) * unit;
+}
+
+/// The image with the found points (green) and their reprojection at the fitted pose (red).
+cv::Mat DrawOverlay(const cv::Mat& grey, const std::vector<cv::Point2f>& found,
+                    const std::vector<cv::Point2f>& reprojected) {
+  cv::Mat bgr;
+  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+  constexpr int kShift = 4;
+  const auto pt = [](const cv::Point2f& p) {
+    return cv::Point(static_cast<int>(std::lround(p.x * 16)),
+                     static_cast<int>(std::lround(p.y * 16)));
+  };
+  for (std::size_t i = 0; i + 1 < found.size(); ++i)
+    cv::line(bgr, pt(found[i]), pt(found[i + 1]), cv::Scalar(0, 160, 0), 1, cv::LINE_AA, kShift);
+  for (const cv::Point2f& p : found)
+    cv::circle(bgr, pt(p), 3 << kShift, cv::Scalar(0, 220, 0), 1, cv::LINE_AA, kShift);
+  for (const cv::Point2f& p : reprojected)
+    cv::drawMarker(
+        bgr, cv::Point(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))),
+        cv::Scalar(40, 40, 255), cv::MARKER_CROSS, 7, 1);
+  return bgr;
+}
+
+void RunCalibrate(const CalibrateArgs& a) {
+  const Target target = ParseTarget(a);
+  const std::string grid = std::to_string(target.cols) + "x" + std::to_string(target.rows);
+  std::vector<std::vector<cv::Point2f>> views;
+  std::vector<std::size_t> view_image;  // index into a.images
+  std::vector<bool> found(a.images.size(), false);
+  cv::Size size;
+  for (std::size_t i = 0; i < a.images.size(); ++i) {
+    const std::string& path = a.images[i];
+    const cv::Mat grey = ReadGrey(path);
+    if (i == 0) size = grey.size();
+    if (grey.size() != size)
+      throw InputError(Where(path, 0,
+                             "image is " + std::to_string(grey.cols) + "x" +
+                                 std::to_string(grey.rows) + ", the first image (" + a.images[0] +
+                                 ") is " + std::to_string(size.width) + "x" +
+                                 std::to_string(size.height) + ": one camera, one image size"));
+    std::vector<cv::Point2f> points;
+    if (FindTarget(grey, target, &points)) {
+      found[i] = true;
+      views.push_back(std::move(points));
+      view_image.push_back(i);
+    }
+  }
+  if (views.size() < 3)
+    throw InputError("the " + grid + " " + TargetKindName(target.kind) + " was found in " +
+                     std::to_string(views.size()) + " of " + std::to_string(a.images.size()) +
+                     " images; calibration needs it in at least 3 (better 10 or more, tilted "
+                     "differently and covering the image corners)");
+  const CalibrationFit fit = CalibrateIntrinsics(views, target, size, a.options);
+  const Camera& cam = fit.camera;
+
+  std::vector<double> sorted = fit.view_rms_px;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  std::vector<std::string> suspects;
+  nlohmann::ordered_json per_image = nlohmann::ordered_json::array();
+  std::size_t v = 0;
+  for (std::size_t i = 0; i < a.images.size(); ++i) {
+    nlohmann::ordered_json row = {{"image", a.images[i]}, {"found", bool(found[i])}};
+    if (found[i]) {
+      const double e = fit.view_rms_px[v];
+      row["rms_px"] = Round(e, 1e-4);
+      if (e > kSuspectViewFactor * median && e > 0.3) suspects.push_back(a.images[i]);
+      ++v;
+    }
+    per_image.push_back(row);
+  }
+
+  char comment[160];
+  std::snprintf(comment, sizeof comment,
+                "tribors calibrate: %zu views of a %s %s, RMS reprojection error %.3f px",
+                views.size(), grid.c_str(), TargetKindName(target.kind), fit.rms_px);
+  SaveCalibration(a.out, cam, comment);
+
+  if (!a.overlay.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.overlay, ec);
+    const std::vector<cv::Point3f> object = TargetPoints(target);
+    const cv::Mat K =
+        (cv::Mat_<double>(3, 3) << cam.fx(), 0, cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1);
+    const Distortion& d = cam.distortion();
+    const cv::Mat D = (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
+    for (std::size_t k = 0; k < views.size(); ++k) {
+      const Pose& p = fit.camera_from_target[k];
+      const Eigen::Vector3d r = p.rvec();
+      std::vector<cv::Point2f> reprojected;
+      cv::projectPoints(object, cv::Vec3d(r.x(), r.y(), r.z()),
+                        cv::Vec3d(p.t.x(), p.t.y(), p.t.z()), K, D, reprojected);
+      const std::string& path = a.images[view_image[k]];
+      WriteImage((std::filesystem::path(a.overlay) /
+                  (std::filesystem::path(path).stem().string() + ".png"))
+                     .string(),
+                 DrawOverlay(ReadGrey(path), views[k], reprojected));
+    }
+  }
+
+  const Distortion& d = cam.distortion();
+  if (a.json) {
+    nlohmann::ordered_json j = {
+        {"target", TargetKindName(target.kind)},
+        {"grid", {target.cols, target.rows}},
+        {"spacing", target.spacing},
+        {"images", per_image},
+        {"views", views.size()},
+        {"camera",
+         {{"width", cam.width()},
+          {"height", cam.height()},
+          {"fx", cam.fx()},
+          {"fy", cam.fy()},
+          {"cx", cam.cx()},
+          {"cy", cam.cy()},
+          {"distortion", {d.k1, d.k2, d.p1, d.p2, d.k3}}}},
+        {"sigma",
+         {{"fx", fit.sigma[0]},
+          {"fy", fit.sigma[1]},
+          {"cx", fit.sigma[2]},
+          {"cy", fit.sigma[3]},
+          {"distortion", {fit.sigma[4], fit.sigma[5], fit.sigma[6], fit.sigma[7], fit.sigma[8]}}}},
+        {"rms_px", Round(fit.rms_px, 1e-4)},
+        {"suspect_images", suspects},
+        {"output", a.out}};
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    for (const auto& row : per_image) {
+      const std::string image = row["image"];
+      if (row["found"])
+        std::printf("%s: found, RMS %.3f px\n", image.c_str(), row["rms_px"].get<double>());
+      else
+        std::printf("%s: no %s %s found\n", image.c_str(), grid.c_str(),
+                    TargetKindName(target.kind));
+    }
+    std::printf("%zu of %zu images used; RMS reprojection error %.3f px\n", views.size(),
+                a.images.size(), fit.rms_px);
+    std::printf("fx %.2f +- %.2f  fy %.2f +- %.2f  cx %.2f +- %.2f  cy %.2f +- %.2f px\n", cam.fx(),
+                fit.sigma[0], cam.fy(), fit.sigma[1], cam.cx(), fit.sigma[2], cam.cy(),
+                fit.sigma[3]);
+    std::printf("k1 %.5f  k2 %.5f  p1 %.6f  p2 %.6f  k3 %.5f\n", d.k1, d.k2, d.p1, d.p2, d.k3);
+    std::printf("written to %s\n", a.out.c_str());
+  }
+  std::fflush(stdout);
+  for (const std::string& s : suspects)
+    std::fprintf(stderr,
+                 "tribors: warning: %s: its reprojection error is over %.0f x the median view's "
+                 "(the target moved, blurred or was mis-detected): calibrate without it\n",
+                 s.c_str(), kSuspectViewFactor);
+  if (fit.rms_px > kHighRmsPx)
+    std::fprintf(stderr,
+                 "tribors: warning: RMS reprojection error %.2f px is high (above %.1f px): check "
+                 "--grid and --spacing and the per-image errors\n",
+                 fit.rms_px, kHighRmsPx);
+}
+
+}  // namespace
+
+void AddCalibrateCommand(CLI::App& app) {
+  auto args = std::make_shared<CalibrateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate",
+      "Camera intrinsics from images of a chessboard or circle grid, written as an OpenCV YAML "
+      "calibration");
+  cmd->add_option("images", args->images, "grey images of the target, one camera, one size")
+      ->required();
+  cmd->add_option("--target", args->target,
+                  "chessboard (--grid counts inner corners) or circles (a symmetric grid of dark "
+                  "circles on a light ground)")
+      ->capture_default_str();
+  cmd->add_option("--grid", args->grid, "COLSxROWS: points per row x rows, e.g. 9x6")->required();
+  cmd->add_option("--spacing", args->spacing,
+                  "distance between neighbouring points (chessboard: square size; circles: centre "
+                  "distance), in the unit the poses should use (m)")
+      ->required();
+  cmd->add_option("-o,--output", args->out, "calibration file to write (.yaml)")->required();
+  cmd->add_option("--overlay", args->overlay,
+                  "directory for overlays: the found points (green) and their reprojection "
+                  "(red), one PNG per image used");
+  cmd->add_flag("--json", args->json, "one JSON object instead of the text report");
+  cmd->add_flag("--fit-k3", args->options.fit_k3,
+                "also fit the third radial coefficient (wide-angle lenses, many views)");
+  cmd->add_flag("--fix-aspect", args->options.fix_aspect, "fx = fy (square pixels)");
+  cmd->add_flag("--zero-tangential", args->options.zero_tangential,
+                "no tangential distortion (p1 = p2 = 0)");
+  cmd->callback([args]() { RunCalibrate(*args); });
+}
+
+}  // namespace tribors::tools
