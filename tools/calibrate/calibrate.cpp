@@ -96,4 +96,17 @@ CalibrationFit CalibrateIntrinsics(const std::vector<std::vector<cv::Point2f>>& 
   return fit;
 }
 
+std::vector<std::size_t> SuspectViews(const CalibrationFit& fit) {
+  std::vector<std::size_t> out;
+  if (fit.view_rms_px.empty()) return out;
+  std::vector<double> sorted = fit.view_rms_px;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  for (std::size_t v = 0; v < fit.view_rms_px.size(); ++v) {
+    const double e = fit.view_rms_px[v];
+    if (e > kSuspectViewFactor * median && e > kSuspectViewMinPx) out.push_back(v);
+  }
+  return out;
+}
+
 }  // namespace tribors::tools

@@ -58,4 +58,11 @@ CalibrationFit CalibrateIntrinsics(const std::vector<std::vector<cv::Point2f>>& 
                                    const Target& target, cv::Size size,
                                    const CalibrateOptions& options);
 
+/// A view whose RMS error is over this many times the median view's (and over
+/// kSuspectViewMinPx) is suspect: the target moved or blurred, or its points were mis-detected.
+constexpr double kSuspectViewFactor = 3.0;
+constexpr double kSuspectViewMinPx = 0.3;
+/// Indices of the suspect views of `fit`, ascending.
+std::vector<std::size_t> SuspectViews(const CalibrationFit& fit);
+
 }  // namespace tribors::tools

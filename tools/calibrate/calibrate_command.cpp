@@ -33,8 +33,6 @@ struct CalibrateArgs {
   CalibrateOptions options;
 };
 
-/// A view whose RMS error is this many times the median's is named as suspect.
-constexpr double kSuspectViewFactor = 3.0;
 /// An overall RMS error above this [px] is warned about.
 constexpr double kHighRmsPx = 1.0;
 
@@ -121,20 +119,14 @@ void RunCalibrate(const CalibrateArgs& a) {
   const CalibrationFit fit = CalibrateIntrinsics(views, target, size, a.options);
   const Camera& cam = fit.camera;
 
-  std::vector<double> sorted = fit.view_rms_px;
-  std::sort(sorted.begin(), sorted.end());
-  const double median = sorted[sorted.size() / 2];
   std::vector<std::string> suspects;
+  for (const std::size_t k : SuspectViews(fit))
+    suspects.push_back(a.images[view_image[k]]);
   nlohmann::ordered_json per_image = nlohmann::ordered_json::array();
   std::size_t v = 0;
   for (std::size_t i = 0; i < a.images.size(); ++i) {
     nlohmann::ordered_json row = {{"image", a.images[i]}, {"found", bool(found[i])}};
-    if (found[i]) {
-      const double e = fit.view_rms_px[v];
-      row["rms_px"] = Round(e, 1e-4);
-      if (e > kSuspectViewFactor * median && e > 0.3) suspects.push_back(a.images[i]);
-      ++v;
-    }
+    if (found[i]) row["rms_px"] = Round(fit.view_rms_px[v++], 1e-4);
     per_image.push_back(row);
   }
 

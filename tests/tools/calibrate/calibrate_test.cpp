@@ -216,6 +216,28 @@ TEST(Calibrate, SyntheticCircleGridGivesTheCameraBack) {
   ExpectTrueCamera(run, target, 0.1, 0.1);
 }
 
+TEST(Calibrate, AViewWithMisdetectedPointsIsSuspect) {
+  const Target target{TargetKind::kCircles, 7, 5, 0.025};
+  static const std::vector<Eigen::Vector3d> rays = PixelRays(TrueCamera());
+  std::vector<std::vector<cv::Point2f>> views;
+  int seed = 1;
+  for (const Pose& p : Views(target)) {
+    std::vector<cv::Point2f> points;
+    ASSERT_TRUE(FindTarget(RenderPlane(rays, p, TargetPattern(target), seed++), target, &points));
+    views.push_back(points);
+  }
+  EXPECT_TRUE(SuspectViews(CalibrateIntrinsics(views, target, {kW, kH}, {})).empty());
+  // View 6 with two of its points 3 px off (a blob merged with a speck, say).
+  views[6][3].x += 3;
+  views[6][20].y -= 3;
+  const CalibrationFit fit = CalibrateIntrinsics(views, target, {kW, kH}, {});
+  std::printf("view errors with view 6 damaged:");
+  for (const double e : fit.view_rms_px)
+    std::printf(" %.3f", e);
+  std::printf(" px\n");
+  EXPECT_EQ(SuspectViews(fit), std::vector<std::size_t>{6});
+}
+
 TEST(Calibrate, TargetPointsAreRowByRowInTheTargetPlane) {
   const std::vector<cv::Point3f> p = TargetPoints({TargetKind::kCircles, 4, 3, 0.05});
   ASSERT_EQ(p.size(), 12u);
