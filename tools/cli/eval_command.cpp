@@ -155,9 +155,7 @@ void RunEval(const EvalArgs& a) {
     BadOption("--verify-truth", "set", "--truth with the images' reference poses");
 
   // Edges counted at the true pose as the verifier counts them (--verify-truth's faint edges).
-  const RecognizerOptions ro;
-  EdgeContrasts contrasts(wire, EdgeCountOptions{EdgeMatchOptions{}.min_piece_px, ro.coincident_px,
-                                                 ro.round_angle_deg[3]});
+  EdgeContrasts contrasts(wire);
   auto run = [&](const std::string& path, bool negative) {
     FrameOutcome f;
     f.image = path;

@@ -9,19 +9,21 @@
 
 #include "core/geometry/camera.hpp"
 #include "core/geometry/pose.hpp"
+#include "core/match/edge_matcher.hpp"
+#include "core/recognizer.hpp"
 #include "core/wireframe/visibility.hpp"
 #include "core/wireframe/wireframe.hpp"
 #include "tools/common/step_contrast.hpp"
 
 namespace tribors::tools {
 
-/// Which visible pieces count as edges, as the verifier counts them (pass RecognizerOptions'
-/// and EdgeMatchOptions' values): pieces shorter than min_piece_px are left out, and so are
-/// pieces within coincident_px / coincident_deg of a longer one (MarkCoincident).
+/// Which visible pieces count as edges: pieces shorter than min_piece_px are left out, and so
+/// are pieces within coincident_px / coincident_deg of a longer one (MarkCoincident). The
+/// defaults are the verifier's own (its final matching round).
 struct EdgeCountOptions {
-  double min_piece_px = 10.0;
-  double coincident_px = 3.0;
-  double coincident_deg = 3.0;
+  double min_piece_px = EdgeMatchOptions{}.min_piece_px;
+  double coincident_px = RecognizerOptions{}.coincident_px;
+  double coincident_deg = RecognizerOptions{}.round_angle_deg[3];
 };
 
 /// StepContrast() of each edge of the model visible at a pose (hidden lines removed, flat edges
