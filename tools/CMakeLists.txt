@@ -16,7 +16,7 @@ tribors_library(tribors_refine DIR ${CMAKE_CURRENT_SOURCE_DIR}/refine
                 DEPS tribors_train tribors_eval tribors_model tribors_util tribors_common)
 tribors_library(tribors_capture DIR ${CMAKE_CURRENT_SOURCE_DIR}/capture DEPS tribors_camera tribors_common CLI11::CLI11)
 tribors_library(tribors_calibrate DIR ${CMAKE_CURRENT_SOURCE_DIR}/calibrate
-                DEPS tribors_geometry tribors_common ${OpenCV_LIBS} CLI11::CLI11)
+                DEPS tribors_geometry tribors_common ${OpenCV_LIBS})
 tribors_library(tribors_cli DIR ${CMAKE_CURRENT_SOURCE_DIR}/cli
                 DEPS tribors_core tribors_common tribors_cad tribors_render tribors_eval tribors_train
                      tribors_capture tribors_refine tribors_calibrate CLI11::CLI11)

@@ -18,6 +18,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
+#include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -36,28 +37,24 @@ struct CalibrateArgs {
 /// An overall RMS error above this [px] is warned about.
 constexpr double kHighRmsPx = 1.0;
 
-[[noreturn]] void Bad(const std::string& option, const std::string& value,
-                      const std::string& expected) {
-  throw CLI::ValidationError(option, "expected " + expected + ", got '" + value + "'");
-}
-
 Target ParseTarget(const CalibrateArgs& a) {
   Target t;
-  if (!ParseTargetKind(a.target, &t.kind)) Bad("--target", a.target, "chessboard or circles");
+  if (!ParseTargetKind(a.target, &t.kind)) BadOption("--target", a.target, "chessboard or circles");
   const std::string expected = "COLSxROWS, points per row and rows, each 3..64 (e.g. 9x6)";
   const std::size_t x = a.grid.find('x');
-  if (x == std::string::npos) Bad("--grid", a.grid, expected);
+  if (x == std::string::npos) BadOption("--grid", a.grid, expected);
   try {
     std::size_t used_c = 0, used_r = 0;
     t.cols = std::stoi(a.grid.substr(0, x), &used_c);
     t.rows = std::stoi(a.grid.substr(x + 1), &used_r);
-    if (used_c != x || used_r != a.grid.size() - x - 1) Bad("--grid", a.grid, expected);
+    if (used_c != x || used_r != a.grid.size() - x - 1) BadOption("--grid", a.grid, expected);
   } catch (const std::logic_error&) {
-    Bad("--grid", a.grid, expected);
+    BadOption("--grid", a.grid, expected);
   }
-  if (t.cols < 3 || t.cols > 64 || t.rows < 3 || t.rows > 64) Bad("--grid", a.grid, expected);
+  if (t.cols < 3 || t.cols > 64 || t.rows < 3 || t.rows > 64) BadOption("--grid", a.grid, expected);
   if (!(a.spacing > 0) || !std::isfinite(a.spacing))
-    Bad("--spacing", std::to_string(a.spacing), "the point spacing, > 0 (e.g. 0.025 for 25 mm)");
+    BadOption("--spacing", std::to_string(a.spacing),
+              "the point spacing, > 0 (e.g. 0.025 for 25 mm)");
   t.spacing = a.spacing;
   return t;
 }
@@ -92,6 +89,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   const std::string grid = std::to_string(target.cols) + "x" + std::to_string(target.rows);
   std::vector<std::vector<cv::Point2f>> views;
   std::vector<std::size_t> view_image;  // index into a.images
+  std::vector<cv::Mat> view_grey;       // with --overlay: the images of the views
   std::vector<bool> found(a.images.size(), false);
   cv::Size size;
   for (std::size_t i = 0; i < a.images.size(); ++i) {
@@ -109,6 +107,7 @@ void RunCalibrate(const CalibrateArgs& a) {
       found[i] = true;
       views.push_back(std::move(points));
       view_image.push_back(i);
+      if (!a.overlay.empty()) view_grey.push_back(grey);  // for the overlays, not read twice
     }
   }
   if (views.size() < 3)
@@ -154,7 +153,7 @@ void RunCalibrate(const CalibrateArgs& a) {
       WriteImage((std::filesystem::path(a.overlay) /
                   (std::filesystem::path(path).stem().string() + ".png"))
                      .string(),
-                 DrawOverlay(ReadGrey(path), views[k], reprojected));
+                 DrawOverlay(view_grey[k], views[k], reprojected));
     }
   }
 

@@ -17,7 +17,7 @@ void AddCaptureCommand(CLI::App& app);    // tools/capture/capture_command.cpp
 void AddRecordingCommand(CLI::App& app);  // tools/capture/recording_command.cpp (info, export)
 void AddRefineCommand(CLI::App& app);     // tools/cli/refine_command.cpp
 void AddFeaturesCommand(CLI::App& app);   // tools/cli/features_command.cpp (info)
-void AddCalibrateCommand(CLI::App& app);  // tools/calibrate/calibrate_command.cpp
+void AddCalibrateCommand(CLI::App& app);  // tools/cli/calibrate_command.cpp
 
 /// Set by a command whose job ran but failed (exit kExitFailure).
 void SetExitCode(int code);
