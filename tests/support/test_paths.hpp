@@ -14,7 +14,8 @@ std::string DataPath(const std::string& relative);
 std::string VispPath(const std::string& relative);
 /// True when the visp-images-data package is installed.
 bool HaveVisp();
-/// A scratch directory unique to this test process (created on first use).
+/// A scratch directory unique to this test process (created on first use), removed when the
+/// process exits normally unless TRIBORS_KEEP_TEST_FILES is set (to anything but 0).
 std::string TempDir();
 
 }  // namespace tribors::test
