@@ -4,6 +4,10 @@
 /// chessboard corners refined to sub-pixel), then cv::calibrateCamera with the distortion model
 /// of the calibration files (k1 k2 p1 p2 k3; k3 fixed at 0 unless asked for: few views of a
 /// plane cannot pin it down and it spoils the image corners when free).
+///
+/// And the camera's pose in the cell (`tribors calibrate-cell`): a chessboard lying at a known
+/// place, its corners numbered from a fixed corner of the board (OrientChessboard), located by a
+/// pose fit over all its images at once (LocateTarget).
 
 #include <opencv2/core.hpp>
 #include <string>
@@ -64,5 +68,45 @@ constexpr double kSuspectViewFactor = 3.0;
 constexpr double kSuspectViewMinPx = 0.3;
 /// Indices of the suspect views of `fit`, ascending.
 std::vector<std::size_t> SuspectViews(const CalibrationFit& fit);
+
+/// Numbers a found chessboard's corners from a fixed corner of the physical board, so that its
+/// frame does not depend on how the detector walked the grid: the origin is the inner corner
+/// next to the board's dark corner square, x runs along its row of `cols` corners, y along its
+/// column of `rows` corners, z = x * y points into the board (away from the camera, which sees
+/// the printed side). A board with cols + rows odd has a dark corner square at one of the two
+/// ends the detector can start from and a light one at the other; with cols + rows even (and for
+/// circle grids) both ends look alike, and false is returned with the reason in *why. False too
+/// when the two corner squares are not both in the image or do not differ clearly in grey.
+bool OrientChessboard(const cv::Mat& grey, const Target& target, std::vector<cv::Point2f>* points,
+                      std::string* why);
+
+/// The target's pose from views of it taken with one fixed camera that did not move, nor did the
+/// target (several images average the noise out).
+struct TargetFit {
+  Pose camera_from_target;              ///< fitted to the points of all views at once
+  double rms_px = 0;                    ///< over all points of all views, at camera_from_target
+  std::vector<double> view_rms_px;      ///< per view, at camera_from_target
+  std::vector<double> view_own_rms_px;  ///< per view, at the view's own best pose
+  std::vector<Pose> view_camera_from_target;  ///< per view, its own best pose
+  /// Views that disagree with the others (kMovedViewFactor), ascending. With two views that
+  /// disagree, both.
+  std::vector<std::size_t> moved_views;
+  /// From the image noise alone (the points' residuals and the final Jacobian; not the
+  /// calibration's own error): the covariance of the camera's position in the target frame
+  /// [target units^2], and one standard deviation of the rotation [deg], its largest over all
+  /// axes.
+  Eigen::Matrix3d camera_position_covariance = Eigen::Matrix3d::Zero();
+  double sigma_rotation_deg = 0;
+};
+
+/// Needs at least one view; each view has TargetPoints(target).size() points of an image of
+/// `camera`'s size.
+TargetFit LocateTarget(const std::vector<std::vector<cv::Point2f>>& views, const Target& target,
+                       const Camera& camera);
+
+/// A view fits the other views' own poses (their median) worse than this many times its own
+/// error plus kMovedViewMinPx: the target or the camera moved between the images.
+constexpr double kMovedViewFactor = 2.0;
+constexpr double kMovedViewMinPx = 0.3;
 
 }  // namespace tribors::tools

@@ -15,10 +15,10 @@
 
 #include "tools/calibrate/calibrate.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/target_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -37,55 +37,8 @@ struct CalibrateArgs {
 /// An overall RMS error above this [px] is warned about.
 constexpr double kHighRmsPx = 1.0;
 
-Target ParseTarget(const CalibrateArgs& a) {
-  Target t;
-  if (!ParseTargetKind(a.target, &t.kind)) BadOption("--target", a.target, "chessboard or circles");
-  const std::string expected = "COLSxROWS, points per row and rows, each 3..64 (e.g. 9x6)";
-  const std::size_t x = a.grid.find('x');
-  if (x == std::string::npos) BadOption("--grid", a.grid, expected);
-  try {
-    std::size_t used_c = 0, used_r = 0;
-    t.cols = std::stoi(a.grid.substr(0, x), &used_c);
-    t.rows = std::stoi(a.grid.substr(x + 1), &used_r);
-    if (used_c != x || used_r != a.grid.size() - x - 1) BadOption("--grid", a.grid, expected);
-  } catch (const std::logic_error&) {
-    BadOption("--grid", a.grid, expected);
-  }
-  if (t.cols < 3 || t.cols > 64 || t.rows < 3 || t.rows > 64) BadOption("--grid", a.grid, expected);
-  if (!(a.spacing > 0) || !std::isfinite(a.spacing))
-    BadOption("--spacing", std::to_string(a.spacing),
-              "the point spacing, > 0 (e.g. 0.025 for 25 mm)");
-  t.spacing = a.spacing;
-  return t;
-}
-
-double Round(double v, double unit) {
-  return std::round(v / unit) * unit;
-}
-
-/// The image with the found points (green) and their reprojection at the fitted pose (red).
-cv::Mat DrawOverlay(const cv::Mat& grey, const std::vector<cv::Point2f>& found,
-                    const std::vector<cv::Point2f>& reprojected) {
-  cv::Mat bgr;
-  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
-  constexpr int kShift = 4;
-  const auto pt = [](const cv::Point2f& p) {
-    return cv::Point(static_cast<int>(std::lround(p.x * 16)),
-                     static_cast<int>(std::lround(p.y * 16)));
-  };
-  for (std::size_t i = 0; i + 1 < found.size(); ++i)
-    cv::line(bgr, pt(found[i]), pt(found[i + 1]), cv::Scalar(0, 160, 0), 1, cv::LINE_AA, kShift);
-  for (const cv::Point2f& p : found)
-    cv::circle(bgr, pt(p), 3 << kShift, cv::Scalar(0, 220, 0), 1, cv::LINE_AA, kShift);
-  for (const cv::Point2f& p : reprojected)
-    cv::drawMarker(
-        bgr, cv::Point(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))),
-        cv::Scalar(40, 40, 255), cv::MARKER_CROSS, 7, 1);
-  return bgr;
-}
-
 void RunCalibrate(const CalibrateArgs& a) {
-  const Target target = ParseTarget(a);
+  const Target target = ParseTargetOptions(a.target, a.grid, a.spacing);
   const std::string grid = std::to_string(target.cols) + "x" + std::to_string(target.rows);
   std::vector<std::vector<cv::Point2f>> views;
   std::vector<std::size_t> view_image;  // index into a.images
@@ -125,7 +78,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   std::size_t v = 0;
   for (std::size_t i = 0; i < a.images.size(); ++i) {
     nlohmann::ordered_json row = {{"image", a.images[i]}, {"found", bool(found[i])}};
-    if (found[i]) row["rms_px"] = Round(fit.view_rms_px[v++], 1e-4);
+    if (found[i]) row["rms_px"] = RoundTo(fit.view_rms_px[v++], 1e-4);
     per_image.push_back(row);
   }
 
@@ -153,7 +106,7 @@ void RunCalibrate(const CalibrateArgs& a) {
       WriteImage((std::filesystem::path(a.overlay) /
                   (std::filesystem::path(path).stem().string() + ".png"))
                      .string(),
-                 DrawOverlay(view_grey[k], views[k], reprojected));
+                 DrawTargetOverlay(view_grey[k], views[k], reprojected));
     }
   }
 
@@ -179,7 +132,7 @@ void RunCalibrate(const CalibrateArgs& a) {
           {"cx", fit.sigma[2]},
           {"cy", fit.sigma[3]},
           {"distortion", {fit.sigma[4], fit.sigma[5], fit.sigma[6], fit.sigma[7], fit.sigma[8]}}}},
-        {"rms_px", Round(fit.rms_px, 1e-4)},
+        {"rms_px", RoundTo(fit.rms_px, 1e-4)},
         {"suspect_images", suspects},
         {"output", a.out}};
     std::printf("%s\n", j.dump().c_str());

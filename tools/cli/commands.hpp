@@ -7,17 +7,18 @@
 
 namespace tribors::tools {
 
-void AddCadCommand(CLI::App& app);        // tools/cad/cad_command.cpp
-void AddRenderCommand(CLI::App& app);     // tools/render/render_command.cpp
-void AddLinesCommand(CLI::App& app);      // tools/cli/lines_command.cpp
-void AddTrainCommand(CLI::App& app);      // tools/cli/train_command.cpp (train, model info)
-void AddDetectCommand(CLI::App& app);     // tools/cli/detect_command.cpp
-void AddEvalCommand(CLI::App& app);       // tools/cli/eval_command.cpp
-void AddCaptureCommand(CLI::App& app);    // tools/capture/capture_command.cpp
-void AddRecordingCommand(CLI::App& app);  // tools/capture/recording_command.cpp (info, export)
-void AddRefineCommand(CLI::App& app);     // tools/cli/refine_command.cpp
-void AddFeaturesCommand(CLI::App& app);   // tools/cli/features_command.cpp (info)
-void AddCalibrateCommand(CLI::App& app);  // tools/cli/calibrate_command.cpp
+void AddCadCommand(CLI::App& app);            // tools/cad/cad_command.cpp
+void AddRenderCommand(CLI::App& app);         // tools/render/render_command.cpp
+void AddLinesCommand(CLI::App& app);          // tools/cli/lines_command.cpp
+void AddTrainCommand(CLI::App& app);          // tools/cli/train_command.cpp (train, model info)
+void AddDetectCommand(CLI::App& app);         // tools/cli/detect_command.cpp
+void AddEvalCommand(CLI::App& app);           // tools/cli/eval_command.cpp
+void AddCaptureCommand(CLI::App& app);        // tools/capture/capture_command.cpp
+void AddRecordingCommand(CLI::App& app);      // tools/capture/recording_command.cpp (info, export)
+void AddRefineCommand(CLI::App& app);         // tools/cli/refine_command.cpp
+void AddFeaturesCommand(CLI::App& app);       // tools/cli/features_command.cpp (info)
+void AddCalibrateCommand(CLI::App& app);      // tools/cli/calibrate_command.cpp
+void AddCalibrateCellCommand(CLI::App& app);  // tools/cli/calibrate_cell_command.cpp
 
 /// Set by a command whose job ran but failed (exit kExitFailure).
 void SetExitCode(int code);

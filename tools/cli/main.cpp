@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   AddRefineCommand(app);
   AddFeaturesCommand(app);
   AddCalibrateCommand(app);
+  AddCalibrateCellCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

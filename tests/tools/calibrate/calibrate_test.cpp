@@ -12,79 +12,20 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/target_render.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tests/support/visp_grid.hpp"
 
 namespace tribors::tools {
 namespace {
 
-constexpr int kW = 640, kH = 480;
-
-/// The camera the synthetic images are taken with: barrel distortion, a little tangential.
-Camera TrueCamera() {
-  return Camera(kW, kH, 800.0, 790.0, 331.0, 236.0, {-0.12, 0.08, 0.0006, -0.0008, 0.0});
-}
-
-/// Rays (x, y, 1) through a 2 x 2 grid of sample points inside every pixel of `cam`.
-std::vector<Eigen::Vector3d> PixelRays(const Camera& cam) {
-  std::vector<Eigen::Vector3d> rays;
-  rays.reserve(static_cast<std::size_t>(kW * kH * 4));
-  for (int v = 0; v < kH; ++v)
-    for (int u = 0; u < kW; ++u)
-      for (const double dy : {-0.25, 0.25})
-        for (const double dx : {-0.25, 0.25})
-          rays.push_back(cam.Unproject({u + dx, v + dy}));
-  return rays;
-}
-
-/// The target plane (z = 0 in its frame) seen at camera_from_target: each sample's ray meets the
-/// plane at (a, b), `grey(a, b)` gives its grey level; the pixel is the mean of its samples,
-/// blurred (sigma 0.7 px), plus Gaussian noise (sigma 1.5, fixed seed).
-cv::Mat RenderPlane(const std::vector<Eigen::Vector3d>& rays, const Pose& camera_from_target,
-                    const std::function<double(double, double)>& grey, int seed) {
-  const Eigen::Vector3d n = camera_from_target.R.col(2), t = camera_from_target.t;
-  const Pose target_from_camera = camera_from_target.inverse();
-  cv::Mat sharp(kH, kW, CV_64F), noise(kH, kW, CV_64F);
-  cv::RNG rng(static_cast<std::uint64_t>(seed));
-  rng.fill(noise, cv::RNG::NORMAL, 0.0, 1.5);
-  std::size_t k = 0;
-  for (int v = 0; v < kH; ++v)
-    for (int u = 0; u < kW; ++u) {
-      double sum = 0;
-      for (int s = 0; s < 4; ++s, ++k) {
-        const Eigen::Vector3d& d = rays[k];
-        const double denom = n.dot(d);
-        if (std::abs(denom) < 1e-9) {
-          sum += 120;
-          continue;
-        }
-        const Eigen::Vector3d p = target_from_camera.apply((n.dot(t) / denom) * d);
-        sum += grey(p.x(), p.y());
-      }
-      sharp.at<double>(v, u) = sum / 4;
-    }
-  cv::Mat blurred, out;
-  cv::GaussianBlur(sharp, blurred, cv::Size(0, 0), 0.7);  // the lens
-  cv::Mat(blurred + noise).convertTo(out, CV_8UC1);
-  return out;
-}
-
-/// Dark 40, light card 210 (with a quiet zone of one spacing round the pattern), grey 120
-/// beyond. The chessboard's squares have smooth edges, about 2 px wide.
-std::function<double(double, double)> TargetPattern(const Target& t) {
-  const double s = t.spacing;
-  const double x0 = -s, y0 = -s, x1 = t.cols * s, y1 = t.rows * s;  // the pattern's extent
-  return [=](double a, double b) {
-    if (a < x0 - s || a > x1 + s || b < y0 - s || b > y1 + s) return 120.0;
-    if (a < x0 || a > x1 || b < y0 || b > y1) return 210.0;
-    if (t.kind == TargetKind::kChessboard)  // edges about 2 px wide: no aliasing at 2 x 2 samples
-      return 125.0 -
-             85.0 * std::clamp(8.0 * std::sin(M_PI * a / s) * std::sin(M_PI * b / s), -1.0, 1.0);
-    const double ca = std::round(a / s) * s, cb = std::round(b / s) * s;
-    const bool inside = ca >= 0 && ca <= (t.cols - 1) * s && cb >= 0 && cb <= (t.rows - 1) * s;
-    return inside && std::hypot(a - ca, b - cb) <= 0.3 * s ? 40.0 : 210.0;
-  };
-}
+using test::kTargetH;
+using test::kTargetW;
+using test::PixelRays;
+using test::RenderPlane;
+using test::TargetPattern;
+using test::TrueCamera;
+constexpr int kW = kTargetW, kH = kTargetH;
 
 /// Ten views: the target's centre at (sx, sy, z) in the camera, tilted about its x and y axes
 /// and turned about its normal.
@@ -102,19 +43,9 @@ std::vector<Pose> Views(const Target& t) {
                      {25, -25, 30, 0.05, -0.04, 0.55},
                      {-25, -25, -30, -0.05, -0.04, 0.55},
                      {10, -15, 45, 0, 0, 0.45}};
-  const Eigen::Vector3d centre((t.cols - 1) * t.spacing / 2, (t.rows - 1) * t.spacing / 2, 0);
   std::vector<Pose> out;
-  for (const V& v : views) {
-    const double d = M_PI / 180;
-    const Eigen::Matrix3d R = (Eigen::AngleAxisd(v.ax * d, Eigen::Vector3d::UnitX()) *
-                               Eigen::AngleAxisd(v.ay * d, Eigen::Vector3d::UnitY()) *
-                               Eigen::AngleAxisd(v.rz * d, Eigen::Vector3d::UnitZ()))
-                                  .toRotationMatrix();
-    Pose p;
-    p.R = R;
-    p.t = Eigen::Vector3d(v.sx, v.sy, v.z) - R * centre;
-    out.push_back(p);
-  }
+  for (const V& v : views)
+    out.push_back(test::TargetView(t, v.ax, v.ay, v.rz, {v.sx, v.sy, v.z}));
   return out;
 }
 
@@ -262,6 +193,139 @@ TEST(Calibrate, TheVispCircleGridImagesCalibrateTheirCamera) {
     EXPECT_GT(p.t.z(), 0.2);
     EXPECT_LT(p.t.z(), 0.8);
   }
+}
+
+// --- calibrate-cell: the board's frame and the camera's pose ----------------------------------
+
+/// Where `p` (in the target frame) appears in the synthetic camera's image.
+cv::Point2f ImageOf(const Pose& camera_from_target, const Eigen::Vector3d& p) {
+  const Eigen::Vector2d uv = TrueCamera().Project(camera_from_target.apply(p));
+  return {static_cast<float>(uv.x()), static_cast<float>(uv.y())};
+}
+
+float Distance(cv::Point2f a, cv::Point2f b) {
+  return std::hypot(a.x - b.x, a.y - b.y);
+}
+
+TEST(CalibrateCell, TheBoardIsNumberedFromItsDarkCornerWhicheverWayItLies) {
+  static const std::vector<Eigen::Vector3d> rays = PixelRays(TrueCamera());
+  const Target target{TargetKind::kChessboard, 9, 6, 0.025};
+  const Eigen::Vector3d last((target.cols - 1) * target.spacing, (target.rows - 1) * target.spacing,
+                             0);
+  int raw_elsewhere = 0, seed = 40;
+  // Turned a quarter at a time, tilted either way: the detector starts at various corners and
+  // walks either way round.
+  for (const double spin : {0.0, 90.0, 180.0, 270.0, 135.0, -60.0})
+    for (const double tilt : {-25.0, 25.0}) {
+      const Pose truth = test::TargetView(target, tilt, 0.4 * tilt, spin, {0.01, -0.01, 0.5});
+      const cv::Mat image = RenderPlane(rays, truth, TargetPattern(target), seed++);
+      std::vector<cv::Point2f> points;
+      ASSERT_TRUE(FindTarget(image, target, &points)) << "spin " << spin << " tilt " << tilt;
+      const cv::Point2f origin = ImageOf(truth, Eigen::Vector3d::Zero());
+      if (Distance(points.front(), origin) > 1 ||
+          Distance(points[1], ImageOf(truth, {target.spacing, 0, 0})) > 1)
+        ++raw_elsewhere;
+      std::string why;
+      ASSERT_TRUE(OrientChessboard(image, target, &points, &why)) << why;
+      EXPECT_LT(Distance(points.front(), origin), 0.5) << "spin " << spin << " tilt " << tilt;
+      EXPECT_LT(Distance(points[1], ImageOf(truth, {target.spacing, 0, 0})), 0.5);
+      EXPECT_LT(Distance(points[target.cols], ImageOf(truth, {0, target.spacing, 0})), 0.5);
+      EXPECT_LT(Distance(points.back(), ImageOf(truth, last)), 0.5);
+    }
+  std::printf("the detector started elsewhere or walked the other way in %d of 12 views\n",
+              raw_elsewhere);
+  EXPECT_GE(raw_elsewhere, 3);  // so the numbering above is OrientChessboard's doing
+}
+
+TEST(CalibrateCell, BoardsThatLookAlikeFromBothEndsAreRefused) {
+  static const std::vector<Eigen::Vector3d> rays = PixelRays(TrueCamera());
+  for (const Target& target :
+       {Target{TargetKind::kChessboard, 8, 6, 0.025}, Target{TargetKind::kCircles, 7, 5, 0.025}}) {
+    const cv::Mat image = RenderPlane(rays, test::TargetView(target, 20, 10, 5, {0, 0, 0.5}),
+                                      TargetPattern(target), 7);
+    std::vector<cv::Point2f> points;
+    ASSERT_TRUE(FindTarget(image, target, &points));
+    std::string why;
+    EXPECT_FALSE(OrientChessboard(image, target, &points, &why));
+    EXPECT_NE(why.find(target.kind == TargetKind::kChessboard ? "cols + rows even" : "circle grid"),
+              std::string::npos)
+        << why;
+  }
+  // The 9x6 board with its corner squares off the image.
+  const Target target{TargetKind::kChessboard, 9, 6, 0.025};
+  const cv::Mat image =
+      RenderPlane(rays, test::TargetView(target, 0, 0, 0, {0, 0, 0.5}), TargetPattern(target), 8);
+  std::vector<cv::Point2f> points;
+  ASSERT_TRUE(FindTarget(image, target, &points));
+  const float shift = points.front().x - 3;  // as if the board were found at the left edge
+  for (cv::Point2f& p : points)
+    p.x -= shift;
+  std::string why;
+  EXPECT_FALSE(OrientChessboard(image, target, &points, &why));
+  EXPECT_NE(why.find("not both in the image"), std::string::npos) << why;
+}
+
+/// The board's corners in `image`, numbered by OrientChessboard(); none (and a test failure)
+/// when it is not found or cannot be oriented.
+std::vector<cv::Point2f> OrientedCorners(const cv::Mat& image, const Target& target) {
+  std::vector<cv::Point2f> points;
+  std::string why = "not found";
+  if (FindTarget(image, target, &points) && OrientChessboard(image, target, &points, &why))
+    return points;
+  ADD_FAILURE() << why;
+  return {};
+}
+
+TEST(CalibrateCell, ThreeImagesOfTheBoardGiveItsPoseWithinItsUncertainty) {
+  static const std::vector<Eigen::Vector3d> rays = PixelRays(TrueCamera());
+  const Target target{TargetKind::kChessboard, 9, 6, 0.025};
+  // Tilted 35 degrees, 0.6 m away, off the image centre, turned: a camera looking down at a
+  // table from the side.
+  const Pose truth = test::TargetView(target, 35, -10, 160, {0.03, 0.02, 0.6});
+  std::vector<std::vector<cv::Point2f>> views;
+  for (int seed = 1; seed <= 3; ++seed)
+    views.push_back(
+        OrientedCorners(RenderPlane(rays, truth, TargetPattern(target), 100 + seed), target));
+  const TargetFit fit = LocateTarget(views, target, TrueCamera());
+  const Eigen::Vector3d want_c = truth.inverse().t, got_c = fit.camera_from_target.inverse().t;
+  const Eigen::Vector3d sigma = fit.camera_position_covariance.diagonal().cwiseSqrt();
+  const double rot_deg = RotationAngle(fit.camera_from_target.R, truth.R) * 180 / M_PI;
+  std::printf(
+      "rms %.3f px; camera position off by %.3f %.3f %.3f mm (sigma %.3f %.3f %.3f), rotation "
+      "%.4f deg (sigma %.4f)\n",
+      fit.rms_px, 1000 * (got_c - want_c).x(), 1000 * (got_c - want_c).y(),
+      1000 * (got_c - want_c).z(), 1000 * sigma.x(), 1000 * sigma.y(), 1000 * sigma.z(), rot_deg,
+      fit.sigma_rotation_deg);
+  // Measured: 0.064 px; off by 0.09 / 0.24 / 0.13 mm and 0.029 deg, about 3 sigmas: the sigmas
+  // are the image noise's alone, and the corner detector's small bias under perspective and
+  // blur is the same in all three images.
+  EXPECT_LT(fit.rms_px, 0.15);
+  EXPECT_LT((got_c - want_c).norm(), 0.0005);  // 0.5 mm at 0.6 m
+  EXPECT_LT(rot_deg, 0.05);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(sigma(i), 0.00001) << "axis " << i;  // 0.01-0.3 mm: the noise's share
+    EXPECT_LT(sigma(i), 0.0003) << "axis " << i;
+    EXPECT_LT(std::abs((got_c - want_c)(i)), 6 * sigma(i)) << "axis " << i;
+  }
+  EXPECT_GT(fit.sigma_rotation_deg, 0.001);
+  EXPECT_LT(fit.sigma_rotation_deg, 0.05);
+  EXPECT_TRUE(fit.moved_views.empty());
+  ASSERT_EQ(fit.view_rms_px.size(), 3u);
+
+  // A fourth image after the board was pushed 2 mm along its x axis.
+  Pose pushed = truth;
+  pushed.t += truth.R * Eigen::Vector3d(0.002, 0, 0);
+  views.push_back(OrientedCorners(RenderPlane(rays, pushed, TargetPattern(target), 104), target));
+  for (const auto& v : views)
+    ASSERT_EQ(v.size(), 54u);
+  const TargetFit moved = LocateTarget(views, target, TrueCamera());
+  std::printf("with the pushed board: view errors %.3f %.3f %.3f %.3f px at the common pose\n",
+              moved.view_rms_px[0], moved.view_rms_px[1], moved.view_rms_px[2],
+              moved.view_rms_px[3]);
+  EXPECT_EQ(moved.moved_views, std::vector<std::size_t>{3});
+  // Two images that disagree: which one moved cannot be told, both are named.
+  const TargetFit two = LocateTarget({views[0], views[3]}, target, TrueCamera());
+  EXPECT_EQ(two.moved_views, (std::vector<std::size_t>{0, 1}));
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/run_subcommand.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tests/support/visp_grid.hpp"
 #include "tools/calibrate/calibrate.hpp"
@@ -26,20 +27,9 @@ constexpr int kW = 640, kH = 480;
 /// Runs `tribors calibrate ARGS` in-process; "" on success, else the error message. *out gets
 /// what it printed.
 std::string RunCalibrate(const std::string& args, std::string* out = nullptr) {
-  CLI::App app;
-  AddCalibrateCommand(app);
-  testing::internal::CaptureStdout();
-  testing::internal::CaptureStderr();
-  std::string err;
-  try {
-    app.parse("calibrate " + args, false);
-  } catch (const CLI::ParseError& e) {
-    err = e.what();
-  } catch (const InputError& e) {
-    err = e.what();
-  }
-  const std::string printed = testing::internal::GetCapturedStdout();
-  testing::internal::GetCapturedStderr();
+  std::string printed, warnings;
+  const std::string err =
+      test::RunSubcommand(AddCalibrateCommand, "calibrate " + args, &printed, &warnings);
   if (out) *out = printed;
   return err;
 }

@@ -264,6 +264,12 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
                      "0.03 -o " +
                      tribors::test::TempDir() + "/exit_c.yaml"),
              3, "tribors: the 6x6 circles was found in 2 of 2 images");
+  // calibrate-cell: a board whose origin cannot be told is a bad option (2); images without the
+  // board are bad input (3).
+  ExpectExit(Tribors("calibrate-cell x.pgm --camera " + cam + " --grid 8x6 --spacing 0.025"), 2,
+             "tribors: --grid: expected cols + rows odd");
+  ExpectExit(Tribors("calibrate-cell " + grid + " --camera " + cam + " --grid 9x6 --spacing 0.025"),
+             3, "tribors: no image gives the 9x6 chessboard's pose (" + grid);
   // Input files: 3, the message starts with the file's name.
   ExpectExit(Tribors("lines --json /nonexistent/frame.pgm"), 3,
              "tribors: /nonexistent/frame.pgm: no such image file");

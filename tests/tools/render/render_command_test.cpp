@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "tests/support/run_subcommand.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
@@ -23,16 +24,7 @@ const std::string kCamera = test::DataPath("visp-cube/camera.yaml");
 
 /// Runs `tribors render ARGS`; returns "" on success, else the error message.
 std::string Render(const std::string& args) {
-  CLI::App app;
-  AddRenderCommand(app);
-  try {
-    app.parse("render " + args, false);
-  } catch (const CLI::ParseError& e) {
-    return e.what();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return test::RunSubcommand(AddRenderCommand, "render " + args);
 }
 
 std::string Out(const std::string& name) {
