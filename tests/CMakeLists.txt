@@ -3,7 +3,8 @@
 # replay, modbus, gpio, ...), and `cell` for tests/firmware.
 # A test links the library of the folder it mirrors: tests/core/lines/x_test.cpp -> tribors_lines,
 # tests/tools/cad/y_test.cpp -> tribors_cad; tests elsewhere (integration, tools/cli) link all of
-# them; tests under tests/tools/cli run the `tribors` binary (TRIBORS_CLI).
+# them, and tests/firmware and tests/integration the cell's library too; tests under
+# tests/tools/cli run the `tribors` binary (TRIBORS_CLI).
 # Files named *_alloc_test.cpp replace the global allocator (tests/support/alloc_counter.cpp).
 set(TRIBORS_VISP_DIR "/usr/share/visp-images-data/ViSP-images" CACHE PATH
     "Root of the visp-images-data package (Debian: /usr/share/visp-images-data/ViSP-images)")
@@ -49,7 +50,7 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
       set(lib tribors_io)
     endif()
   endif()
-  if(test_file MATCHES "^firmware/")
+  if(test_file MATCHES "^(firmware|integration)/")
     set(lib tribors_firmware tribors_tools)
   endif()
   add_executable(${test_name} ${sources})

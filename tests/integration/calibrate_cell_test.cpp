@@ -1,7 +1,10 @@
 // `tribors calibrate-cell` end to end, in-process: synthetic images of a chessboard lying at a
 // known place in the cell give a `[cell]` table that tribors-cell's own config parser reads, and
 // with it the cell reports a part's pose in cell coordinates; bad options and unusable images
-// give one-line errors. (The board's numbering and the pose fit: calibrate_test.)
+// give one-line errors. (The board's numbering and the pose fit: calibrate_test.) Under
+// tests/integration, not tests/firmware: it runs no threads of ours (OpenCV's TBB workers in the
+// chessboard detector are all it starts), so the ThreadSanitizer run of the cell's tests
+// (tools/run-tsan.sh) has nothing to check in it.
 #include <gtest/gtest.h>
 
 #include <CLI/CLI.hpp>
