@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/geometry/pose.hpp"
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
 #include "drivers/camera/recording.hpp"
@@ -35,7 +36,6 @@
 namespace tribors::cell {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kIdleWaitUs = 500;     // poll period while waiting for a trigger
 constexpr int kGrabSliceMs = 100;    // a grab waits at most this long per Step()
 constexpr int kFreeRunIdleMs = 100;  // pause of an ended / faulted source per Step()
@@ -158,21 +158,11 @@ CellPose ToCellPose(const std::array<double, 9>& cR, const std::array<double, 3>
   out.x_mm = p[0] * 1000.0;
   out.y_mm = p[1] * 1000.0;
   out.z_mm = p[2] * 1000.0;
-  // R = Rz(rz) Ry(ry) Rx(rx): M20 = -sin(ry), M21 = cos(ry) sin(rx), M22 = cos(ry) cos(rx),
-  // M10 = sin(rz) cos(ry), M00 = cos(rz) cos(ry).
-  const double s = std::clamp(-M[6], -1.0, 1.0);
-  const double ry = std::asin(s);
-  double rx, rz;
-  if (std::abs(s) < 1.0 - 1e-9) {
-    rx = std::atan2(M[7], M[8]);
-    rz = std::atan2(M[3], M[0]);
-  } else {  // gimbal lock: only rz - rx (or rz + rx) is defined; report rx = 0
-    rx = 0;
-    rz = std::atan2(-M[1], M[4]);
-  }
-  out.rx_deg = rx * 180.0 / kPi;
-  out.ry_deg = ry * 180.0 / kPi;
-  out.rz_deg = rz * 180.0 / kPi;
+  const Eigen::Vector3d rpy =
+      RpyDegFromRotation(Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(M));
+  out.rx_deg = rpy.x();
+  out.ry_deg = rpy.y();
+  out.rz_deg = rpy.z();
   return out;
 }
 

@@ -14,6 +14,7 @@
 #include <string_view>
 #include <utility>
 
+#include "core/geometry/pose.hpp"
 #include "drivers/camera/uri.hpp"
 
 namespace tribors::cell {
@@ -625,20 +626,9 @@ bool Parser::Cell(const Section& root, CellConfig* c) {
     std::copy(r, r + 9, c->camera_to_cell_R.begin());
   }
   if (has_rpy) {
-    // R = Rz(rz) * Ry(ry) * Rx(rx), angles in degrees.
-    constexpr double kDeg = 3.14159265358979323846 / 180.0;
-    const double cx = std::cos(rpy[0] * kDeg), sx = std::sin(rpy[0] * kDeg);
-    const double cy = std::cos(rpy[1] * kDeg), sy = std::sin(rpy[1] * kDeg);
-    const double cz = std::cos(rpy[2] * kDeg), sz = std::sin(rpy[2] * kDeg);
-    c->camera_to_cell_R = {cz * cy,
-                           cz * sy * sx - sz * cx,
-                           cz * sy * cx + sz * sx,
-                           sz * cy,
-                           sz * sy * sx + cz * cx,
-                           sz * sy * cx - cz * sx,
-                           -sy,
-                           cy * sx,
-                           cy * cx};
+    const Eigen::Matrix3d R = RotationFromRpyDeg({rpy[0], rpy[1], rpy[2]});
+    for (int i = 0; i < 9; ++i)
+      c->camera_to_cell_R[static_cast<std::size_t>(i)] = R(i / 3, i % 3);
   }
   if (has_t) std::copy(t, t + 3, c->camera_to_cell_t.begin());
   return true;

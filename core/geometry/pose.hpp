@@ -26,6 +26,13 @@ struct Pose {
                      const Eigen::Vector3d& up);
 };
 
+/// R = Rz(rz) * Ry(ry) * Rx(rx) from (rx, ry, rz) in degrees: the cell's convention (`[cell]
+/// camera_to_cell.rpy_deg`, the Modbus pose registers).
+Eigen::Matrix3d RotationFromRpyDeg(const Eigen::Vector3d& rpy_deg);
+/// The inverse of RotationFromRpyDeg: rx, rz in (-180, 180], ry in [-90, 90]. At gimbal lock
+/// (ry = +-90 deg) only rz - rx (or rz + rx) is defined, and rx = 0 is returned.
+Eigen::Vector3d RpyDegFromRotation(const Eigen::Matrix3d& R);
+
 /// Rotation angle [rad] between two rotations.
 double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b);
 

@@ -63,28 +63,6 @@ Eigen::Vector3d ParseTriple(const std::string& option, const std::string& value,
   return v;
 }
 
-/// R = Rz(rz) Ry(ry) Rx(rx), as `[cell] camera_to_cell.rpy_deg` and the Modbus pose registers.
-Eigen::Matrix3d FromRpyDeg(const Eigen::Vector3d& rpy) {
-  return (Eigen::AngleAxisd(rpy.z() * kDeg, Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(rpy.y() * kDeg, Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(rpy.x() * kDeg, Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
-}
-
-/// The inverse of FromRpyDeg: rx, rz in (-180, 180], ry in [-90, 90] (rx = 0 at gimbal lock).
-Eigen::Vector3d ToRpyDeg(const Eigen::Matrix3d& R) {
-  const double s = std::clamp(-R(2, 0), -1.0, 1.0);
-  const double ry = std::asin(s);
-  double rx = 0, rz = 0;
-  if (std::abs(s) < 1.0 - 1e-9) {
-    rx = std::atan2(R(2, 1), R(2, 2));
-    rz = std::atan2(R(1, 0), R(0, 0));
-  } else {
-    rz = std::atan2(-R(0, 1), R(1, 1));
-  }
-  return Eigen::Vector3d(rx, ry, rz) / kDeg;
-}
-
 /// The `[cell]` table line, R row-major to 12 decimals (the config wants R orthonormal to 1e-6).
 std::string CellLine(const Pose& camera_to_cell) {
   std::string r, t;
@@ -132,7 +110,7 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
               "half turn, so where its origin is cannot be told");
   const Eigen::Vector3d xyz = ParseTriple("--target-xyz", a.target_xyz, 100, "m");
   const Eigen::Vector3d rpy = ParseTriple("--target-rpy", a.target_rpy, 360, "deg");
-  const Pose cell_from_target{FromRpyDeg(rpy), xyz};
+  const Pose cell_from_target{RotationFromRpyDeg(rpy), xyz};
   const Camera cam = LoadCalibration(a.camera);
   const std::string grid = std::to_string(target.cols) + "x" + std::to_string(target.rows);
 
@@ -175,7 +153,7 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
   }
   const TargetFit fit = LocateTarget(views, target, cam);
   const Pose camera_to_cell = cell_from_target * fit.camera_from_target.inverse();
-  const Eigen::Vector3d cam_rpy = ToRpyDeg(camera_to_cell.R);
+  const Eigen::Vector3d cam_rpy = RpyDegFromRotation(camera_to_cell.R);
   const Eigen::Vector3d cam_mm = camera_to_cell.t * 1000.0;
   // The noise sigmas of the camera's position, turned into the cell's axes.
   const Eigen::Vector3d sigma_mm =

@@ -129,5 +129,30 @@ TEST(Pose, LookAtPutsTargetOnTheOpticalAxisWithUpUpwards) {
   EXPECT_LT(camera_from_world.apply(target + up * 0.1).y(), 0.0);
 }
 
+TEST(Pose, RpyDegIsRzRyRxAndRoundTrips) {
+  constexpr double kDeg = M_PI / 180;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> angle(-179.9, 179.9), tilt(-89.9, 89.9);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d rpy(angle(rng), tilt(rng), angle(rng));
+    const Eigen::Matrix3d want = (Eigen::AngleAxisd(rpy.z() * kDeg, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(rpy.y() * kDeg, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(rpy.x() * kDeg, Eigen::Vector3d::UnitX()))
+                                     .toRotationMatrix();
+    const Eigen::Matrix3d R = RotationFromRpyDeg(rpy);
+    EXPECT_LT((R - want).cwiseAbs().maxCoeff(), 1e-12) << rpy.transpose();
+    EXPECT_LT((RpyDegFromRotation(R) - rpy).cwiseAbs().maxCoeff(), 1e-7) << rpy.transpose();
+  }
+  // rx and rz come back in (-180, 180]: 270 deg is -90.
+  EXPECT_NEAR(RpyDegFromRotation(RotationFromRpyDeg({270, 10, 0})).x(), -90, 1e-9);
+  // Gimbal lock (ry = 90): rx = 0 and rz carries rz - rx; the rotation is the same.
+  const Eigen::Matrix3d locked = RotationFromRpyDeg({30, 90, 50});
+  const Eigen::Vector3d back = RpyDegFromRotation(locked);
+  EXPECT_EQ(back.x(), 0.0);
+  EXPECT_NEAR(back.y(), 90, 1e-6);
+  EXPECT_NEAR(back.z(), 20, 1e-6);
+  EXPECT_LT(RotationAngle(RotationFromRpyDeg(back), locked), 1e-9);
+}
+
 }  // namespace
 }  // namespace tribors
