@@ -290,9 +290,10 @@ void AddCalibrateCellCommand(CLI::App& app) {
                   "RX,RY,RZ: the board frame's rotation in the cell frame [deg], R = Rz Ry Rx "
                   "(180,0,0 turns the board's z, which points into it, up)")
       ->capture_default_str();
-  cmd->add_option("-o,--output", args->out,
-                  "write the [cell] table (with a comment line) to this file, to paste into the "
-                  "cell configuration");
+  cmd->add_option(
+      "-o,--output", args->out,
+      "write the [cell] table (after two comment lines) to this file, to paste into the "
+      "cell configuration");
   cmd->add_option("--overlay", args->overlay,
                   "directory for overlays: corners found (green), reprojected (red) and the "
                   "board's axes (x red, y green, z blue), one PNG per image used");
