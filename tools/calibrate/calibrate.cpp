@@ -10,6 +10,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 
+#include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 
 namespace tribors::tools {
@@ -37,6 +38,16 @@ std::vector<cv::Point3f> TargetPoints(const Target& target) {
     for (int c = 0; c < target.cols; ++c)
       out.emplace_back(static_cast<float>(c * target.spacing),
                        static_cast<float>(r * target.spacing), 0.0f);
+  return out;
+}
+
+std::vector<cv::Point2f> ProjectTarget(const Target& target, const Camera& camera,
+                                       const Pose& camera_from_target) {
+  const Eigen::Vector3d r = camera_from_target.rvec(), t = camera_from_target.t;
+  std::vector<cv::Point2f> out;
+  cv::projectPoints(TargetPoints(target), cv::Vec3d(r.x(), r.y(), r.z()),
+                    cv::Vec3d(t.x(), t.y(), t.z()), CameraMatrix(camera), DistortionVector(camera),
+                    out);
   return out;
 }
 
@@ -143,20 +154,15 @@ constexpr double kOrientMinShare = 0.5;
 /// Nor one whose neighbouring squares differ by less than this [grey levels].
 constexpr double kOrientMinContrast = 10.0;
 
-struct Intrinsics {
-  cv::Mat K, D;
-};
-
-Intrinsics ToOpenCv(const Camera& cam) {
-  const Distortion& d = cam.distortion();
-  return {(cv::Mat_<double>(3, 3) << cam.fx(), 0, cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1),
-          (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3)};
-}
-
 Pose ToPose(const cv::Mat& rvec, const cv::Mat& tvec) {
   return Pose::FromRvecT({rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2)},
                          {tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)});
 }
+
+/// The camera as OpenCV's functions take it.
+struct Intrinsics {
+  cv::Mat K, D;
+};
 
 /// RMS distance [px] between `image` and `object` projected at (rvec, tvec).
 double RmsPx(const std::vector<cv::Point3f>& object, const std::vector<cv::Point2f>& image,
@@ -242,11 +248,12 @@ TargetFit LocateTarget(const std::vector<std::vector<cv::Point2f>>& views, const
                        const Camera& camera) {
   const std::vector<cv::Point3f> object = TargetPoints(target);
   if (views.empty()) throw InputError("locating the target needs at least one view of it");
-  const Intrinsics in = ToOpenCv(camera);
+  const Intrinsics in{CameraMatrix(camera), DistortionVector(camera)};
   const cv::TermCriteria until(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12);
   TargetFit fit;
   std::vector<cv::Point3f> all_object;
   std::vector<cv::Point2f> all_image;
+  std::vector<cv::Mat> own_r, own_t;  // each view's own pose
   cv::Mat best_r, best_t;
   double best_rms = 0;
   for (const std::vector<cv::Point2f>& view : views) {
@@ -260,6 +267,8 @@ TargetFit LocateTarget(const std::vector<std::vector<cv::Point2f>>& views, const
     const double rms = RmsPx(object, view, rvec, tvec, in);
     fit.view_own_rms_px.push_back(rms);
     fit.view_camera_from_target.push_back(ToPose(rvec, tvec));
+    own_r.push_back(rvec);
+    own_t.push_back(tvec);
     if (best_r.empty() || rms < best_rms) {
       best_r = rvec.clone();
       best_t = tvec.clone();
@@ -276,12 +285,6 @@ TargetFit LocateTarget(const std::vector<std::vector<cv::Point2f>>& views, const
     fit.view_rms_px.push_back(RmsPx(object, view, rvec, tvec, in));
   // Each view at the other views' own poses: one that moved fits none of them, the others fit
   // each other (so the median over the others tells which one moved).
-  std::vector<cv::Mat> own_r, own_t;
-  for (const Pose& p : fit.view_camera_from_target) {
-    const Eigen::Vector3d r = p.rvec();
-    own_r.push_back((cv::Mat_<double>(3, 1) << r.x(), r.y(), r.z()));
-    own_t.push_back((cv::Mat_<double>(3, 1) << p.t.x(), p.t.y(), p.t.z()));
-  }
   for (std::size_t v = 0; v < views.size() && views.size() > 1; ++v) {
     std::vector<double> at_others;
     for (std::size_t w = 0; w < views.size(); ++w)

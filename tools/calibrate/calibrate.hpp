@@ -37,6 +37,10 @@ const char* TargetKindName(TargetKind kind);
 /// their images.
 std::vector<cv::Point3f> TargetPoints(const Target& target);
 
+/// Where TargetPoints(target) appear in `camera`'s image with the target at camera_from_target.
+std::vector<cv::Point2f> ProjectTarget(const Target& target, const Camera& camera,
+                                       const Pose& camera_from_target);
+
 /// The target's points in an 8-bit grey image, in TargetPoints() order; false when the whole
 /// grid is not found.
 bool FindTarget(const cv::Mat& grey, const Target& target, std::vector<cv::Point2f>* points);

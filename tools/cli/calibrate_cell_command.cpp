@@ -41,8 +41,6 @@ struct CalibrateCellArgs {
   bool json = false;
 };
 
-/// An overall RMS error above this [px] is warned about.
-constexpr double kHighRmsPx = 1.0;
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 /// "A,B,C": three finite numbers within [-limit, limit].
@@ -89,16 +87,10 @@ nlohmann::ordered_json PoseJson(const Pose& p) {
 /// (x red, y green, z blue, three squares long) from its origin.
 cv::Mat DrawCellOverlay(const cv::Mat& grey, const std::vector<cv::Point2f>& found,
                         const Target& target, const Camera& cam, const Pose& camera_from_target) {
-  const Distortion& d = cam.distortion();
-  const cv::Mat K =
-      (cv::Mat_<double>(3, 3) << cam.fx(), 0, cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1);
-  const cv::Mat D = (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
   const Eigen::Vector3d r = camera_from_target.rvec(), t = camera_from_target.t;
-  const cv::Vec3d rvec(r.x(), r.y(), r.z()), tvec(t.x(), t.y(), t.z());
-  std::vector<cv::Point2f> reprojected;
-  cv::projectPoints(TargetPoints(target), rvec, tvec, K, D, reprojected);
-  cv::Mat bgr = DrawTargetOverlay(grey, found, reprojected);
-  cv::drawFrameAxes(bgr, K, D, rvec, tvec, static_cast<float>(3 * target.spacing), 2);
+  cv::Mat bgr = DrawTargetOverlay(grey, found, ProjectTarget(target, cam, camera_from_target));
+  cv::drawFrameAxes(bgr, CameraMatrix(cam), DistortionVector(cam), cv::Vec3d(r.x(), r.y(), r.z()),
+                    cv::Vec3d(t.x(), t.y(), t.z()), static_cast<float>(3 * target.spacing), 2);
   return bgr;
 }
 
@@ -146,11 +138,9 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
     }
     rows.push_back(row);
   }
-  if (views.empty()) {
-    std::string why = rows.empty() ? "no images" : rows.front().reason;
+  if (views.empty())  // the images option is required: rows is not empty
     throw InputError("no image gives the " + grid + " chessboard's pose (" + a.images.front() +
-                     ": " + why + ")");
-  }
+                     ": " + rows.front().reason + ")");
   const TargetFit fit = LocateTarget(views, target, cam);
   const Pose camera_to_cell = cell_from_target * fit.camera_from_target.inverse();
   const Eigen::Vector3d cam_rpy = RpyDegFromRotation(camera_to_cell.R);

@@ -8,8 +8,6 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/calib3d.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -33,9 +31,6 @@ struct CalibrateArgs {
   bool json = false;
   CalibrateOptions options;
 };
-
-/// An overall RMS error above this [px] is warned about.
-constexpr double kHighRmsPx = 1.0;
 
 void RunCalibrate(const CalibrateArgs& a) {
   const Target target = ParseTargetOptions(a.target, a.grid, a.spacing);
@@ -91,22 +86,13 @@ void RunCalibrate(const CalibrateArgs& a) {
   if (!a.overlay.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(a.overlay, ec);
-    const std::vector<cv::Point3f> object = TargetPoints(target);
-    const cv::Mat K =
-        (cv::Mat_<double>(3, 3) << cam.fx(), 0, cam.cx(), 0, cam.fy(), cam.cy(), 0, 0, 1);
-    const Distortion& d = cam.distortion();
-    const cv::Mat D = (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
     for (std::size_t k = 0; k < views.size(); ++k) {
-      const Pose& p = fit.camera_from_target[k];
-      const Eigen::Vector3d r = p.rvec();
-      std::vector<cv::Point2f> reprojected;
-      cv::projectPoints(object, cv::Vec3d(r.x(), r.y(), r.z()),
-                        cv::Vec3d(p.t.x(), p.t.y(), p.t.z()), K, D, reprojected);
       const std::string& path = a.images[view_image[k]];
       WriteImage((std::filesystem::path(a.overlay) /
                   (std::filesystem::path(path).stem().string() + ".png"))
                      .string(),
-                 DrawTargetOverlay(view_grey[k], views[k], reprojected));
+                 DrawTargetOverlay(view_grey[k], views[k],
+                                   ProjectTarget(target, cam, fit.camera_from_target[k])));
     }
   }
 

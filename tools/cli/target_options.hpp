@@ -20,6 +20,9 @@ Target ParseTargetOptions(const std::string& kind, const std::string& grid, doub
 cv::Mat DrawTargetOverlay(const cv::Mat& grey, const std::vector<cv::Point2f>& found,
                           const std::vector<cv::Point2f>& reprojected);
 
+/// An overall RMS reprojection error above this [px] is warned about.
+constexpr double kHighRmsPx = 1.0;
+
 /// v rounded to a multiple of `unit` (for the JSON reports).
 double RoundTo(double v, double unit);
 

@@ -163,11 +163,18 @@ void SaveCalibration(const std::string& path, const Camera& camera, const std::s
   if (!fs.isOpened()) throw InputError(Where(path, 0, "cannot write calibration file"));
   if (!comment.empty()) fs.writeComment(comment);
   fs << "image_width" << camera.width() << "image_height" << camera.height();
-  cv::Mat K =
-      (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0, 1);
+  fs << "camera_matrix" << CameraMatrix(camera) << "distortion_coefficients"
+     << DistortionVector(camera);
+}
+
+cv::Mat CameraMatrix(const Camera& camera) {
+  return (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0,
+          1);
+}
+
+cv::Mat DistortionVector(const Camera& camera) {
   const Distortion& d = camera.distortion();
-  cv::Mat D = (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
-  fs << "camera_matrix" << K << "distortion_coefficients" << D;
+  return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
 }
 
 }  // namespace tribors::tools

@@ -3,6 +3,7 @@
 /// `image_width`, `image_height`, `camera_matrix` (3x3), `distortion_coefficients` (4, 5 or more
 /// values: k1 k2 p1 p2 [k3]; higher-order terms must be zero).
 
+#include <opencv2/core.hpp>
 #include <string>
 
 #include "core/geometry/camera.hpp"
@@ -14,5 +15,10 @@ Camera LoadCalibration(const std::string& path);
 /// Writes the same format, with `comment` (one line, if any) at the top.
 void SaveCalibration(const std::string& path, const Camera& camera,
                      const std::string& comment = "");
+
+/// The camera as OpenCV's functions take it: the 3x3 camera matrix [fx 0 cx; 0 fy cy; 0 0 1] and
+/// the 1x5 distortion coefficients k1 k2 p1 p2 k3 (CV_64F).
+cv::Mat CameraMatrix(const Camera& camera);
+cv::Mat DistortionVector(const Camera& camera);
 
 }  // namespace tribors::tools
