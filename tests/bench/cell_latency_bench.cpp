@@ -39,15 +39,9 @@ int main(int argc, char** argv) {
   using namespace tribors;
   using namespace tribors::io::reg;
   const int cycles = argc > 1 ? std::atoi(argv[1]) : 300;
-  cell::CellConfig c;
-  c.path = "bench";
-  c.camera.uri = "replay:" + test::CubeRecording(0, 100) + "?pace=fast&loop=1";
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
+  cell::CellConfig c =
+      test::CubeCellConfig("bench", "replay:" + test::CubeRecording(0, 100) + "?pace=fast&loop=1");
   c.recognition.time_budget_ms = 25;  // the production setting
-  c.trigger = cell::TriggerSource::kModbus;
-  c.modbus.port = 0;
-  c.log_results = false;
   cell::Cell cell(c);
   std::string error;
   if (cell.Start(&error) != cell::kExitOk) {

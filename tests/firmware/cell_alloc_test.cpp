@@ -18,16 +18,11 @@ namespace {
 TEST(CellAlloc, CyclesAllocateNothingAfterWarmUp) {
   const std::string rec = test::CubeRecording(0, 40);
   ASSERT_FALSE(rec.empty());
-  CellConfig c;
-  c.path = "alloc.toml";
-  c.camera.uri = "replay:" + rec + "?pace=fast&loop=1";
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
-  c.recognition.time_budget_ms = 0;  // full search every frame: the worst case
+  // No time budget: the full search every frame, the worst case.
+  CellConfig c = test::CubeCellConfig("alloc.toml", "replay:" + rec + "?pace=fast&loop=1");
   c.trigger = TriggerSource::kFreeRun;
   c.overwrite_unacknowledged = true;
   c.modbus_enabled = true;
-  c.modbus.port = 0;
   c.log_results = true;  // result lines are part of the cycle
   Cell cell(c);
   std::string error;

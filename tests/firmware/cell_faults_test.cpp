@@ -120,18 +120,10 @@ LossRun RunWithPacketLoss(double lost_ratio, const std::string& serial, test::Pa
     run.failure = "the fake camera could not bind 127.0.0.1:3956";
     return run;
   }
-  CellConfig c;
-  c.path = "loss.toml";
   // 16 KiB packets: 19 per 640x480 frame, so 10 % loss still lets some frames arrive whole.
-  c.camera.uri = "gige:" + serial + "?packet_size=16384";
+  CellConfig c = test::CubeCellConfig("loss.toml", "gige:" + serial + "?packet_size=16384");
   c.camera.timeout_ms = 600;
   c.camera.reconnect_initial_ms = 200;
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
-  c.recognition.time_budget_ms = 0;
-  c.trigger = TriggerSource::kModbus;
-  c.modbus.port = 0;
-  c.log_results = false;
   c.record_frames = record;
   Cell cell(c);
   std::string error;
@@ -412,17 +404,9 @@ std::vector<double> RunHandshakes(PlcClient& plc, CellLoop& loop, int n, int* ba
 TEST(CellFaults, TenPollersAtOneKilohertzAndAGarbageClientKeepTheLoopLatency) {
   const std::string rec = test::CubeRecording(0, 40);
   ASSERT_FALSE(rec.empty());
-  CellConfig c;
-  c.path = "load.toml";
-  c.camera.uri = "replay:" + rec + "?pace=fast&loop=1";
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
-  c.recognition.time_budget_ms = 0;
-  c.trigger = TriggerSource::kModbus;
-  c.modbus.port = 0;
+  CellConfig c = test::CubeCellConfig("load.toml", "replay:" + rec + "?pace=fast&loop=1");
   c.modbus.max_clients = 32;
   c.modbus.idle_timeout_ms = 0;
-  c.log_results = false;
   Cell cell(c);
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;

@@ -45,16 +45,8 @@ TEST(CellGige, FakeCameraToModbusResults) {
   test::FakeCamera fake(serial, &pattern);
   ASSERT_TRUE(fake.running()) << "the fake camera could not bind 127.0.0.1:3956";
 
-  CellConfig c;
-  c.path = "gige.toml";
-  c.camera.uri = "gige:" + serial;
+  CellConfig c = test::CubeCellConfig("gige.toml", "gige:" + serial);
   c.camera.timeout_ms = 3000;
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
-  c.recognition.time_budget_ms = 0;
-  c.trigger = TriggerSource::kModbus;
-  c.modbus.port = 0;
-  c.log_results = false;
   Cell cell(c);
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;
@@ -131,18 +123,10 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
   auto fake = std::make_unique<test::FakeCamera>(serial, &pattern);
   ASSERT_TRUE(fake->running()) << "the fake camera could not bind 127.0.0.1:3956";
 
-  CellConfig c;
-  c.path = "gige.toml";
-  c.camera.uri = "gige:" + serial;
+  CellConfig c = test::CubeCellConfig("gige.toml", "gige:" + serial);
   c.camera.timeout_ms = 1000;
   c.camera.reconnect_initial_ms = 200;
   c.camera.reconnect_max_ms = 1000;
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
-  c.recognition.time_budget_ms = 0;
-  c.trigger = TriggerSource::kModbus;
-  c.modbus.port = 0;
-  c.log_results = false;
   Cell cell(c);
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;

@@ -32,18 +32,11 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kAngleTolDeg = 1e-6;
 
 CellConfig BaseConfig(const std::string& uri) {
-  CellConfig c;
-  c.path = "test.toml";
-  c.camera.uri = uri;
+  CellConfig c = test::CubeCellConfig("test.toml", uri);
   c.camera.timeout_ms = 2000;
-  c.calibration_file = test::DataPath("visp-cube/camera.yaml");
-  c.model_files = {test::CachedCubeModel()};
-  c.recognition.time_budget_ms = 0;  // deterministic: every frame runs its full search
   c.trigger = TriggerSource::kFreeRun;
   c.overwrite_unacknowledged = true;
   c.modbus_enabled = false;
-  c.modbus.port = 0;
-  c.log_results = false;
   c.realtime.lock_memory = false;
   return c;
 }

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "drivers/camera/recording.hpp"
+#include "firmware/cell_config.hpp"
 #include "tests/support/cube_model.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/common/image_io.hpp"
@@ -60,6 +61,23 @@ inline std::string CubeRecording(int first, int count) {
   }
   w.close();
   return path;
+}
+
+/// The config the cell tests start from: camera `uri`, the ViSP cube's calibration and the cached
+/// cube model, Modbus trigger on an ephemeral port, no time budget (every frame gets its full
+/// search, so results do not depend on the machine's speed), no result log lines. `path` names
+/// the config in messages. Each test sets what it is about on top of this.
+inline cell::CellConfig CubeCellConfig(const std::string& path, const std::string& uri) {
+  cell::CellConfig c;
+  c.path = path;
+  c.camera.uri = uri;
+  c.calibration_file = DataPath("visp-cube/camera.yaml");
+  c.model_files = {CachedCubeModel()};
+  c.recognition.time_budget_ms = 0;
+  c.trigger = cell::TriggerSource::kModbus;
+  c.modbus.port = 0;
+  c.log_results = false;
+  return c;
 }
 
 /// Writes `text` to TempDir()/name and returns the path.

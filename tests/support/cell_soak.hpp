@@ -239,14 +239,8 @@ inline SoakReport RunSoak(const SoakOptions& o) {
     rep.error = "cannot write the soak recording";
     return rep;
   }
-  cell::CellConfig c;
-  c.path = "soak";
-  c.camera.uri = "replay:" + rec + "?pace=fast&loop=1";
-  c.calibration_file = DataPath("visp-cube/camera.yaml");
-  c.model_files = {CachedCubeModel()};
+  cell::CellConfig c = CubeCellConfig("soak", "replay:" + rec + "?pace=fast&loop=1");
   c.recognition.time_budget_ms = o.time_budget_ms;
-  c.trigger = cell::TriggerSource::kModbus;
-  c.modbus.port = 0;
   c.modbus.max_clients = std::max(8, o.pollers + 2);
   c.log_results = o.log_results;
   cell::Cell cell(c);
