@@ -117,12 +117,8 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
   std::vector<cv::Mat> view_grey;  // with --overlay
   for (const std::string& path : a.images) {
     const cv::Mat grey = ReadGrey(path);
-    if (grey.cols != cam.width() || grey.rows != cam.height())
-      throw InputError(Where(path, 0,
-                             "image is " + std::to_string(grey.cols) + "x" +
-                                 std::to_string(grey.rows) + ", the calibration " + a.camera +
-                                 " is " + std::to_string(cam.width()) + "x" +
-                                 std::to_string(cam.height())));
+    if (const std::string size = ImageSizeMismatch(grey, cam); !size.empty())
+      throw InputError(Where(path, 0, size + " (" + a.camera + ")"));
     Row row;
     row.image = path;
     std::vector<cv::Point2f> points;

@@ -129,11 +129,8 @@ void RunDetect(const DetectArgs& a) {
       any_error = true;
       continue;
     }
-    if (img.cols != camera.width() || img.rows != camera.height()) {
-      const std::string msg = path + ": image is " + std::to_string(img.cols) + "x" +
-                              std::to_string(img.rows) + ", the calibration expects " +
-                              std::to_string(camera.width()) + "x" +
-                              std::to_string(camera.height());
+    if (const std::string size = ImageSizeMismatch(img, camera); !size.empty()) {
+      const std::string msg = path + ": " + size;
       std::printf(
           "%s\n",
           nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}.dump().c_str());

@@ -160,12 +160,8 @@ void RunEval(const EvalArgs& a) {
     FrameOutcome f;
     f.image = path;
     const cv::Mat img = ReadGrey(path);
-    if (img.cols != camera.width() || img.rows != camera.height())
-      throw InputError(Where(path, 0,
-                             "image is " + std::to_string(img.cols) + "x" +
-                                 std::to_string(img.rows) + ", the calibration expects " +
-                                 std::to_string(camera.width()) + "x" +
-                                 std::to_string(camera.height())));
+    if (const std::string size = ImageSizeMismatch(img, camera); !size.empty())
+      throw InputError(Where(path, 0, size));
     f.result = rec.Recognize(View(img));
     const Pose* ref = nullptr;  // the reference pose of this frame, if any
     if (!negative) {
@@ -635,13 +631,8 @@ void RunTripletRates(const EvalArgs& a) {
   std::vector<cv::Mat> frames;
   for (const auto& path : a.images) {
     frames.push_back(ReadGrey(path));
-    const cv::Mat& img = frames.back();
-    if (img.cols != camera.width() || img.rows != camera.height())
-      throw InputError(Where(path, 0,
-                             "image is " + std::to_string(img.cols) + "x" +
-                                 std::to_string(img.rows) + ", the calibration expects " +
-                                 std::to_string(camera.width()) + "x" +
-                                 std::to_string(camera.height())));
+    if (const std::string size = ImageSizeMismatch(frames.back(), camera); !size.empty())
+      throw InputError(Where(path, 0, size));
   }
   std::vector<ModelRates> rates;
   for (const auto& path : a.models)

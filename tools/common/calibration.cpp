@@ -177,4 +177,11 @@ cv::Mat DistortionVector(const Camera& camera) {
   return (cv::Mat_<double>(1, 5) << d.k1, d.k2, d.p1, d.p2, d.k3);
 }
 
+std::string ImageSizeMismatch(const cv::Mat& image, const Camera& camera) {
+  if (image.cols == camera.width() && image.rows == camera.height()) return {};
+  return "image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+         ", the calibration expects " + std::to_string(camera.width()) + "x" +
+         std::to_string(camera.height());
+}
+
 }  // namespace tribors::tools

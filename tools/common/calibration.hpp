@@ -21,4 +21,8 @@ void SaveCalibration(const std::string& path, const Camera& camera,
 cv::Mat CameraMatrix(const Camera& camera);
 cv::Mat DistortionVector(const Camera& camera);
 
+/// Empty when `image` has the calibration's size, else the message for it, to be put after the
+/// image's path: "image is 320x240, the calibration expects 640x480".
+std::string ImageSizeMismatch(const cv::Mat& image, const Camera& camera);
+
 }  // namespace tribors::tools
