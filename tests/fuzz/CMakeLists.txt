@@ -17,6 +17,7 @@ set(TRIBORS_FUZZ_TARGETS
     "cad_ply:tribors_cad"
     "calibration:tribors_common"
     "feature_log:tribors_refine"
+    "poses:tribors_render"
     "modbus:tribors_io")
 
 add_custom_target(fuzzers)

@@ -12,7 +12,7 @@ CAM=tests/data/visp-cube/camera.yaml
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 rm -rf "$C"
-mkdir -p "$C"/{model,recording,pgm,cell_config,cad_cao,cad_stl,cad_obj,cad_ply,calibration,feature_log,modbus}
+mkdir -p "$C"/{model,recording,pgm,cell_config,cad_cao,cad_stl,cad_obj,cad_ply,calibration,feature_log,poses,modbus}
 
 # model: the bracket trained on a few renders (1 view class), and damaged copies.
 "$T" train config/parts/bracket.cao -o "$C/model/bracket.trbm" --camera "$CAM" --views 20 \
@@ -211,6 +211,14 @@ if [ "$size" -le 128 ]; then
 fi
 head -c $((size - 100)) "$C/feature_log/bracket.trfl" >"$C/feature_log/cut.trfl"
 head -c 128 "$C/feature_log/bracket.trfl" >"$C/feature_log/header_only.trfl"
+
+# poses: what `render` writes (frame numbers), lines without them and comments, and bad lines.
+"$T" render config/parts/bracket.cao --camera "$CAM" -o "$work/poses" --views 3 --seed 5 \
+  --format pgm >/dev/null
+cp "$work/poses/poses.txt" "$C/poses/frames.txt"
+printf '0 0 1 0 0 0\n\n  0.1 0.2 1.5   0 3.14159 0  # trailing comment\n' >"$C/poses/plain.txt"
+printf '4 0 0 1 0 0 0\n4 0 0 2 0 0 0\n0 0 1 1e200 1e200 0\n1.5 0 0 1 0 0 0\n0 0 nan 0 0 0\n' \
+  >"$C/poses/bad.txt"
 
 # modbus: option byte + 7 float32 published values (modbus_fuzz.cpp), then a client's stream.
 python3 - "$C/modbus" <<'PY'

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -162,6 +163,7 @@ std::vector<PoseRecord> ReadPoses(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(Where(path, 0, "cannot open the poses file"));
   std::vector<PoseRecord> records;
+  std::map<int, int> first_line;  // frame -> the line it was read from
   std::string line;
   int line_no = 0;
   while (std::getline(in, line)) {
@@ -199,6 +201,17 @@ std::vector<PoseRecord> ReadPoses(const std::string& path) {
         throw InputError(Where(path, line_no, "'" + w + "': expected a finite number"));
     }
     const Eigen::Vector3d t(v[0], v[1], v[2]), rvec(v[3], v[4], v[5]);
+    // Each number is finite, but the rotation's angle (their length) can still overflow, and
+    // the rotation would then be NaN.
+    if (!std::isfinite(rvec.norm()))
+      throw InputError(Where(path, line_no,
+                             "rotation vector '" + words[first + 3] + " " + words[first + 4] + " " +
+                                 words[first + 5] + "': expected a finite angle"));
+    // Two poses for one frame: the readers keep one pose per frame, so one would be lost.
+    if (const auto [it, added] = first_line.emplace(rec.frame, line_no); !added)
+      throw InputError(Where(path, line_no,
+                             "frame " + std::to_string(rec.frame) + " again (first at line " +
+                                 std::to_string(it->second) + ")"));
     rec.camera_from_model = Pose::FromRvecT(rvec, t);
     records.push_back(rec);
   }

@@ -69,8 +69,9 @@ struct PoseRecord {
   Pose camera_from_model;
 };
 
-/// Throws InputError `file:line: what is wrong` for a malformed line, `file: ...` when the file
-/// cannot be read or holds no pose.
+/// Throws InputError `file:line: what is wrong` for a malformed line (also a rotation vector
+/// whose length overflows, or a frame number given twice: a line without one is frame N of the
+/// file's N-th pose, counting from 0), `file: ...` when the file cannot be read or holds no pose.
 std::vector<PoseRecord> ReadPoses(const std::string& path);
 /// Writes `frame tx ty tz rx ry rz` lines (shortest round-trip decimal form) after a comment
 /// header. Throws InputError when the file cannot be written.

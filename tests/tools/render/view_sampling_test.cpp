@@ -236,6 +236,9 @@ TEST(PosesFileTest, MalformedLinesAreRejectedWithFileAndLine) {
       {"-1 0 0 1 0 0 0\n", 1, "frame number '-1'"},
       {"1.5 0 0 1 0 0 0\n", 1, "frame number '1.5'"},
       {"0 0 1e999 0 0 0\n", 1, "'1e999'"},
+      {"0 0 1 1e200 1e200 0\n", 1, "rotation vector '1e200 1e200 0': expected a finite angle"},
+      {"4 0 0 1 0 0 0\n5 0 0 1 0 0 0\n\n4 0 0 2 0 0 0\n", 4, "frame 4 again (first at line 1)"},
+      {"0 0 1 0 0 0\n0 0 0 1 0 0 0\n", 2, "frame 0 again (first at line 1)"},
   };
   int k = 0;
   for (const Case& c : cases) {
