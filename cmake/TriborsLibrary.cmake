@@ -2,7 +2,8 @@
 # One static library per source folder (core/lines -> tribors_lines, tools/cad -> tribors_cad),
 # from the folder's *.cpp files. A folder without sources yet becomes an INTERFACE library, so
 # dependents can name it before it has code. Includes name the path from the repository root.
-# With TRIBORS_FUZZ the libraries carry libFuzzer's coverage instrumentation.
+# With TRIBORS_FUZZ the libraries carry libFuzzer's coverage instrumentation, but for the
+# per-frame kernels of cmake/fuzz-coverage-ignorelist.txt.
 function(tribors_library target)
   cmake_parse_arguments(ARG "" "DIR" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${ARG_DIR}/*.cpp)
@@ -13,7 +14,11 @@ function(tribors_library target)
     target_link_libraries(${target} PUBLIC ${ARG_DEPS})
     set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
     if(TRIBORS_FUZZ)  # coverage instrumentation for libFuzzer, without its main()
-      target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+      target_compile_options(
+        ${target} PRIVATE -fsanitize=fuzzer-no-link
+        -fsanitize-coverage-ignorelist=${TRIBORS_ROOT}/cmake/fuzz-coverage-ignorelist.txt)
+      set_source_files_properties(${sources} PROPERTIES OBJECT_DEPENDS
+                                  ${TRIBORS_ROOT}/cmake/fuzz-coverage-ignorelist.txt)
     endif()
   else()
     add_library(${target} INTERFACE)
