@@ -3,11 +3,17 @@
 # replay, modbus, gpio, ...), and `cell` for tests/firmware.
 # A test links the library of the folder it mirrors: tests/core/lines/x_test.cpp -> tribors_lines,
 # tests/tools/cad/y_test.cpp -> tribors_cad; tests elsewhere (integration, tools/cli) link all of
-# them, and tests/firmware and tests/integration the cell's library too; tests under
-# tests/tools/cli run the `tribors` binary (TRIBORS_CLI).
+# them, tests/integration the cell's library too, and tests/firmware the cell's library and
+# tribors_train (their cube model); tests under tests/tools/cli and tests/firmware run the
+# `tribors` binary (TRIBORS_CLI): this tree's, or the one TRIBORS_TEST_CLI names (the ThreadSanitizer
+# tree runs the Release tree's `tribors` for the fixtures, tools/run-tsan.sh: the offline commands
+# run no threads of the cell and need not be built again with -fsanitize=thread).
 # Files named *_alloc_test.cpp replace the global allocator (tests/support/alloc_counter.cpp).
 set(TRIBORS_VISP_DIR "/usr/share/visp-images-data/ViSP-images" CACHE PATH
     "Root of the visp-images-data package (Debian: /usr/share/visp-images-data/ViSP-images)")
+
+set(TRIBORS_TEST_CLI "" CACHE FILEPATH
+    "The tribors binary the firmware and CLI tests run (empty: the one this tree builds)")
 
 add_library(tribors_test_support STATIC support/test_paths.cpp)
 target_include_directories(tribors_test_support PUBLIC ${TRIBORS_ROOT})
@@ -50,14 +56,20 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
       set(lib tribors_io)
     endif()
   endif()
-  if(test_file MATCHES "^(firmware|integration)/")
+  if(test_file MATCHES "^integration/")
     set(lib tribors_firmware tribors_tools)
+  elseif(test_file MATCHES "^firmware/")
+    set(lib tribors_firmware tribors_train)
   endif()
   add_executable(${test_name} ${sources})
   target_link_libraries(${test_name} PRIVATE ${lib} tribors_test_support GTest::gtest_main)
   if(test_file MATCHES "^(tools/cli|firmware)/")
-    add_dependencies(${test_name} tribors)
-    target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="$<TARGET_FILE:tribors>")
+    if(TRIBORS_TEST_CLI)
+      target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="${TRIBORS_TEST_CLI}")
+    else()
+      add_dependencies(${test_name} tribors)
+      target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="$<TARGET_FILE:tribors>")
+    endif()
   endif()
   if(test_file MATCHES "^firmware/")
     add_dependencies(${test_name} tribors-cell)
