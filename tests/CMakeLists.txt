@@ -86,6 +86,25 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
   endif()
 endforeach()
 
+# A fresh tree has no timing record yet (Testing/Temporary/CTestCostData.txt), so ctest -j starts
+# the tests in file order, and a long one that comes late runs alone at the end. The long tests'
+# seconds in the slowest tree (CI at stop 34: clang ASan or g++ TSan) let ctest start them first;
+# a tree's own record, once it has one, takes over.
+set(TRIBORS_TEST_COSTS
+    recognize_cube_test=97 cell_faults_test=81 refine_test=77 cell_soak_alloc_test=55
+    calibrate_test=32 gige_test=28 cell_gige_test=26 cell_alloc_test=24 renderer_test=23
+    cli_test=21 cell_plc_test=21 calibrate_cell_test=15 triplet_trials_test=10
+    eval_wrong_starts_test=10)
+foreach(entry IN LISTS TRIBORS_TEST_COSTS)
+  string(REPLACE "=" ";" name_cost ${entry})
+  list(GET name_cost 0 name)
+  list(GET name_cost 1 cost)
+  if(NOT TEST ${name})
+    message(FATAL_ERROR "TRIBORS_TEST_COSTS names ${name}, which is not a test")
+  endif()
+  set_tests_properties(${name} PROPERTIES COST ${cost})
+endforeach()
+
 # Benchmarks: built, not run by ctest (they print ratios; see README).
 if(NOT TRIBORS_BUILD_BENCHMARKS)
   return()
