@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   # build
-  build-essential cmake ninja-build pkg-config clang-14 libclang-rt-14-dev lld-14 clang-format python3
+  build-essential cmake ninja-build pkg-config clang-14 libclang-rt-14-dev lld clang-format python3
   # libraries
   libeigen3-dev libopencv-dev libopencv-contrib-dev nlohmann-json3-dev libcli11-dev
   libtomlplusplus-dev
