@@ -14,6 +14,10 @@ set(TRIBORS_VISP_DIR "/usr/share/visp-images-data/ViSP-images" CACHE PATH
 
 set(TRIBORS_TEST_CLI "" CACHE FILEPATH
     "The tribors binary the firmware and CLI tests run (empty: the one this tree builds)")
+if(TRIBORS_TEST_CLI AND NOT EXISTS "${TRIBORS_TEST_CLI}")
+  message(FATAL_ERROR "TRIBORS_TEST_CLI=${TRIBORS_TEST_CLI}: no such file (expected a built "
+                      "tribors binary, e.g. build/release/tools/tribors)")
+endif()
 
 add_library(tribors_test_support STATIC support/test_paths.cpp)
 target_include_directories(tribors_test_support PUBLIC ${TRIBORS_ROOT})
