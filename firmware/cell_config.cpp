@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "core/geometry/pose.hpp"
+#include "core/util/printable.hpp"
 #include "drivers/camera/uri.hpp"
 
 namespace tribors::cell {
@@ -105,10 +106,7 @@ std::string Short(double v) {
 }
 
 std::string Quoted(std::string_view s) {
-  std::string out(1, '"');
-  out.append(s);
-  out.push_back('"');
-  return out;
+  return '"' + EscapeControl(s) + '"';
 }
 
 std::uint32_t LineOf(const toml::node* node) {
@@ -281,6 +279,12 @@ class Parser {
     if (!n->is_string()) return TypeError(n, name, "a string");
     const std::string& v = n->as_string()->get();
     if (v.empty() && !allow_empty) return FailAt(n, name, "must not be empty");
+    // A "\n" or "\u0000" in a path or a URI is a typo, and a NUL would cut a path short where
+    // it is opened: the file named would not be the file read.
+    if (const std::size_t i = FirstControl(v); i != std::string::npos)
+      return FailAt(n, name,
+                    Quoted(v) + ": control character \"" + EscapeControl(v.substr(i, 1)) +
+                        "\" at byte " + std::to_string(i) + " (expected printable text)");
     *out = v;
     return true;
   }

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cstdlib>
 
+#include "core/util/printable.hpp"
 #include "drivers/camera/gige_source.hpp"
 #include "drivers/camera/images_source.hpp"
 #include "drivers/camera/replay_source.hpp"
@@ -14,9 +15,10 @@ namespace {
 
 constexpr const char* kSchemes = "replay, images, v4l2 or gige";
 
+// 'text', control characters escaped (a message stays one line).
 std::string Quote(std::string_view text) {
   std::string quoted(1, '\'');
-  quoted.append(text);
+  quoted += EscapeControl(text);
   quoted.push_back('\'');
   return quoted;
 }
@@ -91,6 +93,11 @@ int ParseSourceUri(std::string_view text, SourceUri* out, std::string* error) {
     return -EINVAL;
   };
   if (text.empty()) return fail("empty (expected <scheme>:<target>, e.g. replay:/path/run.trrec)");
+  // A newline or a NUL from a config string is a typo, and a NUL would cut the path short where
+  // the source opens it.
+  if (const std::size_t i = FirstControl(text); i != std::string_view::npos)
+    return fail("control character " + Quote(text.substr(i, 1)) + " at byte " + std::to_string(i) +
+                " (expected printable text)");
   const auto colon = text.find(':');
   if (colon == std::string_view::npos)
     return fail("no scheme (expected <scheme>:<target> with scheme " + std::string(kSchemes) + ")");

@@ -443,6 +443,28 @@ TEST(CellConfig, BadCameraUri) {
   EXPECT_THAT(Error("[camera]\nuri = \"usb:0\"\n"), StartsWith("t.toml:2: camera.uri: "));
 }
 
+// A "\n" or "\u0000" in a string value: refused at its line, shown escaped (one line). A NUL
+// in a path would otherwise open a file other than the one the config names.
+TEST(CellConfig, ControlCharactersInStringsAreRefused) {
+  EXPECT_EQ(Error("[camera]\nuri = \"v4l2:/dev/video0\\n\"\n"),
+            "t.toml:2: camera.uri: \"v4l2:/dev/video0\\n\": control character \"\\n\" at byte 16 "
+            "(expected printable text)");
+  EXPECT_EQ(Error("[camera]\nuri = \"v4l2:/dev/video0\"\n[calibration]\nfile = \"c\\tam.yaml\"\n"
+                  "[model]\nfiles = [\"a.trbm\"]\n"),
+            "t.toml:4: calibration.file: \"c\\tam.yaml\": control character \"\\t\" at byte 1 "
+            "(expected printable text)");
+  EXPECT_EQ(Error("[camera]\nuri = \"v4l2:/dev/video0\"\n[calibration]\nfile = \"cam.yaml\"\n"
+                  "[model]\nfiles = [\"a.trbm\", \"b\\u0000.trbm\"]\n"),
+            "t.toml:6: model.files[1]: \"b\\x00.trbm\": control character \"\\x00\" at byte 1 "
+            "(expected printable text)");
+  // Text beyond ASCII is not a control character.
+  CellConfig config;
+  std::string error;
+  std::string text = kMinimal;
+  text.replace(text.find("a.trbm"), 6, "Prüfteil.trbm");
+  EXPECT_TRUE(Parse(text, &config, &error)) << error;
+}
+
 TEST(CellConfig, CameraTriggerMustAgreeWithTriggerMode) {
   EXPECT_EQ(Error("[camera]\nuri = \"v4l2:/dev/video0\"\ntrigger = \"hardware\"\n"
                   "[calibration]\nfile = \"c\"\n[model]\nfiles = [\"a\"]\n"

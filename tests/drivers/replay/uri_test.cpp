@@ -70,6 +70,31 @@ INSTANTIATE_TEST_SUITE_P(
         BadUri{"gige:GV01?resend=maybe", "resend='maybe'"},
         BadUri{"gige:GV01?reconnect_ms=500&reconnect_max_ms=100", "reconnect_max_ms must be"}));
 
+// A control character (a "\n" or "\u0000" in a config string) is refused where it is, and the
+// message shows it escaped, so it stays one line. A NUL would otherwise cut the path short.
+TEST(SourceUri, ControlCharactersAreRefusedAndShownEscaped) {
+  const struct {
+    std::string uri;
+    const char* message;
+  } cases[] = {
+      {"replay:/data/a\nb.trrec",
+       "camera URI 'replay:/data/a\\nb.trrec': control character '\\n' at byte 14"},
+      {std::string("replay:/data/a.trrec\0junk", 25), "control character '\\x00' at byte 20"},
+      {"gige:GV01?format=mono8\r", "control character '\\r' at byte 22"},
+      {"images:/seq\t/x.pgm", "'images:/seq\\t/x.pgm': control character '\\t' at byte 11"},
+      {"v4l2:/dev/video0\x7f", "control character '\\x7f' at byte 16"},
+  };
+  for (const auto& c : cases) {
+    std::string error;
+    EXPECT_EQ(CreateFrameSource(c.uri, &error), nullptr) << c.message;
+    EXPECT_NE(error.find(c.message), std::string::npos) << error;
+    EXPECT_EQ(error.find_first_of(std::string("\n\r\0", 3)), std::string::npos) << error;
+  }
+  // Bytes of UTF-8 text are printable: a path with them is taken as it is.
+  std::string error;
+  EXPECT_NE(CreateFrameSource("replay:/data/Prüfstand/a.trrec", &error), nullptr) << error;
+}
+
 TEST(SourceUri, FactoryMakesTheRightKindUnopened) {
   std::string error;
   for (const char* uri : {"replay:/r.trrec?pace=fast&loop=1&speed=2", "images:/seq/%03d.pgm?rate=5",
