@@ -162,9 +162,12 @@ class Parser {
  private:
   bool Fail(std::uint32_t line, std::string_view key, std::string_view what) {
     if (error_) {
-      *error_ = file_ + ":" + std::to_string(line) + ": ";
-      if (!key.empty()) error_->append(key).append(": ");
-      error_->append(what);
+      // A quoted key ("a\nb" = 1) or the file name can carry control characters: escaped, the
+      // message stays one line.
+      std::string message = file_ + ":" + std::to_string(line) + ": ";
+      if (!key.empty()) message.append(key).append(": ");
+      message.append(what);
+      *error_ = EscapeControl(message);
     }
     return false;
   }
@@ -746,16 +749,16 @@ bool ParseCellConfig(const std::string& text, const std::string& name, const std
   try {
     root = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
-    *error =
-        name + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description());
+    *error = EscapeControl(name + ":" + std::to_string(e.source().begin.line) + ": " +
+                           std::string(e.description()));
     return false;
   }
 #else
   toml::parse_result parsed = toml::parse(text, name);
   if (!parsed) {
     const toml::parse_error& e = parsed.error();
-    *error =
-        name + ":" + std::to_string(e.source().begin.line) + ": " + std::string(e.description());
+    *error = EscapeControl(name + ":" + std::to_string(e.source().begin.line) + ": " +
+                           std::string(e.description()));
     return false;
   }
   root = std::move(parsed).table();

@@ -457,6 +457,12 @@ TEST(CellConfig, ControlCharactersInStringsAreRefused) {
                   "[model]\nfiles = [\"a.trbm\", \"b\\u0000.trbm\"]\n"),
             "t.toml:6: model.files[1]: \"b\\x00.trbm\": control character \"\\x00\" at byte 1 "
             "(expected printable text)");
+  // In a quoted key or table name too: the message shows it escaped.
+  EXPECT_EQ(Error(std::string(kMinimal) + "[camera.\"a\\nb\"]\n"),
+            "t.toml:7: camera.a\\nb: unknown key (expected one of: uri, exposure_us, gain_db, "
+            "trigger, trigger_line, frame_rate_hz, buffer_count, timeout_ms, reconnect_initial_ms, "
+            "reconnect_max_ms)");
+  EXPECT_THAT(Error("[\"t\\u0000x\"]\nk = 1\n"), StartsWith("t.toml:1: t\\x00x: unknown table"));
   // Text beyond ASCII is not a control character.
   CellConfig config;
   std::string error;

@@ -1,7 +1,8 @@
 // The cell configuration (TOML through toml++, then our validation): ParseCellConfig on the
 // input as the text of a config file. Nothing is opened (camera URIs are only checked for
-// syntax). A refusal must name the file and a line; an accepted config is parsed again and
-// must give the same result.
+// syntax). A refusal must be one line (no control character, whatever the input's keys and
+// strings hold) naming the file and a line; an accepted config is parsed again and must give
+// the same result.
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -14,6 +15,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::string error;
   if (!tribors::cell::ParseCellConfig(text, "fuzz.toml", "/nonexistent/etc", &config, &error)) {
     if (error.rfind("fuzz.toml:", 0) != 0) __builtin_trap();
+    for (const char c : error)
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) __builtin_trap();
     return 0;
   }
   tribors::cell::CellConfig again;
