@@ -106,7 +106,10 @@ std::string Short(double v) {
 }
 
 std::string Quoted(std::string_view s) {
-  return '"' + EscapeControl(s) + '"';
+  std::string out(1, '"');
+  out.append(s);
+  out.push_back('"');
+  return out;
 }
 
 std::uint32_t LineOf(const toml::node* node) {
@@ -283,11 +286,11 @@ class Parser {
     const std::string& v = n->as_string()->get();
     if (v.empty() && !allow_empty) return FailAt(n, name, "must not be empty");
     // A "\n" or "\u0000" in a path or a URI is a typo, and a NUL would cut a path short where
-    // it is opened: the file named would not be the file read.
+    // it is opened: the file named would not be the file read. (Fail() escapes the message.)
     if (const std::size_t i = FirstControl(v); i != std::string::npos)
       return FailAt(n, name,
-                    Quoted(v) + ": control character \"" + EscapeControl(v.substr(i, 1)) +
-                        "\" at byte " + std::to_string(i) + " (expected printable text)");
+                    Quoted(v) + ": control character \"" + v.substr(i, 1) + "\" at byte " +
+                        std::to_string(i) + " (expected printable text)");
     *out = v;
     return true;
   }

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <string>
 
+#include "core/util/printable.hpp"
 #include "firmware/cell_config.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -15,8 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::string error;
   if (!tribors::cell::ParseCellConfig(text, "fuzz.toml", "/nonexistent/etc", &config, &error)) {
     if (error.rfind("fuzz.toml:", 0) != 0) __builtin_trap();
-    for (const char c : error)
-      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) __builtin_trap();
+    if (tribors::FirstControl(error) != std::string::npos) __builtin_trap();
     return 0;
   }
   tribors::cell::CellConfig again;
