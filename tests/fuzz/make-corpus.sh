@@ -198,6 +198,10 @@ seeds = {
 for name, data in seeds.items():
     open(f"{d}/{name}.bin", "wb").write(data)
 PY
+# ... and raw files (byte 0 = 0x80): every test calibration, good or bad, as it is.
+for f in tests/data/calib/* tests/data/visp-cube/camera.yaml; do
+  { printf '\x80'; cat "$f"; } >"$C/calibration/raw_$(basename "${f%.*}")_${f##*.}.bin"
+done
 
 # feature_log: `tribors detect --features` on renders of the bracket with its model; cut copy.
 "$T" render config/parts/bracket.cao --camera "$CAM" -o "$work/render" --views 3 --azimuth 10:50 \
@@ -248,6 +252,10 @@ seeds = {
 for name, data in seeds.items():
     open(f"{d}/{name}.bin", "wb").write(data)
 PY
+# ... and raw files (byte 0 = 0x80): every test calibration, good or bad, as it is.
+for f in tests/data/calib/* tests/data/visp-cube/camera.yaml; do
+  { printf '\x80'; cat "$f"; } >"$C/calibration/raw_$(basename "${f%.*}")_${f##*.}.bin"
+done
 
 du -sh "$C"
 for d in "$C"/*/; do printf '%-14s %3d files %6d bytes\n' "$(basename "$d")" "$(ls "$d" | wc -l)" "$(cat "$d"/* | wc -c)"; done

@@ -1,67 +1,143 @@
 #include "tools/common/calibration.hpp"
 
+#include <cstdint>
 #include <cstdio>
-#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <string>
+#include <string_view>
+#include <vector>
 
+#include "core/util/printable.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/opencv_storage.hpp"
 
 namespace tribors::tools {
 namespace {
 
-int ReadInt(const cv::FileStorage& fs, const std::string& path, const char* key) {
-  const cv::FileNode n = fs[key];
-  if (n.empty())
-    throw InputError(Where(path, 0, std::string(key) + ": missing (expected an integer)"));
-  if (!n.isInt()) throw InputError(Where(path, 0, std::string(key) + ": expected an integer"));
-  return static_cast<int>(n);
+using Kind = StorageNode::Kind;
+
+[[noreturn]] void Fail(const std::string& path, const StorageNode* at, const std::string& what) {
+  throw InputError(Where(path, at != nullptr ? at->line : 0, what));
+}
+
+/// What a value is, for messages: `a string 'wide'`, `a sequence`.
+std::string Describe(const StorageNode& n) {
+  switch (n.kind) {
+    case Kind::kInt:
+    case Kind::kReal:
+      return n.text.empty() ? "a number" : n.text;
+    case Kind::kString: {
+      // (appended, not `"'" + ...`: g++ 12 warns -Wrestrict on that at -O3, a false positive)
+      std::string s(1, '\'');
+      s.append(EscapeControl(std::string_view(n.text).substr(0, 24)));
+      s.append(n.text.size() > 24 ? "...'" : "'");
+      return s;
+    }
+    case Kind::kSeq:
+      return "a sequence";
+    case Kind::kMap:
+      return "a mapping";
+  }
+  return "?";
+}
+
+int ReadInt(const StorageNode& root, const std::string& path, const char* key) {
+  const StorageNode* n = root.Find(key);
+  if (n == nullptr) Fail(path, nullptr, std::string(key) + ": missing (expected an integer)");
+  if (n->kind != Kind::kInt)
+    Fail(path, n, std::string(key) + ": expected an integer, got " + Describe(*n));
+  if (n->integer < std::numeric_limits<int>::min() || n->integer > std::numeric_limits<int>::max())
+    Fail(path, n, std::string(key) + ": " + n->text + " is out of range");
+  return static_cast<int>(n->integer);
 }
 
 /// Largest rows or cols of a calibration matrix (K is 3x3, distortion at most 1x14).
 constexpr int kMaxMatrixSide = 16;
 
-cv::Mat ReadMatrix(const cv::FileStorage& fs, const std::string& path, const char* key) {
-  const cv::FileNode n = fs[key];
-  if (n.empty())
-    throw InputError(Where(path, 0, std::string(key) + ": missing (expected an opencv-matrix)"));
-  // The sizes are checked here, before OpenCV allocates rows x cols from whatever the file says.
-  if (!n.isMap())
-    throw InputError(Where(path, 0, std::string(key) + ": expected an opencv-matrix"));
-  const cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"];
-  if (!rows.isInt() || !cols.isInt() || static_cast<int>(rows) < 1 ||
-      static_cast<int>(rows) > kMaxMatrixSide || static_cast<int>(cols) < 1 ||
-      static_cast<int>(cols) > kMaxMatrixSide)
-    throw InputError(Where(path, 0,
-                           std::string(key) + ": expected an opencv-matrix with rows and cols 1.." +
-                               std::to_string(kMaxMatrixSide)));
-  if (!data.isSeq() ||
-      data.size() != static_cast<std::size_t>(static_cast<int>(rows) * static_cast<int>(cols)))
-    throw InputError(Where(path, 0, std::string(key) + ": expected rows x cols values in data"));
-  cv::Mat m;
-  try {
-    n >> m;
-  } catch (const cv::Exception&) {
-    throw InputError(Where(path, 0, std::string(key) + ": expected an opencv-matrix"));
+struct Matrix {
+  int rows = 0, cols = 0;
+  std::vector<double> v;  ///< row-major
+  [[nodiscard]] double at(int r, int c) const { return v[static_cast<std::size_t>(r * cols + c)]; }
+};
+
+/// `value` stored as OpenCV stores it in a matrix of element type `dt` (u c w s i f d), read back
+/// as a double: integer types round and saturate, f rounds to float.
+double AsStored(char dt, double value) {
+  switch (dt) {
+    case 'u':
+      return cv::saturate_cast<std::uint8_t>(value);
+    case 'c':
+      return cv::saturate_cast<std::int8_t>(value);
+    case 'w':
+      return cv::saturate_cast<std::uint16_t>(value);
+    case 's':
+      return cv::saturate_cast<std::int16_t>(value);
+    case 'i':
+      return cv::saturate_cast<int>(value);
+    case 'f':
+      return static_cast<double>(static_cast<float>(value));
+    default:
+      return value;
   }
-  if (m.empty()) throw InputError(Where(path, 0, std::string(key) + ": expected an opencv-matrix"));
-  if (m.channels() != 1)
-    throw InputError(Where(path, 0, std::string(key) + ": expected a one-channel opencv-matrix"));
-  m.convertTo(m, CV_64F);
+}
+
+Matrix ReadMatrix(const StorageNode& root, const std::string& path, const char* key) {
+  const std::string k = key;
+  const StorageNode* n = root.Find(key);
+  if (n == nullptr) Fail(path, nullptr, k + ": missing (expected an opencv-matrix)");
+  if (n->kind != Kind::kMap) Fail(path, n, k + ": expected an opencv-matrix, got " + Describe(*n));
+  if (!n->tag.empty() && n->tag != "opencv-matrix")
+    Fail(path, n, k + ": expected an opencv-matrix, got a " + EscapeControl(n->tag));
+  // The sizes are checked before anything is sized from what the file says.
+  const StorageNode* rows = n->Find("rows");
+  const StorageNode* cols = n->Find("cols");
+  auto side_ok = [](const StorageNode* s) {
+    return s != nullptr && s->kind == Kind::kInt && s->integer >= 1 && s->integer <= kMaxMatrixSide;
+  };
+  if (!side_ok(rows) || !side_ok(cols))
+    Fail(path, n,
+         k + ": expected an opencv-matrix with rows and cols 1.." + std::to_string(kMaxMatrixSide));
+  const StorageNode* dt = n->Find("dt");
+  if (dt == nullptr || dt->kind != Kind::kString || dt->text.empty())
+    Fail(path, dt != nullptr ? dt : n, k + ": dt: missing (expected an element type such as d)");
+  std::string_view type = dt->text;
+  int channels = 1;
+  if (type.size() > 1 && type[0] >= '1' && type[0] <= '9') {
+    channels = type[0] - '0';
+    type.remove_prefix(1);
+  }
+  if (type.size() != 1 || std::string_view("ucwsifd").find(type[0]) == std::string_view::npos)
+    Fail(path, dt,
+         k + ": dt: " + Describe(*dt) + " is not an element type (expected u, c, w, s, i, f or d)");
+  if (channels != 1) Fail(path, dt, k + ": expected a one-channel opencv-matrix");
+  Matrix m;
+  m.rows = static_cast<int>(rows->integer);
+  m.cols = static_cast<int>(cols->integer);
+  const StorageNode* data = n->Find("data");
+  if (data == nullptr || data->kind != Kind::kSeq ||
+      data->children.size() != static_cast<std::size_t>(m.rows * m.cols))
+    Fail(path, data != nullptr ? data : n, k + ": expected rows x cols values in data");
+  for (std::size_t i = 0; i < data->children.size(); ++i) {
+    const StorageNode& item = data->children[i];
+    if (!item.IsNumber())
+      Fail(path, &item,
+           k + ": data value " + std::to_string(i + 1) + " is " + Describe(item) +
+               " (expected a number)");
+    m.v.push_back(AsStored(type[0], item.real));
+  }
   return m;
 }
 
 /// Largest calibration file [bytes] (a real one is well under 1 KiB).
 constexpr std::uintmax_t kMaxCalibrationBytes = 1 << 20;
 
-/// YAML and XML are text: no control characters but tab, LF and CR. Checked before OpenCV sees
-/// the file, because OpenCV 4.6's parsers crash on some binary garbage (a NULL dereference in
-/// FileStorage::open on a file starting "<?xml" followed by NUL bytes, found by
-/// tests/fuzz/calibration_fuzz.cpp; the same text without the control bytes is refused cleanly).
-void CheckText(const std::string& path) {
+/// The file's text. YAML, XML and JSON are text: no control characters but tab, LF and CR (a
+/// NUL or other binary byte is refused here with its line, before any parser sees it).
+std::string ReadText(const std::string& path) {
   std::error_code ec;
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (ec) throw InputError(Where(path, 0, "cannot read: " + ec.message()));
@@ -85,54 +161,45 @@ void CheckText(const std::string& path) {
                 std::string("control character ") + hex + " (expected OpenCV YAML/XML text)"));
     }
   }
+  return text;
 }
 
-Camera ReadCalibration(const std::string& path) {
-  cv::FileStorage fs;
-  try {
-    if (!fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_AUTO))
-      throw InputError(Where(path, 0, "cannot open (expected OpenCV YAML/XML calibration)"));
-  } catch (const InputError&) {
-    throw;
-  } catch (const cv::Exception& e) {
-    std::string msg = e.err;
-    throw InputError(Where(path, 0, "not an OpenCV YAML/XML file: " + msg));
-  } catch (const std::exception& e) {
-    // OpenCV 4.6's YAML parser also throws standard exceptions on some garbage (std::length_error
-    // from a string of negative length, found by tests/fuzz/calibration_fuzz.cpp).
-    throw InputError(Where(path, 0, std::string("not an OpenCV YAML/XML file: ") + e.what()));
-  }
-  const int width = ReadInt(fs, path, "image_width");
-  const int height = ReadInt(fs, path, "image_height");
-  const cv::Mat K = ReadMatrix(fs, path, "camera_matrix");
+Camera ReadCalibration(const std::string& path, const std::string& text) {
+  const StorageNode root = ReadStorage(text, path);
+  const char* format = StorageFormat(text);
+  if (root.kind != Kind::kMap)
+    Fail(path, &root,
+         std::string("not an OpenCV ") + format +
+             " calibration: the top level is not a mapping of keys (expected image_width, ...)");
+  const int width = ReadInt(root, path, "image_width");
+  const int height = ReadInt(root, path, "image_height");
+  const Matrix K = ReadMatrix(root, path, "camera_matrix");
+  const StorageNode* k_node = root.Find("camera_matrix");
   if (K.rows != 3 || K.cols != 3)
-    throw InputError(Where(path, 0,
-                           "camera_matrix: expected 3x3, got " + std::to_string(K.rows) + "x" +
-                               std::to_string(K.cols)));
-  if (K.at<double>(0, 1) != 0.0 || K.at<double>(1, 0) != 0.0 || K.at<double>(2, 0) != 0.0 ||
-      K.at<double>(2, 1) != 0.0 || K.at<double>(2, 2) != 1.0)
-    throw InputError(Where(path, 0, "camera_matrix: expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)"));
+    Fail(path, k_node,
+         "camera_matrix: expected 3x3, got " + std::to_string(K.rows) + "x" +
+             std::to_string(K.cols));
+  if (K.at(0, 1) != 0.0 || K.at(1, 0) != 0.0 || K.at(2, 0) != 0.0 || K.at(2, 1) != 0.0 ||
+      K.at(2, 2) != 1.0)
+    Fail(path, k_node, "camera_matrix: expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
   Distortion d;
-  if (!fs["distortion_coefficients"].empty()) {
-    const cv::Mat D = ReadMatrix(fs, path, "distortion_coefficients");
-    const int n = static_cast<int>(D.total());
+  if (const StorageNode* d_node = root.Find("distortion_coefficients"); d_node != nullptr) {
+    const Matrix D = ReadMatrix(root, path, "distortion_coefficients");
+    const int n = static_cast<int>(D.v.size());
     if (!(D.rows == 1 || D.cols == 1) || n < 4)
-      throw InputError(
-          Where(path, 0, "distortion_coefficients: expected a vector of 4, 5 or more values"));
-    const double* v = D.ptr<double>();
-    d.k1 = v[0];
-    d.k2 = v[1];
-    d.p1 = v[2];
-    d.p2 = v[3];
-    if (n > 4) d.k3 = v[4];
+      Fail(path, d_node, "distortion_coefficients: expected a vector of 4, 5 or more values");
+    d.k1 = D.v[0];
+    d.k2 = D.v[1];
+    d.p1 = D.v[2];
+    d.p2 = D.v[3];
+    if (n > 4) d.k3 = D.v[4];
     for (int i = 5; i < n; ++i)
-      if (v[i] != 0.0)
-        throw InputError(Where(path, 0,
-                               "distortion_coefficients: value " + std::to_string(i + 1) +
-                                   " is not zero (only k1 k2 p1 p2 k3 are supported)"));
+      if (D.v[static_cast<std::size_t>(i)] != 0.0)
+        Fail(path, d_node,
+             "distortion_coefficients: value " + std::to_string(i + 1) +
+                 " is not zero (only k1 k2 p1 p2 k3 are supported)");
   }
-  Camera cam(width, height, K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2),
-             K.at<double>(1, 2), d);
+  Camera cam(width, height, K.at(0, 0), K.at(1, 1), K.at(0, 2), K.at(1, 2), d);
   std::string why;
   if (!cam.IsValid(&why)) throw InputError(Where(path, 0, why));
   return cam;
@@ -144,14 +211,7 @@ Camera LoadCalibration(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
     throw InputError(Where(path, 0, "no such calibration file"));
-  CheckText(path);
-  // OpenCV reports files it can parse but not navigate (a top level that is not a mapping, a
-  // node of the wrong kind) with cv::Exception from FileStorage/FileNode; those are bad input too.
-  try {
-    return ReadCalibration(path);
-  } catch (const cv::Exception& e) {
-    throw InputError(Where(path, 0, "not an OpenCV YAML/XML calibration: " + e.err));
-  }
+  return ReadCalibration(path, ReadText(path));
 }
 
 void SaveCalibration(const std::string& path, const Camera& camera, const std::string& comment) {

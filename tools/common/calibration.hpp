@@ -1,7 +1,8 @@
 #pragma once
 /// Camera calibration files in OpenCV's YAML/XML format, as cv::calibrateCamera users write them:
 /// `image_width`, `image_height`, `camera_matrix` (3x3), `distortion_coefficients` (4, 5 or more
-/// values: k1 k2 p1 p2 [k3]; higher-order terms must be zero).
+/// values: k1 k2 p1 p2 [k3]; higher-order terms must be zero). OpenCV's XML and JSON are read too,
+/// by tribors' own reader (opencv_storage.hpp), not by OpenCV's, which hangs on some garbage.
 
 #include <opencv2/core.hpp>
 #include <string>
@@ -10,7 +11,7 @@
 
 namespace tribors::tools {
 
-/// Throws InputError `file: field: what was expected` on any problem.
+/// Throws InputError `file:line: field: what was expected` on any problem.
 Camera LoadCalibration(const std::string& path);
 /// Writes the same format, with `comment` (one line, if any) at the top.
 void SaveCalibration(const std::string& path, const Camera& camera,
