@@ -339,6 +339,16 @@ class YamlReader : public Cursor {
     return n;
   }
 
+  /// After an entry of a block collection in `column`: whether another one follows (at the same
+  /// column; a smaller column or a document marker ends the collection).
+  bool NextEntry(int column, const char* what) {
+    if (!SkipToContent() || Column() < column) return false;
+    if (Column() > column)
+      Error(std::string("unexpected indentation (expected the next ") + what + " in column " +
+            std::to_string(column + 1) + ")");
+    return !IsMarker("---") && !IsMarker("...");
+  }
+
   StorageNode BlockMapping(int depth) {
     StorageNode map;
     map.kind = Kind::kMap;
@@ -361,11 +371,7 @@ class YamlReader : public Cursor {
       value.key = std::string(key);
       value.line = line;
       map.children.push_back(std::move(value));
-      if (!SkipToContent() || Column() < column) break;
-      if (Column() > column)
-        Error("unexpected indentation (expected the next key in column " +
-              std::to_string(column + 1) + ")");
-      if (IsMarker("---") || IsMarker("...")) break;
+      if (!NextEntry(column, "key")) break;
     }
     CheckDuplicateKeys(map, prefix_, path_);
     return map;
@@ -382,11 +388,7 @@ class YamlReader : public Cursor {
               Snippet(Rest()));
       ++pos_;
       seq.children.push_back(After(column, depth, true));
-      if (!SkipToContent() || Column() < column) break;
-      if (Column() > column)
-        Error("unexpected indentation (expected the next '- ' in column " +
-              std::to_string(column + 1) + ")");
-      if (IsMarker("---") || IsMarker("...")) break;
+      if (!NextEntry(column, "'- '")) break;
     }
     return seq;
   }

@@ -115,6 +115,13 @@ TEST(Calibration, FilesThatHangOpenCvAreRefusedNamingTheLine) {
   }
 }
 
+/// A file's text, the line its refusal must name, and what the message must say.
+struct BadText {
+  std::string text;
+  int line;
+  const char* what;
+};
+
 constexpr const char* kMatrix =
     "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
     "   data: [ 500., 0., 320., 0., 500., 240., 0., 0., 1. ]\n";
@@ -122,12 +129,7 @@ constexpr const char* kMatrix =
 TEST(Calibration, SyntaxErrorsNameTheLineAndWhatWasExpected) {
   const std::string good =
       std::string("%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n") + kMatrix;
-  struct Case {
-    std::string text;
-    int line;
-    const char* what;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<BadText> cases = {
       {good + "extra:\tvalue\n", 10, "a tab"},
       {good + "list: [ 1, 2\n", 11, "'[' without its ']' (opened on line 10)"},
       {good + "list: [ 1, 2 }\n", 10, "'}' closes a '['"},
@@ -156,7 +158,7 @@ TEST(Calibration, SyntaxErrorsNameTheLineAndWhatWasExpected) {
       {"{\n  \"image_width\": 640,\n  \"image_height\": ,\n}\n", 3, "syntax error (expected JSON)"},
       {"{\"a\": " + std::string(17, '[') + std::string(17, ']') + "}", 1, "nested deeper than 16"},
   };
-  for (const Case& c : cases) {
+  for (const BadText& c : cases) {
     const std::string path = WriteFile("syntax.yaml", c.text);
     const std::string msg = ErrorOf(path);
     EXPECT_NE(msg.find(path + ":" + std::to_string(c.line) + ": not an OpenCV "), std::string::npos)
@@ -167,13 +169,8 @@ TEST(Calibration, SyntaxErrorsNameTheLineAndWhatWasExpected) {
 }
 
 TEST(Calibration, FieldErrorsNameTheirLine) {
-  struct Case {
-    std::string text;
-    int line;
-    const char* what;
-  };
   const std::string head = "%YAML:1.0\nimage_width: 640\nimage_height: 480\n";
-  const std::vector<Case> cases = {
+  const std::vector<BadText> cases = {
       {"%YAML:1.0\nimage_width: \"640\"\nimage_height: 480\n" + std::string(kMatrix), 2,
        "image_width: expected an integer, got '640'"},
       {"%YAML:1.0\nimage_width: 640.5\nimage_height: 480\n" + std::string(kMatrix), 2,
@@ -188,7 +185,7 @@ TEST(Calibration, FieldErrorsNameTheirLine) {
       {head + "camera_matrix: [ 500., 0., 320. ]\n", 4,
        "expected an opencv-matrix, got a sequence"},
   };
-  for (const Case& c : cases) {
+  for (const BadText& c : cases) {
     const std::string path = WriteFile("fields.yaml", c.text);
     const std::string msg = ErrorOf(path);
     EXPECT_NE(msg.find(path + ":" + std::to_string(c.line) + ": "), std::string::npos)
