@@ -212,6 +212,7 @@ struct Cell::Impl {
 
   camera::RecordingWriter recorder;
   bool recording = false;
+  std::uint64_t overlay_candidates = 0;  ///< results [overlay] select has picked
 
   // PLC inbox counters already taken.
   std::uint32_t taken_modbus = 0, taken_gpio = 0, seen_acks = 0, seen_clears = 0;
@@ -650,20 +651,6 @@ struct Cell::Impl {
     }
     if (st.error_code == io::ErrorCode::kCameraTimeout || st.error_code == io::ErrorCode::kBadFrame)
       SetError(io::ErrorCode::kNone);
-    if (recording) {
-      if (recorder.write(slot) < 0) {
-        LogWarn("recording stopped: %s", recorder.reason());
-        recorder.close();
-        recording = false;
-        SetError(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
-      } else if (config.record_max_frames > 0 &&
-                 recorder.frame_count() >= static_cast<std::uint64_t>(config.record_max_frames)) {
-        recorder.close();
-        recording = false;
-        LogInfo("recording %s: %d frames written", config.record_frames.c_str(),
-                config.record_max_frames);
-      }
-    }
     Recognizer& rec = *brain.jobs[static_cast<std::size_t>(job)].recognizer;
     const Result r = rec.Recognize(slot.view());
     ++counters.cycles;
@@ -673,9 +660,28 @@ struct Cell::Impl {
     const io::ResultCode code =
         r.status == Status::kMatch ? io::ResultCode::kMatch : io::ResultCode::kReject;
     PublishResult(code, &r, slot.frame_id);
-    if (!config.overlay_dir.empty() &&
-        counters.cycles % static_cast<std::uint64_t>(config.overlay_every) == 0)
+    // Diagnostics after the result is out, so that the PLC does not wait for the disk.
+    const bool reject = code == io::ResultCode::kReject;
+    if (recording && (config.record_select == SaveSelect::kAll || reject)) RecordFrame(slot);
+    if (!config.overlay_dir.empty() && (config.overlay_select == SaveSelect::kAll || reject) &&
+        ++overlay_candidates % static_cast<std::uint64_t>(config.overlay_every) == 0)
       WriteOverlay(rec, r, slot);
+  }
+
+  void RecordFrame(const camera::FrameSlot& slot) {
+    if (recorder.write(slot) < 0) {
+      LogWarn("recording stopped: %s", recorder.reason());
+      recorder.close();
+      recording = false;
+      SetError(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
+      Publish();
+    } else if (config.record_max_frames > 0 &&
+               recorder.frame_count() >= static_cast<std::uint64_t>(config.record_max_frames)) {
+      recorder.close();
+      recording = false;
+      LogInfo("recording %s: %d frames written", config.record_frames.c_str(),
+              config.record_max_frames);
+    }
   }
 
   /// Diagnostics only (allocates: OpenCV drawing and PNG encoding).

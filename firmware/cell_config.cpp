@@ -44,6 +44,7 @@ const Names kWordOrderNames = {"high_first", "low_first"};
 const Names kBackendNames = {"none", "gpiod"};
 const Names kEdgeNames = {"rising", "falling", "both"};
 const Names kLevelNames = {"error", "warn", "info", "debug"};
+const Names kSelectNames = {"all", "rejects"};  ///< SaveSelect order
 /// The output keys of [gpio], in io::GpioOutput order.
 const Names kOutputNames = {"ready", "busy", "pass", "reject", "fault"};
 static_assert(static_cast<int>(io::GpioOutput::kCount) == 5, "kOutputNames lists every output");
@@ -681,11 +682,15 @@ bool Parser::Logging(const Section& root, CellConfig* c) {
 
 bool Parser::Recording(const Section& root, CellConfig* c) {
   Section s;
-  if (!Table(root, "recording", &s) || !Keys(s, {"frames", "features", "max_frames"})) return false;
+  if (!Table(root, "recording", &s) || !Keys(s, {"frames", "features", "max_frames", "select"}))
+    return false;
+  int select = static_cast<int>(c->record_select);
   if (!(String(s, "frames", &c->record_frames, true) &&
         String(s, "features", &c->record_features, true) &&
-        Int(s, "max_frames", 0, kMaxInt, &c->record_max_frames)))
+        Int(s, "max_frames", 0, kMaxInt, &c->record_max_frames) &&
+        Enum(s, "select", kSelectNames, &select)))
     return false;
+  c->record_select = static_cast<SaveSelect>(select);
   c->record_frames = ResolvePath(base_, c->record_frames);
   c->record_features = ResolvePath(base_, c->record_features);
   return true;
@@ -693,9 +698,12 @@ bool Parser::Recording(const Section& root, CellConfig* c) {
 
 bool Parser::Overlay(const Section& root, CellConfig* c) {
   Section s;
-  if (!Table(root, "overlay", &s) || !Keys(s, {"dir", "every"})) return false;
-  if (!(String(s, "dir", &c->overlay_dir, true) && Int(s, "every", 1, 1000000, &c->overlay_every)))
+  if (!Table(root, "overlay", &s) || !Keys(s, {"dir", "every", "select"})) return false;
+  int select = static_cast<int>(c->overlay_select);
+  if (!(String(s, "dir", &c->overlay_dir, true) && Int(s, "every", 1, 1000000, &c->overlay_every) &&
+        Enum(s, "select", kSelectNames, &select)))
     return false;
+  c->overlay_select = static_cast<SaveSelect>(select);
   c->overlay_dir = ResolvePath(base_, c->overlay_dir);
   return true;
 }

@@ -85,6 +85,12 @@ enum class TriggerSource : std::uint8_t {
 };
 const char* ToString(TriggerSource source);
 
+/// Which results `[recording]` and `[overlay]` keep.
+enum class SaveSelect : std::uint8_t {
+  kAll,      ///< every recognized frame
+  kRejects,  ///< only frames whose result is a reject (what to look at, or retrain on)
+};
+
 struct CameraSettings {
   std::string uri;           ///< FrameSource URI (replay:, images:, v4l2:, gige:)
   double exposure_us = -1;   ///< < 0: leave the camera's setting
@@ -150,9 +156,11 @@ struct CellConfig {
   bool log_results = true;
   std::string record_frames;    ///< .trrec path; empty = off
   std::string record_features;  ///< feature log path; empty = off
-  int record_max_frames = 0;    ///< 0 = unlimited
-  std::string overlay_dir;      ///< empty = off
-  int overlay_every = 1;
+  int record_max_frames = 0;    ///< 0 = unlimited (counts the frames written)
+  SaveSelect record_select = SaveSelect::kAll;
+  std::string overlay_dir;  ///< empty = off
+  int overlay_every = 1;    ///< every N-th of the selected results
+  SaveSelect overlay_select = SaveSelect::kAll;
 };
 
 /// Parses and validates `path`. On failure returns false and sets `error` to one line

@@ -111,6 +111,8 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.record_max_frames, 0);
   EXPECT_EQ(c.overlay_dir, "");
   EXPECT_EQ(c.overlay_every, 1);
+  EXPECT_EQ(c.record_select, SaveSelect::kAll);
+  EXPECT_EQ(c.overlay_select, SaveSelect::kAll);
 }
 
 TEST(CellConfig, ExampleConfigsParse) {
@@ -206,9 +208,11 @@ results = false
 frames = "rec/run.trrec"
 features = "/var/log/tribors/features.jsonl"
 max_frames = 1000
+select = "rejects"
 [overlay]
 dir = "overlays/"
 every = 10
+select = "rejects"
 )";
   CellConfig c;
   std::string error;
@@ -246,6 +250,8 @@ every = 10
   EXPECT_EQ(c.record_max_frames, 1000);
   EXPECT_EQ(c.overlay_dir, "/cfg/overlays/");
   EXPECT_EQ(c.overlay_every, 10);
+  EXPECT_EQ(c.record_select, SaveSelect::kRejects);
+  EXPECT_EQ(c.overlay_select, SaveSelect::kRejects);
 }
 
 TEST(CellConfig, RelativePathsResolveAgainstTheConfigDir) {
@@ -423,6 +429,10 @@ TEST(CellConfig, BadEnum) {
             "t.toml:8: modbus.word_order: \"big\" is not one of high_first, low_first");
   EXPECT_EQ(Error(std::string(kMinimal) + "[logging]\nlevel = \"verbose\"\n"),
             "t.toml:8: logging.level: \"verbose\" is not one of error, warn, info, debug");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recording]\nselect = \"reject\"\n"),
+            "t.toml:8: recording.select: \"reject\" is not one of all, rejects");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[overlay]\nselect = \"matches\"\n"),
+            "t.toml:8: overlay.select: \"matches\" is not one of all, rejects");
 }
 
 TEST(CellConfig, MissingRequired) {

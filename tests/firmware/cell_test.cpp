@@ -9,6 +9,8 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <thread>
 #include <vector>
 
@@ -483,6 +485,67 @@ TEST(Cell, ReloadKeepsTheRunningModelWhenTheNewOneIsBad) {
   EXPECT_EQ(cell.config().recognition.max_hypotheses, 8);
   const std::uint64_t after = cell.counters().cycles;
   ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= after + 2; }));
+}
+
+// [recording] select = "rejects" and [overlay] select = "rejects": only the frames whose result
+// is a reject are recorded (bit-exact, with their frame ids) and get an overlay; `every` counts
+// rejects. Frames 2, 5 and 6 of eight are blank (no segments: a reject), the others real cube
+// frames (matches).
+TEST(Cell, RecordsAndOverlaysOnlyTheRejectsWhenSelected) {
+  const std::string path = test::TempDir() + "/cube_with_blanks.trrec";
+  const std::vector<std::uint64_t> blanks = {2, 5, 6};
+  {
+    camera::RecordingWriter w;
+    const cv::Mat f0 = tools::ReadGrey(test::CubeFramePath(0));
+    ASSERT_EQ(w.open(path, f0.cols, f0.rows, camera::PixelFormat::kGrey8, {}), 0) << w.reason();
+    const cv::Mat blank(f0.rows, f0.cols, CV_8UC1, cv::Scalar(128));
+    for (std::uint64_t i = 0; i < 8; ++i) {
+      const bool is_blank = std::find(blanks.begin(), blanks.end(), i) != blanks.end();
+      const cv::Mat f =
+          is_blank ? blank : tools::ReadGrey(test::CubeFramePath(static_cast<int>(i)));
+      ASSERT_EQ(w.write(f.data, static_cast<std::ptrdiff_t>(f.step), i,
+                        static_cast<std::int64_t>(i) * 40000000LL),
+                0);
+    }
+    w.close();
+  }
+  CellConfig c = BaseConfig("replay:" + path + "?pace=fast");
+  c.record_frames = test::TempDir() + "/cell_rejects.trrec";
+  c.record_select = SaveSelect::kRejects;
+  c.overlay_dir = test::TempDir() + "/reject_overlays";
+  c.overlay_every = 2;  // every second reject: the one of frame 5
+  c.overlay_select = SaveSelect::kRejects;
+  std::vector<std::uint32_t> reject_ids;
+  {
+    Cell cell(c);
+    std::string error;
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+    for (int f = 0; f < 8; ++f) {
+      const std::uint32_t id = cell.status().result_id;
+      ASSERT_TRUE(StepUntil(cell, [&] { return cell.status().result_id != id; })) << f;
+      const bool blank = std::find(blanks.begin(), blanks.end(), f) != blanks.end();
+      EXPECT_EQ(cell.status().result_code, blank ? io::ResultCode::kReject : io::ResultCode::kMatch)
+          << "frame " << f;
+      if (cell.status().result_code == io::ResultCode::kReject)
+        reject_ids.push_back(cell.status().result_id);
+    }
+  }
+  camera::RecordingReader reader;
+  ASSERT_EQ(reader.open(c.record_frames), 0) << reader.reason();
+  ASSERT_EQ(reader.complete_records(), blanks.size());
+  for (std::size_t i = 0; i < blanks.size(); ++i) {
+    const camera::RecordedFrame f = reader.frame(i);
+    EXPECT_EQ(f.status, camera::FrameStatus::kOk);
+    EXPECT_EQ(f.frame_id, blanks[i]);
+    EXPECT_EQ(f.pixels[0], 128);
+  }
+  std::vector<std::string> overlays;
+  for (const auto& e : std::filesystem::directory_iterator(c.overlay_dir))
+    overlays.push_back(e.path().filename().string());
+  ASSERT_EQ(reject_ids.size(), 3u);
+  char want[32];
+  std::snprintf(want, sizeof want, "result_%06u.png", reject_ids[1]);
+  EXPECT_EQ(overlays, std::vector<std::string>{want});
 }
 
 }  // namespace
