@@ -102,9 +102,12 @@ Matrix ReadMatrix(const StorageNode& root, const std::string& path, const char* 
     Fail(path, n,
          k + ": expected an opencv-matrix with rows and cols 1.." + std::to_string(kMaxMatrixSide));
   const StorageNode* dt = n->Find("dt");
-  if (dt == nullptr || dt->kind != Kind::kString || dt->text.empty())
+  // ROS's camera_info YAML (camera_calibration's output) writes matrices as untagged mappings of
+  // rows, cols and data, without dt: the values are doubles.
+  const bool ros = dt == nullptr && n->tag.empty();
+  if (!ros && (dt == nullptr || dt->kind != Kind::kString || dt->text.empty()))
     Fail(path, dt != nullptr ? dt : n, k + ": dt: missing (expected an element type such as d)");
-  std::string_view type = dt->text;
+  std::string_view type = ros ? std::string_view("d") : std::string_view(dt->text);
   int channels = 1;
   if (type.size() > 1 && type[0] >= '1' && type[0] <= '9') {
     channels = type[0] - '0';
@@ -182,6 +185,13 @@ Camera ReadCalibration(const std::string& path, const std::string& text) {
   if (K.at(0, 1) != 0.0 || K.at(1, 0) != 0.0 || K.at(2, 0) != 0.0 || K.at(2, 1) != 0.0 ||
       K.at(2, 2) != 1.0)
     Fail(path, k_node, "camera_matrix: expected [fx 0 cx; 0 fy cy; 0 0 1] (no skew)");
+  // ROS: plumb_bob is k1 k2 p1 p2 k3; rational_polynomial adds k4 k5 k6 (checked to be zero below).
+  if (const StorageNode* model = root.Find("distortion_model");
+      model != nullptr && !(model->kind == Kind::kString &&
+                            (model->text == "plumb_bob" || model->text == "rational_polynomial")))
+    Fail(path, model,
+         "distortion_model: " + Describe(*model) +
+             " is not supported (expected plumb_bob: k1 k2 p1 p2 k3, the OpenCV model)");
   Distortion d;
   if (const StorageNode* d_node = root.Find("distortion_coefficients"); d_node != nullptr) {
     const Matrix D = ReadMatrix(root, path, "distortion_coefficients");

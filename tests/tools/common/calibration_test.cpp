@@ -1,5 +1,6 @@
 #include "tools/common/calibration.hpp"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -258,6 +259,37 @@ TEST(Calibration, ReadsWhatOpenCvWritesInEachFormatAndHandEditedForms) {
       ADD_FAILURE() << forms[i] << "\n-> " << e.what();
     }
   }
+}
+
+// ROS's camera_info YAML, as camera_calibration writes it: untagged matrices without dt, and a
+// distortion_model; plumb_bob (and rational_polynomial with k4..k6 zero) is OpenCV's model.
+TEST(Calibration, ReadsRosCameraInfoFiles) {
+  const Camera ref = LoadCalibration(DataPath("calib/distorted.yaml"));
+  const std::string ros =
+      "image_width: 1280\nimage_height: 960\ncamera_name: line1\ncamera_matrix:\n  rows: 3\n"
+      "  cols: 3\n  data: [1100.5, 0, 640.25, 0, 1098.0, 481.75, 0, 0, 1]\n"
+      "distortion_model: MODEL\ndistortion_coefficients:\n  rows: 1\n  cols: COLS\n"
+      "  data: [-0.21, 0.08, 0.0012, -0.0007, -0.015EXTRA]\n"
+      "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
+      "projection_matrix:\n  rows: 3\n  cols: 4\n"
+      "  data: [1100.5, 0, 640.25, 0, 0, 1098.0, 481.75, 0, 0, 0, 1, 0]\n";
+  auto file = [&](const std::string& model, const std::string& cols, const std::string& extra) {
+    std::string t = ros;
+    t.replace(t.find("MODEL"), 5, model);
+    t.replace(t.find("COLS"), 4, cols);
+    t.replace(t.find("EXTRA"), 5, extra);
+    return WriteFile("ros_" + model + ".yaml", t);
+  };
+  ExpectSameCamera(LoadCalibration(file("plumb_bob", "5", "")), ref, "plumb_bob");
+  ExpectSameCamera(LoadCalibration(file("rational_polynomial", "8", ", 0, 0, 0")), ref,
+                   "rational_polynomial");
+  EXPECT_THAT(ErrorOf(file("rational_polynomial", "8", ", 0.1, 0, 0")),
+              ::testing::HasSubstr("value 6 is not zero"));
+  const std::string path = file("equidistant", "5", "");
+  EXPECT_EQ(ErrorOf(path),
+            path +
+                ":8: distortion_model: 'equidistant' is not supported (expected plumb_bob: k1 "
+                "k2 p1 p2 k3, the OpenCV model)");
 }
 
 // The same calibration read by OpenCV's FileStorage, as LoadCalibration did before stop 36: the
