@@ -66,6 +66,16 @@ struct RecognizerLimits {
   [[nodiscard]] bool IsValid(std::string* error) const;
 };
 
+/// A rectangle of the frame [px]: columns x .. x + width - 1, rows y .. y + height - 1.
+struct SearchRegion {
+  int x = 0, y = 0, width = 0, height = 0;
+  [[nodiscard]] bool whole_frame() const { return width == 0 && height == 0; }
+  /// Whether it lies inside a `frame_width` x `frame_height` frame, at least kMinSide on each
+  /// side (or is the whole frame); else `error` says what is wrong.
+  [[nodiscard]] bool IsValid(int frame_width, int frame_height, std::string* error) const;
+  static constexpr int kMinSide = 16;
+};
+
 struct RecognizerOptions {
   SegmentDetectorOptions lines;  ///< max_width/max_height are set from the camera
   CostOptions cost;              ///< scale range widened from the model's distance range
@@ -232,6 +242,12 @@ struct RecognizerOptions {
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
   bool first_hypothesis_first = true;
+  /// The part of the frame searched for the object [px], as a smart camera's search region:
+  /// segments are extracted inside it only (fixtures, the conveyor's edges and other clutter
+  /// outside it cost no time and make no hypotheses). The object must lie inside it: its edges
+  /// outside find no segments. Poses, segments and overlays stay in full-frame coordinates.
+  /// width = height = 0: the whole frame.
+  SearchRegion region;
 };
 
 struct Result {

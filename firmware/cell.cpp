@@ -77,6 +77,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.min_evidence_tight_matched = s.min_evidence_tight_matched;
   o.max_continuation = s.max_continuation;
   o.min_evidence_margin = s.min_evidence_margin;
+  o.region = s.region;
   return o;
 }
 
@@ -101,6 +102,11 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
   } catch (const tools::InputError& e) {
     *error = e.what();
     return kExitData;
+  }
+  if (std::string region_error;
+      !c.recognition.region.IsValid(out->camera.width(), out->camera.height(), &region_error)) {
+    *error = c.path + ": recognition." + region_error + " (calibration " + c.calibration_file + ")";
+    return kExitConfig;
   }
   out->jobs.clear();
   out->jobs.reserve(c.model_files.size());

@@ -323,6 +323,30 @@ class Parser {
     return true;
   }
 
+  /// recognition.region: [] (the whole frame) or [x, y, width, height] in pixels, x and y >= 0,
+  /// width and height >= SearchRegion::kMinSide (the frame size is checked at start, against the
+  /// calibration).
+  bool Region(const Section& s, SearchRegion* out) {
+    const toml::array* a = nullptr;
+    if (!Array(s, "region", &a)) return false;
+    if (!a) return true;
+    const std::string name = s.Key("region");
+    if (a->empty()) {
+      *out = SearchRegion{};
+      return true;
+    }
+    if (a->size() != 4)
+      return FailAt(a, name,
+                    std::to_string(a->size()) +
+                        " entries, expected [x, y, width, height] in pixels or [] (whole frame)");
+    int v[4];
+    for (std::size_t i = 0; i < 4; ++i)
+      if (!IntNode(a->get(i), Elem(name, i), i < 2 ? 0 : SearchRegion::kMinSide, 65535, &v[i]))
+        return false;
+    *out = SearchRegion{v[0], v[1], v[2], v[3]};
+    return true;
+  }
+
   static std::string Elem(const std::string& name, std::size_t i) {
     return name + "[" + std::to_string(i) + "]";
   }
@@ -506,9 +530,11 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "min_evidence_tight",
                 "min_evidence_tight_matched",
                 "max_continuation",
-                "min_evidence_margin"}))
+                "min_evidence_margin",
+                "region"}))
     return false;
   RecognitionSettings& r = c->recognition;
+  if (!Region(s, &r.region)) return false;
   const char* from_model = "-1 = from the model";
   if (!(Number(s, "time_budget_ms", 0, 10000, &r.time_budget_ms) &&
         Int(s, "search_segments", 3, 512, &r.search_segments) &&

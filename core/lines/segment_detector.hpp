@@ -94,6 +94,10 @@ struct SmoothedFrame {
   const std::uint16_t* pixels = nullptr;
   int width = 0, height = 0;
   float edge_step_grey = 0;
+  /// [px] Where pixels[0] lies in the coordinates the caller samples in: 0 for the detector,
+  /// whose frame is the image it was given; a caller that gave it a part of a larger frame sets
+  /// the part's corner (the recognizer's search region).
+  int x0 = 0, y0 = 0;
 };
 
 class SegmentDetector {

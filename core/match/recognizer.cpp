@@ -71,6 +71,21 @@ bool RecognizerLimits::IsValid(std::string* error) const {
   return true;
 }
 
+bool SearchRegion::IsValid(int frame_width, int frame_height, std::string* error) const {
+  if (whole_frame()) return true;
+  if (x >= 0 && y >= 0 && width >= kMinSide && height >= kMinSide && x <= frame_width - width &&
+      y <= frame_height - height)
+    return true;
+  if (error)
+    *error = "region: [" + std::to_string(x) + ", " + std::to_string(y) + ", " +
+             std::to_string(width) + ", " + std::to_string(height) + "] is not inside the " +
+             std::to_string(frame_width) + "x" + std::to_string(frame_height) +
+             " frame (expected [x, y, width, height] with x, y >= 0, width and height >= " +
+             std::to_string(kMinSide) + ", x + width <= " + std::to_string(frame_width) +
+             ", y + height <= " + std::to_string(frame_height) + "; [] = the whole frame)";
+  return false;
+}
+
 namespace {
 
 struct ClassData {
@@ -182,6 +197,7 @@ struct Recognizer::Impl {
 
   void Build() {
     if (!limits.IsValid(&error)) return;
+    if (!options.region.IsValid(camera.width(), camera.height(), &error)) return;
     fold_sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
     const model::CameraRecord& c = model.camera();
     if (static_cast<int>(c.width) != camera.width() ||
@@ -401,8 +417,20 @@ struct Recognizer::Impl {
     return n;
   }
 
-  /// Bilinear sample of the smoothed frame (16 x grey); false outside the frame.
+  /// The detector's smoothed frame, placed in frame coordinates (its corner is the search
+  /// region's).
+  [[nodiscard]] SmoothedFrame Smoothed() const {
+    SmoothedFrame f = detector.smoothed();
+    f.x0 = options.region.x;
+    f.y0 = options.region.y;
+    return f;
+  }
+
+  /// Bilinear sample of the smoothed frame (16 x grey) at frame coordinates (x, y); false outside
+  /// it (outside the search region when there is one).
   static bool Sample(const SmoothedFrame& f, double x, double y, double* v) {
+    x -= f.x0;
+    y -= f.y0;
     if (!(x >= 0 && y >= 0 && x < f.width - 1 && y < f.height - 1)) return false;
     const int ix = static_cast<int>(x), iy = static_cast<int>(y);
     const double ax = x - ix, ay = y - iy;
@@ -507,7 +535,7 @@ struct Recognizer::Impl {
   /// of a grid or a pattern that happen to outline the model do not. Allocates nothing.
   int GradientEvidence(std::uint32_t object, double search_px, Evidence* ev) {
     *ev = Evidence{};
-    const SmoothedFrame f = detector.smoothed();
+    const SmoothedFrame f = Smoothed();
     if (f.pixels == nullptr) return 0;
     const double thr = 16.0 * options.evidence_step * std::max(1.0f, f.edge_step_grey);
     const int K = static_cast<int>(std::ceil(2 * search_px));
@@ -537,7 +565,8 @@ struct Recognizer::Impl {
         for (double t = 4.0; t <= 12.0; t += 2.0) {
           Eigen::Vector2d e;
           const Eigen::Vector2d c = o + t * out;
-          if (!(c.x() >= 1 && c.y() >= 1 && c.x() < f.width - 2 && c.y() < f.height - 2)) continue;
+          const double cx = c.x() - f.x0, cy = c.y() - f.y0;
+          if (!(cx >= 1 && cy >= 1 && cx < f.width - 2 && cy < f.height - 2)) continue;
           ++beyond;
           continued += StepAt(f, c, n, u, 3, thr, &e);
         }
@@ -709,7 +738,21 @@ struct Recognizer::Impl {
       r.reason = RejectReason::kImageSize;
       return false;
     }
-    const DetectStatus ds = detector.Detect(frame, segments);
+    const SearchRegion& region = options.region;
+    const DetectStatus ds = region.whole_frame()
+                                ? detector.Detect(frame, segments)
+                                : detector.Detect({frame.row(region.y) + region.x, region.width,
+                                                   region.height, frame.stride},
+                                                  segments);
+    if (!region.whole_frame()) {  // back to frame coordinates
+      const auto dx = static_cast<float>(region.x), dy = static_cast<float>(region.y);
+      for (Segment& s : segments) {
+        s.x1 += dx;
+        s.x2 += dx;
+        s.y1 += dy;
+        s.y2 += dy;
+      }
+    }
     r.segments_ns = clock.NowNs() - t0;
     r.segments = static_cast<int>(segments.size());
     if (ds == DetectStatus::kEmptyImage || ds == DetectStatus::kImageTooLarge) {
@@ -1088,7 +1131,7 @@ struct Recognizer::Impl {
   /// 0 when no piece can be measured. The definition of tools' StepContrast(), which the render
   /// ground truth carries. Allocates nothing.
   double WeakestEdgeContrast() {
-    const SmoothedFrame f = detector.smoothed();
+    const SmoothedFrame f = Smoothed();
     if (f.pixels == nullptr) return 0;
     double weakest = -1;
     for (int i = 0; i < num_pieces; ++i) {

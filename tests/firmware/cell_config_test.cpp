@@ -350,6 +350,29 @@ TEST(CellConfig, WrongType) {
             "}, got an integer");
 }
 
+TEST(CellConfig, SearchRegion) {
+  CellConfig c;
+  std::string error;
+  ASSERT_TRUE(
+      Parse(std::string(kMinimal) + "[recognition]\nregion = [100, 80, 400, 300]\n", &c, &error))
+      << error;
+  EXPECT_EQ(c.recognition.region.x, 100);
+  EXPECT_EQ(c.recognition.region.y, 80);
+  EXPECT_EQ(c.recognition.region.width, 400);
+  EXPECT_EQ(c.recognition.region.height, 300);
+  ASSERT_TRUE(Parse(std::string(kMinimal) + "[recognition]\nregion = []\n", &c, &error)) << error;
+  EXPECT_TRUE(c.recognition.region.whole_frame());
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nregion = [1, 2, 3]\n"),
+            "t.toml:8: recognition.region: 3 entries, expected [x, y, width, height] in pixels or "
+            "[] (whole frame)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nregion = [-1, 0, 100, 100]\n"),
+            "t.toml:8: recognition.region[0]: -1 is out of range (0..65535)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nregion = [0, 0, 8, 100]\n"),
+            "t.toml:8: recognition.region[2]: 8 is out of range (16..65535)");
+  EXPECT_THAT(Error(std::string(kMinimal) + "[recognition]\nregion = [0, 0, 1.5, 100]\n"),
+              StartsWith("t.toml:8: recognition.region[2]: expected an integer"));
+}
+
 TEST(CellConfig, OutOfRange) {
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\ntime_budget_ms = -3\n"),
             "t.toml:8: recognition.time_budget_ms: -3 is out of range (0..10000)");

@@ -597,6 +597,17 @@ TEST(Cell, StartRefusesACalibrationOfAnotherImageSizeThanTheModel) {
   EXPECT_THAT(error, HasSubstr("camera_320x240.yaml"));
 }
 
+TEST(Cell, StartRefusesASearchRegionOutsideTheCalibrationsFrame) {
+  CellConfig c = BaseConfig("replay:/x.trrec");
+  c.recognition.region = {500, 400, 200, 100};
+  Cell cell(c);
+  std::string error;
+  EXPECT_EQ(cell.Start(&error), kExitConfig);
+  EXPECT_THAT(error, HasSubstr("test.toml: recognition.region: [500, 400, 200, 100] is not inside "
+                               "the 640x480 frame"));
+  EXPECT_THAT(error, HasSubstr("camera.yaml"));
+}
+
 TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
   // A 320x240 recording against the 640x480 calibration: the replay can only deliver its size.
   const std::string rec = test::TempDir() + "/small_320x240.trrec";

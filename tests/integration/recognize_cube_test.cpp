@@ -164,6 +164,64 @@ TEST_F(RecognizeCube, RealFramesTrainedOnRendersOnly) {
   EXPECT_GE(correct, n * 95 / 100);
 }
 
+// A search region (a smart camera's search window) around the cube finds it as the whole frame
+// does, from the segments inside the region only, in frame coordinates; a region beside the cube
+// finds nothing; a region outside the frame leaves the recognizer unusable, saying why.
+TEST_F(RecognizeCube, ASearchRegionAroundTheCubeFindsItAndOneBesideItDoesNot) {
+  auto whole = MakeRecognizer();
+  const Camera& cam = model_->camera;
+  for (int f : {0, 60, 120, 180}) {
+    const cv::Mat frame = Frame(f);
+    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+    for (const Eigen::Vector3d& v : model_->cube.vertices) {
+      const Eigen::Vector2d p = cam.Project(truth_->at(f).apply(v));
+      x0 = std::min(x0, p.x());
+      y0 = std::min(y0, p.y());
+      x1 = std::max(x1, p.x());
+      y1 = std::max(y1, p.y());
+    }
+    RecognizerOptions around;
+    around.region.x = std::max(0, static_cast<int>(x0) - 30);
+    around.region.y = std::max(0, static_cast<int>(y0) - 30);
+    around.region.width = std::min(cam.width(), static_cast<int>(x1) + 31) - around.region.x;
+    around.region.height = std::min(cam.height(), static_cast<int>(y1) + 31) - around.region.y;
+    auto rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, around);
+    const Result in = rec->Recognize(View(frame));
+    ASSERT_TRUE(NearTruth(in, truth_->at(f))) << "frame " << f << ": " << ToString(in.reason);
+    const Result all = whole->Recognize(View(frame));
+    EXPECT_LT(in.segments, all.segments) << "frame " << f;
+    const SearchRegion& r = around.region;
+    for (const Segment& s : rec->last_segments()) {
+      for (const auto& [x, y] : {std::pair{s.x1, s.y1}, std::pair{s.x2, s.y2}}) {
+        EXPECT_GE(x, r.x - 0.5f);
+        EXPECT_LE(x, r.x + r.width - 0.5f);
+        EXPECT_GE(y, r.y - 0.5f);
+        EXPECT_LE(y, r.y + r.height - 0.5f);
+      }
+    }
+    // 100 x 100 px in the frame corner farthest from the cube.
+    RecognizerOptions beside;
+    const bool left = x0 + x1 > cam.width(), top = y0 + y1 > cam.height();
+    beside.region = {left ? 0 : cam.width() - 100, top ? 0 : cam.height() - 100, 100, 100};
+    const Result out =
+        MakeRecognizer(RecognizerLimits{}.max_hypotheses, beside)->Recognize(View(frame));
+    EXPECT_NE(out.status, Status::kMatch) << "frame " << f;
+    std::printf("frame %d: region %dx%d: %d segments (whole frame %d), %.2f ms (%.2f ms)\n", f,
+                r.width, r.height, in.segments, all.segments, in.time_ns * 1e-6,
+                all.time_ns * 1e-6);
+  }
+  RecognizerOptions outside;
+  outside.region = {600, 0, 100, 480};
+  RecognizerLimits limits;
+  Recognizer bad(view_, cam, limits, outside, clock_);
+  EXPECT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error(),
+            "region: [600, 0, 100, 480] is not inside the 640x480 frame (expected [x, y, width, "
+            "height] with x, y >= 0, width and height >= 16, x + width <= 640, y + height <= "
+            "480; [] = the whole frame)");
+  EXPECT_EQ(bad.Recognize(View(Frame(0))).status, Status::kFault);
+}
+
 // Verification started at the reference pose keeps it (within the reference's own accuracy).
 TEST_F(RecognizeCube, VerifyFromTheReferencePoseConfirmsIt) {
   auto rec = MakeRecognizer();

@@ -1,4 +1,5 @@
-// Recognize() allocates nothing: 200 frames of the real cube sequence under the allocation
+// Recognize() allocates nothing, with and without a search region: 200 frames of the real cube
+// sequence under the allocation
 // counter, with a model trained in-process (before counting).
 #include <gtest/gtest.h>
 
@@ -45,6 +46,20 @@ TEST(RecognizerAlloc, TwoHundredRealFramesAllocateNothing) {
   const test::AllocStats stats = test::StopCountingAllocations();
   EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes";
   EXPECT_GT(matched, 100);  // the frames were really recognized, not rejected early
+
+  // The same with a search region (the right 480 columns, where the cube is in most frames).
+  RecognizerOptions in_region;
+  in_region.region = {160, 0, 480, 480};
+  Recognizer region_rec(view, cam, limits, in_region, clock);
+  ASSERT_TRUE(region_rec.ok()) << region_rec.error();
+  region_rec.Recognize(View(frames[0]));
+  int region_matched = 0;
+  test::StartCountingAllocations();
+  for (const cv::Mat& f : frames)
+    region_matched += region_rec.Recognize(View(f)).status == Status::kMatch;
+  const test::AllocStats region_stats = test::StopCountingAllocations();
+  EXPECT_EQ(region_stats.allocations, 0u) << region_stats.bytes << " bytes";
+  EXPECT_GT(region_matched, 50);
 }
 
 }  // namespace

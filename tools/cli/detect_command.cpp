@@ -83,12 +83,12 @@ FeatureFrame LoggedFrame(const std::string& image, std::uint64_t frame_id, const
 void RunDetect(const DetectArgs& a) {
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
+  RecognizerOptions options = WithSearchArgs(RecognizerOptions{}, a.search, camera);
   const MappedFile file(a.model);
   model::ModelView model;
   std::string error;
   if (!model.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
   const RecognizerLimits limits = WithSearchArgs({}, a.search);
-  RecognizerOptions options;
   options.min_matched = a.min_matched;
   options.min_explained = a.min_explained;
   options.max_residual_px = a.max_residual;

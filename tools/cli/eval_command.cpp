@@ -112,7 +112,8 @@ struct GradedModel {
     wire = model::ToWireframe(model, 0);
     centre = 0.5 * (wire.BoundsMin() + wire.BoundsMax());
     const RecognizerLimits limits = WithSearchArgs({}, a.search);
-    rec = std::make_unique<Recognizer>(model, camera, limits, RecognizerOptions{}, clock);
+    rec = std::make_unique<Recognizer>(
+        model, camera, limits, WithSearchArgs(RecognizerOptions{}, a.search, camera), clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
   }
   MappedFile file;
@@ -137,6 +138,7 @@ void RunEval(const EvalArgs& a) {
   CheckGradingArgs(a);
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
+  (void)WithSearchArgs(RecognizerOptions{}, a.search, camera);  // --region, before the model
   const std::string& model_path = a.models.at(0);
   GradedModel gm(a, model_path, camera);
   Recognizer& rec = *gm.rec;

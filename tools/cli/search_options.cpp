@@ -18,7 +18,35 @@ void AddSearchOptions(CLI::App* cmd, SearchArgs* a) {
   cmd->add_option("--search-segments", a->search_segments,
                   "the longest segments the triplet search indexes (fewer: faster, small or "
                   "broken parts found less often)");
+  cmd->add_option("--region", a->region,
+                  "X,Y,W,H: search only this rectangle of the frame [px] (the object must lie "
+                  "inside it; default: the whole frame)");
 }
+
+namespace {
+
+/// --region X,Y,W,H as four integers (x, y >= 0; w, h >= SearchRegion::kMinSide).
+SearchRegion ParseRegion(const std::string& text) {
+  SearchRegion r;
+  int* v[4] = {&r.x, &r.y, &r.width, &r.height};
+  std::size_t at = 0;
+  for (int i = 0; i < 4; ++i) {
+    const std::size_t end = i < 3 ? text.find(',', at) : text.size();
+    const std::string part = end == std::string::npos ? "" : text.substr(at, end - at);
+    const bool digits = !part.empty() && part.size() <= 5 &&
+                        part.find_first_not_of("0123456789") == std::string::npos;
+    const int min = i < 2 ? 0 : SearchRegion::kMinSide;
+    if (!digits || std::stoi(part) < min)
+      BadOption("--region", text,
+                "X,Y,W,H in pixels (four integers, x and y >= 0, width and height >= " +
+                    std::to_string(SearchRegion::kMinSide) + ", e.g. 100,80,400,300)");
+    *v[i] = std::stoi(part);
+    at = end + 1;
+  }
+  return r;
+}
+
+}  // namespace
 
 void CheckSearchArgs(const SearchArgs& a) {
   if (!(a.budget_ms >= 0))
@@ -32,6 +60,7 @@ void CheckSearchArgs(const SearchArgs& a) {
     BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
   if (a.search_segments < 3 || a.search_segments > 1024)
     BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
+  if (!a.region.empty()) ParseRegion(a.region);
 }
 
 RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a) {
@@ -41,6 +70,18 @@ RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a) {
   limits.batch_triplets = a.batch_triplets;
   limits.search_segments = a.search_segments;
   return limits;
+}
+
+RecognizerOptions WithSearchArgs(RecognizerOptions options, const SearchArgs& a,
+                                 const Camera& camera) {
+  if (a.region.empty()) return options;
+  options.region = ParseRegion(a.region);
+  std::string why;
+  if (!options.region.IsValid(camera.width(), camera.height(), &why))
+    BadOption("--region", a.region,
+              "a rectangle inside the calibration's " + std::to_string(camera.width()) + "x" +
+                  std::to_string(camera.height()) + " frame");
+  return options;
 }
 
 }  // namespace tribors::tools

@@ -4,6 +4,7 @@
 /// into RecognizerLimits.
 
 #include <CLI/CLI.hpp>
+#include <string>
 
 #include "core/recognizer.hpp"
 
@@ -15,9 +16,11 @@ struct SearchArgs {
   int stall_hypotheses = RecognizerLimits{}.stall_hypotheses;
   int batch_triplets = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
+  std::string region;  ///< --region X,Y,W,H; empty = the whole frame
 };
 
-/// --budget-ms, --max-hypotheses, --stall-hypotheses, --batch-triplets, --search-segments.
+/// --budget-ms, --max-hypotheses, --stall-hypotheses, --batch-triplets, --search-segments,
+/// --region.
 void AddSearchOptions(CLI::App* cmd, SearchArgs* a);
 
 /// Throws (BadOption) for a value out of range, before any file is read.
@@ -25,5 +28,9 @@ void CheckSearchArgs(const SearchArgs& a);
 
 /// The limits with the five values set (the others left as given).
 RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a);
+
+/// The options with --region set, checked against the calibration's frame (BadOption).
+RecognizerOptions WithSearchArgs(RecognizerOptions options, const SearchArgs& a,
+                                 const Camera& camera);
 
 }  // namespace tribors::tools

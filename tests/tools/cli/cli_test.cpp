@@ -255,6 +255,15 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --search-segments: expected a count in 3..1024, got '2'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --search-segments 1025 x.pgm"), 2,
              "tribors: --search-segments: expected a count in 3..1024, got '1025'");
+  ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --region 1,2,3 x.pgm"), 2,
+             "tribors: --region: expected X,Y,W,H in pixels (four integers, x and y >= 0, width "
+             "and height >= 16, e.g. 100,80,400,300), got '1,2,3'");
+  ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --region 0,0,8,100 x.pgm"), 2,
+             "tribors: --region: expected X,Y,W,H in pixels");
+  // Inside the calibration's frame, checked once it is read (before any image).
+  ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --region 600,0,100,480 x.pgm"), 2,
+             "tribors: --region: expected a rectangle inside the calibration's 640x480 frame, got "
+             "'600,0,100,480'");
   ExpectExit(Tribors("calibrate x.pgm --target circles --grid 6x6 --spacing 0 -o c.yaml"), 2,
              "tribors: --spacing: expected the point spacing, > 0");
   // calibrate: images that do not show the target often enough are bad input, 3.
