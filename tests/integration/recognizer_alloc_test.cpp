@@ -36,29 +36,28 @@ TEST(RecognizerAlloc, TwoHundredRealFramesAllocateNothing) {
   SteadyClock clock;
   RecognizerLimits limits;
   limits.time_budget_ms = 0;  // every frame runs its full search: the worst case for allocation
-  Recognizer rec(view, cam, limits, {}, clock);
-  ASSERT_TRUE(rec.ok()) << rec.error();
-  rec.Recognize(View(frames[0]));  // warm-up
-  int matched = 0;
-  test::StartCountingAllocations();
-  for (const cv::Mat& f : frames)
-    matched += rec.Recognize(View(f)).status == Status::kMatch;
-  const test::AllocStats stats = test::StopCountingAllocations();
+  // Recognizes every frame after a warm-up; returns the matches, with the allocations counted.
+  auto run = [&](const RecognizerOptions& options, test::AllocStats* stats) {
+    Recognizer rec(view, cam, limits, options, clock);
+    EXPECT_TRUE(rec.ok()) << rec.error();
+    rec.Recognize(View(frames[0]));  // warm-up
+    int matched = 0;
+    test::StartCountingAllocations();
+    for (const cv::Mat& f : frames)
+      matched += rec.Recognize(View(f)).status == Status::kMatch;
+    *stats = test::StopCountingAllocations();
+    return matched;
+  };
+  test::AllocStats stats;
+  const int matched = run({}, &stats);
   EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes";
   EXPECT_GT(matched, 100);  // the frames were really recognized, not rejected early
 
   // The same with a search region (the right 480 columns, where the cube is in most frames).
   RecognizerOptions in_region;
   in_region.region = {160, 0, 480, 480};
-  Recognizer region_rec(view, cam, limits, in_region, clock);
-  ASSERT_TRUE(region_rec.ok()) << region_rec.error();
-  region_rec.Recognize(View(frames[0]));
-  int region_matched = 0;
-  test::StartCountingAllocations();
-  for (const cv::Mat& f : frames)
-    region_matched += region_rec.Recognize(View(f)).status == Status::kMatch;
-  const test::AllocStats region_stats = test::StopCountingAllocations();
-  EXPECT_EQ(region_stats.allocations, 0u) << region_stats.bytes << " bytes";
+  const int region_matched = run(in_region, &stats);
+  EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes";
   EXPECT_GT(region_matched, 50);
 }
 
