@@ -355,6 +355,8 @@ class Recognizer {
 
   /// The segments of the last frame (valid until the next call), e.g. for overlays.
   [[nodiscard]] std::span<const Segment> last_segments() const;
+  /// The search region of the options (whole_frame() when there is none).
+  [[nodiscard]] const SearchRegion& region() const;
   /// The one-to-one matches of the last result (empty for a reject; valid until the next call):
   /// model edge id -> index into last_segments(), with the visible piece it lies on. Their count
   /// is Result::lines_matched. What `tribors detect --features` logs for `tribors refine`.

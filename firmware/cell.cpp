@@ -702,8 +702,9 @@ struct Cell::Impl {
     std::snprintf(path, sizeof path, "%s/result_%06u.png", config.overlay_dir.c_str(),
                   st.result_id);
     try {
-      tools::WriteImage(path, tools::DrawRecognitionOverlay(grey, rec.last_segments(),
-                                                            rec.last_visible(), match, label));
+      tools::WriteImage(
+          path, tools::DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match,
+                                              label, rec.region()));
     } catch (const tools::InputError& e) {
       LogWarn("overlay: %s", e.what());
     }

@@ -1243,6 +1243,10 @@ int Recognizer::TryEveryTriplet(const ImageView& frame, int k, std::span<Triplet
                                 std::span<TrialCandidate> candidates) {
   return impl_->TryEveryTriplet(frame, k, out, candidates);
 }
+const SearchRegion& Recognizer::region() const {
+  return impl_->options.region;
+}
+
 std::span<const Segment> Recognizer::last_segments() const {
   return impl_->segments.span();
 }

@@ -39,8 +39,8 @@ void DrawOverlay(const std::string& path, const cv::Mat& grey, const Recognizer&
   const bool match = r.status == Status::kMatch;
   const std::string label = match ? "match " + std::to_string(r.score).substr(0, 4)
                                   : std::string("reject: ") + ToString(r.reason);
-  WriteImage(path,
-             DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match, label));
+  WriteImage(path, DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match,
+                                          label, rec.region()));
 }
 
 /// The feature-log record of a match: the longest kMaxLoggedSegments segments, longest first (as

@@ -7,9 +7,11 @@ namespace tribors::tools {
 
 cv::Mat DrawRecognitionOverlay(const cv::Mat& grey, std::span<const Segment> segments,
                                std::span<const VisiblePiece> visible, bool match,
-                               const std::string& label) {
+                               const std::string& label, const SearchRegion& region) {
   cv::Mat bgr;
   cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+  if (!region.whole_frame())
+    cv::rectangle(bgr, cv::Rect(region.x, region.y, region.width, region.height), {0, 210, 255}, 1);
   for (const Segment& s : segments)
     cv::line(bgr, {static_cast<int>(std::lround(s.x1)), static_cast<int>(std::lround(s.y1))},
              {static_cast<int>(std::lround(s.x2)), static_cast<int>(std::lround(s.y2))},

@@ -8,13 +8,15 @@
 #include <string>
 
 #include "core/lines/segment.hpp"
+#include "core/recognizer.hpp"
 #include "core/wireframe/visibility.hpp"
 
 namespace tribors::tools {
 
-/// `match` selects the label colour; `visible` is drawn only for a match.
+/// `match` selects the label colour; `visible` is drawn only for a match. A search region (not
+/// the whole frame) is outlined in yellow.
 cv::Mat DrawRecognitionOverlay(const cv::Mat& grey, std::span<const Segment> segments,
                                std::span<const VisiblePiece> visible, bool match,
-                               const std::string& label);
+                               const std::string& label, const SearchRegion& region = {});
 
 }  // namespace tribors::tools
