@@ -4,7 +4,7 @@ find_package(PkgConfig REQUIRED)
 find_package(tomlplusplus REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 tribors_library(tribors_firmware DIR ${CMAKE_CURRENT_SOURCE_DIR}
-                DEPS tribors_core tribors_camera tribors_io tribors_common tomlplusplus::tomlplusplus CLI11::CLI11
+                DEPS tribors_core tribors_camera tribors_io tribors_common tribors_refine tomlplusplus::tomlplusplus CLI11::CLI11
                      PkgConfig::SYSTEMD Threads::Threads)
 
 add_executable(tribors-cell main.cpp)

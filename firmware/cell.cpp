@@ -21,6 +21,7 @@
 #include "core/geometry/pose.hpp"
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
+#include "core/util/crc32.hpp"
 #include "drivers/camera/recording.hpp"
 #include "drivers/camera/uri.hpp"
 #include "drivers/io/gpio.hpp"
@@ -32,6 +33,7 @@
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/refine/feature_log.hpp"
 
 namespace tribors::cell {
 namespace {
@@ -135,6 +137,20 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
   return kExitOk;
 }
 
+/// [recording] features: the log of job `job` of `jobs`: the path itself for one model, else
+/// "<stem>.job<N><ext>" (a log belongs to one model).
+std::string FeatureLogPath(const std::string& path, std::size_t job, std::size_t jobs) {
+  if (jobs == 1) return path;
+  const std::filesystem::path p(path);
+  return (p.parent_path() /
+          (p.stem().string() + ".job" + std::to_string(job) + p.extension().string()))
+      .string();
+}
+
+std::uint32_t ModelCrc(const Job& job) {
+  return Crc32(job.file->bytes().data(), job.file->bytes().size());
+}
+
 camera::TriggerMode CameraTriggerOf(TriggerSource t) {
   switch (t) {
     case TriggerSource::kFreeRun:
@@ -218,6 +234,13 @@ struct Cell::Impl {
 
   camera::RecordingWriter recorder;
   bool recording = false;
+  // [recording] features: one feature log per job, tied to its model by CRC-32, a record after
+  // each match; the frame, scratch and writers are sized at start (nothing allocated per record).
+  std::vector<std::unique_ptr<tools::FeatureLogWriter>> feature_logs;  ///< by job; null = none
+  std::vector<std::uint32_t> feature_model_crc;                        ///< by job
+  std::vector<std::string> feature_paths;                              ///< by job
+  tools::FeatureFrame feature_frame;
+  std::vector<std::uint32_t> feature_order, feature_index;
   std::uint64_t overlay_candidates = 0;  ///< results [overlay] select has picked
 
   // PLC inbox counters already taken.
@@ -669,9 +692,109 @@ struct Cell::Impl {
     // Diagnostics after the result is out, so that the PLC does not wait for the disk.
     const bool reject = code == io::ResultCode::kReject;
     if (recording && (config.record_select == SaveSelect::kAll || reject)) RecordFrame(slot);
+    if (!reject && static_cast<std::size_t>(job) < feature_logs.size() &&
+        feature_logs[static_cast<std::size_t>(job)])
+      LogFeatures(rec, r, slot.frame_id);
     if (!config.overlay_dir.empty() && (config.overlay_select == SaveSelect::kAll || reject) &&
         ++overlay_candidates % static_cast<std::uint64_t>(config.overlay_every) == 0)
       WriteOverlay(rec, r, slot);
+  }
+
+  void LogFeatures(const Recognizer& rec, const Result& r, std::uint64_t frame_id) {
+    const auto j = static_cast<std::size_t>(job);
+    char name[32];
+    std::snprintf(name, sizeof name, "frame %llu", static_cast<unsigned long long>(frame_id));
+    int dropped = 0;
+    tools::FillFeatureFrame(name, frame_id, r, rec.last_segments(), rec.last_matches(),
+                            feature_order, feature_index, &feature_frame, &dropped);
+    try {
+      feature_logs[j]->Append(feature_frame);
+    } catch (const tools::InputError& e) {
+      LogWarn("features stopped: %s", e.what());
+      feature_logs[j].reset();
+      SetError(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
+      Publish();
+    }
+  }
+
+  /// Opens a feature log per job; false with `error` when one cannot be created.
+  bool OpenFeatureLogs(std::string* error) {
+    const std::size_t n = brain.jobs.size();
+    feature_logs.clear();
+    feature_logs.resize(n);
+    feature_model_crc.assign(n, 0);
+    feature_paths.assign(n, std::string());
+    for (std::size_t i = 0; i < n; ++i) {
+      const Job& jb = brain.jobs[i];
+      tools::FeatureLogInfo info;
+      info.model_crc = feature_model_crc[i] = ModelCrc(jb);
+      info.model_bytes = jb.file->bytes().size();
+      info.model_name = std::filesystem::path(config.model_files[i]).filename().string();
+      info.image_width = brain.camera.width();
+      info.image_height = brain.camera.height();
+      feature_paths[i] = FeatureLogPath(config.record_features, i, n);
+      try {
+        feature_logs[i] = std::make_unique<tools::FeatureLogWriter>(feature_paths[i], info);
+      } catch (const tools::InputError& e) {
+        *error = config.path + ": recording.features: " + e.what();
+        return false;
+      }
+    }
+    SizeFeatureScratch();
+    return true;
+  }
+
+  void SizeFeatureScratch() {
+    const auto segments = static_cast<std::size_t>(config.recognition.max_segments);
+    feature_order.resize(segments);
+    feature_index.resize(segments);
+    feature_frame.segments.reserve(tools::kMaxLoggedSegments);
+    feature_frame.matches.reserve(tools::kMaxLoggedSegments);
+    feature_frame.image.reserve(32);
+  }
+
+  /// After a reload: a job whose model has the CRC of a running log keeps that log; the other
+  /// logs are closed (a log belongs to one model), and a job with a new model gets none until
+  /// the service restarts.
+  void ReassignFeatureLogs() {
+    if (feature_logs.empty()) return;
+    const std::size_t n = brain.jobs.size();
+    std::vector<std::unique_ptr<tools::FeatureLogWriter>> logs(n);
+    std::vector<std::uint32_t> crcs(n, 0);
+    std::vector<std::string> paths(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      crcs[i] = ModelCrc(brain.jobs[i]);
+      for (std::size_t k = 0; k < feature_logs.size(); ++k)
+        if (feature_logs[k] && feature_model_crc[k] == crcs[i]) {
+          logs[i] = std::move(feature_logs[k]);
+          paths[i] = feature_paths[k];
+          break;
+        }
+      if (!logs[i])
+        LogWarn(
+            "features: job %zu (%s) has no feature log until a restart: its model is not one "
+            "a log was started with",
+            i, config.model_files[i].c_str());
+    }
+    for (std::size_t k = 0; k < feature_logs.size(); ++k)
+      if (feature_logs[k]) {
+        CloseFeatureLog(*feature_logs[k], feature_paths[k]);
+        LogInfo("features: %s closed: its model is no longer loaded", feature_paths[k].c_str());
+      }
+    feature_logs = std::move(logs);
+    feature_model_crc = std::move(crcs);
+    feature_paths = std::move(paths);
+    SizeFeatureScratch();
+  }
+
+  static void CloseFeatureLog(tools::FeatureLogWriter& log, const std::string& path) {
+    try {
+      log.Close();
+    } catch (const tools::InputError& e) {
+      LogWarn("features: %s", e.what());
+    }
+    LogInfo("features: %llu frame(s) in %s", static_cast<unsigned long long>(log.count()),
+            path.c_str());
   }
 
   void RecordFrame(const camera::FrameSlot& slot) {
@@ -725,12 +848,9 @@ Cell::~Cell() {
 int Cell::Start(std::string* error) {
   Impl& m = *impl_;
   const CellConfig& c = m.config;
-  if (!c.record_features.empty()) {
-    *error = c.path + ": recording.features: feature logs are not written by this version";
-    return kExitConfig;
-  }
   int rc = BuildBrain(c, m.clock, &m.brain, error);
   if (rc != kExitOk) return rc;
+  if (!c.record_features.empty() && !m.OpenFeatureLogs(error)) return kExitConfig;
   m.job = c.start_job;
   m.st.job = static_cast<std::uint16_t>(c.start_job);
   m.state.control.job.store(static_cast<std::uint16_t>(c.start_job));
@@ -878,6 +998,8 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
     m.config.modbus_enabled = old.modbus_enabled;
     m.config.gpio = old.gpio;
     m.config.record_frames = old.record_frames;
+    m.config.record_features = old.record_features;
+    m.ReassignFeatureLogs();
     if (m.job >= static_cast<int>(m.brain.jobs.size())) m.job = 0;
     m.st.job = static_cast<std::uint16_t>(m.job);
     if (m.st.error_code == io::ErrorCode::kReloadFailed) m.SetError(io::ErrorCode::kNone);
@@ -915,6 +1037,11 @@ void Cell::Shutdown() {
     m.recorder.close();
     m.recording = false;
   }
+  for (std::size_t k = 0; k < m.feature_logs.size(); ++k)
+    if (m.feature_logs[k]) {
+      Impl::CloseFeatureLog(*m.feature_logs[k], m.feature_paths[k]);
+      m.feature_logs[k].reset();
+    }
   m.st.online = false;
   m.st.ready = false;
   m.Publish();

@@ -32,8 +32,10 @@
 ///                   lock_memory (bool)
 ///   [logging]       level = "error"|"warn"|"info"|"debug", results = bool (one line per result)
 ///   [recording]     frames = path of a .trrec to write (empty = off), features = path of a
-///                   feature log (empty = off), max_frames
-///   [overlay]       dir = directory for overlay images (empty = off), every = N (1 = every result)
+///                   feature log of the matches (empty = off; one per job with several models),
+///                   max_frames, select = "all"|"rejects"
+///   [overlay]       dir = directory for overlay images (empty = off), every = N (1 = every
+///                   selected result), select = "all"|"rejects"
 ///
 /// Ranges checked at load (integers must be TOML integers; numbers may be either):
 ///   camera: exposure_us 1..1e7 or -1 (leave), gain_db 0..60 or -1 (leave), trigger_line 0..15,

@@ -1,6 +1,7 @@
 // The cell loop allocates nothing per cycle after warm-up, in any thread: 250 cycles on a looping
-// replay of real cube frames with the Modbus server running and a PLC polling it meanwhile (the
-// counter is process-wide, so it covers the loop, the server thread and the client).
+// replay of real cube frames with the Modbus server running, a PLC polling it meanwhile and a
+// feature log written for every match (the counter is process-wide, so it covers the loop, the
+// server thread and the client).
 #include <gtest/gtest.h>
 #include <modbus.h>
 
@@ -24,6 +25,7 @@ TEST(CellAlloc, CyclesAllocateNothingAfterWarmUp) {
   c.overwrite_unacknowledged = true;
   c.modbus_enabled = true;
   c.log_results = true;  // result lines are part of the cycle
+  c.record_features = test::TempDir() + "/alloc_features.trfl";  // and a log record per match
   Cell cell(c);
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;

@@ -16,6 +16,7 @@
 
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
+#include "core/util/crc32.hpp"
 #include "drivers/io/modbus_server.hpp"
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
@@ -24,6 +25,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/refine/feature_log.hpp"
 
 namespace tribors::cell {
 namespace {
@@ -595,6 +597,109 @@ TEST(Cell, StartRefusesACalibrationOfAnotherImageSizeThanTheModel) {
   EXPECT_THAT(error, HasSubstr(test::CachedCubeModel() +
                                ": camera: image size 320x240 differs from the model's 640x480"));
   EXPECT_THAT(error, HasSubstr("camera_320x240.yaml"));
+}
+
+// [recording] features: a feature log record per match, the same record `tribors detect
+// --features` writes for the frame (the same recognizer, FillFeatureFrame), tied to the model by
+// its CRC; readable by `tribors refine` (LoadFeatureLog).
+TEST(Cell, WritesAFeatureLogRecordForEveryMatch) {
+  constexpr int kFrames = 10;
+  const std::string rec = test::CubeRecording(0, kFrames);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
+  c.record_features = test::TempDir() + "/cell_features.trfl";
+  std::vector<std::uint64_t> matched;
+  {
+    Cell cell(c);
+    std::string error;
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+    for (int f = 0; f < kFrames; ++f) {
+      const std::uint32_t id = cell.status().result_id;
+      ASSERT_TRUE(StepUntil(cell, [&] { return cell.status().result_id != id; })) << f;
+      if (cell.status().result_code == io::ResultCode::kMatch)
+        matched.push_back(static_cast<std::uint64_t>(f));
+    }
+  }  // Shutdown() closes the log
+  ASSERT_GE(matched.size(), 5u);
+  const tools::FeatureLog log = tools::LoadFeatureLog(c.record_features, false);
+  const tools::MappedFile model_file(test::CachedCubeModel());
+  EXPECT_EQ(log.info.model_crc, Crc32(model_file.bytes().data(), model_file.bytes().size()));
+  EXPECT_EQ(log.info.image_width, 640);
+  ASSERT_EQ(log.frames.size(), matched.size());
+
+  const Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open(model_file.bytes(), &error)) << error;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  tools::SteadyClock clock;
+  Recognizer direct(view, camera, limits, RecognizerOptions{}, clock);
+  std::vector<std::uint32_t> order(4096), index(4096);
+  for (std::size_t i = 0; i < matched.size(); ++i) {
+    const tools::FeatureFrame& got = log.frames[i];
+    EXPECT_EQ(got.frame_id, matched[i]);
+    EXPECT_EQ(got.image, "frame " + std::to_string(matched[i]));
+    const Result r = direct.Recognize(
+        tools::View(tools::ReadGrey(test::CubeFramePath(static_cast<int>(matched[i])))));
+    tools::FeatureFrame want;
+    int dropped = 0;
+    tools::FillFeatureFrame(got.image, got.frame_id, r, direct.last_segments(),
+                            direct.last_matches(), order, index, &want, &dropped);
+    ASSERT_EQ(got.segments.size(), want.segments.size()) << i;
+    for (std::size_t s = 0; s < want.segments.size(); ++s)
+      EXPECT_FLOAT_EQ(static_cast<float>(got.segments[s].x1),
+                      static_cast<float>(want.segments[s].x1));
+    ASSERT_EQ(got.matches.size(), want.matches.size()) << i;
+    for (std::size_t k = 0; k < want.matches.size(); ++k) {
+      EXPECT_EQ(got.matches[k].edge, want.matches[k].edge);
+      EXPECT_EQ(got.matches[k].segment, want.matches[k].segment);
+    }
+    EXPECT_NEAR(got.camera_from_model.t.z(), r.camera_from_model.t.z(), 1e-9);
+  }
+
+  // A log that cannot be created is a config error naming the key and the path.
+  CellConfig bad = c;
+  bad.record_features = "/nonexistent/dir/features.trfl";
+  Cell refused(bad);
+  EXPECT_EQ(refused.Start(&error), kExitConfig);
+  EXPECT_THAT(error, HasSubstr("test.toml: recording.features: /nonexistent/dir/features.trfl"));
+}
+
+// A reload that keeps the model keeps its feature log going (a log is tied to its model's CRC);
+// with two jobs (two model files) the logs are <stem>.job<N><ext>, each with its own header.
+TEST(Cell, FeatureLogsFollowTheirModelThroughAReloadAndArePerJob) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast&loop=1");
+  c.record_features = test::TempDir() + "/reload_features.trfl";
+  std::uint64_t matches = 0;
+  {
+    Cell cell(c);
+    std::string error;
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+    ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= 3; }));
+    CellConfig again = c;
+    again.recognition.max_hypotheses = 64;
+    ASSERT_TRUE(cell.Reload(again, &error)) << error;
+    const std::uint64_t after = cell.counters().cycles;
+    ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= after + 3; }));
+    matches = cell.counters().matches;
+  }
+  ASSERT_GE(matches, 4u);
+  EXPECT_EQ(tools::LoadFeatureLog(c.record_features, false).frames.size(), matches);
+
+  CellConfig two = c;
+  two.model_files = {test::CachedCubeModel(), test::CachedCubeModel()};
+  two.record_features = test::TempDir() + "/jobs.trfl";
+  {
+    Cell cell(two);
+    std::string error;
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+    ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= 2; }));
+    matches = cell.counters().matches;
+  }
+  EXPECT_EQ(tools::LoadFeatureLog(test::TempDir() + "/jobs.job0.trfl", false).frames.size(),
+            matches);
+  EXPECT_EQ(tools::LoadFeatureLog(test::TempDir() + "/jobs.job1.trfl", false).frames.size(), 0u);
 }
 
 TEST(Cell, StartRefusesASearchRegionOutsideTheCalibrationsFrame) {

@@ -43,40 +43,13 @@ void DrawOverlay(const std::string& path, const cv::Mat& grey, const Recognizer&
                                           label, rec.region()));
 }
 
-/// The feature-log record of a match: the longest kMaxLoggedSegments segments, longest first (as
-/// the trainer keeps them), and the matches remapped to them; a match to a segment beyond those
-/// is dropped and counted in `*dropped`.
+/// The feature-log record of a match (FillFeatureFrame).
 FeatureFrame LoggedFrame(const std::string& image, std::uint64_t frame_id, const Result& r,
                          const Recognizer& rec, int* dropped) {
   FeatureFrame f;
-  f.image = image;
-  f.frame_id = frame_id;
-  f.object = r.object;
-  f.view_class = r.view_class;
-  f.camera_from_model = r.camera_from_model;
-  f.score = r.score;
   const std::span<const Segment> segments = rec.last_segments();
-  std::vector<std::uint32_t> order(segments.size());
-  for (std::size_t i = 0; i < order.size(); ++i)
-    order[i] = static_cast<std::uint32_t>(i);
-  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-    return segments[a].length() > segments[b].length();
-  });
-  order.resize(std::min<std::size_t>(order.size(), kMaxLoggedSegments));
-  constexpr std::uint32_t kNotLogged = 0xFFFFFFFFu;
-  std::vector<std::uint32_t> logged_index(segments.size(), kNotLogged);
-  f.segments.reserve(order.size());
-  for (std::uint32_t i : order) {
-    logged_index[i] = static_cast<std::uint32_t>(f.segments.size());
-    const Segment& s = segments[i];
-    f.segments.push_back({s.x1, s.y1, s.x2, s.y2});
-  }
-  for (const EdgeMatch& m : rec.last_matches()) {
-    if (m.segment < logged_index.size() && logged_index[m.segment] != kNotLogged)
-      f.matches.push_back({m.edge, logged_index[m.segment]});
-    else
-      ++*dropped;
-  }
+  std::vector<std::uint32_t> order(segments.size()), index(segments.size());
+  FillFeatureFrame(image, frame_id, r, segments, rec.last_matches(), order, index, &f, dropped);
   return f;
 }
 

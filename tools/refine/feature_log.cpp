@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -90,6 +91,44 @@ std::string At(std::uint64_t index, std::uint64_t offset) {
 
 }  // namespace
 
+void FillFeatureFrame(std::string_view image, std::uint64_t frame_id, const Result& r,
+                      std::span<const Segment> segments, std::span<const EdgeMatch> matches,
+                      std::span<std::uint32_t> order, std::span<std::uint32_t> index,
+                      FeatureFrame* out, int* dropped) {
+  FeatureFrame& f = *out;
+  f.image.assign(image.data(), image.size());
+  f.frame_id = frame_id;
+  f.object = r.object;
+  f.view_class = r.view_class;
+  f.camera_from_model = r.camera_from_model;
+  f.score = r.score;
+  const std::size_t n = segments.size();
+  for (std::size_t i = 0; i < n; ++i)
+    order[i] = static_cast<std::uint32_t>(i);
+  // std::sort, not stable_sort (which may allocate); the index breaks ties as a stable sort would.
+  std::sort(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(n),
+            [&](std::uint32_t a, std::uint32_t b) {
+              const float la = segments[a].length(), lb = segments[b].length();
+              return la != lb ? la > lb : a < b;
+            });
+  const std::size_t kept = std::min<std::size_t>(n, kMaxLoggedSegments);
+  constexpr std::uint32_t kNotLogged = 0xFFFFFFFFu;
+  std::fill(index.begin(), index.begin() + static_cast<std::ptrdiff_t>(n), kNotLogged);
+  f.segments.clear();
+  for (std::size_t k = 0; k < kept; ++k) {
+    index[order[k]] = static_cast<std::uint32_t>(k);
+    const Segment& s = segments[order[k]];
+    f.segments.push_back({s.x1, s.y1, s.x2, s.y2});
+  }
+  f.matches.clear();
+  for (const EdgeMatch& m : matches) {
+    if (m.segment < n && index[m.segment] != kNotLogged)
+      f.matches.push_back({m.edge, index[m.segment]});
+    else
+      ++*dropped;
+  }
+}
+
 std::string FeatureFrameError(const FeatureFrame& frame) {
   if (frame.segments.size() > static_cast<std::size_t>(kMaxLoggedSegments))
     return std::to_string(frame.segments.size()) + " segments, more than " +
@@ -111,22 +150,37 @@ std::string FeatureFrameError(const FeatureFrame& frame) {
       if (!(std::abs(v) <= kFloatMax))
         return "segment " + std::to_string(i) + " has a non-finite end point";
   }
-  std::vector<bool> edge_seen, segment_seen(frame.segments.size(), false);
-  for (std::size_t i = 0; i < frame.matches.size(); ++i) {
+  // Without allocating (the cell appends in its loop): matches <= segments <= 512, so the edge
+  // and segment ids fit arrays on the stack, sorted to find one given twice.
+  std::array<std::uint32_t, kMaxLoggedSegments> edges, segs;
+  const std::size_t nm = frame.matches.size();
+  auto which = [](std::size_t i) { return "match " + std::to_string(i) + ": "; };
+  for (std::size_t i = 0; i < nm; ++i) {
     const FeatureFrame::Match& m = frame.matches[i];
-    const std::string which = "match " + std::to_string(i) + ": ";
     if (m.edge >= kMaxLoggedEdgeId)
-      return which + "edge id " + std::to_string(m.edge) + " out of range (< " +
+      return which(i) + "edge id " + std::to_string(m.edge) + " out of range (< " +
              std::to_string(kMaxLoggedEdgeId) + ")";
     if (m.segment >= frame.segments.size())
-      return which + "segment index " + std::to_string(m.segment) + " out of range (" +
+      return which(i) + "segment index " + std::to_string(m.segment) + " out of range (" +
              std::to_string(frame.segments.size()) + " segments)";
-    if (m.edge >= edge_seen.size()) edge_seen.resize(m.edge + 1, false);
-    if (edge_seen[m.edge]) return which + "edge " + std::to_string(m.edge) + " matched twice";
-    if (segment_seen[m.segment])
-      return which + "segment " + std::to_string(m.segment) + " matched twice";
-    edge_seen[m.edge] = true;
-    segment_seen[m.segment] = true;
+    edges[i] = m.edge;
+    segs[i] = m.segment;
+  }
+  std::sort(edges.begin(), edges.begin() + static_cast<std::ptrdiff_t>(nm));
+  std::sort(segs.begin(), segs.begin() + static_cast<std::ptrdiff_t>(nm));
+  const auto twice = [nm](const std::array<std::uint32_t, kMaxLoggedSegments>& ids) {
+    const auto* end = ids.begin() + nm;
+    return std::adjacent_find(ids.begin(), end) != end;
+  };
+  if (twice(edges) || twice(segs)) {  // name the first match that repeats one
+    for (std::size_t i = 0; i < nm; ++i)
+      for (std::size_t j = 0; j < i; ++j) {
+        if (frame.matches[i].edge == frame.matches[j].edge)
+          return which(i) + "edge " + std::to_string(frame.matches[i].edge) + " matched twice";
+        if (frame.matches[i].segment == frame.matches[j].segment)
+          return which(i) + "segment " + std::to_string(frame.matches[i].segment) +
+                 " matched twice";
+      }
   }
   return {};
 }

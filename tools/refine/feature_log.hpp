@@ -20,11 +20,14 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
 #include "core/geometry/pose.hpp"
+#include "core/recognizer.hpp"
 #include "core/triplet/triplet.hpp"
 
 namespace tribors::tools {
@@ -129,6 +132,17 @@ struct FeatureLogInfo {
 /// an edge or a segment matched twice, a non-finite or non-orthonormal pose, a non-finite score
 /// or segment coordinate (as float32). The writer refuses and the reader rejects such records.
 std::string FeatureFrameError(const FeatureFrame& frame);
+
+/// The record of a recognizer's match: its pose, object, view class and score, the longest
+/// kMaxLoggedSegments of `segments` (longest first, ties in extraction order, as the trainer keeps
+/// them) and `matches` remapped to them; a match to a segment beyond those is dropped and counted
+/// in `*dropped`. `order` and `index` are scratch of at least segments.size() entries; with them,
+/// and with `out`'s vectors reserved to kMaxLoggedSegments and its image to image.size() bytes,
+/// nothing is allocated (the cell fills one record per match in its loop).
+void FillFeatureFrame(std::string_view image, std::uint64_t frame_id, const Result& r,
+                      std::span<const Segment> segments, std::span<const EdgeMatch> matches,
+                      std::span<std::uint32_t> order, std::span<std::uint32_t> index,
+                      FeatureFrame* out, int* dropped);
 
 /// Appends frames to a new log (created or truncated). Not copyable. Throws InputError naming
 /// the file on I/O errors; after a failed write the writer is closed.
