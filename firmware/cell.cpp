@@ -735,6 +735,14 @@ struct Cell::Impl {
       feature_paths[i] = FeatureLogPath(config.record_features, i, n);
       try {
         feature_logs[i] = std::make_unique<tools::FeatureLogWriter>(feature_paths[i], info);
+      } catch (const tools::FeatureLogIoError& e) {
+        if (e.error() != ENOSPC && e.error() != EDQUOT && e.error() != EFBIG) {
+          *error = config.path + ": recording.features: " + e.what();
+          return false;
+        }
+        // A full disk is a runtime condition (as for recordings): the cell runs without it.
+        LogWarn("features not started: %s", e.what());
+        if (st.error_code == io::ErrorCode::kNone) SetError(io::ErrorCode::kRecordingFailed);
       } catch (const tools::InputError& e) {
         *error = config.path + ": recording.features: " + e.what();
         return false;

@@ -13,11 +13,13 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "firmware/cell.hpp"
 #include "tests/support/cell_child.hpp"
 #include "tests/support/cell_fixture.hpp"
 #include "tests/support/cell_handshake.hpp"
+#include "tools/refine/feature_log.hpp"
 
 namespace tribors::cell {
 namespace {
@@ -171,6 +173,52 @@ TEST(CellFaults, StartsWithoutItsRecordingWhenTheDiskIsAlreadyFull) {
   cell.Signal(SIGTERM);
   ASSERT_TRUE(cell.Wait(10000));
   EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
+}
+
+// [recording] features on a full disk (RLIMIT_FSIZE, EFBIG): at start the cell runs without the
+// log ("features not started", not a config error); when it fills up while running, the log
+// stops ("features stopped") and the log reads up to its last complete record. Every trigger gets
+// its result either way, with error code 9 from then on.
+TEST(CellFaults, FeatureLogOnAFullDiskStopsItNotTheCell) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  const std::string source = test::CubeRecording(0, 20);
+  ASSERT_FALSE(source.empty());
+  for (const long long limit : {100LL, 6000LL}) {
+    const int port = FreePort();
+    const std::string log_path = test::TempDir() + "/features_" + std::to_string(limit) + ".trfl";
+    const std::string tag = "features_full_" + std::to_string(limit);
+    const std::string config = test::WriteTextFile(
+        tag + ".toml",
+        CellConfigText("replay:" + source + "?pace=fast&loop=1", "modbus", port, "") +
+            "features = \"" + log_path + "\"\n");
+    ChildOptions o;
+    o.fsize_limit = limit;
+    CellChild cell(config, tag, o);
+    ASSERT_TRUE(WaitPortOpen(port, cell, 60000)) << "exit " << cell.exit_code() << "\n"
+                                                 << cell.log();
+    PlcClient plc(port);
+    ASSERT_TRUE(plc.ok());
+    int with_error = 0;
+    for (int k = 0; k < 8; ++k) {
+      const Handshake h = plc.Trigger(10000);
+      ASSERT_TRUE(h.ok) << h.what << "\n" << cell.log();
+      EXPECT_TRUE(h.one_result);
+      EXPECT_NE(h.code, kFault);
+      with_error += h.error == kRecordingFailed;
+    }
+    EXPECT_THAT(cell.log(), HasSubstr(limit == 100 ? "features not started" : "features stopped"));
+    EXPECT_THAT(cell.log(), HasSubstr("File too large"));
+    EXPECT_GE(with_error, limit == 100 ? 8 : 1);
+    if (limit > 100) {  // a complete record or two, then the cut-off one
+      std::vector<std::string> notes;
+      const tools::FeatureLog log = tools::LoadFeatureLog(log_path, true, &notes);
+      EXPECT_GE(log.frames.size(), 1u);
+      EXPECT_FALSE(notes.empty());
+    }
+    cell.Signal(SIGTERM);
+    ASSERT_TRUE(cell.Wait(10000));
+    EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
+  }
 }
 
 }  // namespace

@@ -209,11 +209,14 @@ FeatureLogWriter::FeatureLogWriter(const std::string& path, const FeatureLogInfo
   header_.header_crc = Crc32(&header_, kHeaderCrcBytes);
 
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw InputError(Where(path, 0, "cannot create: " + Errno(errno)));
+  if (fd_ < 0) {
+    const int e = errno;
+    throw FeatureLogIoError(Where(path, 0, "cannot create: " + Errno(e)), e);
+  }
   if (const int rc = WriteAll(fd_, &header_, sizeof(header_), -1); rc < 0) {
     ::close(fd_);
     fd_ = -1;
-    throw InputError(Where(path, 0, "cannot write the header: " + Errno(-rc)));
+    throw FeatureLogIoError(Where(path, 0, "cannot write the header: " + Errno(-rc)), -rc);
   }
   buffer_.reserve(FeatureRecordBytes(kMaxLoggedSegments, kMaxLoggedSegments));
 }
@@ -226,7 +229,10 @@ void FeatureLogWriter::Close() {
   if (fd_ < 0) return;
   const int rc = ::close(fd_);
   fd_ = -1;
-  if (rc != 0) throw InputError(Where(path_, 0, "close: " + Errno(errno)));
+  if (rc != 0) {
+    const int e = errno;
+    throw FeatureLogIoError(Where(path_, 0, "close: " + Errno(e)), e);
+  }
 }
 
 void FeatureLogWriter::Append(const FeatureFrame& frame) {
@@ -274,8 +280,8 @@ void FeatureLogWriter::Append(const FeatureFrame& frame) {
   if (const int rc = WriteAll(fd_, buffer_.data(), bytes, -1); rc < 0) {
     ::close(fd_);
     fd_ = -1;
-    throw InputError(
-        Where(path_, 0, "cannot write record " + std::to_string(count_) + ": " + Errno(-rc)));
+    throw FeatureLogIoError(
+        Where(path_, 0, "cannot write record " + std::to_string(count_) + ": " + Errno(-rc)), -rc);
   }
   // The record is complete (in the page cache) before the count says so. Count, reserved word
   // and header CRC are the header's last 16 bytes: one pwrite.
@@ -288,7 +294,7 @@ void FeatureLogWriter::Append(const FeatureFrame& frame) {
       rc < 0) {
     ::close(fd_);
     fd_ = -1;
-    throw InputError(Where(path_, 0, "cannot update the record count: " + Errno(-rc)));
+    throw FeatureLogIoError(Where(path_, 0, "cannot update the record count: " + Errno(-rc)), -rc);
   }
   header_ = updated;
   ++count_;

@@ -29,6 +29,7 @@
 #include "core/geometry/pose.hpp"
 #include "core/recognizer.hpp"
 #include "core/triplet/triplet.hpp"
+#include "tools/common/error.hpp"
 
 namespace tribors::tools {
 
@@ -144,8 +145,20 @@ void FillFeatureFrame(std::string_view image, std::uint64_t frame_id, const Resu
                       std::span<std::uint32_t> order, std::span<std::uint32_t> index,
                       FeatureFrame* out, int* dropped);
 
-/// Appends frames to a new log (created or truncated). Not copyable. Throws InputError naming
-/// the file on I/O errors; after a failed write the writer is closed.
+/// An I/O error of a FeatureLogWriter (an InputError naming the file), with its errno: the cell
+/// treats a full disk (ENOSPC, EDQUOT, EFBIG) as a runtime condition, not a config error.
+class FeatureLogIoError : public InputError {
+ public:
+  FeatureLogIoError(const std::string& what, int error) : InputError(what), error_(error) {}
+  [[nodiscard]] int error() const { return error_; }
+
+ private:
+  int error_;
+};
+
+/// Appends frames to a new log (created or truncated). Not copyable. Throws FeatureLogIoError
+/// naming the file on I/O errors (InputError for bad frames); after a failed write the writer is
+/// closed.
 class FeatureLogWriter {
  public:
   FeatureLogWriter(const std::string& path, const FeatureLogInfo& info);
