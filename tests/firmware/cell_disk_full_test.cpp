@@ -178,7 +178,8 @@ TEST(CellFaults, StartsWithoutItsRecordingWhenTheDiskIsAlreadyFull) {
 // [recording] features on a full disk (RLIMIT_FSIZE, EFBIG): at start the cell runs without the
 // log ("features not started", not a config error); when it fills up while running, the log
 // stops ("features stopped") and the log reads up to its last complete record. Every trigger gets
-// its result either way, with error code 9 from then on.
+// its result either way, with error code 9 from then on. No time budget: every cube frame is a
+// match (a record) however slow the build (ThreadSanitizer).
 TEST(CellFaults, FeatureLogOnAFullDiskStopsItNotTheCell) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
   const std::string source = test::CubeRecording(0, 20);
@@ -190,7 +191,7 @@ TEST(CellFaults, FeatureLogOnAFullDiskStopsItNotTheCell) {
     const std::string config = test::WriteTextFile(
         tag + ".toml",
         CellConfigText("replay:" + source + "?pace=fast&loop=1", "modbus", port, "") +
-            "features = \"" + log_path + "\"\n");
+            "features = \"" + log_path + "\"\n[recognition]\ntime_budget_ms = 0\n");
     ChildOptions o;
     o.fsize_limit = limit;
     CellChild cell(config, tag, o);
@@ -198,18 +199,28 @@ TEST(CellFaults, FeatureLogOnAFullDiskStopsItNotTheCell) {
                                                  << cell.log();
     PlcClient plc(port);
     ASSERT_TRUE(plc.ok());
-    int with_error = 0;
-    for (int k = 0; k < 8; ++k) {
-      const Handshake h = plc.Trigger(10000);
+    const char* expect = limit == 100 ? "features not started" : "features stopped";
+    // Until the log has failed (at once at start: 100 bytes do not hold the 128-byte header;
+    // 6000 bytes hold the header and two records), then 3 more: each gets its result.
+    int after_fault = -1, handshakes = 0;
+    while (after_fault < 3 && handshakes < 60) {
+      const Handshake h = plc.Trigger(30000);
+      ++handshakes;
       ASSERT_TRUE(h.ok) << h.what << "\n" << cell.log();
       EXPECT_TRUE(h.one_result);
       EXPECT_NE(h.code, kFault);
-      with_error += h.error == kRecordingFailed;
+      if (after_fault >= 1) {
+        EXPECT_EQ(h.error, kRecordingFailed) << "handshake " << handshakes;
+      }
+      if (after_fault >= 0)
+        ++after_fault;
+      else if (cell.log().find(expect) != std::string::npos)
+        after_fault = 0;
     }
-    EXPECT_THAT(cell.log(), HasSubstr(limit == 100 ? "features not started" : "features stopped"));
+    ASSERT_EQ(after_fault, 3) << "no '" << expect << "' after " << handshakes << " frames\n"
+                              << cell.log();
     EXPECT_THAT(cell.log(), HasSubstr("File too large"));
-    EXPECT_GE(with_error, limit == 100 ? 8 : 1);
-    if (limit > 100) {  // a complete record or two, then the cut-off one
+    if (limit > 100) {  // two complete records, then the cut-off one
       std::vector<std::string> notes;
       const tools::FeatureLog log = tools::LoadFeatureLog(log_path, true, &notes);
       EXPECT_GE(log.frames.size(), 1u);
