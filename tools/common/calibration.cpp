@@ -30,13 +30,8 @@ std::string Describe(const StorageNode& n) {
     case Kind::kInt:
     case Kind::kReal:
       return n.text.empty() ? "a number" : n.text;
-    case Kind::kString: {
-      // (appended, not `"'" + ...`: g++ 12 warns -Wrestrict on that at -O3, a false positive)
-      std::string s(1, '\'');
-      s.append(EscapeControl(std::string_view(n.text).substr(0, 24)));
-      s.append(n.text.size() > 24 ? "...'" : "'");
-      return s;
-    }
+    case Kind::kString:
+      return QuotedStart(n.text);
     case Kind::kSeq:
       return "a sequence";
     case Kind::kMap:

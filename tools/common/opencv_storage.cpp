@@ -18,6 +18,15 @@
 
 namespace tribors::tools {
 
+std::string QuotedStart(std::string_view text) {
+  constexpr std::size_t kShown = 24;
+  // (appended, not `"'" + ...`: g++ 12 warns -Wrestrict on that at -O3, a false positive)
+  std::string out(1, '\'');
+  out.append(EscapeControl(text.substr(0, kShown)));
+  out.append(text.size() > kShown ? "...'" : "'");
+  return out;
+}
+
 const StorageNode* StorageNode::Find(std::string_view name) const {
   if (kind != Kind::kMap) return nullptr;
   for (const StorageNode& c : children)
@@ -43,14 +52,9 @@ std::string Lower(std::string_view s) {
   return out;
 }
 
-/// At most this many characters of the text are quoted in a message.
-constexpr std::size_t kSnippet = 24;
-
+/// The rest of the line from `s` on, quoted for a message (QuotedStart).
 std::string Snippet(std::string_view s) {
-  const std::size_t end = std::min(s.find_first_of("\r\n"), s.size());
-  std::string out = EscapeControl(s.substr(0, std::min(end, kSnippet)));
-  if (end > kSnippet) out += "...";
-  return "'" + out + "'";
+  return QuotedStart(s.substr(0, std::min(s.find_first_of("\r\n"), s.size())));
 }
 
 /// A scalar's kind from its text, by OpenCV's rule: a number starts with a digit, a sign and a

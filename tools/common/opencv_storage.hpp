@@ -41,6 +41,10 @@ struct StorageNode {
 /// (XML, JSON alike). The result is the top-level collection.
 StorageNode ReadStorage(std::string_view text, const std::string& path);
 
+/// `text` for a one-line message: in single quotes, its first 24 characters with control
+/// characters escaped, "..." when there are more (`'hello world'`, `'a\nb'`).
+std::string QuotedStart(std::string_view text);
+
 /// "YAML", "XML" or "JSON": the format ReadStorage takes `text` to be.
 const char* StorageFormat(std::string_view text);
 
