@@ -19,12 +19,13 @@ if(TRIBORS_TEST_CLI AND NOT EXISTS "${TRIBORS_TEST_CLI}")
                       "tribors binary, e.g. build/release/tools/tribors)")
 endif()
 
-add_library(tribors_test_support STATIC support/test_paths.cpp)
+add_library(tribors_test_support STATIC support/test_paths.cpp support/run_subcommand.cpp)
 target_include_directories(tribors_test_support PUBLIC ${TRIBORS_ROOT})
 target_compile_definitions(tribors_test_support PUBLIC
   TRIBORS_SOURCE_DIR="${TRIBORS_ROOT}" TRIBORS_VISP_DIR="${TRIBORS_VISP_DIR}"
   TRIBORS_BINARY_DIR="${CMAKE_BINARY_DIR}")
-target_link_libraries(tribors_test_support PUBLIC tribors_common GTest::gtest GTest::gmock)
+target_link_libraries(tribors_test_support PUBLIC tribors_common GTest::gtest GTest::gmock
+                      PRIVATE CLI11::CLI11)
 
 add_library(tribors_alloc_counter OBJECT support/alloc_counter.cpp)
 target_include_directories(tribors_alloc_counter PUBLIC ${TRIBORS_ROOT})

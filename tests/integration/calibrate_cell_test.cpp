@@ -7,7 +7,6 @@
 // (tools/run-tsan.sh) has nothing to check in it.
 #include <gtest/gtest.h>
 
-#include <CLI/CLI.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>

@@ -1,6 +1,7 @@
 // `tribors cad info FILE [--scale S] [--crease-angle DEG] [--json]`: what tribors reads from a
 // CAD file -- counts, bounds and diameter in metres; notes about ignored content on stderr.
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
 #include <nlohmann/json.hpp>

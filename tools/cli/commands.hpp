@@ -2,8 +2,11 @@
 /// Every `tribors` subcommand registers itself on the app here. A command's callback throws
 /// InputError for bad input; main() turns it into `tribors: <message>` and a non-zero exit.
 
-#include <CLI/CLI.hpp>
 #include <string>
+
+namespace CLI {
+class App;
+}  // namespace CLI
 
 namespace tribors::tools {
 

@@ -1,4 +1,5 @@
 // `tribors detect`: recognize the model's object in images; one JSON object per image.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

@@ -2,6 +2,7 @@
 // latency percentiles; an overlay contact sheet. `tribors eval --triplet-rates`: the paper's
 // synthetic-vs-real experiment (per model, the share of triplets whose best image triplets lead
 // to a verified, correct match), for several models side by side.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
 #include <cmath>

@@ -15,8 +15,10 @@ int ExitCode() {
 
 void SetCommandLine(int argc, char** argv) {
   g_command_line.clear();
-  for (int i = 0; i < argc; ++i)
-    g_command_line += (i ? " " : "") + std::string(argv[i]);
+  for (int i = 0; i < argc; ++i) {
+    if (i) g_command_line += ' ';
+    g_command_line += argv[i];
+  }
 }
 const std::string& CommandLine() {
   return g_command_line;

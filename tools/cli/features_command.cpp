@@ -1,4 +1,5 @@
 // `tribors features info`: what feature logs (.trfl, from `tribors detect --features`) hold.
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <map>

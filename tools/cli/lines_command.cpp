@@ -1,4 +1,5 @@
 // `tribors lines`: line segments of grey images, as JSON lines or text, with optional overlays.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>

@@ -1,5 +1,6 @@
 // `tribors refine`: a real probability model from feature logs of verified real frames
 // (METHOD.md, "Real probability models").
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>

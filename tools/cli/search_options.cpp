@@ -1,5 +1,6 @@
 #include "tools/cli/search_options.hpp"
 
+#include <CLI/CLI.hpp>
 #include <string>
 
 #include "tools/render/view_options.hpp"

@@ -3,10 +3,13 @@
 /// `tribors eval`: registration, the range checks (BadOption: one line, exit 2) and the copy
 /// into RecognizerLimits.
 
-#include <CLI/CLI.hpp>
 #include <string>
 
 #include "core/recognizer.hpp"
+
+namespace CLI {
+class App;
+}  // namespace CLI
 
 namespace tribors::tools {
 

@@ -16,6 +16,7 @@
 // edge (core MarkCoincident() with RecognizerOptions' coincident_px and final-round angle: a face
 // seen edge-on shows one image edge, not two). Image i depends on (--seed, i) only, so any
 // --threads gives the same files.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <cerrno>

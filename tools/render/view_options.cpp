@@ -1,5 +1,6 @@
 #include "tools/render/view_options.hpp"
 
+#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>

@@ -3,12 +3,15 @@
 ///   --azimuth A:B  --elevation A:B  --roll A:B  (degrees)  --distance MIN:MAX (metres)  --up AXIS
 /// Values are validated with one-line errors naming the option and the value.
 
-#include <CLI/CLI.hpp>
 #include <string>
 
 #include "core/geometry/camera.hpp"
 #include "core/wireframe/wireframe.hpp"
 #include "tools/render/view_sampling.hpp"
+
+namespace CLI {
+class App;
+}  // namespace CLI
 
 namespace tribors::tools {
 

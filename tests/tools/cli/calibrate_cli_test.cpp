@@ -2,7 +2,6 @@
 // one-line errors for bad options and unusable image sets (the fit itself: calibrate_test).
 #include <gtest/gtest.h>
 
-#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
