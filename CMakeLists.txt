@@ -55,6 +55,7 @@ find_package(Threads REQUIRED)
 # Includes name the path from the repository root: #include "core/lines/segment_detector.hpp".
 set(TRIBORS_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 include(cmake/TriborsLibrary.cmake)
+include(cmake/TestScheduling.cmake)
 
 add_subdirectory(core)
 add_subdirectory(drivers)
@@ -74,3 +75,4 @@ endif()
 if(TRIBORS_BUILD_TESTS OR TRIBORS_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+tribors_check_waiting_tests()

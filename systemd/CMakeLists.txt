@@ -43,3 +43,4 @@ set_tests_properties(systemd_unit_security systemd_unit_verify systemd_sysusers_
 # cpack installs into its own staging directory; RUN_SERIAL keeps two packagings apart.
 set_tests_properties(package_deb PROPERTIES LABELS cell TIMEOUT 300 SKIP_RETURN_CODE 77
                      RUN_SERIAL ON)
+tribors_schedule_tests()

@@ -110,6 +110,8 @@ foreach(entry IN LISTS TRIBORS_TEST_COSTS)
   set_tests_properties(${name} PROPERTIES COST ${cost})
 endforeach()
 
+tribors_schedule_tests()
+
 # Benchmarks: built, not run by ctest (they print ratios; see README).
 if(NOT TRIBORS_BUILD_BENCHMARKS)
   return()

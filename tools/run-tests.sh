@@ -25,7 +25,7 @@ done_step() { echo "== $1 took $((SECONDS - step_start)) s"; }
 step "release (g++)"
 cmake --preset release -G Ninja >/dev/null
 cmake --build --preset release -j "$JOBS"
-ctest --preset release -j "$JOBS"
+ctest --preset release -j "$((JOBS + 1))"  # + 1: cmake/TestScheduling.cmake
 done_step release
 
 if [ "${1:-}" = "--quick" ]; then exit 0; fi
@@ -33,7 +33,7 @@ if [ "${1:-}" = "--quick" ]; then exit 0; fi
 step "clang-asan: clang 14, ASan + UBSan, the whole suite (warnings are errors)"
 cmake --preset clang-asan -G Ninja >/dev/null
 cmake --build --preset clang-asan -j "$JOBS"
-ctest --preset clang-asan -j "$JOBS"
+ctest --preset clang-asan -j "$((JOBS + 1))"
 done_step "clang-asan build and tests"
 
 step "clang-asan: fuzz targets, ${FUZZ_SECONDS} s each"

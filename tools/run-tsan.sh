@@ -32,4 +32,4 @@ if [ "${#tests[@]}" -eq 0 ]; then
 fi
 cmake --build --preset tsan -j "$JOBS" --target tribors-cell "${tests[@]}"
 regex="^($(IFS='|'; echo "${tests[*]}"))\$"
-ctest --preset tsan -R "$regex" -j "$JOBS" "$@"
+ctest --preset tsan -R "$regex" -j "$((JOBS + 1))" "$@"  # + 1: cmake/TestScheduling.cmake
