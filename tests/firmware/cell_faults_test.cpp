@@ -109,6 +109,11 @@ struct LossRun {
   std::string failure;
 };
 
+/// The grab timeout of the packet-loss runs. Every trigger whose frame lost a packet waits it out
+/// (about 30 per run of the test), so it is kept short; a whole frame arrives in under 100 ms
+/// (measured: trigger -> frame at most 81 ms in Release).
+constexpr int kLossGrabTimeoutMs = 400;
+
 /// The cell on the fake camera losing `lost_ratio` of its GVSP packets, Modbus trigger and
 /// software trigger, recording what it recognizes into `record`. Triggers until `want` frames
 /// were recognized or `max_triggers` were sent.
@@ -122,7 +127,7 @@ LossRun RunWithPacketLoss(double lost_ratio, const std::string& serial, test::Pa
   }
   // 16 KiB packets: 19 per 640x480 frame, so 10 % loss still lets some frames arrive whole.
   CellConfig c = test::CubeCellConfig("loss.toml", "gige:" + serial + "?packet_size=16384");
-  c.camera.timeout_ms = 600;
+  c.camera.timeout_ms = kLossGrabTimeoutMs;
   c.camera.reconnect_initial_ms = 200;
   c.record_frames = record;
   Cell cell(c);
@@ -221,7 +226,8 @@ TEST(CellFaults, GvspPacketLossEveryTriggerOneResultDeliveredFramesBitExact) {
     // A recognized frame never waited out a lost one (the grab timeout), and the time from the
     // trigger to its frame is the loss-free run's (recognition time is left out: it depends on
     // the image and, under a sanitizer, on nothing the camera does).
-    EXPECT_LT(Percentile(acquisition, 1.0), 600.0) << "a delivered frame took a timeout";
+    EXPECT_LT(Percentile(acquisition, 1.0), kLossGrabTimeoutMs)
+        << "a delivered frame took a timeout";
     if (ratio == 0.0) {
       reference = run;
     } else {
