@@ -3,12 +3,12 @@
 # A test holds one core while it runs: ctest's resource "cpus", described by
 # <build tree>/ctest-resources.json (one slot per logical core of the machine that configured the
 # tree), which the test presets pass to ctest. The exceptions are the tests that wait on Aravis'
-# fake GigE camera (heartbeat loss, GVCP retries and grab timeouts: 24-28 s each in Release, with
+# fake GigE camera (heartbeat loss, GVCP retries and grab timeouts: 12-28 s each in Release, with
 # under 5 s of CPU); they share one lock (the camera's port, tests/CMakeLists.txt) and hold no
 # core. So `ctest -j <cores + 1>` (tools/run-tests.sh, tools/run-tsan.sh) runs one of them beside
 # a test on every core, where `-j <cores>` let them idle a core for ~80 s. Run without the
 # resource file, ctest ignores "cpus" and -j alone counts.
-set(TRIBORS_WAITING_TESTS gige_test cell_gige_test cell_faults_test)
+set(TRIBORS_WAITING_TESTS gige_test cell_gige_test cell_packet_loss_test)
 
 cmake_host_system_information(RESULT tribors_cores QUERY NUMBER_OF_LOGICAL_CORES)
 file(WRITE ${CMAKE_BINARY_DIR}/ctest-resources.json
