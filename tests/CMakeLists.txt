@@ -26,6 +26,26 @@ target_compile_definitions(tribors_test_support PUBLIC
   TRIBORS_BINARY_DIR="${CMAKE_BINARY_DIR}")
 target_link_libraries(tribors_test_support PUBLIC tribors_common GTest::gtest GTest::gmock
                       PRIVATE CLI11::CLI11)
+# The headers most tests include (support/test_pch.hpp) are compiled once, with the support
+# library, and every test executable reuses them (REUSE_FROM: the tests' compile flags are the
+# support library's; their extra definitions, TRIBORS_CLI and the like, are used by no header in
+# it). On by default with clang only: the clang-asan tree builds 490 s -> 411 s (README), while
+# with g++ 12 it saved 22 s and made GCC warn falsely (-Warray-bounds) on plain std::string
+# concatenations. Off, every test parses them itself: the g++ trees of CI (Release, TSan) so
+# still check that each test includes what it uses.
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(tribors_test_pch_default ON)
+else()
+  set(tribors_test_pch_default OFF)
+endif()
+option(TRIBORS_TEST_PCH "Precompile tests/support/test_pch.hpp once for all tests"
+       ${tribors_test_pch_default})
+if(TRIBORS_TEST_PCH)
+  target_precompile_headers(tribors_test_support PRIVATE support/test_pch.hpp)
+  # -pthread for every test, as glib's flags give those that link Aravis: the header must be
+  # compiled with the same _REENTRANT as every test that uses it.
+  target_compile_options(tribors_test_support PUBLIC -pthread)
+endif()
 
 add_library(tribors_alloc_counter OBJECT support/alloc_counter.cpp)
 target_include_directories(tribors_alloc_counter PUBLIC ${TRIBORS_ROOT})
@@ -68,6 +88,12 @@ foreach(test_file IN LISTS TRIBORS_TEST_FILES)
   endif()
   add_executable(${test_name} ${sources})
   target_link_libraries(${test_name} PRIVATE ${lib} tribors_test_support GTest::gtest_main)
+  if(TRIBORS_TEST_PCH)
+    target_precompile_headers(${test_name} REUSE_FROM tribors_test_support)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")  # g++ would fall back to the header unannounced
+      target_compile_options(${test_name} PRIVATE -Winvalid-pch)
+    endif()
+  endif()
   if(test_file MATCHES "^(tools/cli|firmware)/")
     if(TRIBORS_TEST_CLI)
       target_compile_definitions(${test_name} PRIVATE TRIBORS_CLI="${TRIBORS_TEST_CLI}")
