@@ -31,13 +31,9 @@
 namespace tribors::cell {
 namespace {
 
-using test::CellLoop;
-using test::Handshake;
-using test::Percentile;
-using test::PlcClient;
-
-constexpr std::uint16_t kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
 constexpr std::uint16_t kMatch = static_cast<std::uint16_t>(io::ResultCode::kMatch);
+constexpr std::uint16_t kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+using test::Percentile;
 
 /// The recognizer the cell builds, for comparing results (no time budget: deterministic).
 struct DirectRecognizer {
@@ -103,14 +99,14 @@ LossRun RunWithPacketLoss(double lost_ratio, const std::string& serial, test::Pa
     run.failure = "start: " + error + (cell.status().online ? "" : " (camera offline)");
     return run;
   }
-  CellLoop loop(cell);
-  PlcClient plc(cell.modbus_port());
+  test::CellLoop loop(cell);
+  test::PlcClient plc(cell.modbus_port());
   if (!plc.ok()) {
     run.failure = "the PLC cannot connect";
     return run;
   }
   while (run.delivered < want && run.triggers < max_triggers) {
-    const Handshake h = plc.Trigger(10000);
+    const test::Handshake h = plc.Trigger(10000);
     ++run.triggers;
     if (!h.ok) {
       ++run.failed_handshakes;
