@@ -109,7 +109,9 @@ class SegmentDetector {
 
   /// Clears `out` and fills it with the segments of `image`. `out` must have been built with a
   /// capacity of at least options.max_segments (it is the caller's preallocated buffer).
-  DetectStatus Detect(const ImageView& image, FixedVector<Segment>& out);
+  /// A frame it refuses (empty, larger than the maximum) gives no segments, and a full output is
+  /// truncated: the status says which, so it must not be ignored.
+  [[nodiscard]] DetectStatus Detect(const ImageView& image, FixedVector<Segment>& out);
 
   [[nodiscard]] const SegmentDetectorOptions& options() const;
 

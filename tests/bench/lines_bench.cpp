@@ -17,6 +17,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ximgproc.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -55,7 +56,12 @@ std::vector<Detector> MakeDetectors(int max_w, int max_h) {
     auto det = std::make_shared<tribors::SegmentDetector>(o);
     auto buf = std::make_shared<tribors::FixedVector<Segment>>(o.max_segments);
     d.push_back({"tribors", [det, buf](const cv::Mat& img, std::vector<Segment>* out) {
-                   det->Detect(tribors::tools::View(img), *buf);
+                   const tribors::DetectStatus status =
+                       det->Detect(tribors::tools::View(img), *buf);
+                   if (status == tribors::DetectStatus::kEmptyImage ||
+                       status == tribors::DetectStatus::kImageTooLarge)
+                     throw std::runtime_error(std::string("tribors detector: ") +
+                                              tribors::ToString(status));
                    if (out) out->assign(buf->begin(), buf->end());
                    return buf->size();
                  }});

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <opencv2/core/utility.hpp>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "core/model/model_view.hpp"
@@ -110,13 +112,26 @@ void RunTrain(const TrainArgs& a) {
   prov.command_line = a.command_line;
   const std::uint32_t symmetry =
       a.symmetry == "cube" || (a.symmetry == "auto" && LooksLikeCube(model)) ? 1 : 0;
-  const model::ModelData data = BuildModelData(model, camera, o, r, prov, symmetry);
-  WriteModelFile(a.out, data);
   std::size_t triplets = 0;
   for (const auto& c : r.classes)
     triplets += c.statistics.triplets.size();
   for (const std::string& w : EmptyClassWarnings(r, o.statistics))
     std::fprintf(stderr, "tribors train: warning: %s\n", w.c_str());
+  if (r.truncated_renders > 0)
+    std::fprintf(stderr,
+                 "tribors train: warning: %d of %d renders had more than %d line segments (the "
+                 "extractor's capacity); theirs were cut off there\n",
+                 r.truncated_renders, r.renders, o.lines.max_segments);
+  // A model without triplets opens and runs but can never form a hypothesis: refuse to write it.
+  if (triplets == 0) {
+    char range[64];
+    std::snprintf(range, sizeof range, "%g:%g m", o.range.distance_min_m, o.range.distance_max_m);
+    throw std::runtime_error(a.out + ": not written: no view class kept a triplet (warnings " +
+                             "above), so the model could recognize nothing; check that the " +
+                             "part shows edges at --distance " + range + " through " + a.camera);
+  }
+  const model::ModelData data = BuildModelData(model, camera, o, r, prov, symmetry);
+  WriteModelFile(a.out, data);
   std::printf(
       "trained %s: %zu view classes from %d views, %d renders, %zu triplets -> %s "
       "(%.1f s, %d threads, peak RSS %.0f MiB)\n",

@@ -6,8 +6,10 @@
 #include <cstdio>
 #include <exception>
 #include <mutex>
+#include <string>
 #include <thread>
 
+#include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/render/random.hpp"
 #include "tools/render/renderer.hpp"
@@ -58,13 +60,26 @@ Pose RandomPoseInClass(const ViewClasses& vcs, const ViewClass& c, const ViewRan
   return pose;
 }
 
+namespace {
+
+/// The detector takes frames of the camera's size, whatever the options' default maximum.
+SegmentDetectorOptions SizedFor(SegmentDetectorOptions o, const Camera& camera) {
+  o.max_width = std::max(camera.width(), 1);
+  o.max_height = std::max(camera.height(), 1);
+  return o;
+}
+
+}  // namespace
+
 RenderObserver::RenderObserver(const Wireframe& model, const Camera& camera, const TrainOptions& o)
     : options_(o),
       renderer_(model, camera),
-      detector_(o.lines),
+      detector_(SizedFor(o.lines, camera)),
       segments_(static_cast<std::size_t>(o.lines.max_segments)),
       matcher_(static_cast<int>(model.edges.size()), o.max_image_segments),
-      matches_(model.edges.size()) {}
+      matches_(model.edges.size()),
+      width_(camera.width()),
+      height_(camera.height()) {}
 
 ImageObservations RenderObserver::Observe(const Pose& pose, const SceneParams& scene,
                                           Quality* quality) {
@@ -75,7 +90,16 @@ ImageObservations RenderObserver::Observe(const Pose& pose, const SceneParams& s
 ImageObservations RenderObserver::ObserveImage(const cv::Mat& image, const Pose& pose,
                                                Quality* quality) {
   const TrainOptions& o = options_;
-  detector_.Detect(View(image), segments_);
+  if (image.cols != width_ || image.rows != height_)
+    throw InputError("training image is " + std::to_string(image.cols) + "x" +
+                     std::to_string(image.rows) + ", the camera's frame is " +
+                     std::to_string(width_) + "x" + std::to_string(height_));
+  const DetectStatus status = detector_.Detect(View(image), segments_);
+  if (status == DetectStatus::kTooManySegments) {
+    ++truncated_;
+  } else if (status != DetectStatus::kOk) {
+    throw InputError(std::string("training image: line segments: ") + ToString(status));
+  }
   // The longest segments, as the runtime matcher sees them.
   std::sort(segments_.begin(), segments_.end(),
             [](const Segment& a, const Segment& b) { return a.length() > b.length(); });
@@ -169,14 +193,16 @@ TrainResult Train(const Wireframe& model, const Camera& camera, const TrainOptio
   int threads = o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, std::max(1, static_cast<int>(n)));
   std::atomic<std::size_t> next{0};
-  std::atomic<int> done{0};
+  std::atomic<int> done{0}, truncated{0};
   std::mutex progress_mutex;
   std::exception_ptr failure;
   auto work = [&]() {
     try {
       RenderObserver w(model, camera, o);
       for (std::size_t i = next++; i < n; i = next++) {
+        const int before = w.truncated();
         result.classes[i] = TrainClass(w, model, camera, vcs, i, o);
+        truncated += w.truncated() - before;
         const int d = ++done;
         if (progress) {
           std::lock_guard<std::mutex> lock(progress_mutex);
@@ -197,6 +223,7 @@ TrainResult Train(const Wireframe& model, const Camera& camera, const TrainOptio
     t.join();
   if (failure) std::rethrow_exception(failure);
   result.renders = static_cast<int>(n) * o.renders_per_class;
+  result.truncated_renders = truncated;
   return result;
 }
 

@@ -56,6 +56,9 @@ struct TrainResult {
   std::vector<TrainedClass> classes;
   int views = 0;
   int renders = 0;
+  /// Renders with more segments than the detector's capacity (`lines.max_segments`): their
+  /// segments were truncated, so the statistics may miss edges.
+  int truncated_renders = 0;
   double spacing_deg = 0;
 };
 
@@ -96,6 +99,9 @@ class RenderObserver {
   ImageObservations ObserveImage(const cv::Mat& image, const Pose& camera_from_model,
                                  Quality* quality = nullptr);
 
+  /// Observations whose segments filled the detector's capacity (their segments were truncated).
+  [[nodiscard]] int truncated() const { return truncated_; }
+
   /// The matches of the last observation (with overlaps and distances); valid until the next.
   [[nodiscard]] std::span<const EdgeMatch> last_matches() const {
     return {matches_.data(), static_cast<std::size_t>(num_matches_)};
@@ -110,6 +116,8 @@ class RenderObserver {
   EdgeMatcher matcher_;
   std::vector<EdgeMatch> matches_;
   int num_matches_ = 0;
+  int width_ = 0, height_ = 0;  ///< the camera's frame
+  int truncated_ = 0;
 };
 
 /// The domain randomization of one training render.

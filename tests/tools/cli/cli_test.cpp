@@ -175,6 +175,16 @@ TEST(Cli, ModelAndDetectInputErrors) {
   ExpectOneLineError(Tribors("train " + tribors::test::VispPath("mbt/cube.cao") +
                              " -o x.trbm --camera " + cam + " --views 3"),
                      "--views");
+  // A part too far away to show an edge: no triplet anywhere, so no model is written (exit 1).
+  const std::string far = tribors::test::TempDir() + "/far.trbm";
+  const CliRun r = Tribors("train " + tribors::test::VispPath("mbt/cube.cao") + " -o " + far +
+                           " --camera " + cam + " --distance 40:50 --views 10 --renders 3 -q");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("tribors: " + far + ": not written: no view class kept a triplet"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("--distance 40:50 m"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::ifstream(far).good());
 }
 
 }  // namespace

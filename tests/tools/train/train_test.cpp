@@ -4,11 +4,13 @@
 
 #include <chrono>
 #include <cstring>
+#include <opencv2/core.hpp>
 
 #include "core/model/model_view.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/calibration.hpp"
+#include "tools/common/error.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"
 
@@ -110,6 +112,46 @@ TEST(Train, EmptyClassWarningsNameTheClassAndThePruningStep) {
             "view class 1 (prior 0.100, 4 views, spread 25.0 deg) has no triplets: 84 candidates, "
             "84 seen together in >= 50% of its 24 renders, 0 with sigmas within 0.35 rad / 0.60, "
             "0 distinctive enough");
+}
+
+// Training renders at the camera's size, also above the line extractor's default maximum frame
+// (1920 x 1200): a 5 MP camera used to give a model without a single triplet, because the
+// extractor refused every render and training did not look at why.
+TEST(Train, CameraLargerThanTheExtractorsDefaultFrame) {
+  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
+  const Camera vga = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  const Camera large = vga.Scaled(3.2);  // 2048 x 1536
+  ASSERT_GT(large.width(), SegmentDetectorOptions{}.max_width);
+  TrainOptions o = SmallOptions(cube, 2);
+  o.classes.views = 20;
+  o.renders_per_class = 3;
+  const TrainResult r = Train(cube, large, o);
+  std::size_t triplets = 0;
+  double matched = 0;
+  for (const auto& c : r.classes) {
+    triplets += c.statistics.triplets.size();
+    matched += c.mean_matched_edges;
+  }
+  matched /= static_cast<double>(r.classes.size());
+  std::printf("2048 x 1536: %zu classes, %zu triplets, %.1f edges matched per render\n",
+              r.classes.size(), triplets, matched);
+  EXPECT_GE(matched, 5.0);
+  EXPECT_GE(triplets, 2 * r.classes.size());
+  EXPECT_EQ(r.truncated_renders, 0);
+}
+
+// An image of another size than the camera's is refused, naming both sizes.
+TEST(Train, ObservingAnImageOfAnotherSizeIsAnInputError) {
+  const Wireframe cube = LoadCad(test::VispPath("mbt/cube.cao"));
+  const Camera cam = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  RenderObserver observer(cube, cam, TrainOptions{});
+  const cv::Mat small(240, 320, CV_8UC1, cv::Scalar(128));
+  try {
+    observer.ObserveImage(small, Pose{});
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "training image is 320x240, the camera's frame is 640x480");
+  }
 }
 
 }  // namespace
