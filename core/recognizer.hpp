@@ -305,11 +305,23 @@ struct TripletTrial {
   float residual_px = 0;         ///< its RMS residual
 };
 
+/// The binning (core/lines/binning.hpp) that brings frames of `frame_width` x `frame_height` to
+/// the size `model` was trained for: 1 when they agree, k in 2..kMaxBinning when the frame's
+/// sides binned by k (whole blocks) give the model's, 0 when neither. A model trained for a
+/// camera binned by k (`tribors train --binning k`) thus recognizes that camera's full frames.
+int RecognitionBinning(const model::ModelView& model, int frame_width, int frame_height);
+
 class Recognizer {
  public:
   /// `model` (and the bytes behind it) and `clock` must outlive the recognizer. Allocates all
   /// memory here. Check ok() / error() afterwards: an invalid combination (limits, a camera
-  /// whose size differs from the model's) leaves the recognizer unusable.
+  /// whose size is neither the model's nor a binning of it) leaves the recognizer unusable.
+  ///
+  /// `camera` is the calibration of the frames given to Recognize(). When the model was trained
+  /// for that camera binned by k (RecognitionBinning()), each frame is binned first and
+  /// recognized with camera.Binned(k): the options' pixel quantities (tolerances, thresholds)
+  /// are then binned pixels, as are last_segments(), last_matches() and last_visible(); the
+  /// search region, poses and Result's residual_px and vertex_sigma_px are the frame's.
   Recognizer(const model::ModelView& model, const Camera& camera, const RecognizerLimits& limits,
              const RecognizerOptions& options, Clock& clock);
   ~Recognizer();
@@ -355,8 +367,13 @@ class Recognizer {
 
   /// The segments of the last frame (valid until the next call), e.g. for overlays.
   [[nodiscard]] std::span<const Segment> last_segments() const;
-  /// The search region of the options (whole_frame() when there is none).
+  /// The search region of the options (whole_frame() when there is none), in frame pixels.
   [[nodiscard]] const SearchRegion& region() const;
+  /// RecognitionBinning() of the model and the camera: 1 (none), 2..kMaxBinning, or 0 (not
+  /// ok()). last_segments() and last_visible() times this are frame pixels.
+  [[nodiscard]] int binning() const;
+  /// The camera recognition runs with: the calibration, binned by binning().
+  [[nodiscard]] const Camera& camera() const;
   /// The one-to-one matches of the last result (empty for a reject; valid until the next call):
   /// model edge id -> index into last_segments(), with the visible piece it lies on. Their count
   /// is Result::lines_matched. What `tribors detect --features` logs for `tribors refine`.

@@ -132,6 +132,10 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
                             job.recognizer->error() + " (calibration " + c.calibration_file + ")");
       return kExitData;
     }
+    if (const int k = job.recognizer->binning(); k > 1)
+      LogInfo("%s: trained for %dx%d frames: the camera's %dx%d are binned by %d", path.c_str(),
+              job.recognizer->camera().width(), job.recognizer->camera().height(),
+              out->camera.width(), out->camera.height(), k);
     out->jobs.push_back(std::move(job));
   }
   return kExitOk;
@@ -730,8 +734,8 @@ struct Cell::Impl {
       info.model_crc = feature_model_crc[i] = ModelCrc(jb);
       info.model_bytes = jb.file->bytes().size();
       info.model_name = std::filesystem::path(config.model_files[i]).filename().string();
-      info.image_width = brain.camera.width();
-      info.image_height = brain.camera.height();
+      info.image_width = jb.recognizer->camera().width();  // the model's frame (binned)
+      info.image_height = jb.recognizer->camera().height();
       feature_paths[i] = FeatureLogPath(config.record_features, i, n);
       try {
         feature_logs[i] = std::make_unique<tools::FeatureLogWriter>(feature_paths[i], info);
@@ -835,7 +839,7 @@ struct Cell::Impl {
     try {
       tools::WriteImage(
           path, tools::DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match,
-                                              label, rec.region()));
+                                              label, rec.region(), rec.binning()));
     } catch (const tools::InputError& e) {
       LogWarn("overlay: %s", e.what());
     }

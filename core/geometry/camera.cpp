@@ -89,4 +89,11 @@ Camera Camera::Scaled(double f) const {
                 (cy_ + 0.5) * f - 0.5, distortion_);
 }
 
+Camera Camera::Binned(int k) const {
+  // Block u' holds pixels k u' .. k u' + k - 1, whose centre is u = k u' + (k - 1) / 2.
+  const double f = 1.0 / k;
+  return Camera(width_ / k, height_ / k, fx_ * f, fy_ * f, (cx_ + 0.5) * f - 0.5,
+                (cy_ + 0.5) * f - 0.5, distortion_);
+}
+
 }  // namespace tribors

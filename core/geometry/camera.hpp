@@ -54,6 +54,9 @@ class Camera {
 
   /// The same camera for an image scaled by `factor` (e.g. 0.5 for half resolution).
   [[nodiscard]] Camera Scaled(double factor) const;
+  /// The same camera for its frames binned by `k` >= 1 (k x k blocks, core/lines/binning.hpp):
+  /// width / k x height / k (whole blocks), block centres as pixel centres.
+  [[nodiscard]] Camera Binned(int k) const;
 
  private:
   int width_ = 0, height_ = 0;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/fixed_vector.hpp"
+#include "core/lines/binning.hpp"
 #include "core/match/pose_score.hpp"
 #include "core/model/model_wireframe.hpp"
 #include "core/pose/pose_uncertainty.hpp"
@@ -122,9 +123,20 @@ TripletStats StatsOf(const model::TripletRecord& t) {
 
 }  // namespace
 
+int RecognitionBinning(const model::ModelView& model, int frame_width, int frame_height) {
+  const model::CameraRecord& c = model.camera();
+  for (int k = 1; k <= kMaxBinning; ++k)
+    if (BinnedSide(frame_width, k) == static_cast<int>(c.width) &&
+        BinnedSide(frame_height, k) == static_cast<int>(c.height))
+      return k;
+  return 0;
+}
+
 struct Recognizer::Impl {
   const model::ModelView& model;
-  Camera camera;
+  Camera frame_camera;  // the calibration: the frames Recognize() is given
+  int binning;          // RecognitionBinning(); 0: the frame fits no binning of the model's
+  Camera camera;        // the camera recognition runs with: frame_camera binned
   RecognizerLimits limits;
   RecognizerOptions options;
   Clock& clock;
@@ -164,16 +176,20 @@ struct Recognizer::Impl {
   std::vector<TripletMatch> cached;  // per triplet: matches_per_triplet slots
   std::uint64_t frame_number = 0;
   CostOptions cost;
-  double fold_sin_max = 0;  // sin(round_angle_deg[0]): NearerOfCoincident's parallel test
+  SearchRegion frame_region;         // options.region as given, in frame pixels
+  std::vector<std::uint8_t> binned;  // the binned frame (camera's size) when binning > 1
+  double fold_sin_max = 0;           // sin(round_angle_deg[0]): NearerOfCoincident's parallel test
 
   Impl(const model::ModelView& m, const Camera& cam, const RecognizerLimits& l,
        const RecognizerOptions& o, Clock& c)
       : model(m),
-        camera(cam),
+        frame_camera(cam),
+        binning(RecognitionBinning(m, cam.width(), cam.height())),
+        camera(binning > 1 ? cam.Binned(binning) : cam),
         limits(l),
         options(o),
         clock(c),
-        detector(DetectorOptions(o.lines, cam, l)),
+        detector(DetectorOptions(o.lines, camera, l)),
         segments(static_cast<std::size_t>(l.max_segments)),
         all_lines(static_cast<std::size_t>(l.max_segments)),
         order(static_cast<std::size_t>(l.max_segments)),
@@ -197,15 +213,39 @@ struct Recognizer::Impl {
 
   void Build() {
     if (!limits.IsValid(&error)) return;
-    if (!options.region.IsValid(camera.width(), camera.height(), &error)) return;
+    if (!options.region.IsValid(frame_camera.width(), frame_camera.height(), &error)) return;
     fold_sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
     const model::CameraRecord& c = model.camera();
-    if (static_cast<int>(c.width) != camera.width() ||
-        static_cast<int>(c.height) != camera.height()) {
-      error = "camera: image size " + std::to_string(camera.width()) + "x" +
-              std::to_string(camera.height()) + " differs from the model's " +
-              std::to_string(c.width) + "x" + std::to_string(c.height);
+    if (binning == 0) {
+      error = "camera: image size " + std::to_string(frame_camera.width()) + "x" +
+              std::to_string(frame_camera.height()) + " differs from the model's " +
+              std::to_string(c.width) + "x" + std::to_string(c.height) + " (nor is it 2 to " +
+              std::to_string(kMaxBinning) + " times it, for binning)";
       return;
+    }
+    frame_region = options.region;
+    if (binning > 1) {
+      binned.resize(static_cast<std::size_t>(camera.width()) *
+                    static_cast<std::size_t>(camera.height()));
+      // The search region in binned pixels: the blocks that lie wholly inside it.
+      SearchRegion& b = options.region;
+      if (!b.whole_frame()) {
+        const int x1 = (b.x + b.width) / binning, y1 = (b.y + b.height) / binning;
+        b.x = (b.x + binning - 1) / binning;
+        b.y = (b.y + binning - 1) / binning;
+        b.width = x1 - b.x;
+        b.height = y1 - b.y;
+        if (!b.IsValid(camera.width(), camera.height(), nullptr)) {
+          error = "region: [" + std::to_string(frame_region.x) + ", " +
+                  std::to_string(frame_region.y) + ", " + std::to_string(frame_region.width) +
+                  ", " + std::to_string(frame_region.height) + "] is " + std::to_string(b.width) +
+                  "x" + std::to_string(b.height) + " px after binning by " +
+                  std::to_string(binning) + " (expected at least " +
+                  std::to_string(SearchRegion::kMinSide) + " x " +
+                  std::to_string(SearchRegion::kMinSide) + ")";
+          return;
+        }
+      }
     }
     std::size_t max_pieces = 1, max_edges = 1;
     for (std::size_t oi = 0; oi < model.objects().size(); ++oi) {
@@ -734,10 +774,23 @@ struct Recognizer::Impl {
       r.reason = RejectReason::kBadImage;
       return false;
     }
-    if (frame.width != camera.width() || frame.height != camera.height()) {
+    if (frame.width != frame_camera.width() || frame.height != frame_camera.height()) {
       r.reason = RejectReason::kImageSize;
       return false;
     }
+    if (binning > 1) {
+      const MutableImageView b{binned.data(), camera.width(), camera.height(), camera.width()};
+      if (!BinImage(frame, binning, b)) {
+        r.reason = RejectReason::kBadImage;
+        return false;
+      }
+      return SearchFrame(b.view(), r, t0);
+    }
+    return SearchFrame(frame, r, t0);
+  }
+
+  /// PrepareFrame() on a frame of the camera's size (binned when the model's is smaller).
+  bool SearchFrame(const ImageView& frame, Result& r, std::int64_t t0) {
     const SearchRegion& region = options.region;
     const DetectStatus ds = region.whole_frame()
                                 ? detector.Detect(frame, segments)
@@ -942,6 +995,7 @@ struct Recognizer::Impl {
     const std::int64_t t0 = clock.NowNs();
     auto finish = [&](Result res) {
       res.time_ns = clock.NowNs() - t0;
+      ToFramePixels(res);
       return res;
     };
     if (!PrepareFrame(frame, r, t0)) {
@@ -1072,6 +1126,12 @@ struct Recognizer::Impl {
     return best_ci;
   }
 
+  /// Result's pixel quantities in the frame's pixels (the recognition's are binned).
+  void ToFramePixels(Result& r) const {
+    r.residual_px *= static_cast<float>(binning);
+    r.vertex_sigma_px *= static_cast<float>(binning);
+  }
+
   Result VerifyFrom(const ImageView& frame, std::uint32_t object, const Pose& start) {
     Result r;
     const std::int64_t t0 = clock.NowNs();
@@ -1098,6 +1158,7 @@ struct Recognizer::Impl {
       }
     }
     r.time_ns = clock.NowNs() - t0;
+    ToFramePixels(r);
     return r;
   }
 
@@ -1162,7 +1223,7 @@ struct Recognizer::Impl {
                       std::span<TrialCandidate> each) {
     const std::size_t nt = model.triplets().size();
     if (!ok || k < 1 || k > kMaxTrialCandidates || out.size() < nt || frame.empty() ||
-        frame.width != camera.width() || frame.height != camera.height())
+        frame.width != frame_camera.width() || frame.height != frame_camera.height())
       return -1;
     const std::size_t ku = static_cast<std::size_t>(k);
     const bool detail = each.size() >= nt * ku;
@@ -1207,7 +1268,7 @@ struct Recognizer::Impl {
             t.pose = v.pose;
             t.score = static_cast<float>(v.explained);
             t.lines_matched = v.matched;
-            t.residual_px = static_cast<float>(v.residual);
+            t.residual_px = static_cast<float>(v.residual * binning);
           }
         }
       }
@@ -1244,7 +1305,13 @@ int Recognizer::TryEveryTriplet(const ImageView& frame, int k, std::span<Triplet
   return impl_->TryEveryTriplet(frame, k, out, candidates);
 }
 const SearchRegion& Recognizer::region() const {
-  return impl_->options.region;
+  return impl_->frame_region;
+}
+int Recognizer::binning() const {
+  return impl_->binning;
+}
+const Camera& Recognizer::camera() const {
+  return impl_->camera;
 }
 
 std::span<const Segment> Recognizer::last_segments() const {

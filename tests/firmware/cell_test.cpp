@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <thread>
 #include <vector>
 
@@ -597,6 +599,67 @@ TEST(Cell, StartRefusesACalibrationOfAnotherImageSizeThanTheModel) {
   EXPECT_THAT(error, HasSubstr(test::CachedCubeModel() +
                                ": camera: image size 320x240 differs from the model's 640x480"));
   EXPECT_THAT(error, HasSubstr("camera_320x240.yaml"));
+}
+
+// A camera of twice the model's size (its frames each pixel a 2 x 2 block of the real cube's):
+// the recognizer bins the frames, and the cell reports what the recognizer gives on the frames
+// themselves, with the pose sigma in the camera's pixels; its feature log holds the binned
+// frames' segments, at the model's frame size, as `tribors refine` reads them.
+TEST(Cell, BinsTheFramesOfACameraTwiceTheModelsSize) {
+  constexpr int kFrames = 8;
+  const std::string dir = test::TempDir() + "/frames_1280x960";
+  std::filesystem::create_directories(dir);
+  for (int f = 0; f < kFrames; ++f) {
+    cv::Mat up;
+    cv::resize(tools::ReadGrey(test::CubeFramePath(f)), up, {}, 2, 2, cv::INTER_NEAREST);
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame%02d.pgm", f);
+    ASSERT_TRUE(cv::imwrite(dir + name, up));
+  }
+  const Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  const Camera twice = camera.Scaled(2);
+  char yaml[512];
+  std::snprintf(yaml, sizeof yaml,
+                "%%YAML:1.0\n---\nimage_width: %d\nimage_height: %d\n"
+                "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                "   data: [ %.17g, 0., %.17g, 0., %.17g, %.17g, 0., 0., 1. ]\n",
+                twice.width(), twice.height(), twice.fx(), twice.cx(), twice.fy(), twice.cy());
+  CellConfig c = BaseConfig("images:" + dir);
+  c.calibration_file = test::WriteTextFile("camera_1280x960.yaml", yaml);
+  c.record_features = test::TempDir() + "/binned_features.trfl";
+
+  const tools::MappedFile file(test::CachedCubeModel());
+  model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open(file.bytes(), &error)) << error;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  tools::SteadyClock clock;
+  Recognizer direct(view, camera, limits, RecognizerOptions{}, clock);
+  ASSERT_TRUE(direct.ok());
+  int matches = 0;
+  {
+    Cell cell(c);
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+    for (int f = 0; f < kFrames; ++f) {
+      const std::uint32_t id = cell.status().result_id;
+      ASSERT_TRUE(StepUntil(cell, [&] { return cell.status().result_id != id; })) << f;
+      const io::CellStatus s = cell.status();
+      const Result r = direct.Recognize(tools::View(tools::ReadGrey(test::CubeFramePath(f))));
+      ASSERT_EQ(s.result_code == io::ResultCode::kMatch, r.status == Status::kMatch) << f;
+      if (r.status != Status::kMatch) continue;
+      ++matches;
+      EXPECT_NEAR(s.x_mm, r.camera_from_model.t.x() * 1000, 1e-3) << f;
+      EXPECT_NEAR(s.z_mm, r.camera_from_model.t.z() * 1000, 1e-3) << f;
+      EXPECT_EQ(s.lines_matched, r.lines_matched) << f;
+      EXPECT_NEAR(s.pose_sigma_px, 2 * r.vertex_sigma_px, 1e-3) << f;
+    }
+  }
+  EXPECT_GE(matches, kFrames * 3 / 4);
+  const tools::FeatureLog log = tools::LoadFeatureLog(c.record_features, false);
+  EXPECT_EQ(log.info.image_width, 640);
+  EXPECT_EQ(log.info.image_height, 480);
+  EXPECT_EQ(static_cast<int>(log.frames.size()), matches);
 }
 
 // [recording] features: a feature log record per match, the same record `tribors detect

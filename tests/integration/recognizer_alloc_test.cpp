@@ -1,9 +1,11 @@
-// Recognize() allocates nothing, with and without a search region: 200 frames of the real cube
-// sequence under the allocation
+// Recognize() allocates nothing, with and without a search region and when it bins frames of a
+// larger camera: 200 frames of the real cube sequence (50 blown up 2 x 2) under the allocation
 // counter, with a model trained in-process (before counting).
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
@@ -37,13 +39,15 @@ TEST(RecognizerAlloc, TwoHundredRealFramesAllocateNothing) {
   RecognizerLimits limits;
   limits.time_budget_ms = 0;  // every frame runs its full search: the worst case for allocation
   // Recognizes every frame after a warm-up; returns the matches, with the allocations counted.
-  auto run = [&](const RecognizerOptions& options, test::AllocStats* stats) {
-    Recognizer rec(view, cam, limits, options, clock);
+  auto run = [&](const RecognizerOptions& options, test::AllocStats* stats,
+                 const std::vector<cv::Mat>& images = {}, const Camera* camera = nullptr) {
+    const std::vector<cv::Mat>& in = images.empty() ? frames : images;
+    Recognizer rec(view, camera ? *camera : cam, limits, options, clock);
     EXPECT_TRUE(rec.ok()) << rec.error();
-    rec.Recognize(View(frames[0]));  // warm-up
+    rec.Recognize(View(in[0]));  // warm-up
     int matched = 0;
     test::StartCountingAllocations();
-    for (const cv::Mat& f : frames)
+    for (const cv::Mat& f : in)
       matched += rec.Recognize(View(f)).status == Status::kMatch;
     *stats = test::StopCountingAllocations();
     return matched;
@@ -59,6 +63,17 @@ TEST(RecognizerAlloc, TwoHundredRealFramesAllocateNothing) {
   const int region_matched = run(in_region, &stats);
   EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes";
   EXPECT_GT(region_matched, 50);
+
+  // Frames of a camera twice the model's size, binned by the recognizer (50 frames blown up).
+  std::vector<cv::Mat> large;
+  for (int f = 0; f < 50; ++f) {
+    large.emplace_back();
+    cv::resize(frames[static_cast<std::size_t>(f)], large.back(), {}, 2, 2, cv::INTER_NEAREST);
+  }
+  const Camera twice = cam.Scaled(2);
+  const int binned_matched = run({}, &stats, large, &twice);
+  EXPECT_EQ(stats.allocations, 0u) << stats.bytes << " bytes";
+  EXPECT_GT(binned_matched, 25);
 }
 
 }  // namespace

@@ -41,7 +41,7 @@ void DrawOverlay(const std::string& path, const cv::Mat& grey, const Recognizer&
   const std::string label = match ? "match " + std::to_string(r.score).substr(0, 4)
                                   : std::string("reject: ") + ToString(r.reason);
   WriteImage(path, DrawRecognitionOverlay(grey, rec.last_segments(), rec.last_visible(), match,
-                                          label, rec.region()));
+                                          label, rec.region(), rec.binning()));
 }
 
 /// The feature-log record of a match (FillFeatureFrame).
@@ -81,8 +81,8 @@ void RunDetect(const DetectArgs& a) {
     FeatureLogInfo info;
     HashFile(a.model, &info.model_crc, &info.model_bytes);
     info.model_name = std::filesystem::path(a.model).filename().string();
-    info.image_width = camera.width();
-    info.image_height = camera.height();
+    info.image_width = rec.camera().width();  // the model's frame: binned when the model is
+    info.image_height = rec.camera().height();
     features = std::make_unique<FeatureLogWriter>(a.features, info);
   }
   std::map<int, Pose> start_poses;

@@ -24,6 +24,7 @@
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
+#include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/edge_contrast.hpp"
 #include "tools/eval/pose_eval.hpp"
@@ -83,7 +84,8 @@ cv::Mat Thumb(const cv::Mat& grey, const Recognizer& rec, const Result& r, bool 
   if (r.status == Status::kMatch)
     for (const VisiblePiece& p : rec.last_visible())
       if (p.kind != EdgeKind::kFlat)
-        cv::line(bgr, cv::Point2d(p.p0.x(), p.p0.y()), cv::Point2d(p.p1.x(), p.p1.y()),
+        cv::line(bgr, FramePoint(p.p0.x(), p.p0.y(), rec.binning()),
+                 FramePoint(p.p1.x(), p.p1.y(), rec.binning()),
                  correct || !graded ? cv::Scalar(0, 220, 0) : cv::Scalar(0, 0, 255), 2,
                  cv::LINE_AA);
   cv::Mat small;

@@ -16,6 +16,7 @@
 #include <string>
 #include <thread>
 
+#include "core/lines/binning.hpp"
 #include "core/model/model_view.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/cli/commands.hpp"
@@ -36,6 +37,7 @@ struct TrainArgs {
   int renders = TrainOptions{}.renders_per_class;
   std::uint64_t seed = 1;
   int threads = 0;
+  int binning = 1;
   double scale = 1.0;
   bool quiet = false;
   std::string command_line;
@@ -63,13 +65,23 @@ void RunTrain(const TrainArgs& a) {
     BadOption("--renders", std::to_string(a.renders), "3..10000 renders per view class");
   if (a.threads < 0 || a.threads > 256)
     BadOption("--threads", std::to_string(a.threads), "0..256 (0 = all cores)");
+  if (a.binning < 1 || a.binning > kMaxBinning)
+    BadOption("--binning", std::to_string(a.binning),
+              "1.." + std::to_string(kMaxBinning) + " (pixels per side of a binned block)");
   if (!(a.scale > 0) || !std::isfinite(a.scale))
     BadOption("--scale", std::to_string(a.scale), "a factor > 0");
   if (a.symmetry != "auto" && a.symmetry != "none" && a.symmetry != "cube")
     BadOption("--symmetry", a.symmetry, "auto, none or cube");
   ParseViewAngles(a.range);  // option errors before any file is read
 
-  const Camera camera = LoadCalibration(a.camera);
+  const Camera calibration = LoadCalibration(a.camera);
+  // With --binning k the model is trained for the calibration's frames binned by k, and every
+  // recognizer given that calibration bins its frames by k (RecognitionBinning()).
+  const Camera camera = a.binning > 1 ? calibration.Binned(a.binning) : calibration;
+  if (camera.width() < 64 || camera.height() < 64)
+    BadOption("--binning", std::to_string(a.binning),
+              "a binning that leaves at least 64 x 64 px of the calibration's " +
+                  std::to_string(calibration.width()) + "x" + std::to_string(calibration.height()));
   CadOptions cad;
   cad.scale = a.scale;
   const Wireframe model = LoadCad(a.cad, cad);
@@ -132,11 +144,16 @@ void RunTrain(const TrainArgs& a) {
   }
   const model::ModelData data = BuildModelData(model, camera, o, r, prov, symmetry);
   WriteModelFile(a.out, data);
+  char binned[96] = "";
+  if (a.binning > 1)
+    std::snprintf(binned, sizeof binned, " for %dx%d frames binned by %d to %dx%d",
+                  calibration.width(), calibration.height(), a.binning, camera.width(),
+                  camera.height());
   std::printf(
-      "trained %s: %zu view classes from %d views, %d renders, %zu triplets -> %s "
+      "trained %s%s: %zu view classes from %d views, %d renders, %zu triplets -> %s "
       "(%.1f s, %d threads, peak RSS %.0f MiB)\n",
-      model.name.c_str(), r.classes.size(), r.views, r.renders, triplets, a.out.c_str(), seconds,
-      o.threads, PeakRssMiB());
+      model.name.c_str(), binned, r.classes.size(), r.views, r.renders, triplets, a.out.c_str(),
+      seconds, o.threads, PeakRssMiB());
 }
 
 void RunModelInfo(const std::string& path, bool json, int top) {
@@ -240,6 +257,9 @@ void AddTrainCommand(CLI::App& app) {
   cmd->add_option("--renders", a->renders, "training renders per view class");
   cmd->add_option("--seed", a->seed, "random seed (results are deterministic for a seed)");
   cmd->add_option("--threads", a->threads, "worker threads (0 = all cores)");
+  cmd->add_option("--binning", a->binning,
+                  "train for the camera's frames binned by this factor, 1..4 (recognition then "
+                  "bins them too: for high-resolution sensors)");
   cmd->add_option("--scale", a->scale, "CAD unit scale (0.001 for mm models)");
   cmd->add_option("--symmetry", a->symmetry, "object symmetry: auto, none, cube");
   cmd->add_flag("-q,--quiet", a->quiet, "no progress output");

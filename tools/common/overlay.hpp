@@ -13,10 +13,18 @@
 
 namespace tribors::tools {
 
+/// A point of a recognizer binned by `binning` (Recognizer::binning(): its segments and visible
+/// pieces are in binned pixels) in the frame's pixels.
+inline cv::Point2d FramePoint(double x, double y, int binning) {
+  return {binning * (x + 0.5) - 0.5, binning * (y + 0.5) - 0.5};
+}
+
 /// `match` selects the label colour; `visible` is drawn only for a match. A search region (not
-/// the whole frame) is outlined in yellow.
+/// the whole frame, in frame pixels) is outlined in yellow. `segments` and `visible` are the
+/// recognizer's, binned by `binning`; `grey` is the frame.
 cv::Mat DrawRecognitionOverlay(const cv::Mat& grey, std::span<const Segment> segments,
                                std::span<const VisiblePiece> visible, bool match,
-                               const std::string& label, const SearchRegion& region = {});
+                               const std::string& label, const SearchRegion& region = {},
+                               int binning = 1);
 
 }  // namespace tribors::tools

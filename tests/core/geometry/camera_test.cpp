@@ -90,6 +90,29 @@ TEST(Camera, ScaledKeepsPixelCentreConvention) {
               1e-12);
 }
 
+// Binning by k: whole blocks only, and the block centre is the binned pixel centre, so a point
+// projects where the mean of its block's pixel centres is.
+TEST(Camera, BinnedKeepsWholeBlocksAndBlockCentres) {
+  const Camera cam(2449, 2050, 2000, 2010, 1224.3, 1025.1, {0.1, -0.05, 0.001, 0.002, 0.01});
+  for (int k = 1; k <= 4; ++k) {
+    const Camera b = cam.Binned(k);
+    EXPECT_EQ(b.width(), 2449 / k);
+    EXPECT_EQ(b.height(), 2050 / k);
+    EXPECT_DOUBLE_EQ(b.fx(), 2000.0 / k);
+    EXPECT_DOUBLE_EQ(b.fy(), 2010.0 / k);
+    EXPECT_EQ(b.distortion().k1, cam.distortion().k1);
+    for (const Eigen::Vector3d& p :
+         {Eigen::Vector3d(0.1, 0.05, 1), Eigen::Vector3d(-0.3, 0.2, 0.9)}) {
+      const Eigen::Vector2d full = cam.Project(p), binned = b.Project(p);
+      // Pixel u of the frame lies in block u / k, whose centre is at k u' + (k - 1) / 2.
+      EXPECT_NEAR(k * binned.x() + 0.5 * (k - 1), full.x(), 1e-9);
+      EXPECT_NEAR(k * binned.y() + 0.5 * (k - 1), full.y(), 1e-9);
+    }
+  }
+  std::string error;
+  EXPECT_TRUE(cam.Binned(2).IsValid(&error)) << error;
+}
+
 TEST(Camera, ValidationNamesTheField) {
   std::string why;
   EXPECT_TRUE(DistortedCamera().IsValid(&why));

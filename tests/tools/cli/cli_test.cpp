@@ -162,6 +162,35 @@ TEST(Cli, TrainModelInfoDetectContract) {
   EXPECT_EQ(n, 2);
 }
 
+// `train --binning 2` compiles a model for the calibration's frames binned by 2, and `detect`
+// with that calibration bins the full frames to recognize them.
+TEST(Cli, TrainWithBinningAndDetectOnTheFullFrames) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string cube = tribors::test::VispPath("mbt/cube.cao");
+  const std::string model = tribors::test::TempDir() + "/binned.trbm";
+  const CliRun t = Tribors("train " + cube + " -o " + model + " --camera " + cam +
+                           " --binning 2 --distance 0.4:0.65 --views 80 --renders 8 -q");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("trained cube for 640x480 frames binned by 2 to 320x240"), std::string::npos)
+      << t.out;
+  const CliRun info = Tribors("model info --json " + model);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  const nlohmann::json c = nlohmann::json::parse(info.out)["camera"];
+  EXPECT_EQ(c["width"], 320);
+  EXPECT_EQ(c["height"], 240);
+  EXPECT_NEAR(c["fx"].get<double>(), 547.7367575 / 2, 1e-6);
+  EXPECT_NEAR(c["cx"].get<double>(), (338.7036994 + 0.5) / 2 - 0.5, 1e-6);
+  const CliRun d = Tribors("detect --model " + model + " --camera " + cam + " " +
+                           tribors::test::VispPath("mbt/cube/image0000.pgm"));
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  const nlohmann::json r = nlohmann::json::parse(d.out);
+  EXPECT_EQ(r["status"], "match") << d.out;
+  ExpectOneLineError(Tribors("train " + cube + " -o x.trbm --camera " + cam + " --binning 5"),
+                     "--binning: expected 1..4");
+  ExpectOneLineError(Tribors("train " + cube + " -o x.trbm --camera " + cam + " --binning 0"),
+                     "--binning");
+}
+
 TEST(Cli, ModelAndDetectInputErrors) {
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   // Not a model file.
@@ -351,7 +380,7 @@ TEST(Cli, DetectReportsEachBadImageOnItsOwnLineAndExitsThree) {
   const CliRun m = Tribors("detect --model " + model + " --camera " + cam320 + " " + good);
   ExpectExit(m, 3,
              "tribors: " + model + ": camera: image size 320x240 differs from the model's " +
-                 "640x480 (calibration " + cam320 + ")");
+                 "640x480 (nor is it 2 to 4 times it, for binning) (calibration " + cam320 + ")");
   EXPECT_TRUE(m.out.empty()) << m.out;
 }
 
