@@ -13,6 +13,7 @@
 #include "core/model/model_view.hpp"
 #include "core/recognizer.hpp"
 #include "tests/support/cube_model.hpp"
+#include "tests/support/same_result.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/steady_clock.hpp"
@@ -46,22 +47,13 @@ cv::Mat Frame(int f) {
 }
 
 /// Recognizes `frame` with `small` and its k x k blow-up with `large`; expects the same result.
-void ExpectSameResult(Recognizer& small, Recognizer& large, const cv::Mat& frame, int k,
+void ExpectSameResult(Recognizer& small, Recognizer& large, const cv::Mat& frame, int f, int k,
                       int* matched) {
   cv::Mat up;
   cv::resize(frame, up, {}, k, k, cv::INTER_NEAREST);
   const Result a = small.Recognize(View(frame));
   const Result b = large.Recognize(View(up));
-  ASSERT_EQ(a.status, b.status);
-  EXPECT_EQ(a.reason, b.reason);
-  EXPECT_EQ(a.segments, b.segments);
-  EXPECT_EQ(a.hypotheses, b.hypotheses);
-  EXPECT_EQ(a.lines_matched, b.lines_matched);
-  EXPECT_FLOAT_EQ(a.score, b.score);
-  EXPECT_NEAR(k * a.residual_px, b.residual_px, 1e-4);
-  EXPECT_NEAR(k * a.vertex_sigma_px, b.vertex_sigma_px, 1e-4);
-  EXPECT_LT((a.camera_from_model.R - b.camera_from_model.R).norm(), 1e-6);
-  EXPECT_LT((a.camera_from_model.t - b.camera_from_model.t).norm(), 1e-7);
+  test::ExpectSameResult(a, b, f, k, 1e-6);
   ASSERT_EQ(small.last_segments().size(), large.last_segments().size());
   for (std::size_t i = 0; i < small.last_segments().size(); ++i)
     EXPECT_EQ(small.last_segments()[i].x1, large.last_segments()[i].x1);
@@ -83,7 +75,7 @@ TEST_F(RecognizeBinned, FramesBlownUpByTwoAndThreeGiveTheFramesResults) {
     EXPECT_NEAR(large.camera().cx(), cam.cx(), 1e-9);
     int matched = 0;
     for (int f = 0; f < 186; f += 9)
-      ExpectSameResult(small, large, Frame(f), k, &matched);
+      ExpectSameResult(small, large, Frame(f), f, k, &matched);
     std::printf("binning %d: %d of 21 frames matched, each as at 640x480\n", k, matched);
     EXPECT_GE(matched, 15);  // 17 with this small model
   }
@@ -103,7 +95,7 @@ TEST_F(RecognizeBinned, SearchRegionIsInTheFramesPixels) {
   EXPECT_EQ(large.region().width, 960);
   int matched = 0;
   for (int f : {0, 60, 120, 180})
-    ExpectSameResult(small, large, Frame(f), 2, &matched);
+    ExpectSameResult(small, large, Frame(f), f, 2, &matched);
   EXPECT_GE(matched, 3);
 
   // A region whose blocks fall below the smallest region is refused, naming both sizes.
