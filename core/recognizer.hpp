@@ -239,6 +239,13 @@ struct RecognizerOptions {
   /// with 128 search segments (not the default) one false accept fewer, a castle pose at
   /// 0.95 m (docs/recognition-history.md).
   double distance_margin = 0.1;
+  /// Verify every accepted pose turned by each near-symmetry of its object (core/wireframe/
+  /// near_symmetry.hpp: motions that lay 50-98% of the edge length onto edges) and keep the best
+  /// accepted of them. The chateau's tower is a square prism on a flat floor plate: on 200 of its
+  /// renders the search accepted the tower turned by one of its 7 motions in 24 of them (16
+  /// fixed: 137 -> 153 correct, 24 -> 8 wrong poses; p50 4.2 -> 8.1 ms). The cube has none
+  /// (its 24 rotations are exact), so nothing changes for it.
+  bool near_symmetries = true;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
   bool first_hypothesis_first = true;

@@ -14,6 +14,7 @@
 #include "core/model/model_wireframe.hpp"
 #include "core/pose/pose_uncertainty.hpp"
 #include "core/triplet/triplet_search.hpp"
+#include "core/wireframe/near_symmetry.hpp"
 #include "core/wireframe/visibility.hpp"
 
 namespace tribors {
@@ -153,6 +154,10 @@ struct Recognizer::Impl {
   std::vector<Wireframe> wireframes;
   std::vector<Visibility> visibility;
   std::vector<Eigen::Vector3d> object_centre;
+  // Per object, its near-symmetries (FindNearSymmetries): near_symmetries[near_begin[o] ..
+  // near_begin[o + 1]).
+  std::vector<NearSymmetry> near_symmetries;
+  std::vector<std::uint32_t> near_begin;
   std::vector<ClassData> classes;                            // ordered by prior, largest first
   std::vector<std::array<Eigen::Vector2d, 3>> expected_mid;  // per triplet, at its class centre
   std::vector<VisiblePiece> pieces;
@@ -253,6 +258,13 @@ struct Recognizer::Impl {
       const Wireframe& w = wireframes.back();
       object_centre.push_back(0.5 * (w.BoundsMin() + w.BoundsMax()));
       max_edges = std::max(max_edges, w.edges.size());
+    }
+    near_begin.push_back(0);
+    for (const Wireframe& w : wireframes) {
+      if (options.near_symmetries)
+        for (const NearSymmetry& s : FindNearSymmetries(w))
+          near_symmetries.push_back(s);
+      near_begin.push_back(static_cast<std::uint32_t>(near_symmetries.size()));
     }
     for (const Wireframe& w : wireframes) {
       visibility.emplace_back(w);
@@ -639,7 +651,10 @@ struct Recognizer::Impl {
     return fits;
   }
 
-  Verified Verify(const ClassData& cd, const Pose& start) {
+  /// `must_beat` > 0: a pose whose segments leave it no chance to score above this (even with
+  /// a quarter more explained length, two more edges and full evidence) skips the gradient
+  /// rounds and is not accepted.
+  Verified Verify(const ClassData& cd, const Pose& start, double must_beat = 0) {
     Verified v;
     Pose pose = start;
     int previous = 0;
@@ -676,7 +691,9 @@ struct Recognizer::Impl {
     // hypotheses end here; the final test repeats these conditions).
     Evidence evidence;
     const bool promising = n >= cd.min_matched && explained >= 0.7 * cd.min_explained &&
-                           n >= 0.8 * options.min_matched_share * v.visible_edges;
+                           n >= 0.8 * options.min_matched_share * v.visible_edges &&
+                           (must_beat <= 0 || AcceptedPoseScore(1.25 * v.covered_px, n + 2, 1.0,
+                                                                0.0, 0.0) > must_beat);
     // The rounds search +-evidence_search_px, then evidence_final_rounds more search only
     // +-evidence_final_px: once the pose is close, the nearest step is the edge's own (a wider
     // search lets a texture step or a neighbouring edge pull the fitted line).
@@ -1029,7 +1046,9 @@ struct Recognizer::Impl {
       if (Accepted(cd, first_v)) {
         if (Confident(first_v)) {
           r.hypotheses = 1;
-          Publish(r, first_h.cls, first_v);
+          std::uint32_t ci = first_h.cls;
+          TryNearSymmetries(&ci, &first_v, r, t0, budget_ns);
+          Publish(r, ci, first_v);
           return finish(r);
         }
         // The best so far (the batch's first hypothesis finds it again and keeps it): if the
@@ -1097,6 +1116,7 @@ struct Recognizer::Impl {
     }
     if (best_score >= 0) {
       r.hypotheses = std::max(r.hypotheses, 1);  // the first one, if the budget ended the batch
+      TryNearSymmetries(&best_class, &best_v, r, t0, budget_ns);
       Publish(r, best_class, best_v);
       return finish(r);
     }
@@ -1106,6 +1126,33 @@ struct Recognizer::Impl {
                : !any_hypothesis ? RejectReason::kNoHypothesis
                                  : RejectReason::kNotVerified;
     return finish(r);
+  }
+
+  /// The accepted pose `v` (of class `ci`) turned by each of its object's near-symmetries is
+  /// verified, and the best-scoring accepted one of them all replaces `v` and `ci`: a part whose
+  /// bulk is symmetric shows nearly the same edges from the true pose and from the turned one,
+  /// and the search accepts whichever it reaches first. Each counts as a hypothesis; the time
+  /// budget ends the turns too. No-op for objects without near-symmetries (the cube's are exact).
+  void TryNearSymmetries(std::uint32_t* ci, Verified* v, Result& r, std::int64_t t0,
+                         std::int64_t budget_ns) {
+    const std::uint32_t object = classes[*ci].object;
+    const Pose accepted = v->pose;
+    double best = Score(*v);
+    for (std::uint32_t k = near_begin[object]; k < near_begin[object + 1]; ++k) {
+      if (budget_ns > 0 && clock.NowNs() - t0 > budget_ns) break;
+      const NearSymmetry& s = near_symmetries[k];
+      Pose start;
+      start.R = accepted.R * s.R;
+      start.t = accepted.R * s.t + accepted.t;
+      const std::uint32_t ca = NearestClass(object, start);
+      const Verified turned = Verify(classes[ca], start, best);
+      ++r.hypotheses;
+      if (Accepted(classes[ca], turned) && Score(turned) > best) {
+        best = Score(turned);
+        *v = turned;
+        *ci = ca;
+      }
+    }
   }
 
   /// The view class of `object` whose centre viewing direction is nearest to that of `pose`.

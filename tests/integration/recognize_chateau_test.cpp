@@ -1,0 +1,86 @@
+// A part that is not a cube: the ViSP chateau (a box-shaped tower, nearly a square prism, on a
+// flat floor plate), trained in-process and recognized on its own cluttered, textured renders.
+// Its tower looks the same turned by any of its 7 near-symmetries, and only the floor plate,
+// often faint, tells the poses apart: verifying the accepted pose's turns
+// (RecognizerOptions::near_symmetries) must find more true poses and report fewer wrong ones.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "core/model/model_view.hpp"
+#include "core/recognizer.hpp"
+#include "core/wireframe/near_symmetry.hpp"
+#include "tests/support/test_paths.hpp"
+#include "tools/cad/load_cad.hpp"
+#include "tools/common/calibration.hpp"
+#include "tools/common/image_io.hpp"
+#include "tools/common/steady_clock.hpp"
+#include "tools/eval/pose_eval.hpp"
+#include "tools/render/renderer.hpp"
+#include "tools/render/view_sampling.hpp"
+#include "tools/train/model_builder.hpp"
+#include "tools/train/trainer.hpp"
+
+namespace tribors::tools {
+namespace {
+
+TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
+  const Wireframe chateau = LoadCad(test::VispPath("mbt-depth/Castle-simu/Models/chateau.cao"));
+  EXPECT_EQ(FindNearSymmetries(chateau).size(), 7u);
+  const Camera camera = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  TrainOptions o;
+  o.range.centre = 0.5 * (chateau.BoundsMin() + chateau.BoundsMax());
+  o.range.distance_min_m = 0.41;
+  o.range.distance_max_m = 0.71;
+  o.classes.views = 120;
+  o.renders_per_class = 8;
+  o.threads = 2;
+  const TrainResult trained = Train(chateau, camera, o);
+  const model::SerializedModel bytes =
+      model::Serialize(BuildModelData(chateau, camera, o, trained, {}, 0));
+  model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
+
+  Renderer renderer(chateau, camera);
+  std::vector<cv::Mat> images;
+  std::vector<Pose> truth;
+  for (const Pose& p : SampleViews(o.range, 60, 16)) {
+    SceneParams scene;
+    scene.seed = 500 + images.size();
+    scene.texture = true;
+    scene.clutter = true;
+    images.push_back(renderer.Render(p, scene).clone());
+    truth.push_back(p);
+  }
+  SteadyClock clock;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  const std::vector<Eigen::Matrix3d> none = SymmetryRotations(Symmetry::kNone);
+  auto grade = [&](bool near_symmetries, int* correct, int* wrong) {
+    RecognizerOptions options;
+    options.near_symmetries = near_symmetries;
+    Recognizer rec(view, camera, limits, options, clock);
+    ASSERT_TRUE(rec.ok()) << rec.error();
+    *correct = *wrong = 0;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      const Result r = rec.Recognize(View(images[i]));
+      if (r.status != Status::kMatch) continue;
+      const PoseError e =
+          ComparePoses(r.camera_from_model, truth[i], chateau, camera, none, o.range.centre);
+      ++(e.max_reprojection_px <= 5 ? *correct : *wrong);
+    }
+  };
+  int correct_on = 0, wrong_on = 0, correct_off = 0, wrong_off = 0;
+  grade(true, &correct_on, &wrong_on);
+  grade(false, &correct_off, &wrong_off);
+  std::printf("chateau, 60 renders: %d correct, %d wrong with the turned poses; %d, %d without\n",
+              correct_on, wrong_on, correct_off, wrong_off);
+  EXPECT_GT(correct_on, correct_off);
+  EXPECT_LT(wrong_on, wrong_off);
+}
+
+}  // namespace
+}  // namespace tribors::tools
