@@ -246,6 +246,22 @@ struct RecognizerOptions {
   /// fixed: 137 -> 153 correct, 24 -> 8 wrong poses; p50 4.2 -> 8.1 ms). The cube has none
   /// (its 24 rotations are exact), so nothing changes for it.
   bool near_symmetries = true;
+  /// Each hypothesis starts from the best of its view class's centre view and
+  /// `start_tilt_rings` rings of 8 views tilted from it (ring k by k / rings x the class's
+  /// spread, the RMS angle of its training views to the centre): the one on which the
+  /// triplet's three model edges, fitted to the matched segments by a 2D similarity, lie best on
+  /// the segments' lines (squared angles plus squared end-point distances over the triplet's
+  /// size); then that similarity as before. 0 = the class centre alone, as in the paper. The
+  /// classes spread up to 26 deg (cube) and 36 deg (chateau), and from their centres most
+  /// chateau hypotheses matched fewer than 3 edges. With 3 rings (25 views): chateau, 200 of
+  /// its renders, 153 -> 174 correct, 8 -> 7 wrong; cube, demo model: renders tuned 593 -> 593,
+  /// held-out 1,544 -> 1,549, fresh 1,561 -> 1,569; real frames 186 / 186 and 0 of 180
+  /// negatives accepted with the models of seeds 1-4, at 256 and 1,024 hypotheses. 1 and 2
+  /// rings did as well on the renders (chateau 172 / 177) but each accepted one negative
+  /// (mire-2 frame 461, a 4-5 edge pose on a photo's door frame) with the seed-2 or seed-3
+  /// model (docs/recognition-history.md).
+  int start_tilt_rings = 3;
+  static constexpr int kMaxStartTiltRings = 8;
   /// Find and verify the first batch's first hypothesis before searching the whole batch (the
   /// same result, most frames in a third of the search time); false: always the whole batch.
   bool first_hypothesis_first = true;

@@ -3,6 +3,7 @@
 # the next run) and grades MODEL on it with `tribors eval --budget-ms 0`, one table row a suite.
 #
 #   tools/eval-render-suites.sh MODEL.trbm [OUT_DIR]      (default OUT_DIR: out/render-suites)
+#   EVAL_ARGS="--start-tilts 0" tools/eval-render-suites.sh ...   (more options for each eval)
 #
 # Suites (200 views at 0.4-0.8 m, textured faces, clutter; the seed-11 ones 100 views):
 #   tuned    seed 11, seed 11 with an occluder, seed 12, seed 13: the sets the thresholds of stops
@@ -55,7 +56,7 @@ while read -r name seed views occ kind; do
       --clutter --texture --seed "$seed" "${extra[@]}" --format pgm >/dev/null
   fi
   row=$("$T" eval --model "$MODEL" --camera "$CAMERA" --truth "$dir/poses.txt" "$dir"/render_*.pgm \
-    --budget-ms 0 --verify-truth --json | tee "$dir/eval.json" | python3 -c '
+    --budget-ms 0 --verify-truth --json ${EVAL_ARGS:-} | tee "$dir/eval.json" | python3 -c '
 import json, sys
 d = json.load(sys.stdin)
 v = d["verify_truth"]

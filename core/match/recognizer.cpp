@@ -92,8 +92,9 @@ namespace {
 
 struct ClassData {
   std::uint32_t object = 0;
-  std::uint32_t index = 0;  ///< global view class index in the model
-  Pose centre;              ///< camera_from_model of the class centre view
+  std::uint32_t index = 0;        ///< global view class index in the model
+  Pose centre;                    ///< camera_from_model of the class centre view
+  std::uint32_t views_begin = 0;  ///< its start views: start_views[views_begin ..] (centre first)
   double prior = 0;
   double min_matched = 3, min_explained = 0.3, max_residual_px = 3;
 };
@@ -160,6 +161,10 @@ struct Recognizer::Impl {
   std::vector<std::uint32_t> near_begin;
   std::vector<ClassData> classes;                            // ordered by prior, largest first
   std::vector<std::array<Eigen::Vector2d, 3>> expected_mid;  // per triplet, at its class centre
+  // Per class, the views a hypothesis may start from (InitialPose): num_start_views of them from
+  // ClassData::views_begin, the centre first.
+  std::vector<Pose> start_views;
+  int num_start_views = 1;
   std::vector<VisiblePiece> pieces;
   int num_pieces = 0;
   int num_last_matches = 0;  // matches[0..n) of the accepted result
@@ -219,6 +224,12 @@ struct Recognizer::Impl {
   void Build() {
     if (!limits.IsValid(&error)) return;
     if (!options.region.IsValid(frame_camera.width(), frame_camera.height(), &error)) return;
+    if (options.start_tilt_rings < 0 ||
+        options.start_tilt_rings > RecognizerOptions::kMaxStartTiltRings) {
+      error = "start_tilt_rings: " + std::to_string(options.start_tilt_rings) + " (expected 0.." +
+              std::to_string(RecognizerOptions::kMaxStartTiltRings) + ")";
+      return;
+    }
     fold_sin_max = std::sin(options.round_angle_deg[0] * std::numbers::pi / 180.0);
     const model::CameraRecord& c = model.camera();
     if (binning == 0) {
@@ -295,6 +306,8 @@ struct Recognizer::Impl {
       d.index = static_cast<std::uint32_t>(ci);
       d.centre = Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
       d.prior = vc.prior;
+      d.views_begin = static_cast<std::uint32_t>(start_views.size());
+      AppendStartViews(d.centre, object_centre[vc.object], vc.spread_deg);
       d.min_matched = options.min_matched >= 0 ? options.min_matched : vc.accept_min_matched;
       d.min_explained =
           options.min_explained >= 0 ? options.min_explained : vc.accept_min_explained;
@@ -328,36 +341,147 @@ struct Recognizer::Impl {
 
   /// Initial pose: the class centre pose moved so that the expected triplet lands on the
   /// observed one (a 2D similarity: in-plane rotation, scale = inverse depth change, shift).
-  Pose InitialPose(const ClassData& cd, const Hypothesis& h) const {
-    const auto& e = expected_mid[h.triplet];
+  /// The class's start views (InitialPose): its centre view, then options.start_tilt_rings
+  /// rings of 8 views tilted about image axes through the object's centre, ring k by
+  /// k / rings x `spread_deg` (odd rings turned by 22.5 deg against even ones).
+  void AppendStartViews(const Pose& centre, const Eigen::Vector3d& object_centre_m,
+                        double spread_deg) {
+    start_views.push_back(centre);
+    const int rings = std::max(0, options.start_tilt_rings);
+    const Eigen::Vector3d P = centre.apply(object_centre_m);
+    for (int ring = 1; ring <= rings; ++ring)
+      for (int k = 0; k < 8; ++k) {
+        const double dir = (45.0 * k + 22.5 * (ring % 2)) * std::numbers::pi / 180;
+        const double tilt = spread_deg * ring / rings * std::numbers::pi / 180;
+        const Eigen::Matrix3d Q =
+            Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(dir), std::sin(dir), 0))
+                .toRotationMatrix();
+        Pose v;
+        v.R = Q * centre.R;
+        v.t = P - v.R * object_centre_m;
+        start_views.push_back(v);
+      }
+    num_start_views = 1 + 8 * rings;
+  }
+
+  /// The matched segments of a hypothesis, undistorted: end points and midpoints.
+  struct Observed {
+    std::array<Eigen::Vector2d, 3> p0, p1, mid;
+  };
+
+  Observed ObservedLines(const Hypothesis& h) const {
     const std::array<std::uint16_t, 3> idx{h.match.a, h.match.b, h.match.c};
-    std::array<std::complex<double>, 3> ec, oc;
-    std::complex<double> em(0, 0), om(0, 0);
+    Observed o;
     for (int k = 0; k < 3; ++k) {
       const Line2& l = search_lines[idx[k]];
-      const Eigen::Vector2d o = camera.UndistortPixel({0.5 * (l.x1 + l.x2), 0.5 * (l.y1 + l.y2)});
-      ec[k] = {e[k].x(), e[k].y()};
-      oc[k] = {o.x(), o.y()};
-      em += ec[k] / 3.0;
-      om += oc[k] / 3.0;
+      o.p0[k] = camera.UndistortPixel({l.x1, l.y1});
+      o.p1[k] = camera.UndistortPixel({l.x2, l.y2});
+      o.mid[k] = camera.UndistortPixel({0.5 * (l.x1 + l.x2), 0.5 * (l.y1 + l.y2)});
+    }
+    return o;
+  }
+
+  /// The 2D similarity z (rotation and scale) and the midpoint means that carry `expected`
+  /// midpoints onto `observed` ones in the least-squares sense: x -> om + z (x - em).
+  struct Similarity {
+    std::complex<double> z{1, 0}, em{0, 0}, om{0, 0};
+    double spread2 = 0;  ///< sum of the squared expected midpoint distances to their mean
+  };
+
+  static Similarity FitSimilarity(const std::array<Eigen::Vector2d, 3>& expected,
+                                  const std::array<Eigen::Vector2d, 3>& observed) {
+    Similarity f;
+    std::array<std::complex<double>, 3> ec, oc;
+    for (int k = 0; k < 3; ++k) {
+      ec[k] = {expected[k].x(), expected[k].y()};
+      oc[k] = {observed[k].x(), observed[k].y()};
+      f.em += ec[k] / 3.0;
+      f.om += oc[k] / 3.0;
     }
     std::complex<double> num(0, 0);
-    double den = 0;
     for (int k = 0; k < 3; ++k) {
-      num += std::conj(ec[k] - em) * (oc[k] - om);
-      den += std::norm(ec[k] - em);
+      num += std::conj(ec[k] - f.em) * (oc[k] - f.om);
+      f.spread2 += std::norm(ec[k] - f.em);
     }
-    std::complex<double> z = den > 0 ? num / den : std::complex<double>(1, 0);
-    if (!(std::abs(z) > 1e-3)) z = 1;
-    const double theta = std::arg(z), s = std::abs(z);
-    const Eigen::Vector3d P = cd.centre.apply(object_centre[cd.object]);
+    if (f.spread2 > 0) f.z = num / f.spread2;
+    if (!(std::abs(f.z) > 1e-3)) f.z = 1;
+    return f;
+  }
+
+  /// How badly the triplet's three model edges seen from `view`, carried by the similarity that
+  /// fits their midpoints to the segments', lie on the segments' lines: the sum of the squared
+  /// angles [rad] and of the squared end-point distances over the squared triplet size.
+  double ViewMisfit(const ClassData& cd, const Hypothesis& h, const Observed& o,
+                    const Pose& view) const {
+    const Wireframe& w = wireframes[cd.object];
+    const model::TripletRecord& t = model.triplets()[h.triplet];
+    std::array<Eigen::Vector2d, 3> p0, p1, mid;
+    for (int k = 0; k < 3; ++k) {
+      const WireEdge& e = w.edges[t.edge[k]];
+      const Eigen::Vector3d a = view.apply(w.vertices[e.a]), b = view.apply(w.vertices[e.b]);
+      if (!(a.z() > 1e-6 && b.z() > 1e-6)) return std::numeric_limits<double>::infinity();
+      p0[k] = camera.ProjectIdeal(a);
+      p1[k] = camera.ProjectIdeal(b);
+      mid[k] = 0.5 * (p0[k] + p1[k]);
+    }
+    const Similarity f = FitSimilarity(mid, o.mid);
+    const double size2 = std::max(1.0, std::norm(f.z) * f.spread2 / 3);
+    auto moved = [&f](const Eigen::Vector2d& x) {
+      const std::complex<double> c = f.om + f.z * (std::complex<double>(x.x(), x.y()) - f.em);
+      return Eigen::Vector2d(c.real(), c.imag());
+    };
+    double misfit = 0;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector2d od = o.p1[k] - o.p0[k], q0 = moved(p0[k]), q1 = moved(p1[k]);
+      const Eigen::Vector2d qd = q1 - q0;
+      const double olen = od.norm(), qlen = qd.norm();
+      if (!(olen > 0 && qlen > 0)) return std::numeric_limits<double>::infinity();
+      const Eigen::Vector2d n(-od.y() / olen, od.x() / olen);
+      const double d0 = n.dot(q0 - o.p0[k]), d1 = n.dot(q1 - o.p0[k]);
+      const double angle = std::acos(std::min(1.0, std::abs(qd.dot(od)) / (qlen * olen)));
+      misfit += angle * angle + (d0 * d0 + d1 * d1) / size2;
+    }
+    return misfit;
+  }
+
+  /// The hypothesis's start: the class's start view that fits the matched segments best
+  /// (ViewMisfit; only the centre view without start_tilt_rings), moved by the similarity that
+  /// carries the triplet's expected midpoints onto the segments' (its rotation about the optical
+  /// axis, its scale as depth, its shift as a move across the image).
+  Pose InitialPose(const ClassData& cd, const Hypothesis& h) const {
+    const Observed o = ObservedLines(h);
+    int best = 0;
+    if (num_start_views > 1) {
+      double best_misfit = std::numeric_limits<double>::infinity();
+      for (int i = 0; i < num_start_views; ++i) {
+        const double m = ViewMisfit(cd, h, o, start_views[cd.views_begin + i]);
+        if (m < best_misfit) {
+          best_misfit = m;
+          best = i;
+        }
+      }
+    }
+    const Pose& view = start_views[cd.views_begin + best];
+    std::array<Eigen::Vector2d, 3> e = expected_mid[h.triplet];  // at the centre view
+    if (best > 0) {
+      const Wireframe& w = wireframes[cd.object];
+      const model::TripletRecord& t = model.triplets()[h.triplet];
+      for (int k = 0; k < 3; ++k) {
+        const WireEdge& we = w.edges[t.edge[k]];
+        const Eigen::Vector3d p = view.apply(0.5 * (w.vertices[we.a] + w.vertices[we.b]));
+        e[k] = p.z() > 1e-6 ? camera.ProjectIdeal(p) : Eigen::Vector2d(camera.cx(), camera.cy());
+      }
+    }
+    const Similarity f = FitSimilarity(e, o.mid);
+    const double theta = std::arg(f.z), s = std::abs(f.z);
+    const Eigen::Vector3d P = view.apply(object_centre[cd.object]);
     const Eigen::Vector2d q = camera.ProjectIdeal(P);
-    const std::complex<double> q2 = om + z * (std::complex<double>(q.x(), q.y()) - em);
+    const std::complex<double> q2 = f.om + f.z * (std::complex<double>(q.x(), q.y()) - f.em);
     const double depth = P.z() / s;
     const Eigen::Vector3d P2((q2.real() - camera.cx()) / camera.fx() * depth,
                              (q2.imag() - camera.cy()) / camera.fy() * depth, depth);
     Pose pose;
-    pose.R = Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix() * cd.centre.R;
+    pose.R = Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitZ()).toRotationMatrix() * view.R;
     pose.t = P2 - pose.R * object_centre[cd.object];
     return pose;
   }

@@ -13,7 +13,8 @@
 // tools/make-negatives.py's out/negatives). Every match there is a false accept.
 //
 //   recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B]
-//                     [--search-segments S] [--max-hypotheses H] [--negatives-dir DIR]
+//                     [--search-segments S] [--max-hypotheses H] [--start-tilts T]
+//                     [--negatives-dir DIR]
 //
 // Without --model the cube is trained in-process with `tribors train`'s defaults and
 // --distance 0.4:0.8 (the README's model).
@@ -51,7 +52,7 @@ int Usage() {
   std::fprintf(
       stderr,
       "usage: recognition_bench [--model M.trbm] [--reps R] [--frames N] [--batch-triplets B] "
-      "[--search-segments S] [--max-hypotheses H] [--negatives-dir DIR]\n");
+      "[--search-segments S] [--max-hypotheses H] [--start-tilts T] [--negatives-dir DIR]\n");
   return 2;
 }
 
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
   int reps = 3, frames = 186, batch = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
   int max_hypotheses = RecognizerLimits{}.max_hypotheses;
+  RecognizerOptions options;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) return Usage();
@@ -78,6 +80,9 @@ int main(int argc, char** argv) {
       search_segments = std::clamp(std::atoi(argv[++i]), 3, 1024);
     } else if (a == "--max-hypotheses") {
       max_hypotheses = std::clamp(std::atoi(argv[++i]), 1, 100000);
+    } else if (a == "--start-tilts") {
+      options.start_tilt_rings =
+          std::clamp(std::atoi(argv[++i]), 0, RecognizerOptions::kMaxStartTiltRings);
     } else if (a == "--negatives-dir") {
       negatives_dir = argv[++i];
     } else {
@@ -113,7 +118,7 @@ int main(int argc, char** argv) {
   limits.search_segments = search_segments;
   limits.max_hypotheses = max_hypotheses;
   tools::SteadyClock clock;
-  Recognizer rec(model, camera, limits, RecognizerOptions{}, clock);
+  Recognizer rec(model, camera, limits, options, clock);
   if (!rec.ok()) {
     std::fprintf(stderr, "recognition_bench: %s\n", rec.error().c_str());
     return 3;

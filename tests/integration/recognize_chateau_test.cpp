@@ -3,6 +3,10 @@
 // Its tower looks the same turned by any of its 7 near-symmetries, and only the floor plate,
 // often faint, tells the poses apart: verifying the accepted pose's turns
 // (RecognizerOptions::near_symmetries) must find more true poses and report fewer wrong ones.
+// Its view classes spread up to 36 deg: starting each hypothesis from the best fitting of the
+// class's tilted views (RecognizerOptions::start_tilt_rings) must find more true poses than
+// starting from the class centre (measured: 48 correct and 2 wrong against 40 and 0; more
+// hypotheses reach a pose, a few of them a turned one).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -59,9 +63,10 @@ TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
   RecognizerLimits limits;
   limits.time_budget_ms = 0;
   const std::vector<Eigen::Matrix3d> none = SymmetryRotations(Symmetry::kNone);
-  auto grade = [&](bool near_symmetries, int* correct, int* wrong) {
+  auto grade = [&](bool near_symmetries, int start_tilt_rings, int* correct, int* wrong) {
     RecognizerOptions options;
     options.near_symmetries = near_symmetries;
+    options.start_tilt_rings = start_tilt_rings;
     Recognizer rec(view, camera, limits, options, clock);
     ASSERT_TRUE(rec.ok()) << rec.error();
     *correct = *wrong = 0;
@@ -73,13 +78,22 @@ TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
       ++(e.max_reprojection_px <= 5 ? *correct : *wrong);
     }
   };
+  const int tilts = RecognizerOptions{}.start_tilt_rings;
+  ASSERT_GT(tilts, 0);
   int correct_on = 0, wrong_on = 0, correct_off = 0, wrong_off = 0;
-  grade(true, &correct_on, &wrong_on);
-  grade(false, &correct_off, &wrong_off);
+  grade(true, tilts, &correct_on, &wrong_on);
+  grade(false, tilts, &correct_off, &wrong_off);
   std::printf("chateau, 60 renders: %d correct, %d wrong with the turned poses; %d, %d without\n",
               correct_on, wrong_on, correct_off, wrong_off);
   EXPECT_GT(correct_on, correct_off);
   EXPECT_LT(wrong_on, wrong_off);
+
+  int correct_centre = 0, wrong_centre = 0;
+  grade(true, 0, &correct_centre, &wrong_centre);
+  std::printf("chateau, 60 renders: %d correct, %d wrong from the class centres alone\n",
+              correct_centre, wrong_centre);
+  EXPECT_GE(correct_on, correct_centre + 5);
+  EXPECT_LE(wrong_on, wrong_centre + 2);
 }
 
 }  // namespace

@@ -699,6 +699,16 @@ TEST_F(RecognizeCube, StallHypothesesOutOfRangeIsAnError) {
   EXPECT_NE(rec.error().find("stall_hypotheses"), std::string::npos) << rec.error();
 }
 
+TEST_F(RecognizeCube, StartTiltRingsOutOfRangeIsAnError) {
+  for (const int rings : {-1, RecognizerOptions::kMaxStartTiltRings + 1}) {
+    RecognizerOptions options;
+    options.start_tilt_rings = rings;
+    const Recognizer rec(view_, model_->camera, RecognizerLimits{}, options, clock_);
+    EXPECT_FALSE(rec.ok());
+    EXPECT_EQ(rec.error(), "start_tilt_rings: " + std::to_string(rings) + " (expected 0..8)");
+  }
+}
+
 /// A clock that stands still for its first `still` readings, then jumps a second ahead at every
 /// reading: the time budget runs out at a chosen point of the search.
 class JumpClock final : public Clock {

@@ -19,6 +19,9 @@ void AddSearchOptions(CLI::App* cmd, SearchArgs* a) {
   cmd->add_option("--search-segments", a->search_segments,
                   "the longest segments the triplet search indexes (fewer: faster, small or "
                   "broken parts found less often)");
+  cmd->add_option("--start-tilts", a->start_tilts,
+                  "rings of 8 tilted views around each view class's centre a hypothesis may "
+                  "start from (0 = the class centre alone)");
   cmd->add_option("--region", a->region,
                   "X,Y,W,H: search only this rectangle of the frame [px] (the object must lie "
                   "inside it; default: the whole frame)");
@@ -61,6 +64,9 @@ void CheckSearchArgs(const SearchArgs& a) {
     BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
   if (a.search_segments < 3 || a.search_segments > 1024)
     BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
+  if (a.start_tilts < 0 || a.start_tilts > RecognizerOptions::kMaxStartTiltRings)
+    BadOption("--start-tilts", std::to_string(a.start_tilts),
+              "a count in 0.." + std::to_string(RecognizerOptions::kMaxStartTiltRings));
   if (!a.region.empty()) ParseRegion(a.region);
 }
 
@@ -75,6 +81,7 @@ RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a) {
 
 RecognizerOptions WithSearchArgs(RecognizerOptions options, const SearchArgs& a,
                                  const Camera& camera) {
+  options.start_tilt_rings = a.start_tilts;
   if (a.region.empty()) return options;
   options.region = ParseRegion(a.region);
   std::string why;

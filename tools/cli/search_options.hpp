@@ -20,10 +20,11 @@ struct SearchArgs {
   int batch_triplets = RecognizerLimits{}.batch_triplets;
   int search_segments = RecognizerLimits{}.search_segments;
   std::string region;  ///< --region X,Y,W,H; empty = the whole frame
+  int start_tilts = RecognizerOptions{}.start_tilt_rings;
 };
 
 /// --budget-ms, --max-hypotheses, --stall-hypotheses, --batch-triplets, --search-segments,
-/// --region.
+/// --region, --start-tilts.
 void AddSearchOptions(CLI::App* cmd, SearchArgs* a);
 
 /// Throws (BadOption) for a value out of range, before any file is read.
@@ -32,7 +33,8 @@ void CheckSearchArgs(const SearchArgs& a);
 /// The limits with the five values set (the others left as given).
 RecognizerLimits WithSearchArgs(RecognizerLimits limits, const SearchArgs& a);
 
-/// The options with --region set, checked against the calibration's frame (BadOption).
+/// The options with --region and --start-tilts set, --region checked against the calibration's
+/// frame (BadOption).
 RecognizerOptions WithSearchArgs(RecognizerOptions options, const SearchArgs& a,
                                  const Camera& camera);
 

@@ -294,6 +294,10 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --search-segments: expected a count in 3..1024, got '2'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --search-segments 1025 x.pgm"), 2,
              "tribors: --search-segments: expected a count in 3..1024, got '1025'");
+  ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --start-tilts 9 x.pgm"), 2,
+             "tribors: --start-tilts: expected a count in 0..8, got '9'");
+  ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --start-tilts -1 x.pgm"), 2,
+             "tribors: --start-tilts: expected a count in 0..8, got '-1'");
   ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --region 1,2,3 x.pgm"), 2,
              "tribors: --region: expected X,Y,W,H in pixels (four integers, x and y >= 0, width "
              "and height >= 16, e.g. 100,80,400,300), got '1,2,3'");
