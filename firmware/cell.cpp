@@ -79,6 +79,7 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   o.min_evidence_tight_matched = s.min_evidence_tight_matched;
   o.max_continuation = s.max_continuation;
   o.min_evidence_margin = s.min_evidence_margin;
+  o.start_tilt_rings = s.start_tilt_rings;
   o.region = s.region;
   return o;
 }

@@ -531,6 +531,7 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
                 "min_evidence_tight_matched",
                 "max_continuation",
                 "min_evidence_margin",
+                "start_tilt_rings",
                 "region"}))
     return false;
   RecognitionSettings& r = c->recognition;
@@ -560,7 +561,8 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "min_evidence_tight", 0, 1, &r.min_evidence_tight) &&
         Int(s, "min_evidence_tight_matched", 3, 1000, &r.min_evidence_tight_matched) &&
         Number(s, "max_continuation", 0, 1, &r.max_continuation) &&
-        Number(s, "min_evidence_margin", 0, 1, &r.min_evidence_margin)))
+        Number(s, "min_evidence_margin", 0, 1, &r.min_evidence_margin) &&
+        Int(s, "start_tilt_rings", 0, RecognizerOptions::kMaxStartTiltRings, &r.start_tilt_rings)))
     return false;
   if (r.search_segments > r.max_segments) {
     const bool blame_search = s.Has("search_segments");

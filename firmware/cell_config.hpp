@@ -19,7 +19,8 @@
 ///                   fitted_edges_tight_residual_px, confident_score, confident_evidence,
 ///                   confident_matched_share, confident_min_matched, distance_margin,
 ///                   min_evidence, min_evidence_tight, min_evidence_tight_matched,
-///                   max_continuation, min_evidence_margin, region = [x, y, width, height]
+///                   max_continuation, min_evidence_margin, start_tilt_rings,
+///                   region = [x, y, width, height]
 ///   [trigger]       mode = "free_run"|"modbus"|"gpio"|"camera"; overwrite_unacknowledged (bool)
 ///   [modbus]        enabled, listen_address, port, max_clients, allowed_clients (list),
 ///                   word_order = "high_first"|"low_first", unit_id, idle_timeout_ms
@@ -53,7 +54,8 @@
 ///     min_evidence, max_continuation, min_evidence_margin 0..1, fitted_edges_evidence and
 ///     fitted_edges_tight_evidence 0..2 (above 1: off), fitted_edges_tight_residual_px 0..10,
 ///     min_evidence_tight 0..1 (at or above min_evidence: off), min_evidence_tight_matched 3..1000,
-///     confident_min_matched 0..1000, distance_margin 0..1, region [] or 4 integers (x, y >= 0,
+///     confident_min_matched 0..1000, distance_margin 0..1, start_tilt_rings 0..8,
+///     region [] or 4 integers (x, y >= 0,
 ///     width, height >= 16; inside the calibration's frame, checked at start).
 ///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
 ///     gpio.trigger.
@@ -132,6 +134,7 @@ struct RecognitionSettings {
   int min_evidence_tight_matched = RecognizerOptions{}.min_evidence_tight_matched;
   double max_continuation = RecognizerOptions{}.max_continuation;
   double min_evidence_margin = RecognizerOptions{}.min_evidence_margin;
+  int start_tilt_rings = RecognizerOptions{}.start_tilt_rings;
   SearchRegion region;  ///< [px]; whole frame by default
 };
 

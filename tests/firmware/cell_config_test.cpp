@@ -88,6 +88,7 @@ TEST(CellConfig, MinimalGetsDefaults) {
   EXPECT_EQ(c.recognition.min_evidence, RecognizerOptions{}.min_evidence);
   EXPECT_EQ(c.recognition.min_evidence_tight, 0.6);
   EXPECT_EQ(c.recognition.min_evidence_tight_matched, 5);
+  EXPECT_EQ(c.recognition.start_tilt_rings, 3);
   EXPECT_EQ(c.recognition.max_continuation, RecognizerOptions{}.max_continuation);
   EXPECT_EQ(c.recognition.min_evidence_margin, 0.3);
   EXPECT_EQ(c.trigger, TriggerSource::kFreeRun);
@@ -396,6 +397,8 @@ TEST(CellConfig, OutOfRange) {
             "t.toml:8: recognition.confident_min_matched: -1 is out of range (0..1000)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\ndistance_margin = 1.5\n"),
             "t.toml:8: recognition.distance_margin: 1.5 is out of range (0..1)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nstart_tilt_rings = 9\n"),
+            "t.toml:8: recognition.start_tilt_rings: 9 is out of range (0..8)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nstall_hypotheses = -1\n"),
             "t.toml:8: recognition.stall_hypotheses: -1 is out of range (0..4096)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmax_continuation = 2\n"),
