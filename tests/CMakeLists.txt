@@ -123,8 +123,9 @@ endforeach()
 # a tree's own record, once it has one, takes over.
 set(TRIBORS_TEST_COSTS
     recognize_cube_test=97 refine_test=77 cell_faults_test=60 cell_soak_alloc_test=55
+    recognize_chateau_test=50
     calibrate_test=32 gige_test=28 cell_gige_test=26 cell_alloc_test=24 renderer_test=23
-    cli_test=21 cell_plc_test=21 recognize_chateau_test=20 calibrate_cell_test=15 triplet_trials_test=10
+    cli_test=21 cell_plc_test=21 calibrate_cell_test=15 triplet_trials_test=10
     eval_wrong_starts_test=10)
 foreach(entry IN LISTS TRIBORS_TEST_COSTS)
   string(REPLACE "=" ";" name_cost ${entry})

@@ -21,6 +21,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/steady_clock.hpp"
+#include "tools/eval/line_recall.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/render/renderer.hpp"
 #include "tools/render/view_sampling.hpp"
@@ -94,6 +95,60 @@ TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
               correct_centre, wrong_centre);
   EXPECT_GE(correct_on, correct_centre + 5);
   EXPECT_LE(wrong_on, wrong_centre + 2);
+}
+
+// The 40 images of ViSP's mbt-depth/Castle-simu: the chateau rendered by another renderer than
+// ours, with its camera poses. A model trained for that camera on our renders recognizes most of
+// them, more with the tilted starts than from the class centres (this test's small training:
+// 31 against 25 of 40, none wrong; `tribors train`'s full one: 38 against 22, README).
+TEST(RecognizeChateau, CastleSimuImagesOfAnotherRenderer) {
+  const Wireframe chateau = LoadCad(test::VispPath("mbt-depth/Castle-simu/Models/chateau.cao"));
+  const Camera camera = CastleSimuCamera();
+  TrainOptions o;
+  o.range.centre = 0.5 * (chateau.BoundsMin() + chateau.BoundsMax());
+  o.range.distance_min_m = 0.35;
+  o.range.distance_max_m = 0.7;
+  o.classes.views = 120;
+  o.renders_per_class = 8;
+  o.threads = 2;
+  const TrainResult trained = Train(chateau, camera, o);
+  const model::SerializedModel bytes =
+      model::Serialize(BuildModelData(chateau, camera, o, trained, {}, 0));
+  model::ModelView view;
+  std::string error;
+  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
+
+  const std::vector<GtImage> gt = CastleSimuGroundTruth(test::VispPath(""));
+  ASSERT_EQ(gt.size(), 40u);
+  std::vector<cv::Mat> images;
+  for (const GtImage& g : gt)
+    images.push_back(ReadGrey(g.image_path));
+  SteadyClock clock;
+  RecognizerLimits limits;
+  limits.time_budget_ms = 0;
+  const std::vector<Eigen::Matrix3d> none = SymmetryRotations(Symmetry::kNone);
+  auto grade = [&](int start_tilt_rings, int* correct, int* wrong) {
+    RecognizerOptions options;
+    options.start_tilt_rings = start_tilt_rings;
+    Recognizer rec(view, camera, limits, options, clock);
+    ASSERT_TRUE(rec.ok()) << rec.error();
+    *correct = *wrong = 0;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      const Result r = rec.Recognize(View(images[i]));
+      if (r.status != Status::kMatch) continue;
+      const PoseError e = ComparePoses(r.camera_from_model, gt[i].camera_from_model, chateau,
+                                       camera, none, o.range.centre);
+      ++(e.max_reprojection_px <= 5 ? *correct : *wrong);
+    }
+  };
+  int correct = 0, wrong = 0, correct_centre = 0, wrong_centre = 0;
+  grade(RecognizerOptions{}.start_tilt_rings, &correct, &wrong);
+  grade(0, &correct_centre, &wrong_centre);
+  std::printf("Castle-simu, 40 images: %d correct, %d wrong; from the class centres %d, %d\n",
+              correct, wrong, correct_centre, wrong_centre);
+  EXPECT_GE(correct, 28);
+  EXPECT_GE(correct, correct_centre + 4);
+  EXPECT_LE(wrong, 2);
 }
 
 }  // namespace

@@ -173,11 +173,15 @@ LineScore ScoreLines(std::span<const GtEdge> gt, std::span<const Segment> detect
   return score;
 }
 
+Camera CastleSimuCamera() {
+  return Camera(640, 480, 700, 700, 320, 240);
+}
+
 std::vector<GtImage> CastleSimuGroundTruth(const std::string& visp_root) {
   const std::string dir = visp_root + "/mbt-depth/Castle-simu";
   const Wireframe model = LoadCad(dir + "/Models/chateau.cao");
   Visibility visibility(model);
-  const Camera camera(640, 480, 700, 700, 320, 240);
+  const Camera camera = CastleSimuCamera();
   std::vector<VisiblePiece> pieces(visibility.MaxPieces());
   std::vector<GtImage> out;
   for (int i = 1; i <= 40; ++i) {
@@ -190,6 +194,7 @@ std::vector<GtImage> CastleSimuGroundTruth(const std::string& visp_root) {
     // given lands on the rendered part, its inverse does not (checked by
     // tests/tools/eval/line_recall_test.cpp).
     const Pose camera_from_model = ReadPose(dir + name);
+    img.camera_from_model = camera_from_model;
     const int n = visibility.Compute(camera_from_model, camera, pieces, 0.5);
     if (n < 0) throw InputError(Where(dir + name, 0, "too many visible pieces"));
     for (int k = 0; k < n; ++k) {

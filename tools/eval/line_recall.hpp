@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "core/geometry/camera.hpp"
+#include "core/geometry/pose.hpp"
 #include "core/image.hpp"
 #include "core/lines/segment.hpp"
 
@@ -88,6 +90,7 @@ double PointSegmentDistance(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
 struct GtImage {
   std::string image_path;
   std::vector<GtEdge> edges;
+  Pose camera_from_model;  ///< the pose the image was rendered at
 };
 
 /// The 40 images of ViSP's mbt-depth/Castle-simu under `visp_root` (the ViSP-images directory),
@@ -97,5 +100,8 @@ struct GtImage {
 /// fx = fy = 700, cx = 320, cy = 240, 640 x 480, no distortion. Throws InputError when a file is
 /// missing or malformed.
 std::vector<GtImage> CastleSimuGroundTruth(const std::string& visp_root);
+
+/// The camera of the Castle-simu images (above).
+Camera CastleSimuCamera();
 
 }  // namespace tribors::tools
