@@ -31,28 +31,79 @@
 namespace tribors::tools {
 namespace {
 
-TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
-  const Wireframe chateau = LoadCad(test::VispPath("mbt-depth/Castle-simu/Models/chateau.cao"));
-  EXPECT_EQ(FindNearSymmetries(chateau).size(), 7u);
-  const Camera camera = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
-  TrainOptions o;
-  o.range.centre = 0.5 * (chateau.BoundsMin() + chateau.BoundsMax());
-  o.range.distance_min_m = 0.41;
-  o.range.distance_max_m = 0.71;
-  o.classes.views = 120;
-  o.renders_per_class = 8;
-  o.threads = 2;
-  const TrainResult trained = Train(chateau, camera, o);
-  const model::SerializedModel bytes =
-      model::Serialize(BuildModelData(chateau, camera, o, trained, {}, 0));
-  model::ModelView view;
-  std::string error;
-  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
+/// The chateau's CAD model, a model of it trained in-process for `camera` (120 views, 8 renders
+/// a class: smaller than `tribors train`'s default, for the test's time) and its grading.
+class Chateau {
+ public:
+  Chateau(const Camera& camera, double distance_min_m, double distance_max_m)
+      : model_(LoadCad(test::VispPath("mbt-depth/Castle-simu/Models/chateau.cao"))),
+        camera_(camera) {
+    options_.range.centre = 0.5 * (model_.BoundsMin() + model_.BoundsMax());
+    options_.range.distance_min_m = distance_min_m;
+    options_.range.distance_max_m = distance_max_m;
+    options_.classes.views = 120;
+    options_.renders_per_class = 8;
+    options_.threads = 2;
+    const TrainResult trained = Train(model_, camera_, options_);
+    bytes_ = model::Serialize(BuildModelData(model_, camera_, options_, trained, {}, 0));
+    opened_ = view_.Open({bytes_.data(), bytes_.size_bytes}, &error_);
+  }
 
-  Renderer renderer(chateau, camera);
+  Chateau(const Chateau&) = delete;  // view_ reads bytes_
+  Chateau& operator=(const Chateau&) = delete;
+
+  [[nodiscard]] bool opened() const { return opened_; }
+  [[nodiscard]] const std::string& error() const { return error_; }
+  [[nodiscard]] const Wireframe& model() const { return model_; }
+  [[nodiscard]] const ViewRange& range() const { return options_.range; }
+
+  /// Recognizes each image with `options` (no time budget) and counts the matches within 5 px
+  /// of its true pose (no symmetry) as correct, the others as wrong.
+  void Grade(const RecognizerOptions& options, const std::vector<cv::Mat>& images,
+             const std::vector<Pose>& truth, int* correct, int* wrong) const {
+    SteadyClock clock;
+    RecognizerLimits limits;
+    limits.time_budget_ms = 0;
+    Recognizer rec(view_, camera_, limits, options, clock);
+    ASSERT_TRUE(rec.ok()) << rec.error();
+    const std::vector<Eigen::Matrix3d> none = SymmetryRotations(Symmetry::kNone);
+    *correct = *wrong = 0;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      const Result r = rec.Recognize(View(images[i]));
+      if (r.status != Status::kMatch) continue;
+      const PoseError e =
+          ComparePoses(r.camera_from_model, truth[i], model_, camera_, none, options_.range.centre);
+      ++(e.max_reprojection_px <= 5 ? *correct : *wrong);
+    }
+  }
+
+ private:
+  Wireframe model_;
+  Camera camera_;
+  TrainOptions options_;
+  model::SerializedModel bytes_;
+  model::ModelView view_;
+  std::string error_;
+  bool opened_ = false;
+};
+
+RecognizerOptions With(bool near_symmetries, int start_tilt_rings) {
+  RecognizerOptions o;
+  o.near_symmetries = near_symmetries;
+  o.start_tilt_rings = start_tilt_rings;
+  return o;
+}
+
+TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
+  const Camera camera = LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
+  const Chateau chateau(camera, 0.41, 0.71);
+  ASSERT_TRUE(chateau.opened()) << chateau.error();
+  EXPECT_EQ(FindNearSymmetries(chateau.model()).size(), 7u);
+
+  Renderer renderer(chateau.model(), camera);
   std::vector<cv::Mat> images;
   std::vector<Pose> truth;
-  for (const Pose& p : SampleViews(o.range, 60, 16)) {
+  for (const Pose& p : SampleViews(chateau.range(), 60, 16)) {
     SceneParams scene;
     scene.seed = 500 + images.size();
     scene.texture = true;
@@ -60,37 +111,18 @@ TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
     images.push_back(renderer.Render(p, scene).clone());
     truth.push_back(p);
   }
-  SteadyClock clock;
-  RecognizerLimits limits;
-  limits.time_budget_ms = 0;
-  const std::vector<Eigen::Matrix3d> none = SymmetryRotations(Symmetry::kNone);
-  auto grade = [&](bool near_symmetries, int start_tilt_rings, int* correct, int* wrong) {
-    RecognizerOptions options;
-    options.near_symmetries = near_symmetries;
-    options.start_tilt_rings = start_tilt_rings;
-    Recognizer rec(view, camera, limits, options, clock);
-    ASSERT_TRUE(rec.ok()) << rec.error();
-    *correct = *wrong = 0;
-    for (std::size_t i = 0; i < images.size(); ++i) {
-      const Result r = rec.Recognize(View(images[i]));
-      if (r.status != Status::kMatch) continue;
-      const PoseError e =
-          ComparePoses(r.camera_from_model, truth[i], chateau, camera, none, o.range.centre);
-      ++(e.max_reprojection_px <= 5 ? *correct : *wrong);
-    }
-  };
   const int tilts = RecognizerOptions{}.start_tilt_rings;
   ASSERT_GT(tilts, 0);
   int correct_on = 0, wrong_on = 0, correct_off = 0, wrong_off = 0;
-  grade(true, tilts, &correct_on, &wrong_on);
-  grade(false, tilts, &correct_off, &wrong_off);
+  chateau.Grade(With(true, tilts), images, truth, &correct_on, &wrong_on);
+  chateau.Grade(With(false, tilts), images, truth, &correct_off, &wrong_off);
   std::printf("chateau, 60 renders: %d correct, %d wrong with the turned poses; %d, %d without\n",
               correct_on, wrong_on, correct_off, wrong_off);
   EXPECT_GT(correct_on, correct_off);
   EXPECT_LT(wrong_on, wrong_off);
 
   int correct_centre = 0, wrong_centre = 0;
-  grade(true, 0, &correct_centre, &wrong_centre);
+  chateau.Grade(With(true, 0), images, truth, &correct_centre, &wrong_centre);
   std::printf("chateau, 60 renders: %d correct, %d wrong from the class centres alone\n",
               correct_centre, wrong_centre);
   EXPECT_GE(correct_on, correct_centre + 5);
@@ -102,48 +134,19 @@ TEST(RecognizeChateau, TurnedPosesOfTheNearSymmetricTowerAreVerified) {
 // them, more with the tilted starts than from the class centres (this test's small training:
 // 31 against 25 of 40, none wrong; `tribors train`'s full one: 38 against 22, README).
 TEST(RecognizeChateau, CastleSimuImagesOfAnotherRenderer) {
-  const Wireframe chateau = LoadCad(test::VispPath("mbt-depth/Castle-simu/Models/chateau.cao"));
-  const Camera camera = CastleSimuCamera();
-  TrainOptions o;
-  o.range.centre = 0.5 * (chateau.BoundsMin() + chateau.BoundsMax());
-  o.range.distance_min_m = 0.35;
-  o.range.distance_max_m = 0.7;
-  o.classes.views = 120;
-  o.renders_per_class = 8;
-  o.threads = 2;
-  const TrainResult trained = Train(chateau, camera, o);
-  const model::SerializedModel bytes =
-      model::Serialize(BuildModelData(chateau, camera, o, trained, {}, 0));
-  model::ModelView view;
-  std::string error;
-  ASSERT_TRUE(view.Open({bytes.data(), bytes.size_bytes}, &error)) << error;
-
+  const Chateau chateau(CastleSimuCamera(), 0.35, 0.7);
+  ASSERT_TRUE(chateau.opened()) << chateau.error();
   const std::vector<GtImage> gt = CastleSimuGroundTruth(test::VispPath(""));
   ASSERT_EQ(gt.size(), 40u);
   std::vector<cv::Mat> images;
-  for (const GtImage& g : gt)
+  std::vector<Pose> truth;
+  for (const GtImage& g : gt) {
     images.push_back(ReadGrey(g.image_path));
-  SteadyClock clock;
-  RecognizerLimits limits;
-  limits.time_budget_ms = 0;
-  const std::vector<Eigen::Matrix3d> none = SymmetryRotations(Symmetry::kNone);
-  auto grade = [&](int start_tilt_rings, int* correct, int* wrong) {
-    RecognizerOptions options;
-    options.start_tilt_rings = start_tilt_rings;
-    Recognizer rec(view, camera, limits, options, clock);
-    ASSERT_TRUE(rec.ok()) << rec.error();
-    *correct = *wrong = 0;
-    for (std::size_t i = 0; i < images.size(); ++i) {
-      const Result r = rec.Recognize(View(images[i]));
-      if (r.status != Status::kMatch) continue;
-      const PoseError e = ComparePoses(r.camera_from_model, gt[i].camera_from_model, chateau,
-                                       camera, none, o.range.centre);
-      ++(e.max_reprojection_px <= 5 ? *correct : *wrong);
-    }
-  };
+    truth.push_back(g.camera_from_model);
+  }
   int correct = 0, wrong = 0, correct_centre = 0, wrong_centre = 0;
-  grade(RecognizerOptions{}.start_tilt_rings, &correct, &wrong);
-  grade(0, &correct_centre, &wrong_centre);
+  chateau.Grade(RecognizerOptions{}, images, truth, &correct, &wrong);
+  chateau.Grade(With(true, 0), images, truth, &correct_centre, &wrong_centre);
   std::printf("Castle-simu, 40 images: %d correct, %d wrong; from the class centres %d, %d\n",
               correct, wrong, correct_centre, wrong_centre);
   EXPECT_GE(correct, 28);
