@@ -7,6 +7,8 @@
 // shared).
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "tests/support/cell_soak.hpp"
 #include "tests/support/sanitizers.hpp"
 
@@ -50,6 +52,35 @@ TEST(CellSoak, FiveThousandHandshakesFlatMemoryNoAllocationEveryRequestAnswered)
 #if !defined(TRIBORS_UNDER_TSAN)      // (under TSan the 25 ms budget runs out on every real frame)
   EXPECT_GT(r.matches, static_cast<std::uint64_t>(o.cycles / 20));  // every 10th frame is real
 #endif
+}
+
+// The drift criterion's tail: a window of 100 cycles (the sanitizer runs) is judged by its p90,
+// so one stall (its p99 is its largest cycle) does not fail a run; a window of 500 by its p99.
+TEST(CellSoak, LatencyTailIsP90InSmallWindowsAndP99InLargeOnes) {
+  auto window = [](std::size_t n, float typical, float stall) {
+    std::vector<float> v(n, typical);
+    v.back() = stall;
+    return soak::Percentiles(v);
+  };
+  SoakOptions o;
+  o.cycles = 0;
+  SoakCriteria k;
+  k.latency_ratio = 3.0;
+  k.latency_slack_ms = 5.0;
+  SoakReport r;
+  r.start = window(100, 16, 51);
+  r.end = window(100, 16, 214);
+  EXPECT_TRUE(SoakFailures(o, r, k).empty());
+  r.end = window(100, 80, 80);  // the whole window slower
+  ASSERT_EQ(SoakFailures(o, r, k).size(), 2u);
+  EXPECT_EQ(SoakFailures(o, r, k)[1].rfind("latency p90 drifted", 0), 0u);
+  r.start = window(500, 16, 51);
+  std::vector<float> end(500, 16);
+  for (std::size_t i = 490; i < 500; ++i)
+    end[i] = 214;  // 10 stalls of 500: its p99
+  r.end = soak::Percentiles(end);
+  ASSERT_EQ(SoakFailures(o, r, k).size(), 1u);
+  EXPECT_EQ(SoakFailures(o, r, k)[0].rfind("latency p99 drifted", 0), 0u);
 }
 
 }  // namespace
