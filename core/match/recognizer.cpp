@@ -339,8 +339,6 @@ struct Recognizer::Impl {
     ok = true;
   }
 
-  /// Initial pose: the class centre pose moved so that the expected triplet lands on the
-  /// observed one (a 2D similarity: in-plane rotation, scale = inverse depth change, shift).
   /// The class's start views (InitialPose): its centre view, then options.start_tilt_rings
   /// rings of 8 views tilted about image axes through the object's centre, ring k by
   /// k / rings x `spread_deg` (odd rings turned by 22.5 deg against even ones).
