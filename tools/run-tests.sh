@@ -4,8 +4,8 @@
 #   2. clang-asan (clang 14, AddressSanitizer + UndefinedBehaviorSanitizer, RelWithDebInfo, tests
 #      on, benchmarks off, warnings are errors): the whole suite again (detect_leaks=1,
 #      halt_on_error=1), then every libFuzzer target of tests/fuzz, built in the same tree, run for
-#      FUZZ_SECONDS (default 30: with seed 1 the targets reach 97-100% of the coverage edges of a
-#      60 s run, README) each (tools/run-fuzz.sh);
+#      FUZZ_SECONDS (default 15: with seed 1 the targets reach 97-100% of the coverage edges of a
+#      30 s run, and 30 s runs 97-100% of those of a 60 s run, README) each (tools/run-fuzz.sh);
 #   3. tsan (g++ 12, ThreadSanitizer): only what the threaded areas need (labels cell, modbus,
 #      gpio, replay, aravis: the cell loop with its Modbus, GPIO and camera-recovery threads, the
 #      drivers, Aravis' stream threads), their tests with halt_on_error=1 (tools/run-tsan.sh).
@@ -14,7 +14,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup-debian.sh
 JOBS=$(nproc)
-FUZZ_SECONDS=${FUZZ_SECONDS:-30}
+FUZZ_SECONDS=${FUZZ_SECONDS:-15}
 begin=$SECONDS
 step_start=$SECONDS
 step() {
