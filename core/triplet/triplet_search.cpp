@@ -32,6 +32,7 @@ TripletSearch::TripletSearch(int max_segments)
     sorted_[d].resize(static_cast<std::size_t>(max_));
     p3_[d].resize(static_cast<std::size_t>(stride_));
     p2_[d].resize(static_cast<std::size_t>(stride_));
+    rem_[d].resize(static_cast<std::size_t>(max_));
   }
   scale3_.resize(static_cast<std::size_t>(stride_));
   base_order_.resize(static_cast<std::size_t>(max_));
@@ -131,6 +132,29 @@ double TripletSearch::Term(int a, int x, int dir, int slot, const TripletStats& 
                                  std::abs(WrapAngle(p.gamma - m.mu[ig], kPi)) / m.sigma[ig]);
 }
 
+void TripletSearch::Terms(int a, int x, int slot, const TripletStats& m, const CostOptions& o,
+                          double* t) const {
+  const Seg& sa = segs_[a];
+  const Pair& p = pair(a, x);
+  if (!(sa.len > 0.0) || !(p.dist > 0.0f)) {
+    t[0] = t[1] = kInf;
+    return;
+  }
+  // Term()'s arithmetic, in its order: only the theta term depends on the base direction.
+  const int ir = slot == 0 ? kR2 : kR3, iq = slot == 0 ? kQ2 : kQ3;
+  const int it = slot == 0 ? kTheta2 : kTheta3, ig = slot == 0 ? kGamma2 : kGamma3;
+  const double r = segs_[x].len / sa.len;
+  const double q = p.dist / sa.len;
+  const double distance = o.distance_weight * (std::abs(r - m.mu[ir]) / m.sigma[ir] +
+                                               std::abs(q - m.mu[iq]) / m.sigma[iq]);
+  const double gamma = std::abs(WrapAngle(p.gamma - m.mu[ig], kPi)) / m.sigma[ig];
+  for (int dir = 0; dir < 2; ++dir) {
+    const double theta = PositiveMod(p.alpha - sa.phi - dir * kPi, kTwoPi);
+    t[dir] = distance + o.orientation_weight *
+                            (std::abs(WrapAngle(theta - m.mu[it], kTwoPi)) / m.sigma[it] + gamma);
+  }
+}
+
 double TripletSearch::Cost(int a, int b, int c, const TripletStats& m, const CostOptions& o,
                            double* scale) const {
   if (a == b || a == c || b == c) return kInf;
@@ -152,31 +176,50 @@ double TripletSearch::Cost(int a, int b, int c, const TripletStats& m, const Cos
   return best;
 }
 
-int TripletSearch::SortThirds(int a, int dir, const TripletStats& m, const CostOptions& o) {
-  std::vector<Sorted>& out = sorted_[dir];
-  std::vector<float>& p3 = p3_[dir];
-  int k = 0;
+void TripletSearch::SortThirds(int a, const bool* dirs, const TripletStats& m, const CostOptions& o,
+                               float below, int* valid) {
+  valid[0] = valid[1] = 0;
   for (int c = 0; c < n_; ++c) {
-    const double t = c == a ? kInf : Term(a, c, dir, 1, m, o);
-    p3[c] = static_cast<float>(t);
-    if (c != a && std::isfinite(t))
-      out[k++] = {static_cast<float>(t), static_cast<std::uint16_t>(c)};
+    double t[2] = {kInf, kInf};
+    if (c != a) Terms(a, c, 1, m, o, t);
+    for (int dir = 0; dir < 2; ++dir) {
+      if (!dirs[dir]) continue;
+      const float tf = static_cast<float>(t[dir]);
+      p3_[dir][c] = tf;
+      if (c != a && tf < below) sorted_[dir][valid[dir]++] = {tf, static_cast<std::uint16_t>(c)};
+    }
   }
-  std::sort(out.begin(), out.begin() + k,
-            [](const Sorted& x, const Sorted& y) { return x.cost < y.cost; });
-  return k;
+  for (int dir = 0; dir < 2; ++dir)
+    if (dirs[dir])
+      std::sort(sorted_[dir].begin(), sorted_[dir].begin() + valid[dir],
+                [](const Sorted& x, const Sorted& y) { return x.cost < y.cost; });
 }
 
 std::int64_t TripletSearch::CountCheaper(const TripletStats& m, const CostOptions& o,
                                          double bound) {
+  // Every term is >= 0, so a triplet below `bound` has its second line's term below it, and its
+  // third line's term below bound minus that: a base without such a second line is skipped
+  // before its third lines are computed, and only third lines below `bound` are sorted.
+  const float below = static_cast<float>(bound);
   std::int64_t count = 0;
   for (int a = 0; a < n_; ++a) {
-    const int valid[2] = {SortThirds(a, 0, m, o), SortThirds(a, 1, m, o)};
+    bool any[2] = {false, false};
+    for (int b = 0; b < n_; ++b) {
+      double t[2] = {kInf, kInf};
+      if (b != a) Terms(a, b, 0, m, o, t);
+      for (int dir = 0; dir < 2; ++dir) {
+        rem_[dir][b] = bound - t[dir];
+        any[dir] = any[dir] || rem_[dir][b] > 0;
+      }
+    }
+    if (!any[0] && !any[1]) continue;
+    // Only the directions some second line qualifies in are needed (the union below needs both,
+    // and then both qualify).
+    int valid[2];
+    SortThirds(a, any, m, o, below, valid);
     for (int b = 0; b < n_; ++b) {
       if (b == a) continue;
-      double rem[2];
-      for (int dir = 0; dir < 2; ++dir)
-        rem[dir] = bound - Term(a, b, dir, 0, m, o);
+      const double rem[2] = {rem_[0][b], rem_[1][b]};
       if (rem[0] > 0 && rem[1] > 0) {
         // Both base directions can qualify (only near the seam): count the union exactly.
         for (int c = 0; c < n_; ++c)

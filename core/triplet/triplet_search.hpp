@@ -78,8 +78,13 @@ class TripletSearch {
   /// Distance + orientation terms of the second (slot 0) or third (slot 1) line.
   [[nodiscard]] double Term(int a, int x, int dir, int slot, const TripletStats& m,
                             const CostOptions& o) const;
-  /// Fills sorted_[dir] with the finite P3 terms of base a, cheapest first; returns their count.
-  int SortThirds(int a, int dir, const TripletStats& m, const CostOptions& o);
+  /// Term() for both base directions (dir 0 in t[0], 1 in t[1]), the same values.
+  void Terms(int a, int x, int slot, const TripletStats& m, const CostOptions& o, double* t) const;
+  /// For each base direction with dirs[dir] set: writes the P3 terms of base a to p3_[dir] (by
+  /// segment index) and fills sorted_[dir] with those below `below`, cheapest first, their
+  /// count in valid[dir] (0 for the other directions).
+  void SortThirds(int a, const bool* dirs, const TripletStats& m, const CostOptions& o, float below,
+                  int* valid);
   /// The gamma buckets [first, last] (at most three spans, wrapped modulo pi) that hold every
   /// gamma differing from `mu_gamma` by less than `half_width` [rad] (a superset, bounds widened
   /// for float rounding); spans == -1: the whole row. The same for every base, so FindBest()
@@ -124,6 +129,7 @@ class TripletSearch {
   std::vector<float> p2_[2];        // FindBest: P2 by row position, for the current base
   std::vector<Sorted> sorted_[2];   // per base direction, the P3 terms of the current base
   std::vector<float> p3_[2];        // P3 by segment index (CountCheaper) or row position (FindBest)
+  std::vector<double> rem_[2];      // CountCheaper: the bound minus P2, by segment index
   std::vector<Sorted> base_order_;  // FindBest: the bases in the order they are searched
   // SetSegments: the segments of positive length by log length (ties by index), from which
   // FindBest() merges its base order outward from the model's base length.

@@ -78,7 +78,7 @@ TEST(TripletSearch, CountCheaperMatchesBruteForce) {
   const CostOptions opt{.min_scale = 0.01, .max_scale = 100};
   for (int trial = 0; trial < 4; ++trial) {
     const TripletStats m = StatsOf(segs[trial], segs[trial + 10], segs[trial + 20]);
-    for (double bound : {5.0, 20.0, 60.0}) {
+    for (double bound : {1.0, 5.0, 20.0, 60.0}) {  // 1: most bases have no second line below it
       std::int64_t brute = 0;
       for (int a = 0; a < 40; ++a)
         for (int b = 0; b < 40; ++b)
