@@ -2,7 +2,7 @@
 # The main job on the bundled data, from a fresh Debian 12 machine: installs the dependencies,
 # builds tribors and tribors-cell (Release), and runs the cell as it runs in production, on a
 # replay of the real ViSP cube sequence (visp-images-data):
-#   1. compiles the cube model from its CAD file on renders only (tribors train, ~10 s);
+#   1. compiles the cube model from its CAD file on renders only (tribors train, ~3 s);
 #   2. records the 186 real frames 0-185 into a replay file (tribors capture);
 #   3. starts tribors-cell with config/demo.toml (Modbus TCP on 127.0.0.1:1502, overlays on);
 #   4. a PLC stand-in (tools/plc/tribors_plc.py, python3-pymodbus) runs the trigger handshake for
