@@ -61,10 +61,14 @@ bool ComputeTriplet(const Line2& base, const Line2& b, const Line2& c, TripletFe
 inline constexpr std::array<std::array<std::uint8_t, 3>, 6> kOrderings{
     {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
 
-/// x modulo m into [0, m), for m > 0. The value of std::fmod, shifted; the common case |x| < m
-/// skips the division (fmod is exact there and returns x itself).
+/// x modulo m into [0, m), for m > 0. The value of std::fmod, shifted; the common cases skip
+/// the division: for |x| < m fmod returns x itself, and for m <= |x| < 2m it returns x minus m
+/// with x's sign, a subtraction that is exact there (Sterbenz: the operands are within a factor
+/// of 2; the outer copysign gives x = -m fmod's -0), so the value is fmod's bit for bit (angle
+/// differences of up to two periods, as the triplet terms take, stay off the division).
 inline double PositiveMod(double x, double m) {
-  double r = std::fabs(x) < m ? x : std::fmod(x, m);
+  const double ax = std::fabs(x);
+  double r = ax < m ? x : ax < 2 * m ? std::copysign(x - std::copysign(m, x), x) : std::fmod(x, m);
   if (r < 0) r += m;
   if (r >= m) r -= m;  // rounding at the boundary
   return r;

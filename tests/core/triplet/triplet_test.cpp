@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <random>
+#include <vector>
 
 namespace tribors {
 namespace {
@@ -99,6 +101,37 @@ TEST(Triplet, AngleWrapAroundAtTheRangeEnds) {
   EXPECT_NEAR(ParamDifference(kGamma2, -0.005, -kPi + 0.005), -0.01 + kPi - kPi, 1e-12);
   EXPECT_NEAR(std::abs(ParamDifference(kGamma2, -0.005, -kPi + 0.005)), 0.01, 1e-12);
   EXPECT_NEAR(std::abs(ParamDifference(kTheta3, 0.01, 2 * kPi - 0.01)), 0.02, 1e-12);
+}
+
+// PositiveMod skips std::fmod for |x| < 2m; its value must stay fmod's (shifted into [0, m)) bit
+// for bit, at the boundaries and just beside them too.
+TEST(Triplet, PositiveModIsFmodBitForBit) {
+  const auto reference = [](double x, double m) {
+    double r = std::fmod(x, m);
+    if (r < 0) r += m;
+    if (r >= m) r -= m;
+    return r;
+  };
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-5.0, 5.0);
+  int checked = 0;
+  for (double m : {kPi, 2 * kPi, 1.0, 0.3, 1e-3}) {
+    std::vector<double> xs;
+    for (double k : {-3.0, -2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 3.0})
+      for (double x0 : {k * m, std::nextafter(k * m, -10 * m), std::nextafter(k * m, 10 * m)})
+        xs.push_back(x0);
+    for (int i = 0; i < 20000; ++i)
+      xs.push_back(u(rng) * m);
+    for (double x : xs) {
+      const double got = PositiveMod(x, m), want = reference(x, m);
+      ASSERT_EQ(std::memcmp(&got, &want, sizeof got), 0)
+          << "x " << x << " m " << m << ": " << got << " against fmod's " << want;
+      ASSERT_GE(got, 0.0);
+      ASSERT_LT(got, m);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100000);
 }
 
 TripletStats StatsFrom(const TripletFeatures& f, double sigma_d, double sigma_o) {
