@@ -116,22 +116,6 @@ bool TripletSearch::SetSegments(std::span<const Line2> segments) {
   return segments.size() <= static_cast<std::size_t>(max_);
 }
 
-double TripletSearch::Term(int a, int x, int dir, int slot, const TripletStats& m,
-                           const CostOptions& o) const {
-  const Seg& sa = segs_[a];
-  const Pair& p = pair(a, x);
-  if (!(sa.len > 0.0) || !(p.dist > 0.0f)) return kInf;
-  const int ir = slot == 0 ? kR2 : kR3, iq = slot == 0 ? kQ2 : kQ3;
-  const int it = slot == 0 ? kTheta2 : kTheta3, ig = slot == 0 ? kGamma2 : kGamma3;
-  const double r = segs_[x].len / sa.len;
-  const double q = p.dist / sa.len;
-  const double theta = PositiveMod(p.alpha - sa.phi - dir * kPi, kTwoPi);
-  return o.distance_weight *
-             (std::abs(r - m.mu[ir]) / m.sigma[ir] + std::abs(q - m.mu[iq]) / m.sigma[iq]) +
-         o.orientation_weight * (std::abs(WrapAngle(theta - m.mu[it], kTwoPi)) / m.sigma[it] +
-                                 std::abs(WrapAngle(p.gamma - m.mu[ig], kPi)) / m.sigma[ig]);
-}
-
 void TripletSearch::Terms(int a, int x, int slot, const TripletStats& m, const CostOptions& o,
                           double* t) const {
   const Seg& sa = segs_[a];
@@ -140,7 +124,7 @@ void TripletSearch::Terms(int a, int x, int slot, const TripletStats& m, const C
     t[0] = t[1] = kInf;
     return;
   }
-  // Term()'s arithmetic, in its order: only the theta term depends on the base direction.
+  // Only the theta term depends on the base direction.
   const int ir = slot == 0 ? kR2 : kR3, iq = slot == 0 ? kQ2 : kQ3;
   const int it = slot == 0 ? kTheta2 : kTheta3, ig = slot == 0 ? kGamma2 : kGamma3;
   const double r = segs_[x].len / sa.len;
@@ -170,9 +154,12 @@ double TripletSearch::Cost(int a, int b, int c, const TripletStats& m, const Cos
   s = k > 0 ? s / k : 1.0;
   if (scale) *scale = s;
   if (!(s >= o.min_scale && s <= o.max_scale)) return kInf;
+  double t2[2], t3[2];
+  Terms(a, b, 0, m, o, t2);
+  Terms(a, c, 1, m, o, t3);
   double best = kInf;
   for (int dir = 0; dir < 2; ++dir)
-    best = std::min(best, Term(a, b, dir, 0, m, o) + Term(a, c, dir, 1, m, o));
+    best = std::min(best, t2[dir] + t3[dir]);
   return best;
 }
 

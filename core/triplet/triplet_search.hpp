@@ -75,10 +75,8 @@ class TripletSearch {
     std::uint16_t index;
   };
   [[nodiscard]] const Pair& pair(int a, int b) const { return pairs_[a * max_ + b]; }
-  /// Distance + orientation terms of the second (slot 0) or third (slot 1) line.
-  [[nodiscard]] double Term(int a, int x, int dir, int slot, const TripletStats& m,
-                            const CostOptions& o) const;
-  /// Term() for both base directions (dir 0 in t[0], 1 in t[1]), the same values.
+  /// Distance + orientation terms of the second (slot 0) or third (slot 1) line x against base
+  /// a, for both base directions (dir 0 in t[0], 1 in t[1]); +infinity for a degenerate pair.
   void Terms(int a, int x, int slot, const TripletStats& m, const CostOptions& o, double* t) const;
   /// For each base direction with dirs[dir] set: writes the P3 terms of base a to p3_[dir] (by
   /// segment index) and fills sorted_[dir] with those below `below`, cheapest first, their
