@@ -39,7 +39,7 @@ if(TRIBORS_SANITIZE)
   # clang's UBSan checks are inserted before inlining, so Eigen's small fixed-size kernels grow
   # past the inliner's threshold and stay calls: in the clang-asan tree a refine_test case that
   # verifies every triplet took 55 s, 36 s with recognizer.cpp alone built with Eigen's inlines
-  # forced (README "Build time"). EIGEN_STRONG_INLINE is Eigen's own hook for that (MSVC gets
+  # forced (docs/build-and-ci.md, "Build time"). EIGEN_STRONG_INLINE is Eigen's own hook for that (MSVC gets
   # __forceinline by default).
   if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     add_compile_definitions("EIGEN_STRONG_INLINE=__attribute__((always_inline)) inline")

@@ -29,7 +29,7 @@ target_link_libraries(tribors_test_support PUBLIC tribors_common GTest::gtest GT
 # The headers most tests include (support/test_pch.hpp) are compiled once, with the support
 # library, and every test executable reuses them (REUSE_FROM: the tests' compile flags are the
 # support library's; their extra definitions, TRIBORS_CLI and the like, are used by no header in
-# it). On by default with clang only: the clang-asan tree builds 490 s -> 411 s (README), while
+# it). On by default with clang only: the clang-asan tree builds 490 s -> 411 s (docs/build-and-ci.md), while
 # with g++ 12 it saved 22 s and made GCC warn falsely (-Warray-bounds) on plain std::string
 # concatenations. Off, every test parses them itself: the g++ trees of CI (Release, TSan) so
 # still check that each test includes what it uses.

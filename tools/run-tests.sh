@@ -5,7 +5,7 @@
 #      on, benchmarks off, warnings are errors): the whole suite again (detect_leaks=1,
 #      halt_on_error=1), then every libFuzzer target of tests/fuzz, built in the same tree, run for
 #      FUZZ_SECONDS (default 15: with seed 1 the targets reach 97-100% of the coverage edges of a
-#      30 s run, and 30 s runs 97-100% of those of a 60 s run, README) each (tools/run-fuzz.sh);
+#      30 s run, and 30 s runs 97-100% of those of a 60 s run, docs/build-and-ci.md) each (tools/run-fuzz.sh);
 #   3. tsan (g++ 12, ThreadSanitizer): only what the threaded areas need (labels cell, modbus,
 #      gpio, replay, aravis: the cell loop with its Modbus, GPIO and camera-recovery threads, the
 #      drivers, Aravis' stream threads), their tests with halt_on_error=1 (tools/run-tsan.sh).
