@@ -589,15 +589,25 @@ struct Cell::Impl {
   /// Grabs one frame for the current cycle. 0, or a negative code after handling the fault.
   int Grab(bool triggered) {
     camera::FrameSlot& slot = frame->slot();
+    if (triggered && !source->info().finite) {
+      // A live camera: drop what is queued (at most its buffer pool), so the frame is taken
+      // after the trigger, not before it. Streaming freely, that is every frame since the last
+      // cycle; on a software trigger, a frame that came after its own trigger had timed out,
+      // which would otherwise be taken for this trigger's (and every later result would be
+      // one frame behind).
+      int dropped = 0;
+      while (dropped <= config.camera.buffer_count && source->grab(slot, 0) == 0)
+        ++dropped;
+      if (software_trigger && dropped > 0)
+        LogWarn(
+            "camera %s: %d frame(s) queued before the software trigger dropped (late frames "
+            "of earlier triggers)",
+            config.camera.uri.c_str(), dropped);
+    }
     if (triggered && software_trigger) {
       const int rc = source->trigger();
       if (rc < 0)
         LogWarn("camera %s: software trigger: %s", config.camera.uri.c_str(), source->reason());
-    } else if (triggered && !source->info().finite) {
-      // A live camera streaming freely: drop what is queued (at most its buffer pool), so the
-      // frame is taken after the trigger, not before it.
-      for (int i = 0; i <= config.camera.buffer_count && source->grab(slot, 0) == 0; ++i) {
-      }
     }
     const std::int64_t deadline =
         clock.NowNs() + static_cast<std::int64_t>(config.camera.timeout_ms) * 1000000LL;

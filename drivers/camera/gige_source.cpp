@@ -528,14 +528,17 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
                    id_.c_str());
     }
     const std::int64_t left_ns = deadline - MonotonicNs();
-    if (left_ns <= 0) {
+    // Wake up at least every 100 ms to notice a lost control channel. Past the deadline (at
+    // once for timeout 0) a buffer that is already queued is still taken.
+    const guint64 wait_us = static_cast<guint64>(std::min<std::int64_t>(left_ns / 1000, 100000));
+    ArvBuffer* buffer =
+        left_ns > 0 ? arv_stream_timeout_pop_buffer(impl_->stream, wait_us > 0 ? wait_us : 1)
+                    : arv_stream_try_pop_buffer(impl_->stream);
+    if (buffer == nullptr) {
+      if (left_ns > 0) continue;
       ++stats_.timeouts;
       return Fail(-ETIMEDOUT, "gige:%s: no complete frame within %d ms", id_.c_str(), timeout_ms);
     }
-    // Wake up at least every 100 ms to notice a lost control channel.
-    const guint64 wait_us = static_cast<guint64>(std::min<std::int64_t>(left_ns / 1000, 100000));
-    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(impl_->stream, wait_us > 0 ? wait_us : 1);
-    if (buffer == nullptr) continue;
     const bool complete = arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS &&
                           arv_buffer_get_payload_type(buffer) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE &&
                           arv_buffer_get_image_width(buffer) == config_.width &&

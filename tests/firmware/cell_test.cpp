@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -886,6 +887,94 @@ TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt
   EXPECT_TRUE(h.one_result);
   EXPECT_NE(h.code, kFault);
   EXPECT_EQ(h.error, kNone);
+  loop.Stop();
+}
+
+/// A live camera in software trigger mode: each trigger() queues one frame numbered by the
+/// trigger, except the frame of trigger `late_at`, which arrives `late_ms` after its trigger
+/// (after camera.timeout_ms, as a GigE frame delayed by resends does).
+class LateFrameCamera final : public FixedFrameCamera {
+ public:
+  LateFrameCamera(cv::Mat frame, int late_at, int late_ms)
+      : FixedFrameCamera(std::move(frame), "late"), late_at_(late_at), late_ms_(late_ms) {}
+  int configure(camera::StreamConfig& config, std::vector<std::string>* adjustments) override {
+    const camera::TriggerMode wanted = config.trigger;
+    if (int rc = FixedFrameCamera::configure(config, adjustments); rc != 0) return rc;
+    config.trigger = wanted;  // software trigger accepted
+    config_ = config;
+    return 0;
+  }
+  int trigger() override {
+    if (++triggers_ == late_at_)
+      late_due_ = std::chrono::steady_clock::now() + std::chrono::milliseconds(late_ms_);
+    else
+      queue_.push_back(triggers_);
+    return 0;
+  }
+  int grab(camera::FrameSlot& slot, int timeout_ms) override {
+    if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "late: not running");
+    if (late_due_ && std::chrono::steady_clock::now() >= *late_due_) {
+      queue_.push_back(late_at_);
+      late_due_.reset();
+    }
+    if (queue_.empty()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
+      ++stats_.timeouts;
+      return -ETIMEDOUT;
+    }
+    const int id = queue_.front();
+    queue_.erase(queue_.begin());
+    return Deliver(slot, id);
+  }
+
+ private:
+  int late_at_, late_ms_, triggers_ = 0;
+  std::optional<std::chrono::steady_clock::time_point> late_due_;
+  std::vector<int> queue_;
+};
+
+TEST(Cell, AFrameThatArrivesAfterItsTriggerTimedOutIsNotTakenForTheNextTrigger) {
+  CellConfig c = BaseConfig("late:");
+  c.camera.timeout_ms = 200;
+  c.trigger = TriggerSource::kModbus;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<LateFrameCamera>(frame, 2, 250);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  test::CellLoop loop(cell);
+  test::PlcClient plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  constexpr auto kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+
+  // Trigger 1: its own frame. Trigger 2: no frame in time, a camera_timeout fault.
+  test::Handshake h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_NE(h.code, kFault);
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_EQ(h.code, kFault);
+  EXPECT_EQ(h.error, static_cast<std::uint16_t>(io::ErrorCode::kCameraTimeout));
+  // Frame 2 arrives 250 ms after its trigger, before the PLC's next one.
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  // Triggers 3 and 4: each gets its own frame, not the one before it.
+  for (int n = 3; n <= 4; ++n) {
+    h = plc.Trigger(5000);
+    ASSERT_TRUE(h.ok) << h.what;
+    EXPECT_NE(h.code, kFault);
+    // Frames recognized so far: 1, then 3 and 4 (the loop stores the frame id before the count).
+    const std::uint64_t cycles = static_cast<std::uint64_t>(n - 1);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (loop.cycles() < cycles && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_EQ(loop.cycles(), cycles);
+    EXPECT_EQ(loop.last_frame_id(), static_cast<std::uint64_t>(n));
+  }
   loop.Stop();
 }
 

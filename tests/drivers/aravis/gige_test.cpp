@@ -13,6 +13,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "drivers/camera/uri.hpp"
@@ -148,6 +149,16 @@ TEST_F(GigeFake, ExposureGainAndTriggerModes) {
   ASSERT_EQ(rc, 0) << source.reason();
   const auto& want = Expected(pattern_, frame.slot().frame_id);
   EXPECT_EQ(std::memcmp(frame.slot().data, want.data(), want.size()), 0);
+  // A frame already queued is taken by grab() with timeout 0, which is how the cell empties the
+  // queue before a trigger; with nothing queued, it times out.
+  ASSERT_EQ(source.trigger(), 0) << source.reason();
+  rc = -ETIMEDOUT;
+  for (int i = 0; i < 30 && rc == -ETIMEDOUT; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the frame waits queued
+    rc = source.grab(frame.slot(), 0);
+  }
+  EXPECT_EQ(rc, 0) << source.reason();
+  EXPECT_EQ(source.grab(frame.slot(), 0), -ETIMEDOUT);
   source.stop();
 
   // Hardware trigger on Line0 (the fake has no line: no frames); Line3 does not exist.
