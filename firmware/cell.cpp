@@ -250,6 +250,7 @@ struct Cell::Impl {
 
   // PLC inbox counters already taken.
   std::uint32_t taken_modbus = 0, taken_gpio = 0, seen_acks = 0, seen_clears = 0;
+  std::uint32_t modbus_triggers_now = 0, gpio_triggers_now = 0;  ///< read by ReadPlcInputs()
   bool trigger_pending = false;
   std::int64_t trigger_ns = 0;
 
@@ -441,6 +442,10 @@ struct Cell::Impl {
   // --- PLC inputs -----------------------------------------------------------------------
 
   void ReadPlcInputs() {
+    // The trigger counters first: the Modbus server stores its edge last, so the job, enable
+    // level, acks and clears read below are at least as new as the trigger taken.
+    modbus_triggers_now = state.control.modbus_triggers.load(std::memory_order_acquire);
+    gpio_triggers_now = state.control.gpio_triggers.load(std::memory_order_acquire);
     const std::uint32_t acks = state.control.acks.load(std::memory_order_acquire);
     if (acks != seen_acks) {
       seen_acks = acks;
@@ -469,10 +474,10 @@ struct Cell::Impl {
     std::uint32_t now = 0;
     std::uint32_t* taken = nullptr;
     if (config.trigger == TriggerSource::kModbus) {
-      now = state.control.modbus_triggers.load(std::memory_order_acquire);
+      now = modbus_triggers_now;
       taken = &taken_modbus;
     } else if (config.trigger == TriggerSource::kGpio) {
-      now = state.control.gpio_triggers.load(std::memory_order_acquire);
+      now = gpio_triggers_now;
       taken = &taken_gpio;
     } else {
       return true;  // free run / camera hardware trigger: every frame is a cycle
@@ -481,6 +486,7 @@ struct Cell::Impl {
     const std::uint32_t n = now - *taken;
     *taken = now;
     if (config.trigger == TriggerSource::kModbus) st.triggers_taken = now;
+    SetReady();       // with the inputs of this step: enable + trigger written together is served
     if (!st.ready) {  // not enabled, busy, offline or result unacknowledged
       st.missed_triggers += n;
       if (st.error_code == io::ErrorCode::kNone) SetError(io::ErrorCode::kTriggerOverrun);
@@ -628,6 +634,9 @@ struct Cell::Impl {
     if (!camera_running) {
       if (triggered) TakeTrigger();  // not ready: counted as missed
       TryReconnect();
+      // The PLC's acks, enable level and job show while the camera is away, too.
+      SetReady();
+      Publish();
       return;
     }
     if (triggered) {
@@ -876,6 +885,7 @@ int Cell::Start(std::string* error) {
   if (!c.record_features.empty() && !m.OpenFeatureLogs(error)) return kExitConfig;
   m.job = c.start_job;
   m.st.job = static_cast<std::uint16_t>(c.start_job);
+  m.st.job_count = static_cast<std::uint16_t>(m.brain.jobs.size());
   m.state.control.job.store(static_cast<std::uint16_t>(c.start_job));
 
   std::string why;
@@ -1023,8 +1033,13 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
     m.config.record_frames = old.record_frames;
     m.config.record_features = old.record_features;
     m.ReassignFeatureLogs();
-    if (m.job >= static_cast<int>(m.brain.jobs.size())) m.job = 0;
+    if (m.job >= static_cast<int>(m.brain.jobs.size())) {
+      m.job = 0;
+      // The Modbus server's job select register follows (it would read the old index).
+      m.state.control.job.store(0, std::memory_order_release);
+    }
     m.st.job = static_cast<std::uint16_t>(m.job);
+    m.st.job_count = static_cast<std::uint16_t>(m.brain.jobs.size());
     if (m.st.error_code == io::ErrorCode::kReloadFailed) m.SetError(io::ErrorCode::kNone);
     m.Publish();
     ++m.counters.reloads;

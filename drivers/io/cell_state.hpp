@@ -107,6 +107,9 @@ struct CellStatus {
   std::uint16_t reject_reason = 0;  ///< tribors::RejectReason value (0 = none)
   ErrorCode error_code = ErrorCode::kNone;
   std::uint16_t job = 0;  ///< active model (job) index
+  /// Models loaded: the Modbus server accepts job select values 0 .. job_count - 1 (0: not
+  /// published yet, the server's own option applies).
+  std::uint16_t job_count = 0;
 
   // The published result. Pose of the part in the cell's frame.
   float x_mm = 0, y_mm = 0, z_mm = 0;        ///< [mm]

@@ -281,6 +281,8 @@ struct ModbusRequestHandler::Impl {
 
   /// 0 when libmodbus may answer `adu` normally, else the exception code to reply.
   int Check(const std::uint8_t* adu, std::size_t adu_length, Request* request) const {
+    const int published_jobs = state.status.Load().job_count;  // follows a reload
+    const int job_count = published_jobs > 0 ? published_jobs : options.job_count;
     const int unit = adu[6];
     if (unit != options.unit_id && unit != 0 && unit != 255) return MODBUS_EXCEPTION_GATEWAY_TARGET;
     const std::uint8_t* pdu = adu + kMbapLength;
@@ -340,14 +342,15 @@ struct ModbusRequestHandler::Impl {
       const int address = request->write_address + i;
       if (address == reg::kControl && (value & ~reg::kCtlAllBits) != 0)
         return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
-      if (address == reg::kJobSelect && value >= options.job_count)
+      if (address == reg::kJobSelect && value >= job_count)
         return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
     }
     return 0;
   }
 
-  /// Applies a checked write to the inbox. The loop sees the job before the enable level and
-  /// the enable level before the edge counters, so a combined write takes effect as a whole.
+  /// Applies a checked write to the inbox. The trigger edge counter is stored last and the loop
+  /// loads it first, so a write that sets the job, the enable level, an ack or a clear together
+  /// with the trigger takes effect as a whole: the trigger sees the rest of it.
   void ApplyWrite(const Request& request) {
     std::uint16_t new_control = control;
     bool control_written = false;
@@ -366,11 +369,11 @@ struct ModbusRequestHandler::Impl {
     state.control.trigger_enable.store((new_control & reg::kCtlTriggerEnable) != 0,
                                        std::memory_order_release);
     const auto rising = static_cast<std::uint16_t>(new_control & ~control);
-    if (rising & reg::kCtlTrigger)
-      state.control.modbus_triggers.fetch_add(1, std::memory_order_acq_rel);
     if (rising & reg::kCtlResultAck) state.control.acks.fetch_add(1, std::memory_order_acq_rel);
     if (rising & reg::kCtlClearError)
       state.control.clear_errors.fetch_add(1, std::memory_order_acq_rel);
+    if (rising & reg::kCtlTrigger)
+      state.control.modbus_triggers.fetch_add(1, std::memory_order_acq_rel);
     control = new_control;
     mapping->tab_registers[reg::kControl] = control;
   }
@@ -385,6 +388,10 @@ struct ModbusRequestHandler::Impl {
                          options.word_order, mapping->tab_input_registers);
     std::memcpy(mapping->tab_registers + reg::kHoldingMirrorBase, mapping->tab_input_registers,
                 sizeof(std::uint16_t) * reg::kInputCount);
+    // The job select register reads what the loop will use: a reload to fewer models resets
+    // the inbox's job.
+    job = state.control.job.load(std::memory_order_acquire);
+    mapping->tab_registers[reg::kJobSelect] = job;
   }
 
   /// Replies to one complete ADU. False when the reply could not be sent (drop the client).

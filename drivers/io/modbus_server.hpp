@@ -25,7 +25,8 @@
 ///     37  lines matched              38-39 processing time u32 [us]
 ///     40  view class                 41 object
 ///     42-43 missed triggers u32      44-45 frames u32
-///     46-99 reserved (read as 0)
+///     46  pose sigma u16 [1/100 px]  47 edge contrast u16 [1/10 grey level]
+///     48-99 reserved (read as 0)
 ///   Trigger ack (status bit 1) is set while the PLC's trigger bit is high and the loop has
 ///   taken that trigger (CellStatus::triggers_taken == ControlInbox::modbus_triggers).
 ///

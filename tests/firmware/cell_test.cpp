@@ -174,6 +174,13 @@ class Plc {
   }
   bool ok() const { return ok_; }
   bool Control(std::uint16_t v) { return modbus_write_register(ctx_, io::reg::kControl, v) == 1; }
+  /// JOB SELECT: true when written, false on an exception reply.
+  bool Job(std::uint16_t v) { return modbus_write_register(ctx_, io::reg::kJobSelect, v) == 1; }
+  /// Holding register JOB SELECT as it reads back (0xFFFF when the read fails).
+  std::uint16_t JobSelect() {
+    std::uint16_t v = 0xFFFF;
+    return modbus_read_registers(ctx_, io::reg::kJobSelect, 1, &v) == 1 ? v : 0xFFFF;
+  }
   bool Read(std::uint16_t* regs) { return modbus_read_input_registers(ctx_, 0, 46, regs) == 46; }
   std::uint32_t ResultId() {
     std::uint16_t r[46];
@@ -376,6 +383,40 @@ TEST(Cell, CameraLossRaisesFaultThenRecoversWithoutRestart) {
   EXPECT_EQ(opens.load(), 4);  // start, two refusals, success
 }
 
+// While the camera is away (reopen attempts 10 s apart), the PLC's ack of the fault result shows
+// at once: RESULT VALID goes to 0 without waiting for the next reopen attempt.
+TEST(Cell, AnAckWhileTheCameraIsAwayShowsAtOnce) {
+  std::atomic<int> opens{0};
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellConfig c = BaseConfig("flaky:");
+  c.trigger = TriggerSource::kModbus;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  c.camera.reconnect_initial_ms = 10000;
+  c.camera.reconnect_max_ms = 10000;
+  CellHooks hooks;
+  hooks.make_source = [&frame, &opens](const std::string&, std::string*) {
+    return std::make_unique<FlakyCamera>(frame, 1, 1000, &opens);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  LoopThread loop(cell);
+  Plc plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  using namespace io::reg;
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable));
+  ASSERT_TRUE(plc.WaitStatus(kStReady, kStReady));
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlTrigger));  // the first grab loses the camera
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid | kStOnline, kStResultValid));
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_EQ(regs[kResultCode], static_cast<std::uint16_t>(io::ResultCode::kFault));
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlResultAck));
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid, 0));  // within 5 s
+  EXPECT_EQ(opens.load(), 1);                      // no reopen attempt came in between
+}
+
 TEST(Cell, SlowReopenRunsOffTheLoopThread) {
   // Each reopen blocks 700 ms; the loop must go on ticking meanwhile (heartbeat, watchdog, PLC
   // inputs): no Step() may take more than its idle wait of 100 ms plus slack.
@@ -461,6 +502,78 @@ TEST(Cell, StartRefusesMissingModelAndBadUri) {
     EXPECT_EQ(cell.Start(&error), kExitData);
     EXPECT_THAT(error, HasSubstr("garbage.trbm"));
   }
+}
+
+// CONTROL written with the enable and the trigger bit at once (0 -> 3), and with the ack and a
+// new trigger at once (1 -> 7) while a result waits: both triggers are served. They used to be
+// judged against READY as it stood before the write, so they were dropped as overruns.
+TEST(Cell, ATriggerWrittenTogetherWithTheEnableOrTheAckIsServed) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
+  c.trigger = TriggerSource::kModbus;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  LoopThread loop(cell);
+  Plc plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  using namespace io::reg;
+  ASSERT_TRUE(plc.WaitStatus(kStOnline | kStReady, kStOnline));
+  const std::uint32_t id0 = plc.ResultId();
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlTrigger));
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid, kStResultValid));
+  EXPECT_EQ(plc.ResultId(), id0 + 1);
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable));
+  ASSERT_TRUE(plc.Control(kCtlTriggerEnable | kCtlResultAck | kCtlTrigger));
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (plc.ResultId() != id0 + 2 && std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_EQ(plc.ResultId(), id0 + 2);
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_EQ(regs[kMissedTriggers + 1], 0);
+  EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kNone));
+}
+
+// A reload that changes the number of models changes the JOB SELECT values the Modbus server
+// accepts; one to fewer models resets the job, and the register reads the job in use.
+TEST(Cell, ReloadChangesTheJobSelectRangeAndResetsAJobThatIsGone) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast&loop=1");
+  c.modbus_enabled = true;
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  Plc plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  auto loop = std::make_unique<LoopThread>(cell);
+  EXPECT_FALSE(plc.Job(1));  // one model: exception 03
+  EXPECT_EQ(plc.JobSelect(), 0);
+
+  loop.reset();  // reloads run between steps, on the loop's thread
+  CellConfig two = c;
+  two.model_files = {test::CachedCubeModel(), test::CachedCubeModel()};
+  ASSERT_TRUE(cell.Reload(two, &error)) << error;
+  loop = std::make_unique<LoopThread>(cell);
+  EXPECT_TRUE(plc.Job(1));
+  std::uint16_t regs[46];
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!(plc.Read(regs) && regs[io::reg::kActiveJob] == 1) &&
+         std::chrono::steady_clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_EQ(regs[io::reg::kActiveJob], 1);
+  EXPECT_FALSE(plc.Job(2));
+
+  loop.reset();
+  ASSERT_TRUE(cell.Reload(c, &error)) << error;
+  EXPECT_EQ(cell.status().job, 0);
+  loop = std::make_unique<LoopThread>(cell);
+  EXPECT_EQ(plc.JobSelect(), 0);
+  EXPECT_FALSE(plc.Job(1));
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_EQ(regs[io::reg::kActiveJob], 0);
 }
 
 TEST(Cell, ReloadKeepsTheRunningModelWhenTheNewOneIsBad) {
