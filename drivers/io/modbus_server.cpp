@@ -394,6 +394,17 @@ struct ModbusRequestHandler::Impl {
     mapping->tab_registers[reg::kJobSelect] = job;
   }
 
+  /// The exception reply to a request whose function code has its high bit set already
+  /// (0x80-0xFF, the codes of exception replies): libmodbus would add 0x80 to it in one byte
+  /// (0x83 -> 0x03, a broken FC 03 reply). Here the code keeps its high bit, as the exception
+  /// reply to any function does: MBAP with the request's transaction and unit id, then the
+  /// function code and the exception code.
+  static bool ReplyHighFunctionException(int fd, const std::uint8_t* adu, int exception) {
+    const std::uint8_t reply[kMbapLength + 2] = {
+        adu[0], adu[1], 0, 0, 0, 3, adu[6], adu[kMbapLength], static_cast<std::uint8_t>(exception)};
+    return send(fd, reply, sizeof reply, MSG_NOSIGNAL) == static_cast<ssize_t>(sizeof reply);
+  }
+
   /// Replies to one complete ADU. False when the reply could not be sent (drop the client).
   bool Answer(int fd, const std::uint8_t* adu, std::size_t adu_length) {
     Request request;
@@ -403,6 +414,7 @@ struct ModbusRequestHandler::Impl {
     requests_.fetch_add(1, std::memory_order_relaxed);
     if (exception != 0) {
       exceptions_.fetch_add(1, std::memory_order_relaxed);
+      if (request.function >= 0x80) return ReplyHighFunctionException(fd, adu, exception);
       return modbus_reply_exception(ctx, adu, static_cast<unsigned>(exception)) > 0;
     }
     if (request.write_count > 0) ApplyWrite(request);  // 23: the write happens before the read

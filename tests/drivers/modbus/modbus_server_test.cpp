@@ -271,6 +271,29 @@ TEST_F(ModbusServerTest, CoilsDiscretesAndOtherFunctionsAreIllegalFunction) {
   EXPECT_GE(ReadInput(reg::kStatus), 0);  // the connection is still fine
 }
 
+// A function code with its high bit set (the codes of exception replies) gets exception 01 with
+// the code as sent, a well-formed exception frame; libmodbus' own reply added 0x80 in one byte
+// (0x83 -> 0x03) and so answered with a broken FC 03 reply.
+TEST_F(ModbusServerTest, FunctionCodesOfTheExceptionRangeGetIllegalFunctionWithTheirCode) {
+  RawSocket raw(server_->port());
+  ASSERT_GE(raw.fd(), 0);
+  std::uint16_t transaction = 40;
+  for (const std::uint8_t function : {0x80, 0x83, 0x90, 0xFF}) {
+    ASSERT_TRUE(raw.Send(Adu(transaction, 255, {function, 0, 0, 0, 1})));
+    const std::vector<std::uint8_t> reply = raw.Receive(9, 1000);
+    ASSERT_EQ(reply.size(), 9U) << int{function};
+    EXPECT_EQ(reply[0] << 8 | reply[1], transaction);
+    EXPECT_EQ(reply[2] << 8 | reply[3], 0);  // protocol id
+    EXPECT_EQ(reply[4] << 8 | reply[5], 3);  // length: unit, function, code
+    EXPECT_EQ(reply[6], 255);
+    EXPECT_EQ(reply[7], function);
+    EXPECT_EQ(reply[8], MODBUS_EXCEPTION_ILLEGAL_FUNCTION);
+    ++transaction;
+  }
+  EXPECT_GE(ReadInput(reg::kStatus), 0);  // the connection is still fine
+  EXPECT_EQ(server_->stats().malformed, 0U);
+}
+
 TEST_F(ModbusServerTest, BadQuantitiesAndLengthsAreIllegalValueOnAnOpenConnection) {
   RawSocket raw(server_->port());
   ASSERT_GE(raw.fd(), 0);
