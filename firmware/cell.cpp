@@ -156,6 +156,14 @@ std::uint32_t ModelCrc(const Job& job) {
   return Crc32(job.file->bytes().data(), job.file->bytes().size());
 }
 
+/// The error the PLC sees for a camera that could not be opened, configured and started: the
+/// camera is there but does not fit the config (a size other than the calibration's, no Mono
+/// format, no software trigger, a trigger line it lacks: -EINVAL, -ENOTSUP), or it is not.
+io::ErrorCode CameraErrorOf(int rc) {
+  return rc == -EINVAL || rc == -ENOTSUP ? io::ErrorCode::kCameraConfig
+                                         : io::ErrorCode::kCameraLost;
+}
+
 camera::TriggerMode CameraTriggerOf(TriggerSource t) {
   switch (t) {
     case TriggerSource::kFreeRun:
@@ -383,7 +391,7 @@ struct Cell::Impl {
         lock.lock();
         continue;
       }
-      recovery_error = rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost;
+      recovery_error = CameraErrorOf(rc);
       ++recovery_failures;
       recovery_delay_ms = std::min(delay_ms * 2, setup.camera.reconnect_max_ms);
       LogWarn("camera %s: reconnect attempt failed; next in %d ms", setup.camera.uri.c_str(),
@@ -906,7 +914,7 @@ int Cell::Start(std::string* error) {
     m.EnsureFrame();
     m.CameraUp();
   } else {
-    m.CameraDown(rc == -EINVAL ? io::ErrorCode::kCameraConfig : io::ErrorCode::kCameraLost, rc);
+    m.CameraDown(CameraErrorOf(rc), rc);
   }
   if (!m.frame) {
     // The camera never opened: size the slot from the calibration so a later reconnect does

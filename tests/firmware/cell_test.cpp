@@ -920,6 +920,38 @@ TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
   EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
 }
 
+/// A camera that is there but cannot do what the config asks (configure() -> -ENOTSUP, as a GigE
+/// camera without a Mono format or without a software trigger answers).
+class UnfitCamera final : public FixedFrameCamera {
+ public:
+  explicit UnfitCamera(cv::Mat frame) : FixedFrameCamera(std::move(frame), "unfit") {}
+  int configure(camera::StreamConfig&, std::vector<std::string>*) override {
+    return Fail(-ENOTSUP, "unfit: offers no Mono8/10/12/16 pixel format");
+  }
+  int grab(camera::FrameSlot&, int) override { return Fail(-EPIPE, "unfit: not running"); }
+};
+
+TEST(Cell, ACameraThatCannotDoWhatTheConfigAsksIsACameraConfigFault) {
+  CellConfig c = BaseConfig("unfit:");
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 20;
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<UnfitCamera>(frame);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  EXPECT_FALSE(cell.status().online);
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);  // was camera_lost
+  // The reopen attempts (on the recovery thread) report the same.
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+  while (std::chrono::steady_clock::now() < end)
+    cell.Step();
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
+}
+
 /// A camera whose grabs the test scripts: frames, nothing within the timeout, or one corrupt
 /// frame (-EBADMSG, what a replay with a bad CRC or an unreadable image gives).
 class ScriptedCamera final : public FixedFrameCamera {
