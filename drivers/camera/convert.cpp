@@ -1,5 +1,6 @@
 #include "drivers/camera/convert.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 namespace tribors::camera {
@@ -53,6 +54,12 @@ void Grey8ToGrey16(const std::uint8_t* src, std::ptrdiff_t src_stride, int width
   }
 }
 
+std::uint64_t ImageBytes(std::uint64_t stride, int width, int height, int bytes_per_pixel) {
+  if (width <= 0 || height <= 0 || bytes_per_pixel <= 0) return 0;
+  return stride * static_cast<std::uint64_t>(height - 1) +
+         static_cast<std::uint64_t>(width) * static_cast<std::uint64_t>(bytes_per_pixel);
+}
+
 void Grey16ToGrey16Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                        int significant_bits, std::uint8_t* dst, std::ptrdiff_t dst_stride) {
   const int shift = 16 - significant_bits;
@@ -60,8 +67,9 @@ void Grey16ToGrey16Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int w
     const std::uint8_t* s = src + y * src_stride;
     std::uint8_t* d = dst + y * dst_stride;
     for (int x = 0; x < width; ++x) {
-      const unsigned v =
-          (static_cast<unsigned>(s[2 * x]) | (static_cast<unsigned>(s[2 * x + 1]) << 8)) << shift;
+      const unsigned v = std::min(
+          0xFFFFu, (static_cast<unsigned>(s[2 * x]) | (static_cast<unsigned>(s[2 * x + 1]) << 8))
+                       << shift);
       d[2 * x] = static_cast<std::uint8_t>(v & 0xFFu);
       d[2 * x + 1] = static_cast<std::uint8_t>((v >> 8) & 0xFFu);
     }

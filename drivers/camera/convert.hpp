@@ -22,8 +22,14 @@ void Grey16ToGrey8(const std::uint8_t* src, std::ptrdiff_t src_stride, int width
 void YuyvToGrey8(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                  std::uint8_t* dst, std::ptrdiff_t dst_stride);
 
+/// [bytes] the smallest buffer that holds a whole image of `height` rows `stride` bytes apart,
+/// each `width` pixels of `bytes_per_pixel`: every row but the last with its padding, the last
+/// without (0 for an empty image). 64-bit: no wrap for any 32-bit geometry.
+std::uint64_t ImageBytes(std::uint64_t stride, int width, int height, int bytes_per_pixel);
+
 /// 16-bit little-endian LSB-aligned values of `significant_bits` (1..16) -> 16-bit little-endian
-/// MSB-aligned (value << (16 - significant_bits)).
+/// MSB-aligned (value << (16 - significant_bits)); a value wider than significant_bits (stray
+/// high bits, a PGM sample above its maxval) saturates at 0xFFFF instead of wrapping.
 void Grey16ToGrey16Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                        int significant_bits, std::uint8_t* dst, std::ptrdiff_t dst_stride);
 

@@ -159,6 +159,11 @@ int V4l2Source::configure(StreamConfig& config, std::vector<std::string>* adjust
   bytes_per_line_ = fmt.fmt.pix.bytesperline ? fmt.fmt.pix.bytesperline : fmt.fmt.pix.width * bpp;
   image_bytes_ =
       fmt.fmt.pix.sizeimage ? fmt.fmt.pix.sizeimage : bytes_per_line_ * fmt.fmt.pix.height;
+  frame_min_bytes_ = ImageBytes(bytes_per_line_, static_cast<int>(fmt.fmt.pix.width),
+                                static_cast<int>(fmt.fmt.pix.height), static_cast<int>(bpp));
+  if (bytes_per_line_ < fmt.fmt.pix.width * bpp)
+    return Fail(-EINVAL, "%s: driver reports %u bytes per line for %u pixels of %u bytes",
+                device_.c_str(), bytes_per_line_, fmt.fmt.pix.width, bpp);
   if (config.pixel_format == PixelFormat::kGrey16 && fourcc_ != V4L2_PIX_FMT_Y16) {
     ReportAdjustment(adjustments, "pixel_format", "grey16",
                      "grey8 (device format " + FourccName(fourcc_) + ")");
@@ -280,6 +285,11 @@ int V4l2Source::start() {
       ReleaseBuffers();
       return DeviceError("VIDIOC_QUERYBUF", -rc);
     }
+    if (b.length < frame_min_bytes_) {
+      ReleaseBuffers();
+      return Fail(-EINVAL, "%s: driver buffer %u holds %u bytes, a frame needs %llu",
+                  device_.c_str(), i, b.length, static_cast<unsigned long long>(frame_min_bytes_));
+    }
     void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
     if (p == MAP_FAILED) {
       const int e = errno;
@@ -333,9 +343,9 @@ int V4l2Source::grab(FrameSlot& slot, int timeout_ms) {
     }
     return DeviceError("VIDIOC_DQBUF", -rc);
   }
-  const bool corrupt =
-      (b.flags & V4L2_BUF_FLAG_ERROR) != 0 || b.index >= buffers_.size() ||
-      b.bytesused < bytes_per_line_ * static_cast<std::uint32_t>(config_.height - 1);
+  // A frame short of its last row's pixels is not whole (the row would keep an older frame's).
+  const bool corrupt = (b.flags & V4L2_BUF_FLAG_ERROR) != 0 || b.index >= buffers_.size() ||
+                       b.bytesused < frame_min_bytes_;
   if (!corrupt) {
     const auto* src = static_cast<const std::uint8_t*>(buffers_[b.index].start);
     const std::ptrdiff_t ss = bytes_per_line_;

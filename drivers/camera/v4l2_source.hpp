@@ -58,6 +58,7 @@ class V4l2Source final : public FrameSource {
   int fd_ = -1;
   std::uint32_t fourcc_ = 0;
   std::uint32_t bytes_per_line_ = 0;
+  std::uint64_t frame_min_bytes_ = 0;  ///< ImageBytes() of the configured format
   std::uint32_t image_bytes_ = 0;
   std::vector<Buffer> buffers_;
   bool streaming_ = false;

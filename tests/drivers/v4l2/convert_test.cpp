@@ -89,6 +89,24 @@ TEST(Convert, Grey16ToGrey16MsbShiftsToTheTop) {
   EXPECT_EQ(dst[2] | (dst[3] << 8), 0xFFF0);
   Grey16ToGrey16Msb(src, 6, 2, 1, 16, dst, 4);  // 16 bits: a plain copy
   EXPECT_EQ(dst[0] | (dst[1] << 8), 0x0ABC);
+  // Values wider than 12 bits (stray high bits, a sample above its PGM maxval) saturate instead
+  // of wrapping to dark: 0x1000 << 4 would be 0x0000, 0xFFFF << 4 0xFFF0.
+  const std::uint8_t wide[4] = {0x00, 0x10, 0xFF, 0xFF};
+  Grey16ToGrey16Msb(wide, 4, 2, 1, 12, dst, 4);
+  EXPECT_EQ(dst[0] | (dst[1] << 8), 0xFFFF);
+  EXPECT_EQ(dst[2] | (dst[3] << 8), 0xFFFF);
+}
+
+TEST(Convert, ImageBytesCountsTheLastRowWithoutItsPadding) {
+  // V4L2 takes a frame as whole only with this many bytes: 640 x 480 GREY with 704-byte lines
+  // needs 479 padded lines and 640 bytes of the last (one row short is not enough).
+  EXPECT_EQ(ImageBytes(704, 640, 480, 1), 704u * 479u + 640u);
+  EXPECT_LT(704u * 479u, ImageBytes(704, 640, 480, 1));
+  EXPECT_EQ(ImageBytes(1280, 640, 480, 2), 1280u * 480u);  // YUYV, no padding
+  EXPECT_EQ(ImageBytes(100, 0, 10, 1), 0u);
+  EXPECT_EQ(ImageBytes(100, 10, 0, 1), 0u);
+  // No 32-bit wrap: 65536 x 65536 x 2 bytes.
+  EXPECT_EQ(ImageBytes(131072, 65536, 65536, 2), 131072ull * 65535ull + 131072ull);
 }
 
 }  // namespace
