@@ -429,7 +429,7 @@ class Parser {
   std::string base_;
   std::string* error_;
   // Remembered for the checks that span sections.
-  Section camera_, model_, trigger_, modbus_, gpio_;
+  Section camera_, model_, trigger_, modbus_, gpio_, recording_;
   int camera_trigger_ = -1;  ///< index into kCameraTriggerNames; -1 = not given
 };
 
@@ -709,7 +709,7 @@ bool Parser::Logging(const Section& root, CellConfig* c) {
 }
 
 bool Parser::Recording(const Section& root, CellConfig* c) {
-  Section s;
+  Section& s = recording_;
   if (!Table(root, "recording", &s) || !Keys(s, {"frames", "features", "max_frames", "select"}))
     return false;
   int select = static_cast<int>(c->record_select);
@@ -756,6 +756,40 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
     if (!c->gpio.trigger.connected())
       return Fail(gpio_.line, gpio_.Key("trigger"), "required when trigger.mode = \"gpio\"");
   }
+
+  // What the cell writes must not be what it reads: opening a recording truncates its file, and
+  // the replay source, the models and the calibration are memory-mapped or read from theirs (a
+  // truncated mapping is a SIGBUS in the middle of a cycle).
+  const auto same_file = [](const std::string& a, const std::string& b) {
+    if (a.empty() || b.empty()) return false;
+    std::error_code ea, eb;
+    const std::filesystem::path pa = std::filesystem::weakly_canonical(a, ea);
+    const std::filesystem::path pb = std::filesystem::weakly_canonical(b, eb);
+    return ea || eb ? std::filesystem::path(a).lexically_normal() ==
+                          std::filesystem::path(b).lexically_normal()
+                    : pa == pb;
+  };
+  std::vector<std::pair<std::string, std::string>> inputs;  // path, what it is
+  camera::SourceUri source;
+  std::string uri_error;
+  if (camera::ParseSourceUri(c->camera.uri, &source, &uri_error) == 0 && source.scheme == "replay")
+    inputs.emplace_back(source.target, "the replay camera's recording (camera.uri)");
+  for (const std::string& m : c->model_files)
+    inputs.emplace_back(m, "a model file (model.files)");
+  inputs.emplace_back(c->calibration_file, "the calibration file (calibration.file)");
+  for (const char* key : {"frames", "features"}) {
+    const std::string& out =
+        std::string_view(key) == "frames" ? c->record_frames : c->record_features;
+    for (const auto& [path, what] : inputs)
+      if (same_file(out, path))
+        return FailAt(recording_.Get(key), recording_.Key(key),
+                      Quoted(out) + " is " + what +
+                          "; writing it would truncate what the cell "
+                          "reads");
+  }
+  if (same_file(c->record_frames, c->record_features))
+    return FailAt(recording_.Get("features"), recording_.Key("features"),
+                  Quoted(c->record_features) + " is also recording.frames");
 
   // The drivers' own validation. Their messages start with the key ("modbus.port: ..."); the
   // line is that key's when the file has it, else the table's.

@@ -277,6 +277,35 @@ job = 2
   EXPECT_EQ(c.modbus.job_count, 3);
 }
 
+// The cell must not write what it reads: a recording opened over the replayed file, a model or
+// the calibration truncates a file that is memory-mapped (a SIGBUS mid-cycle), so the config is
+// refused, naming the key and the file. The paths are compared after resolving them.
+TEST(CellConfig, RecordingOverAFileTheCellReadsIsRefused) {
+  const std::string base = R"([camera]
+uri = "replay:/d/run.trrec?pace=fast"
+[calibration]
+file = "cam.yaml"
+[model]
+files = ["a.trbm", "b.trbm"]
+[recording]
+)";
+  EXPECT_EQ(Error(base + "frames = \"/d/x/../run.trrec\"\n"),
+            "t.toml:8: recording.frames: \"/d/x/../run.trrec\" is the replay camera's recording "
+            "(camera.uri); writing it would truncate what the cell reads");
+  EXPECT_EQ(Error(base + "features = \"b.trbm\"\n"),
+            "t.toml:8: recording.features: \"/cfg/b.trbm\" is a model file (model.files); "
+            "writing it would truncate what the cell reads");
+  EXPECT_EQ(Error(base + "frames = \"/cfg/cam.yaml\"\n"),
+            "t.toml:8: recording.frames: \"/cfg/cam.yaml\" is the calibration file "
+            "(calibration.file); writing it would truncate what the cell reads");
+  EXPECT_EQ(Error(base + "frames = \"/d/out.trrec\"\nfeatures = \"/d/out.trrec\"\n"),
+            "t.toml:9: recording.features: \"/d/out.trrec\" is also recording.frames");
+  CellConfig c;
+  std::string error;
+  EXPECT_TRUE(Parse(base + "frames = \"/d/out.trrec\"\nfeatures = \"/d/out.trfl\"\n", &c, &error))
+      << error;
+}
+
 TEST(CellConfig, CameraUriTargets) {
   auto uri = [](const std::string& u) {
     CellConfig c;
