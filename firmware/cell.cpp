@@ -623,8 +623,13 @@ struct Cell::Impl {
       if (rc < 0)
         LogWarn("camera %s: software trigger: %s", config.camera.uri.c_str(), source->reason());
     }
-    const std::int64_t deadline =
-        clock.NowNs() + static_cast<std::int64_t>(config.camera.timeout_ms) * 1000000LL;
+    // The camera's own trigger: a frame comes when the line fires, maybe minutes apart. One
+    // slice per Step, so the PLC's acks, enable and job show between frames and stop and reload
+    // requests are seen.
+    const int wait_ms = config.trigger == TriggerSource::kCamera
+                            ? std::min<int>(config.camera.timeout_ms, kGrabSliceMs)
+                            : config.camera.timeout_ms;
+    const std::int64_t deadline = clock.NowNs() + static_cast<std::int64_t>(wait_ms) * 1000000LL;
     for (;;) {
       const std::int64_t left_ms = (deadline - clock.NowNs()) / 1000000LL;
       state.heartbeat.fetch_add(1, std::memory_order_relaxed);  // alive while it waits
@@ -671,7 +676,11 @@ struct Cell::Impl {
         PublishResult(io::ResultCode::kFault, nullptr, 0);
         return;
       }
-      if (!triggered && config.trigger == TriggerSource::kCamera) return;  // no trigger yet
+      if (!triggered && config.trigger == TriggerSource::kCamera) {  // no trigger yet
+        SetReady();
+        Publish();
+        return;
+      }
       SetError(io::ErrorCode::kCameraTimeout);
       LogWarn("camera %s: no frame within %d ms", config.camera.uri.c_str(),
               config.camera.timeout_ms);
@@ -705,6 +714,18 @@ struct Cell::Impl {
       return;
     }
     const camera::FrameSlot& slot = frame->slot();
+    if (config.trigger == TriggerSource::kCamera && st.result_valid &&
+        !config.overwrite_unacknowledged) {
+      // A hardware trigger while the last result is unacknowledged: not ready, so it is missed,
+      // as a Modbus or GPIO trigger would be; the result the PLC has not read stays.
+      st.missed_triggers += 1;
+      if (st.error_code == io::ErrorCode::kNone) SetError(io::ErrorCode::kTriggerOverrun);
+      LogWarn("trigger ignored: result not acknowledged (camera trigger, frame %llu)",
+              static_cast<unsigned long long>(slot.frame_id));
+      SetReady();
+      Publish();
+      return;
+    }
     if (!trigger_pending) {
       trigger_pending = true;  // free run: the frame is the trigger
       trigger_ns = clock.NowNs();

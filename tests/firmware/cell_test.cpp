@@ -920,6 +920,83 @@ TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
   EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
 }
 
+/// A camera on its own hardware trigger: a frame for each Pulse() (the trigger line firing),
+/// nothing in between.
+class HardwareTriggerCamera final : public FixedFrameCamera {
+ public:
+  explicit HardwareTriggerCamera(cv::Mat frame) : FixedFrameCamera(std::move(frame), "hw") {}
+  int configure(camera::StreamConfig& config, std::vector<std::string>* adjustments) override {
+    const camera::TriggerMode wanted = config.trigger;
+    if (int rc = FixedFrameCamera::configure(config, adjustments); rc != 0) return rc;
+    config.trigger = wanted;
+    config_ = config;
+    return 0;
+  }
+  void Pulse() { pulses_.fetch_add(1); }
+  int grab(camera::FrameSlot& slot, int timeout_ms) override {
+    if (state_ != camera::SourceState::kRunning) return Fail(-EPIPE, "hw: not running");
+    if (pulses_.load() == 0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
+      ++stats_.timeouts;
+      return -ETIMEDOUT;
+    }
+    pulses_.fetch_sub(1);
+    return Deliver(slot, ++frames_);
+  }
+
+ private:
+  std::atomic<int> pulses_{0};
+  int frames_ = 0;
+};
+
+// trigger.mode = "camera" with overwrite_unacknowledged = false: a frame that comes while the
+// last result is unacknowledged is a missed trigger (trigger_overrun), the result stays; the ack
+// shows between frames, though no frame comes (a Step waited camera.timeout_ms before and
+// published nothing), and the next frame gives the next result.
+TEST(Cell, CameraTriggerModeKeepsAnUnacknowledgedResultAndShowsTheAckBetweenFrames) {
+  CellConfig c = BaseConfig("hw:");
+  c.trigger = TriggerSource::kCamera;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  c.camera.timeout_ms = 10000;
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  HardwareTriggerCamera* camera = nullptr;
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    auto source = std::make_unique<HardwareTriggerCamera>(frame);
+    camera = source.get();
+    return source;
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_NE(camera, nullptr);
+  LoopThread loop(cell);
+  Plc plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  using namespace io::reg;
+  ASSERT_TRUE(plc.WaitStatus(kStOnline | kStReady, kStOnline | kStReady));
+  const std::uint32_t id0 = plc.ResultId();
+  camera->Pulse();
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid, kStResultValid));
+  EXPECT_EQ(plc.ResultId(), id0 + 1);
+  camera->Pulse();  // not acknowledged yet: missed
+  ASSERT_TRUE(plc.WaitStatus(kStError, kStError));
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.Read(regs));
+  EXPECT_EQ(regs[kErrorCode], static_cast<std::uint16_t>(io::ErrorCode::kTriggerOverrun));
+  EXPECT_EQ(regs[kMissedTriggers + 1], 1);
+  EXPECT_EQ(plc.ResultId(), id0 + 1);
+  // The ack and the clear show with no frame coming (within WaitStatus' 5 s, before the 10 s
+  // camera timeout).
+  ASSERT_TRUE(plc.Control(kCtlResultAck | kCtlClearError));
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid | kStError | kStReady, kStReady));
+  ASSERT_TRUE(plc.Control(0));
+  camera->Pulse();
+  ASSERT_TRUE(plc.WaitStatus(kStResultValid, kStResultValid));
+  EXPECT_EQ(plc.ResultId(), id0 + 2);
+}
+
 /// A camera that is there but cannot do what the config asks (configure() -> -ENOTSUP, as a GigE
 /// camera without a Mono format or without a software trigger answers).
 class UnfitCamera final : public FixedFrameCamera {
