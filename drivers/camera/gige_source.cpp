@@ -10,6 +10,7 @@
 #include <condition_variable>
 #include <cstring>
 #include <mutex>
+#include <new>
 #include <thread>
 #include <utility>
 
@@ -415,6 +416,14 @@ int GigeSource::StartStream() {
   const guint payload = arv_camera_get_payload(cam, &error);
   if (Take(error, &message) || payload == 0)
     return Fail(-EIO, "gige:%s: cannot read the payload size: %s", id_.c_str(), message.c_str());
+  // The buffer pool is buffer_count payloads: a payload size far beyond the configured frame (a
+  // camera's bad PayloadSize) would be a huge allocation, and a bad_alloc on the reconnect
+  // thread ends the service. Chunk data and padding add little to a frame.
+  const std::size_t frame = static_cast<std::size_t>(config_.width) * config_.height *
+                            (significant_bits_ > 8 ? 2 : 1);  // as the camera sends it
+  if (payload < frame || payload > 4 * frame + (std::size_t{1} << 20))
+    return Fail(-EINVAL, "gige:%s: payload size %u bytes does not fit a %dx%d frame of %zu bytes",
+                id_.c_str(), payload, config_.width, config_.height, frame);
   ArvStream* stream = arv_camera_create_stream(cam, nullptr, nullptr, &error);
   if (Take(error, &message) || stream == nullptr) {
     if (stream) g_object_unref(stream);
@@ -431,7 +440,13 @@ int GigeSource::StartStream() {
   impl_->stream = stream;
   impl_->payload = payload;
   const std::size_t count = static_cast<std::size_t>(config_.buffer_count);
-  impl_->pool.reset(new std::uint8_t[count * payload]);
+  impl_->pool.reset(new (std::nothrow) std::uint8_t[count * payload]);
+  if (!impl_->pool) {
+    g_object_unref(stream);
+    impl_->stream = nullptr;
+    return Fail(-ENOMEM, "gige:%s: no memory for %zu buffers of %u bytes", id_.c_str(), count,
+                payload);
+  }
   for (std::size_t i = 0; i < count; ++i)
     arv_stream_push_buffer(
         stream, arv_buffer_new_full(payload, impl_->pool.get() + i * payload, nullptr, nullptr));
