@@ -1,5 +1,6 @@
 #include "drivers/camera/replay_source.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <utility>
@@ -134,12 +135,19 @@ int ReplaySource::grab(FrameSlot& slot, int timeout_ms) {
       base_stamp_ns_ = f.timestamp_ns;
     } else if (base_stamp_ns_ == INT64_MIN) {
       base_stamp_ns_ = f.timestamp_ns;
+    } else if (sequence_ > 0 && f.timestamp_ns < last_stamp_ns_) {
+      // The recorded clock went back (a camera that restarted or reconnected, or camera and
+      // system timestamps mixed): pace on from here, one recorded interval after the last frame,
+      // instead of playing the rest as fast as possible.
+      base_clock_ns_ = last_target_ns_ + last_interval_ns_;
+      base_stamp_ns_ = f.timestamp_ns;
     }
     std::int64_t target = now;
-    if (f.timestamp_ns >= base_stamp_ns_) {
-      target = base_clock_ns_ +
-               static_cast<std::int64_t>(static_cast<double>(f.timestamp_ns - base_stamp_ns_) /
-                                         options_.speed);
+    std::int64_t since_base = 0;
+    if (!__builtin_sub_overflow(f.timestamp_ns, base_stamp_ns_, &since_base) && since_base >= 0) {
+      // At most about 30 years ahead: no overflow from a crafted timestamp.
+      const double ahead = std::min(1e18, static_cast<double>(since_base) / options_.speed);
+      target = base_clock_ns_ + static_cast<std::int64_t>(ahead);
     }
     const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_ms) * 1000000LL;
     if (target - now > timeout_ns) {
@@ -148,9 +156,11 @@ int ReplaySource::grab(FrameSlot& slot, int timeout_ms) {
       return Fail(-ETIMEDOUT, "no frame within %d ms (next recorded frame is later)", timeout_ms);
     }
     SleepUntilNs(target);
-    if (sequence_ > 0 && f.timestamp_ns >= last_stamp_ns_)
-      last_interval_ns_ = static_cast<std::int64_t>(
-          static_cast<double>(f.timestamp_ns - last_stamp_ns_) / options_.speed);
+    std::int64_t interval = 0;
+    if (sequence_ > 0 && !__builtin_sub_overflow(f.timestamp_ns, last_stamp_ns_, &interval) &&
+        interval >= 0)
+      last_interval_ns_ =
+          static_cast<std::int64_t>(std::min(1e18, static_cast<double>(interval) / options_.speed));
     last_target_ns_ = target;
     last_stamp_ns_ = f.timestamp_ns;
   }

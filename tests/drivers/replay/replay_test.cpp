@@ -88,6 +88,37 @@ TEST(Replay, RecordedPaceFollowsTimestamps) {
   EXPECT_LT(at[4], 0.200 + 0.5);
 }
 
+// Timestamps that go back part-way (a camera whose clock restarted on a reconnect): the frames
+// after the jump are still paced, one recorded interval after the last frame and 40 ms apart;
+// they used to play as fast as possible.
+TEST(Replay, RecordedPaceGoesOnAfterTheTimestampsJumpBack) {
+  const std::string path = Temp("jump.trrec");
+  {
+    RecordingWriter writer;
+    ASSERT_EQ(writer.open(path, kW, kH, PixelFormat::kGrey8, RecordingMetadata{}), 0)
+        << writer.reason();
+    const std::int64_t stamps_ms[] = {1000, 1040, 1080, 10, 50, 90};
+    for (int i = 0; i < 6; ++i) {
+      const auto f = MakeFrame(kW, kH, i);
+      ASSERT_EQ(writer.write(f.data(), kW, 100 + i, stamps_ms[i] * 1'000'000), 0);
+    }
+    ASSERT_EQ(writer.close(), 0);
+  }
+  auto source = Open("replay:" + path);
+  ASSERT_NE(source, nullptr);
+  OwnedFrame frame(source->frame_bytes());
+  ASSERT_EQ(source->grab(frame.slot(), 1000), 0);
+  const auto t0 = Clock::now();
+  std::vector<double> at;
+  for (int i = 1; i < 6; ++i) {
+    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
+    at.push_back(Seconds(t0, Clock::now()));
+  }
+  for (int i = 0; i < 5; ++i)  // never early
+    EXPECT_GE(at[i], 0.040 * (i + 1) - 0.002) << "frame " << i + 1;
+  EXPECT_LT(at[4], 0.200 + 0.5);
+}
+
 TEST(Replay, SpeedFactorScalesThePace) {
   const std::string path = Temp("speed.trrec");
   ASSERT_EQ(WriteRecording(path, kW, kH, 5, 100'000'000), "");  // 400 ms recorded
