@@ -1042,14 +1042,41 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
     const auto restart_only = [&](bool changed, const char* what) {
       if (changed) LogWarn("reload: %s changed; restart the service to apply it", what);
     };
-    restart_only(config.camera.uri != m.config.camera.uri, "camera.uri");
+    const CameraSettings &now_cam = m.config.camera, &new_cam = config.camera;
+    restart_only(new_cam.uri != now_cam.uri, "camera.uri");
+    restart_only(new_cam.exposure_us != now_cam.exposure_us, "camera.exposure_us");
+    restart_only(new_cam.gain_db != now_cam.gain_db, "camera.gain_db");
+    restart_only(new_cam.frame_rate_hz != now_cam.frame_rate_hz, "camera.frame_rate_hz");
+    restart_only(new_cam.trigger_line != now_cam.trigger_line, "camera.trigger_line");
+    restart_only(new_cam.buffer_count != now_cam.buffer_count, "camera.buffer_count");
+    restart_only(new_cam.timeout_ms != now_cam.timeout_ms, "camera.timeout_ms");
+    restart_only(new_cam.reconnect_initial_ms != now_cam.reconnect_initial_ms ||
+                     new_cam.reconnect_max_ms != now_cam.reconnect_max_ms,
+                 "camera.reconnect_initial_ms / reconnect_max_ms");
     restart_only(config.trigger != m.config.trigger, "trigger.mode");
-    restart_only(config.modbus.port != m.config.modbus.port ||
-                     config.modbus.listen_address != m.config.modbus.listen_address,
-                 "modbus");
-    restart_only(
-        config.gpio.backend != m.config.gpio.backend || config.gpio.chip != m.config.gpio.chip,
-        "gpio");
+    const io::ModbusServerOptions &now_mb = m.config.modbus, &new_mb = config.modbus;
+    restart_only(config.modbus_enabled != m.config.modbus_enabled, "modbus.enabled");
+    restart_only(new_mb.port != now_mb.port, "modbus.port");
+    restart_only(new_mb.listen_address != now_mb.listen_address, "modbus.listen_address");
+    restart_only(new_mb.max_clients != now_mb.max_clients, "modbus.max_clients");
+    restart_only(new_mb.allowed_clients != now_mb.allowed_clients, "modbus.allowed_clients");
+    restart_only(new_mb.word_order != now_mb.word_order, "modbus.word_order");
+    restart_only(new_mb.unit_id != now_mb.unit_id, "modbus.unit_id");
+    restart_only(new_mb.idle_timeout_ms != now_mb.idle_timeout_ms, "modbus.idle_timeout_ms");
+    const auto same_line = [](const io::GpioLineConfig& a, const io::GpioLineConfig& b) {
+      return a.offset == b.offset && a.name == b.name && a.active_low == b.active_low;
+    };
+    const io::GpioOptions &now_io = m.config.gpio, &new_io = config.gpio;
+    bool gpio_changed =
+        new_io.backend != now_io.backend || new_io.chip != now_io.chip ||
+        new_io.consumer != now_io.consumer || !same_line(new_io.trigger, now_io.trigger) ||
+        new_io.trigger_edge != now_io.trigger_edge || new_io.debounce_us != now_io.debounce_us ||
+        new_io.pulse_ms != now_io.pulse_ms;
+    for (int k = 0; k < static_cast<int>(io::GpioOutput::kCount); ++k)
+      gpio_changed |= !same_line(new_io.outputs[k], now_io.outputs[k]);
+    restart_only(gpio_changed, "gpio");
+    restart_only(config.record_frames != m.config.record_frames, "recording.frames");
+    restart_only(config.record_features != m.config.record_features, "recording.features");
     m.brain = std::move(fresh);
     const CellConfig old = m.config;
     m.config = config;

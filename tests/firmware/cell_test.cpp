@@ -34,6 +34,7 @@ namespace tribors::cell {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kAngleTolDeg = 1e-6;
@@ -603,6 +604,37 @@ TEST(Cell, ReloadKeepsTheRunningModelWhenTheNewOneIsBad) {
   EXPECT_EQ(cell.config().recognition.max_hypotheses, 8);
   const std::uint64_t after = cell.counters().cycles;
   ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= after + 2; }));
+}
+
+// A reload keeps the settings that need a restart (camera, trigger, Modbus, GPIO, recording
+// files) and says so in the log for each one that changed; before, only camera.uri, the Modbus
+// port and address and the GPIO chip were named, and the rest was ignored without a word.
+TEST(Cell, ReloadNamesEverySettingThatNeedsARestart) {
+  const std::string rec = test::CubeRecording(0, 12);
+  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast&loop=1");
+  Cell cell(c);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  CellConfig changed = c;
+  changed.camera.exposure_us = 1234;
+  changed.camera.timeout_ms = 777;
+  changed.modbus.word_order = io::WordOrder::kLowFirst;
+  changed.modbus.unit_id = 17;
+  changed.modbus.idle_timeout_ms = 5000;
+  changed.gpio.debounce_us = 5;
+  changed.record_frames = test::TempDir() + "/not_now.trrec";
+  changed.recognition.max_hypotheses = 64;  // this one applies
+  ::testing::internal::CaptureStderr();
+  ASSERT_TRUE(cell.Reload(changed, &error)) << error;
+  const std::string log = ::testing::internal::GetCapturedStderr();
+  for (const char* key : {"camera.exposure_us", "camera.timeout_ms", "modbus.word_order",
+                          "modbus.unit_id", "modbus.idle_timeout_ms", "gpio", "recording.frames"})
+    EXPECT_THAT(log, HasSubstr(std::string("reload: ") + key +
+                               " changed; restart the service to apply it"));
+  EXPECT_THAT(log, Not(HasSubstr("recognition")));
+  EXPECT_EQ(cell.config().camera.timeout_ms, c.camera.timeout_ms);  // kept
+  EXPECT_EQ(cell.config().modbus.unit_id, c.modbus.unit_id);
+  EXPECT_EQ(cell.config().recognition.max_hypotheses, 64);
 }
 
 // [recording] select = "rejects" and [overlay] select = "rejects": only the frames whose result
