@@ -138,6 +138,9 @@ int ImagesSource::open() {
   if (int rc = ReadPgmFile(first, whole.data(), whole.size(), &file_size, &pi, why, sizeof(why));
       rc != 0)
     return Fail(rc, "%s: %s", first, why);
+  if (pi.data_offset > kMaxHeaderBytes)  // grab() reads each file into header room + pixels
+    return Fail(-EFBIG, "%s: PGM header of %zu bytes (comments), at most %zu", first,
+                pi.data_offset, kMaxHeaderBytes);
   info_.native_width = pi.width;
   info_.native_height = pi.height;
   maxval_ = pi.maxval;
@@ -202,6 +205,7 @@ int ImagesSource::start() {
   file_buffer_.reset(new std::uint8_t[file_capacity_]);
   next_ = 0;
   sequence_ = 0;
+  taken_ = 0;
   start_ns_ = MonotonicNs();
   state_ = SourceState::kRunning;
   return 0;
@@ -225,8 +229,7 @@ int ImagesSource::grab(FrameSlot& slot, int timeout_ms) {
   if (options_.rate_hz > 0.0) {
     const std::int64_t now = MonotonicNs();
     const std::int64_t target =
-        start_ns_ + static_cast<std::int64_t>(static_cast<double>(sequence_ + stats_.bad) * 1e9 /
-                                              options_.rate_hz);
+        start_ns_ + static_cast<std::int64_t>(static_cast<double>(taken_) * 1e9 / options_.rate_hz);
     const std::int64_t timeout_ns = static_cast<std::int64_t>(timeout_ms) * 1000000LL;
     if (target - now > timeout_ns) {
       SleepUntilNs(now + timeout_ns);
@@ -236,6 +239,7 @@ int ImagesSource::grab(FrameSlot& slot, int timeout_ms) {
     SleepUntilNs(target);
   }
   const std::size_t index = next_++;
+  ++taken_;  // good or bad, each image takes its slot of the rate
   const char* path = PathOf(index);
   PgmInfo pi;
   std::size_t size = 0;

@@ -55,6 +55,7 @@ class ImagesSource final : public FrameSource {
   char path_buffer_[4096];
   std::size_t next_ = 0;
   std::uint64_t sequence_ = 0;
+  std::uint64_t taken_ = 0;  ///< images taken since start(), good or bad (paces rate=)
   std::int64_t start_ns_ = 0;
 };
 

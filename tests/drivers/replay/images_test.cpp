@@ -225,6 +225,63 @@ TEST(Images, RatePacesTheSequence) {
   EXPECT_LT(s, 0.080 + 0.5);
 }
 
+// Bad images take their slot of the rate, but only since the last start(): after bad files,
+// stop() and start() the next good one comes in its slot, not 5 slots (500 ms) later.
+TEST(Images, RateCountsFromTheLastStart) {
+  const std::string dir = tribors::test::TempDir() + "/rate_restart";
+  fs::create_directories(dir);
+  std::uint8_t px[1] = {0};
+  for (int i = 0; i < 10; ++i) {  // 1-5 bad (not P5), the others good
+    const std::string path = dir + "/" + std::to_string(i) + ".pgm";
+    if (i >= 1 && i <= 5) {
+      std::FILE* f = std::fopen(path.c_str(), "wb");
+      ASSERT_NE(f, nullptr);
+      std::fputs("P2 1 1 255 0\n", f);
+      std::fclose(f);
+    } else {
+      ASSERT_EQ(WritePgm(path.c_str(), px, 1, 1, 1, 1), 0);
+    }
+  }
+  ImagesSource source(dir, {10.0, false, -1});  // 100 ms per image
+  ASSERT_EQ(source.open(), 0);
+  ASSERT_EQ(source.start(), 0);
+  OwnedFrame frame(1);
+  ASSERT_EQ(source.grab(frame.slot(), 1000), 0);
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(source.grab(frame.slot(), 1000), -EBADMSG);
+  ASSERT_EQ(source.stop(), 0);
+  ASSERT_EQ(source.start(), 0);  // from the first image again
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(source.grab(frame.slot(), 1000), 0);
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(source.grab(frame.slot(), 1000), -EBADMSG);
+  // Image 6 is the 7th of this start: 6 slots (600 ms) after it; counting the first start's
+  // bad images too it came 5 slots later (1.1 s).
+  ASSERT_EQ(source.grab(frame.slot(), 2000), 0) << source.reason();
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(s, 0.600 - 0.002);
+  EXPECT_LT(s, 1.0);
+}
+
+// A first image whose header (comments) is longer than grab()'s room for it fails open() with
+// the reason; it used to open and then fail every frame.
+TEST(Images, AHeaderLongerThanTheRoomForItFailsOpen) {
+  const std::string dir = tribors::test::TempDir() + "/long_header";
+  fs::create_directories(dir);
+  std::FILE* f = std::fopen((dir + "/0.pgm").c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  std::fputs("P5\n", f);
+  for (int i = 0; i < 100; ++i)
+    std::fprintf(f, "# %s\n", std::string(60, 'c').c_str());
+  std::fputs("1 1\n255\n", f);
+  std::fputc(7, f);
+  std::fclose(f);
+  ImagesSource source(dir, {});
+  EXPECT_EQ(source.open(), -EFBIG);
+  EXPECT_NE(std::string(source.reason()).find("PGM header of"), std::string::npos)
+      << source.reason();
+}
+
 TEST(Images, OpenErrorsNameTheTarget) {
   ImagesSource missing("/nonexistent/dir", {});
   EXPECT_EQ(missing.open(), -ENOENT);
