@@ -757,6 +757,15 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
       return Fail(gpio_.line, gpio_.Key("trigger"), "required when trigger.mode = \"gpio\"");
   }
 
+  // Only the PLC's RESULT ACK (Modbus) clears a result: without Modbus, a cell that waits for it
+  // would stop after its first result.
+  if (!c->modbus_enabled && !c->overwrite_unacknowledged)
+    return FailAt(trigger_.Get("overwrite_unacknowledged")
+                      ? trigger_.Get("overwrite_unacknowledged")
+                      : modbus_.Get("enabled"),
+                  trigger_.Key("overwrite_unacknowledged"),
+                  "false needs modbus.enabled = true (only the PLC's RESULT ACK clears a result; "
+                  "without Modbus set it to true)");
   // What the cell writes must not be what it reads: opening a recording truncates its file, and
   // the replay source, the models and the calibration are memory-mapped or read from theirs (a
   // truncated mapping is a SIGBUS in the middle of a cycle).

@@ -638,9 +638,29 @@ TEST(CellConfig, DriverOptionsValidatedByTheDrivers) {
   // Not validated when the server is off.
   CellConfig c;
   std::string error;
-  EXPECT_TRUE(Parse(
-      std::string(kMinimal) + "[modbus]\nenabled = false\nallowed_clients = [\"10.0.0.300\"]\n", &c,
-      &error))
+  EXPECT_TRUE(Parse(std::string(kMinimal) +
+                        "[trigger]\noverwrite_unacknowledged = true\n[modbus]\nenabled = " +
+                        "false\nallowed_clients = [\"10.0.0.300\"]\n",
+                    &c, &error))
+      << error;
+}
+
+// Without Modbus nothing can acknowledge a result: waiting for RESULT ACK (the default) would
+// stop the cell after its first result, in every trigger mode, so the config is refused.
+TEST(CellConfig, WaitingForAnAckNeedsModbus) {
+  EXPECT_EQ(Error(std::string(kMinimal) + "[modbus]\nenabled = false\n"),
+            "t.toml:8: trigger.overwrite_unacknowledged: false needs modbus.enabled = true (only "
+            "the PLC's RESULT ACK clears a result; without Modbus set it to true)");
+  EXPECT_EQ(Error(std::string(kMinimal) +
+                  "[trigger]\nmode = \"free_run\"\noverwrite_unacknowledged = false\n[modbus]\n"
+                  "enabled = false\n"),
+            "t.toml:9: trigger.overwrite_unacknowledged: false needs modbus.enabled = true (only "
+            "the PLC's RESULT ACK clears a result; without Modbus set it to true)");
+  CellConfig c;
+  std::string error;
+  EXPECT_TRUE(Parse(std::string(kMinimal) +
+                        "[trigger]\noverwrite_unacknowledged = true\n[modbus]\nenabled = false\n",
+                    &c, &error))
       << error;
 }
 
