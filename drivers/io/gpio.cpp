@@ -137,6 +137,7 @@ struct Gpio::Impl {
   // Posted by Set()/Pulse() (any thread), applied by the driver's thread.
   std::atomic<bool> requested[kOutputs] = {};
   std::atomic<std::uint32_t> pulses[kOutputs] = {};
+  std::uint32_t pulses_at_start[kOutputs] = {};  ///< pulses[] when Start() launched the thread
   std::atomic<int> wake_fd{-1};
   std::atomic<bool> stop{false};
 
@@ -253,6 +254,10 @@ int Gpio::Impl::Start() {
   wake_fd.store(fd, std::memory_order_release);
   stop.store(false, std::memory_order_relaxed);
   error.store(0, std::memory_order_relaxed);
+  // Pulses asked for before Start() are stale; those after it count, even before the thread
+  // runs (the snapshot is taken here, not on the thread).
+  for (int i = 0; i < kOutputs; ++i)
+    pulses_at_start[i] = pulses[i].load(std::memory_order_acquire);
   thread = std::thread(&Impl::Run, this, initial_raw);
   pthread_setname_np(thread.native_handle(), "tribors-gpio");
   return 0;
@@ -268,9 +273,12 @@ void Gpio::Impl::Stop() {
 }
 
 void Gpio::Impl::Close() {
-  for (gpiod_line*& line : outputs) {
+  for (int i = 0; i < kOutputs; ++i) {
+    gpiod_line*& line = outputs[i];
     if (!line) continue;
-    gpiod_line_set_value(line, 0);  // inactive
+    // Inactive, except FAULT: a cell that stops is not working, and a PLC wired fail-safe
+    // (FAULT active low) must read it as a fault, as it would a dead cell.
+    gpiod_line_set_value(line, i == static_cast<int>(GpioOutput::kFault) ? 1 : 0);
     gpiod_line_release(line);
     line = nullptr;
   }
@@ -314,17 +322,32 @@ void Gpio::Impl::Run(bool initial_raw) {
   std::uint32_t seen[kOutputs];
   for (int i = 0; i < kOutputs; ++i) {
     timers[i] = PulseTimer(static_cast<std::int64_t>(options.pulse_ms) * 1'000'000);
-    seen[i] = pulses[i].load(std::memory_order_acquire);  // pulses before Start() are stale
+    seen[i] = pulses_at_start[i];  // pulses before Start() are stale
   }
   pollfd fds[2] = {{wake_fd.load(std::memory_order_acquire), POLLIN, 0},
                    {trigger ? gpiod_line_event_get_fd(trigger) : -1, POLLIN, 0}};
   gpiod_line_event events[kEventBatch];
 
+  // A result line (PASS, REJECT, FAULT) changes before BUSY falls and READY rises, so a PLC that
+  // samples them on BUSY or READY sees the result already. The loop asks for the result first,
+  // then BUSY, then READY; here READY and BUSY are read first and the result lines after them
+  // (so a READY seen set comes with the result asked before it), and the lines are written the
+  // other way round.
+  static_assert(kOutputs == 5, "every output in kReadOrder");
+  constexpr int kReadOrder[kOutputs] = {
+      static_cast<int>(GpioOutput::kReady), static_cast<int>(GpioOutput::kBusy),
+      static_cast<int>(GpioOutput::kPass), static_cast<int>(GpioOutput::kReject),
+      static_cast<int>(GpioOutput::kFault)};
   while (!stop.load(std::memory_order_acquire)) {
     std::int64_t now = SteadyNowNs();
-    std::int64_t deadline = std::min(now + kMaxWaitNs, debouncer.deadline_ns());
-    for (int i = 0; i < kOutputs; ++i) {
+    // A trigger no longer watched (its chip went away) has no debounce window to wait for: with
+    // a change pending, its deadline would stay in the past and ppoll() would spin.
+    std::int64_t deadline = now + kMaxWaitNs;
+    if (fds[1].fd >= 0) deadline = std::min(deadline, debouncer.deadline_ns());
+    bool levels[kOutputs] = {};
+    for (const int i : kReadOrder) {
       if (!outputs[i]) continue;
+      const bool wanted = requested[i].load(std::memory_order_acquire);
       const std::uint32_t p = pulses[i].load(std::memory_order_acquire);
       if (p != seen[i]) {
         seen[i] = p;
@@ -332,7 +355,12 @@ void Gpio::Impl::Run(bool initial_raw) {
       }
       timers[i].Update(now);
       deadline = std::min(deadline, timers[i].deadline_ns());
-      const bool level = requested[i].load(std::memory_order_acquire) || timers[i].active();
+      levels[i] = wanted || timers[i].active();
+    }
+    for (int k = kOutputs - 1; k >= 0; --k) {
+      const int i = kReadOrder[k];
+      if (!outputs[i]) continue;
+      const bool level = levels[i];
       if (level == applied[i]) continue;
       if (gpiod_line_set_value(outputs[i], level ? 1 : 0) < 0) {
         RecordError(errno);  // retried at the next wake-up
@@ -373,6 +401,7 @@ void Gpio::Impl::Run(bool initial_raw) {
       const int value = gpiod_line_get_value(trigger);
       if (value < 0) {
         RecordError(errno);
+        fds[1].fd = -1;  // the line cannot be read: stop watching it, as for a vanished chip
       } else {
         CountTrigger(debouncer, debouncer.Update(now, value != 0));
       }

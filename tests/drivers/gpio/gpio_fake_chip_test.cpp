@@ -220,7 +220,7 @@ int gpiod_line_event_read_multiple(gpiod_line* line, gpiod_line_event* events,
 namespace tribors::io {
 namespace {
 
-constexpr unsigned kTrigger = 0, kReady = 1, kReject = 2, kPass = 5;
+constexpr unsigned kTrigger = 0, kReady = 1, kReject = 2, kFault = 3, kPass = 5;
 
 class FakeChip : public ::testing::Test {
  protected:
@@ -414,6 +414,81 @@ TEST_F(FakeChip, VanishingTriggerIsReportedNotSpun) {
   EXPECT_TRUE(Eventually([&] { return gpio.error() == -ENODEV; }));
   gpio.Pulse(GpioOutput::kPass);  // outputs keep working
   EXPECT_TRUE(Eventually([] { return Writes(kPass).size() >= 3; }));
+}
+
+// A stopping cell is not working: FAULT is driven active at Stop (a PLC wired fail-safe, FAULT
+// active low, reads a fault), the other outputs inactive.
+TEST_F(FakeChip, StopDrivesFaultActiveAndTheOthersInactive) {
+  CellState state;
+  GpioOptions o = Options();
+  o.outputs[static_cast<int>(GpioOutput::kFault)].offset = kFault;
+  o.outputs[static_cast<int>(GpioOutput::kFault)].active_low = true;
+  Gpio gpio(o, state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  EXPECT_EQ(OutputValue(kFault), 0);  // running, no fault
+  gpio.Set(GpioOutput::kReady, true);
+  ASSERT_TRUE(Eventually([] { return OutputValue(kReady) == 1; }));
+  gpio.Stop();
+  EXPECT_EQ(OutputValue(kFault), 1);  // logical 1: active (physically low with active_low)
+  EXPECT_EQ(OutputValue(kReady), 0);
+  EXPECT_EQ(OutputValue(kReject), 0);
+}
+
+// A result's lines change before READY does: PASS asked for just before READY is written
+// before it, whichever of the two the thread's wake-up finds (it wrote the lines in index order,
+// READY first, when one wake-up saw both). The first round comes right after Start(): a pulse
+// asked for before the thread ran was lost.
+TEST_F(FakeChip, ResultLinesAreWrittenBeforeReady) {
+  CellState state;
+  Gpio gpio(Options(), state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  for (int round = 0; round < 5; ++round) {
+    {
+      std::lock_guard lock(g_mutex);
+      g_writes.clear();
+    }
+    gpio.Pulse(GpioOutput::kPass);  // in the cell's order: the result, then READY
+    gpio.Set(GpioOutput::kReady, true);
+    ASSERT_TRUE(Eventually([] { return OutputValue(kReady) == 1 && OutputValue(kPass) == 1; }));
+    std::vector<unsigned> order;
+    {
+      std::lock_guard lock(g_mutex);
+      for (const auto& w : g_writes)
+        if (w.value == 1) order.push_back(w.offset);
+    }
+    ASSERT_EQ(order.size(), 2U);
+    EXPECT_EQ(order[0], kPass) << "round " << round;
+    EXPECT_EQ(order[1], kReady) << "round " << round;
+    gpio.Set(GpioOutput::kReady, false);
+    ASSERT_TRUE(Eventually([] { return OutputValue(kReady) == 0 && OutputValue(kPass) == 0; }));
+  }
+}
+
+// The trigger's chip goes away in the middle of a debounce window: the thread stops watching
+// it and sleeps; it used to spin in ppoll() with a deadline in the past (a whole core).
+TEST_F(FakeChip, TriggerLostMidDebounceDoesNotSpin) {
+  CellState state;
+  GpioOptions o = Options();
+  o.debounce_us = 200'000;  // the window is still open when the chip goes
+  Gpio gpio(o, state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  Drive(kTrigger, true);
+  std::this_thread::sleep_for(20ms);  // the edge is read: a change pending
+  {
+    std::lock_guard lock(g_mutex);
+    close(g_chip.lines[kTrigger].pipe_fds[1]);  // POLLHUP on the event fd
+    g_chip.lines[kTrigger].pipe_fds[1] = -1;
+  }
+  ASSERT_TRUE(Eventually([&] { return gpio.error() == -ENODEV; }));
+  std::this_thread::sleep_for(300ms);  // past the window's end
+  timespec a{}, b{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &a);
+  std::this_thread::sleep_for(300ms);
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &b);
+  const double cpu_ms = (b.tv_sec - a.tv_sec) * 1e3 + (b.tv_nsec - a.tv_nsec) * 1e-6;
+  std::printf("process CPU over 300 ms with the trigger gone: %.1f ms\n", cpu_ms);
+  EXPECT_LT(cpu_ms, 100.0);  // spinning takes the whole 300 ms
+  EXPECT_EQ(gpio.triggers(), 0U);
 }
 
 }  // namespace
