@@ -259,6 +259,7 @@ struct Cell::Impl {
   // PLC inbox counters already taken.
   std::uint32_t taken_modbus = 0, taken_gpio = 0, seen_acks = 0, seen_clears = 0;
   std::uint32_t modbus_triggers_now = 0, gpio_triggers_now = 0;  ///< read by ReadPlcInputs()
+  int seen_gpio_error = 0;
   bool trigger_pending = false;
   std::int64_t trigger_ns = 0;
 
@@ -449,6 +450,22 @@ struct Cell::Impl {
 
   // --- PLC inputs -----------------------------------------------------------------------
 
+  /// The GPIO driver's thread reports its failures (a chip that went away, a trigger line that
+  /// cannot be read, an output write) through Gpio::error(): logged once, and error gpio_failed
+  /// for the PLC while it lasts.
+  void CheckGpio() {
+    if (!gpio) return;
+    const int e = gpio->error();
+    if (e != seen_gpio_error) {
+      seen_gpio_error = e;
+      if (e != 0) LogWarn("gpio: %s (%s)", std::strerror(-e), config.gpio.chip.c_str());
+    }
+    if (e != 0 && st.error_code == io::ErrorCode::kNone) {
+      SetError(io::ErrorCode::kGpioFailed);
+      Publish();
+    }
+  }
+
   void ReadPlcInputs() {
     // The trigger counters first: the Modbus server stores its edge last, so the job, enable
     // level, acks and clears read below are at least as new as the trigger taken.
@@ -549,15 +566,18 @@ struct Cell::Impl {
       st.view_class = st.object = 0;
     }
     st.processing_us = r ? static_cast<std::uint32_t>(r->time_ns / 1000) : 0;
+    // The result lines first, then BUSY off, then READY (SetReady): a PLC that samples PASS
+    // and REJECT when BUSY falls or READY rises sees them (the driver applies them in that
+    // order too).
+    if (gpio) {
+      if (code == io::ResultCode::kMatch) gpio->Pulse(io::GpioOutput::kPass);
+      if (code == io::ResultCode::kReject) gpio->Pulse(io::GpioOutput::kReject);
+      gpio->Set(io::GpioOutput::kBusy, false);
+    }
     SetReady();
     Publish();
     counters.last_trigger_to_result_ns = trigger_pending ? clock.NowNs() - trigger_ns : 0;
     trigger_pending = false;
-    if (gpio) {
-      gpio->Set(io::GpioOutput::kBusy, false);
-      if (code == io::ResultCode::kMatch) gpio->Pulse(io::GpioOutput::kPass);
-      if (code == io::ResultCode::kReject) gpio->Pulse(io::GpioOutput::kReject);
-    }
     switch (code) {
       case io::ResultCode::kMatch:
         ++counters.matches;
@@ -1009,6 +1029,7 @@ void Cell::Step() {
   ++m.counters.steps;
   m.state.heartbeat.fetch_add(1, std::memory_order_relaxed);
   m.ReadPlcInputs();
+  m.CheckGpio();
   if (!m.camera_running && m.source_ended) {
     m.SetReady();
     if (m.config.trigger == TriggerSource::kModbus || m.config.trigger == TriggerSource::kGpio)

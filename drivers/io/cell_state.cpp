@@ -38,6 +38,8 @@ const char* ToString(ErrorCode code) {
       return "internal";
     case ErrorCode::kRecordingFailed:
       return "recording_failed";
+    case ErrorCode::kGpioFailed:
+      return "gpio_failed";
   }
   return "unknown";
 }

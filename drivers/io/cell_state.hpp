@@ -83,6 +83,7 @@ enum class ErrorCode : std::uint16_t {
   kSourceEnded = 7,      ///< a finite source (replay) ended and does not loop
   kInternal = 8,         ///< anything else
   kRecordingFailed = 9,  ///< the frame recording stopped (disk full); results go on
+  kGpioFailed = 10,      ///< the GPIO driver failed (chip gone, trigger unreadable, output write)
 };
 
 const char* ToString(ResultCode code);

@@ -31,7 +31,7 @@ REJECT_REASONS = {0: "none", 1: "no_segments", 2: "no_hypothesis", 3: "not_verif
                   4: "timeout", 5: "image_size", 6: "too_many_segments", 7: "bad_image"}
 ERROR_CODES = {0: "none", 1: "camera_timeout", 2: "camera_lost", 3: "camera_config",
                4: "bad_frame", 5: "trigger_overrun", 6: "reload_failed", 7: "source_ended",
-               8: "internal", 9: "recording_failed"}
+               8: "internal", 9: "recording_failed", 10: "gpio_failed"}
 ERR_SOURCE_ENDED = 7
 
 

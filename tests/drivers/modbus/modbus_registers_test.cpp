@@ -328,6 +328,7 @@ TEST(CellStateNames, SnakeCase) {
   EXPECT_STREQ(ToString(ErrorCode::kSourceEnded), "source_ended");
   EXPECT_STREQ(ToString(ErrorCode::kInternal), "internal");
   EXPECT_STREQ(ToString(ErrorCode::kRecordingFailed), "recording_failed");
+  EXPECT_STREQ(ToString(ErrorCode::kGpioFailed), "gpio_failed");
   EXPECT_STREQ(ToString(static_cast<ErrorCode>(99)), "unknown");
 }
 
