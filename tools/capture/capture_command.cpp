@@ -16,6 +16,7 @@
 #include "drivers/camera/uri.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/same_file.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -53,6 +54,12 @@ void RunCapture(const CaptureOptions& o) {
   std::string error;
   std::unique_ptr<FrameSource> source = camera::CreateFrameSource(o.camera, &error);
   if (!source) throw InputError(Where("--camera", 0, error));
+  // The recording's open truncates its file: not the one a replay camera reads (memory-mapped).
+  camera::SourceUri uri;
+  if (camera::ParseSourceUri(o.camera, &uri, &error) == 0 &&
+      (uri.scheme == "replay" || uri.scheme == "images") && SameFile(o.output, uri.target))
+    throw InputError(Where(
+        "-o", 0, "'" + o.output + "': expected a file other than the camera's " + uri.target));
 
   StreamConfig config;
   config.width = o.width;

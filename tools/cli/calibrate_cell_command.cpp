@@ -24,6 +24,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
+#include "tools/common/same_file.hpp"
 #include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
@@ -96,6 +97,13 @@ cv::Mat DrawCellOverlay(const cv::Mat& grey, const std::vector<cv::Point2f>& fou
 
 void RunCalibrateCell(const CalibrateCellArgs& a) {
   const Target target = ParseTargetOptions("chessboard", a.grid, a.spacing);
+  std::vector<std::string> inputs = a.images;
+  inputs.push_back(a.camera);
+  if (const std::string* in = SameFileAsAny(a.out, inputs))
+    BadOption("-o", a.out, "a file other than the input " + *in);
+  if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
+    BadOption("--overlay", a.overlay,
+              "a directory where each image gets its own overlay (" + clash + ")");
   if ((target.cols + target.rows) % 2 == 0)
     BadOption("--grid", a.grid,
               "cols + rows odd (e.g. 9x6): a board with cols + rows even looks the same after a "
@@ -175,9 +183,7 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
     std::filesystem::create_directories(a.overlay, ec);
     for (const Row& row : rows)
       if (row.used)
-        WriteImage((std::filesystem::path(a.overlay) /
-                    (std::filesystem::path(row.image).stem().string() + ".png"))
-                       .string(),
+        WriteImage(OverlayPath(a.overlay, row.image),
                    DrawCellOverlay(view_grey[row.view], views[row.view], target, cam,
                                    fit.camera_from_target));
   }

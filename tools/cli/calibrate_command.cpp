@@ -17,6 +17,8 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
+#include "tools/common/same_file.hpp"
+#include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -34,6 +36,11 @@ struct CalibrateArgs {
 
 void RunCalibrate(const CalibrateArgs& a) {
   const Target target = ParseTargetOptions(a.target, a.grid, a.spacing);
+  if (const std::string* in = SameFileAsAny(a.out, a.images))
+    BadOption("-o", a.out, "a file other than the input image " + *in);
+  if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
+    BadOption("--overlay", a.overlay,
+              "a directory where each image gets its own overlay (" + clash + ")");
   const std::string grid = std::to_string(target.cols) + "x" + std::to_string(target.rows);
   std::vector<std::vector<cv::Point2f>> views;
   std::vector<std::size_t> view_image;  // index into a.images
@@ -88,9 +95,7 @@ void RunCalibrate(const CalibrateArgs& a) {
     std::filesystem::create_directories(a.overlay, ec);
     for (std::size_t k = 0; k < views.size(); ++k) {
       const std::string& path = a.images[view_image[k]];
-      WriteImage((std::filesystem::path(a.overlay) /
-                  (std::filesystem::path(path).stem().string() + ".png"))
-                     .string(),
+      WriteImage(OverlayPath(a.overlay, path),
                  DrawTargetOverlay(view_grey[k], views[k],
                                    ProjectTarget(target, cam, fit.camera_from_target[k])));
     }

@@ -18,6 +18,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
+#include "tools/common/same_file.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/refine/feature_log.hpp"
@@ -56,6 +57,15 @@ FeatureFrame LoggedFrame(const std::string& image, std::uint64_t frame_id, const
 
 void RunDetect(const DetectArgs& a) {
   CheckSearchArgs(a.search);
+  // Nothing is written over an input (the feature log's open truncates its file; the model is
+  // memory-mapped).
+  std::vector<std::string> inputs = a.images;
+  inputs.insert(inputs.end(), {a.model, a.camera, a.verify_from});
+  if (const std::string* in = SameFileAsAny(a.features, inputs))
+    BadOption("--features", a.features, "a file other than the input " + *in);
+  if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
+    BadOption("--overlay", a.overlay,
+              "a directory where each image gets its own overlay (" + clash + ")");
   const Camera camera = LoadCalibration(a.camera);
   RecognizerOptions options = WithSearchArgs(RecognizerOptions{}, a.search, camera);
   const MappedFile file(a.model);
@@ -134,9 +144,7 @@ void RunDetect(const DetectArgs& a) {
     std::fflush(stdout);
     if (features && r.status == Status::kMatch)
       features->Append(LoggedFrame(path, index, r, rec, &dropped_matches));
-    if (!a.overlay.empty())
-      DrawOverlay(a.overlay + "/" + std::filesystem::path(path).stem().string() + ".png", img, rec,
-                  r);
+    if (!a.overlay.empty()) DrawOverlay(OverlayPath(a.overlay, path), img, rec, r);
   }
   if (features) {
     features->Close();

@@ -25,6 +25,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
+#include "tools/common/same_file.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/edge_contrast.hpp"
 #include "tools/eval/pose_eval.hpp"
@@ -139,6 +140,12 @@ void CheckGradingArgs(const EvalArgs& a) {
 
 void RunEval(const EvalArgs& a) {
   CheckGradingArgs(a);
+  std::vector<std::string> inputs = a.images;
+  inputs.insert(inputs.end(), a.negatives.begin(), a.negatives.end());
+  inputs.insert(inputs.end(), a.models.begin(), a.models.end());
+  inputs.insert(inputs.end(), {a.camera, a.truth});
+  if (const std::string* in = SameFileAsAny(a.contact_sheet, inputs))
+    BadOption("--contact-sheet", a.contact_sheet, "a file other than the input " + *in);
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   (void)WithSearchArgs(RecognizerOptions{}, a.search, camera);  // --region, before the model

@@ -15,6 +15,8 @@
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
+#include "tools/common/same_file.hpp"
+#include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
 
@@ -60,6 +62,11 @@ double Round3(double v) {
 }
 
 void RunLines(const LinesArgs& args) {
+  for (std::size_t i = 0; i < args.images.size() && !args.overlay.empty(); ++i) {
+    const std::string out = args.images.size() == 1 ? args.overlay : IndexedPath(args.overlay, i);
+    if (const std::string* in = SameFileAsAny(out, args.images))
+      BadOption("--overlay", args.overlay, "a file other than the input image " + *in);
+  }
   std::unique_ptr<SegmentDetector> detector;
   std::unique_ptr<FixedVector<Segment>> segments;
   SegmentDetectorOptions options;

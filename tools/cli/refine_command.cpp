@@ -13,6 +13,7 @@
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/mapped_file.hpp"
+#include "tools/common/same_file.hpp"
 #include "tools/refine/feature_log.hpp"
 #include "tools/refine/refine.hpp"
 #include "tools/render/view_options.hpp"
@@ -30,11 +31,6 @@ struct RefineArgs {
   bool json = false;
 };
 
-bool SameFile(const std::string& a, const std::string& b) {
-  std::error_code ec;
-  return std::filesystem::equivalent(a, b, ec) && !ec;
-}
-
 void RunRefine(const RefineArgs& a) {
   if (!(a.blend >= 0 && a.blend <= 1) || !std::isfinite(a.blend))
     BadOption("--blend", std::to_string(a.blend),
@@ -43,6 +39,8 @@ void RunRefine(const RefineArgs& a) {
     BadOption("--min-frames", std::to_string(a.min_frames), "a frame count >= 1");
   if (a.out == a.model || SameFile(a.out, a.model))
     BadOption("-o", a.out, "a file other than the --model it refines");
+  if (const std::string* log = SameFileAsAny(a.out, a.logs))
+    BadOption("-o", a.out, "a file other than the feature log " + *log);
   for (std::size_t i = 0; i < a.logs.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       if (a.logs[i] == a.logs[j] || SameFile(a.logs[i], a.logs[j]))

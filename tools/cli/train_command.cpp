@@ -23,6 +23,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/mapped_file.hpp"
+#include "tools/common/same_file.hpp"
 #include "tools/render/view_options.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"
@@ -59,6 +60,8 @@ double PeakRssMiB() {
 }
 
 void RunTrain(const TrainArgs& a) {
+  for (const std::string* in : {&a.cad, &a.camera})
+    if (SameFile(a.out, *in)) BadOption("-o", a.out, "a file other than the input " + *in);
   if (a.views < 10 || a.views > 20000)
     BadOption("--views", std::to_string(a.views), "10..20000 viewpoints");
   if (a.renders < 3 || a.renders > 10000)

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -189,6 +190,63 @@ TEST(Cli, TrainWithBinningAndDetectOnTheFullFrames) {
                      "--binning: expected 1..4");
   ExpectOneLineError(Tribors("train " + cube + " -o x.trbm --camera " + cam + " --binning 0"),
                      "--binning");
+}
+
+// No command writes over what it reads: an output that is one of the inputs (a memory-mapped
+// model or recording ended in SIGBUS and was truncated; a calibration, CAD file, image or log
+// was replaced) is refused before anything is opened, naming the option and the file, and the
+// input is left as it was. Overlays that would overwrite an input image or each other too.
+TEST(Cli, OutputsThatAreInputsAreRefusedAndTheInputsKept) {
+  namespace fs = std::filesystem;
+  const std::string dir = tribors::test::TempDir() + "/out_in";
+  fs::create_directories(dir + "/a");
+  fs::create_directories(dir + "/b");
+  const std::string cam = dir + "/cam.yaml", model = dir + "/m.trbm", img = dir + "/img.pgm";
+  const std::string cao = dir + "/cube.cao", rec = dir + "/run.trrec";
+  fs::copy_file(tribors::test::DataPath("visp-cube/camera.yaml"), cam);
+  fs::copy_file(tribors::test::CachedCubeModel(), model);
+  fs::copy_file(tribors::test::CubeFramePath(0), img);
+  fs::copy_file(tribors::test::CubeFramePath(0), dir + "/a/f.pgm");
+  fs::copy_file(tribors::test::CubeFramePath(0), dir + "/b/f.pgm");
+  fs::copy_file(tribors::test::VispPath("mbt/cube.cao"), cao);
+  fs::copy_file(tribors::test::CubeRecording(0, 3), rec);
+  const auto sizes = [&] {
+    std::vector<std::uintmax_t> v;
+    for (const std::string& f : {cam, model, img, cao, rec})
+      v.push_back(fs::file_size(f));
+    return v;
+  };
+  const std::vector<std::uintmax_t> before = sizes();
+  const std::string detect = "detect --model " + model + " --camera " + cam + " ";
+  struct Case {
+    std::string args, must_name;
+    int exit_code;
+  };
+  const Case cases[] = {
+      {detect + "--features " + model + " " + img, "--features", 2},
+      {detect + "--features " + cam + " " + img, "--features", 2},
+      {detect + "--features " + img + " " + img, "--features", 2},
+      {detect + "--overlay " + dir + "/ov " + dir + "/a/f.pgm " + dir + "/b/f.pgm", "would both",
+       2},
+      {"train " + cao + " -o " + cao + " --camera " + cam, "-o", 2},
+      {"train " + cao + " -o " + cam + " --camera " + cam, "-o", 2},
+      {"refine --model " + model + " --features " + model + " -o " + model, "-o", 2},
+      {"lines " + img + " --overlay " + img, "--overlay", 2},
+      {"eval --model " + model + " --camera " + cam + " --contact-sheet " + img + " " + img,
+       "--contact-sheet", 2},
+      {"capture --camera replay:" + rec + " --frames 2 -o " + rec, "-o", 3},
+      {"calibrate " + img + " --target chessboard --grid 9x6 --spacing 0.025 -o " + img, "-o", 2},
+      {"calibrate-cell " + img + " --camera " + cam + " --grid 9x6 --spacing 0.025 -o " + cam, "-o",
+       2},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = Tribors(c.args);
+    ExpectOneLineError(r, c.must_name);
+    EXPECT_EQ(r.exit_code, c.exit_code) << r.err;
+  }
+  EXPECT_EQ(sizes(), before);
+  EXPECT_FALSE(fs::exists(dir + "/ov/f.png"));
 }
 
 TEST(Cli, ModelAndDetectInputErrors) {

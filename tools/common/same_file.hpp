@@ -1,0 +1,25 @@
+#pragma once
+/// Output paths against input paths: a command must not write over what it reads (opening an
+/// output truncates it; a memory-mapped input truncated under a command is a SIGBUS).
+
+#include <span>
+#include <string>
+
+namespace tribors::tools {
+
+/// True when `a` and `b` name one existing file: the same path, or a symbolic or hard link to
+/// it. False when either does not exist (a new output is no input).
+bool SameFile(const std::string& a, const std::string& b);
+
+/// The first of `inputs` that is the same file as `output` (SameFile), or null.
+const std::string* SameFileAsAny(const std::string& output, std::span<const std::string> inputs);
+
+/// For a command that writes one overlay per image as DIR/<image stem>.png: empty when every
+/// image gets its own overlay and none is one of the images; otherwise what is wrong, in a
+/// few words naming the files ("a/f.pgm and b/f.pgm would both write DIR/f.png").
+std::string OverlayNameClash(const std::string& dir, std::span<const std::string> images);
+
+/// DIR/<stem of image>.png, the overlay file of `image`.
+std::string OverlayPath(const std::string& dir, const std::string& image);
+
+}  // namespace tribors::tools
