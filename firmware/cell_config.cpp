@@ -856,6 +856,13 @@ bool ParseCellConfig(const std::string& text, const std::string& name, const std
 bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* error) {
   std::string local_error;
   if (!error) error = &local_error;
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status)) {
+    // A FIFO's open would wait for a writer; a directory opens and reads as empty.
+    *error = path + ":0: not a regular file (expected the TOML configuration)";
+    return false;
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     *error = path + ":0: cannot open the configuration file";
@@ -867,7 +874,6 @@ bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* er
     *error = path + ":0: cannot read the configuration file";
     return false;
   }
-  std::error_code ec;
   std::filesystem::path dir = std::filesystem::absolute(path, ec).parent_path();
   if (ec) dir = std::filesystem::path(path).parent_path();
   return ParseCellConfig(text.str(), path, dir.lexically_normal().string(), config, error);

@@ -204,7 +204,8 @@ int RecordingReader::open(const std::string& path) {
   close();
   path_ = path;
   reason_.clear();
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // O_NONBLOCK: a FIFO's open() would wait for a writer; the S_ISREG test below refuses it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     const int e = errno;
     return Fail(-e, "cannot open: " + Errno(e));
@@ -214,6 +215,10 @@ int RecordingReader::open(const std::string& path) {
     const int e = errno;
     ::close(fd);
     return Fail(-e, "cannot stat: " + Errno(e));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return Fail(-EINVAL, "not a regular file (a FIFO, device or directory)");
   }
   const auto size = static_cast<std::size_t>(st.st_size);
   if (size < sizeof(RecordingHeader)) {

@@ -2,6 +2,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <filesystem>
@@ -342,6 +343,13 @@ TEST(CellConfig, MissingFile) {
   std::string error;
   EXPECT_FALSE(LoadCellConfig("/nonexistent/cell.toml", &c, &error));
   EXPECT_THAT(error, StartsWith("/nonexistent/cell.toml:0: "));
+  // A FIFO (its open would wait for a writer: tribors-cell hung) and a directory.
+  const std::string fifo = test::TempDir() + "/cell_fifo.toml";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_FALSE(LoadCellConfig(fifo, &c, &error));
+  EXPECT_EQ(error, fifo + ":0: not a regular file (expected the TOML configuration)");
+  EXPECT_FALSE(LoadCellConfig(test::TempDir(), &c, &error));
+  EXPECT_EQ(error, test::TempDir() + ":0: not a regular file (expected the TOML configuration)");
 }
 
 TEST(CellConfig, UnknownKey) {

@@ -12,6 +12,7 @@
 
 #include "tools/cad/cad_internal.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -45,6 +46,8 @@ std::string ReadFile(const std::string& path) {
   if (std::filesystem::is_directory(path, ec)) {
     throw InputError(Where(path, 0, "is a directory, expected a CAD file"));
   }
+  if (const std::string why = NotARegularFile(path); !why.empty())
+    throw InputError(Where(path, 0, why));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(Where(path, 0, std::string("cannot open: ") + std::strerror(errno)));
   in.seekg(0, std::ios::end);

@@ -16,7 +16,7 @@
 #include "drivers/camera/uri.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/same_file.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::tools {
 namespace {

@@ -17,7 +17,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/same_file.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/render/view_options.hpp"
 
 namespace tribors::tools {

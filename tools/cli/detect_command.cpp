@@ -18,7 +18,7 @@
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
-#include "tools/common/same_file.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/refine/feature_log.hpp"

@@ -13,7 +13,7 @@
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/mapped_file.hpp"
-#include "tools/common/same_file.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/refine/feature_log.hpp"
 #include "tools/refine/refine.hpp"
 #include "tools/render/view_options.hpp"

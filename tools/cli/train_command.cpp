@@ -23,7 +23,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/mapped_file.hpp"
-#include "tools/common/same_file.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/render/view_options.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"

@@ -12,6 +12,7 @@
 #include "core/wireframe/visibility.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/common/grey_at.hpp"
 
 namespace tribors::tools {
@@ -80,6 +81,8 @@ Matched MatchedLength(const Line2& from, const std::vector<Line2>& to, const Lin
 }
 
 Pose ReadPose(const std::string& path) {
+  if (const std::string why = NotARegularFile(path); !why.empty())
+    throw InputError(Where(path, 0, why));
   std::ifstream in(path);
   if (!in) throw InputError(Where(path, 0, "cannot open pose file"));
   Eigen::Matrix4d m;

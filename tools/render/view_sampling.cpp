@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/render/random.hpp"
 
 namespace tribors::tools {
@@ -160,6 +161,8 @@ std::vector<Pose> FibonacciViews(const ViewRange& range, int n) {
 }
 
 std::vector<PoseRecord> ReadPoses(const std::string& path) {
+  if (const std::string why = NotARegularFile(path); !why.empty())
+    throw InputError(Where(path, 0, why));
   std::ifstream in(path);
   if (!in) throw InputError(Where(path, 0, "cannot open the poses file"));
   std::vector<PoseRecord> records;

@@ -8,6 +8,7 @@
 
 #include "core/util/crc32.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::tools {
 
@@ -154,6 +155,8 @@ void WriteModelFile(const std::string& path, const model::ModelData& data) {
 }
 
 void HashFile(const std::string& path, std::uint32_t* crc, std::uint64_t* bytes) {
+  if (const std::string why = NotARegularFile(path); !why.empty())
+    throw InputError(Where(path, 0, why));
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError(Where(path, 0, "cannot read"));
   std::uint32_t c = 0;

@@ -1,6 +1,7 @@
 // The `tribors` command line contract: every kind of bad input gives a one-line message naming
 // the file/option/value and a non-zero exit; good input gives the documented output.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -247,6 +248,31 @@ TEST(Cli, OutputsThatAreInputsAreRefusedAndTheInputsKept) {
   }
   EXPECT_EQ(sizes(), before);
   EXPECT_FALSE(fs::exists(dir + "/ov/f.png"));
+}
+
+// A FIFO (or a directory) given where a file is read: a one-line error naming it, exit 3; the
+// FIFO's open used to wait for a writer, so the command hung (`timeout` would exit 124).
+TEST(Cli, InputsThatAreNotRegularFilesAreRefusedNotWaitedOn) {
+  const std::string dir = tribors::test::TempDir() + "/fifos";
+  std::filesystem::create_directories(dir);
+  const std::string fifo = dir + "/fifo", fifo_cao = dir + "/fifo.cao";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  ASSERT_EQ(mkfifo(fifo_cao.c_str(), 0600), 0);
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string img = tribors::test::CubeFramePath(0);
+  for (const std::string& args :
+       {"model info " + fifo, "detect --model " + fifo + " --camera " + cam + " " + img,
+        "eval --model " + model + " --camera " + cam + " --truth " + fifo + " " + img,
+        "detect --model " + model + " --camera " + cam + " --verify-from " + fifo + " " + img,
+        "features info " + fifo, "recording info " + fifo, "cad info " + fifo_cao,
+        "cad info " + dir}) {
+    SCOPED_TRACE(args);
+    const CliRun r =
+        tribors::test::RunCommand("timeout 20 " + std::string(TRIBORS_CLI) + " " + args);
+    EXPECT_EQ(r.exit_code, 3) << r.err;
+    ExpectOneLineError(r, dir);
+  }
 }
 
 TEST(Cli, ModelAndDetectInputErrors) {

@@ -1,6 +1,7 @@
 #pragma once
-/// Output paths against input paths: a command must not write over what it reads (opening an
-/// output truncates it; a memory-mapped input truncated under a command is a SIGBUS).
+/// Checks of the paths a command is given: outputs against inputs (a command must not write over
+/// what it reads: opening an output truncates it, and a memory-mapped input truncated under a
+/// command is a SIGBUS), and inputs that are not regular files.
 
 #include <span>
 #include <string>
@@ -18,6 +19,11 @@ const std::string* SameFileAsAny(const std::string& output, std::span<const std:
 /// image gets its own overlay and none is one of the images; otherwise what is wrong, in a
 /// few words naming the files ("a/f.pgm and b/f.pgm would both write DIR/f.png").
 std::string OverlayNameClash(const std::string& dir, std::span<const std::string> images);
+
+/// Empty when `path` is a regular file or does not exist (the open reports that); otherwise why
+/// it cannot be read as a file: "is a directory", "is a FIFO (named pipe)", "is a device". A
+/// FIFO's open() waits for a writer: a command given one would hang.
+std::string NotARegularFile(const std::string& path);
 
 /// DIR/<stem of image>.png, the overlay file of `image`.
 std::string OverlayPath(const std::string& dir, const std::string& image);

@@ -1,4 +1,4 @@
-#include "tools/common/same_file.hpp"
+#include "tools/common/file_checks.hpp"
 
 #include <filesystem>
 #include <map>
@@ -15,6 +15,16 @@ const std::string* SameFileAsAny(const std::string& output, std::span<const std:
   for (const std::string& in : inputs)
     if (SameFile(output, in)) return &in;
   return nullptr;
+}
+
+std::string NotARegularFile(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::file_status st = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(st) || std::filesystem::is_regular_file(st)) return {};
+  if (std::filesystem::is_directory(st)) return "is a directory, expected a file";
+  if (std::filesystem::is_fifo(st)) return "is a FIFO (named pipe), expected a regular file";
+  if (std::filesystem::is_socket(st)) return "is a socket, expected a regular file";
+  return "is a device, expected a regular file";
 }
 
 std::string OverlayPath(const std::string& dir, const std::string& image) {
