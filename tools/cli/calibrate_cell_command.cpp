@@ -23,8 +23,8 @@
 #include "tools/cli/target_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/image_io.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/image_io.hpp"
 #include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
@@ -101,6 +101,9 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
   inputs.push_back(a.camera);
   if (const std::string* in = SameFileAsAny(a.out, inputs))
     BadOption("-o", a.out, "a file other than the input " + *in);
+  if (!a.out.empty())
+    if (const std::string why = OutputFileProblem(a.out); !why.empty())
+      BadOption("-o", a.out, "a file to write (" + why + ")");
   if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
     BadOption("--overlay", a.overlay,
               "a directory where each image gets its own overlay (" + clash + ")");

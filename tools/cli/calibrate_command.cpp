@@ -16,8 +16,8 @@
 #include "tools/cli/target_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/image_io.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/image_io.hpp"
 #include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
@@ -38,6 +38,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   const Target target = ParseTargetOptions(a.target, a.grid, a.spacing);
   if (const std::string* in = SameFileAsAny(a.out, a.images))
     BadOption("-o", a.out, "a file other than the input image " + *in);
+  if (const std::string why = OutputFileProblem(a.out); !why.empty())
+    BadOption("-o", a.out, "a calibration file to write (" + why + ")");
   if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
     BadOption("--overlay", a.overlay,
               "a directory where each image gets its own overlay (" + clash + ")");

@@ -22,10 +22,10 @@
 #include "tools/cli/search_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
-#include "tools/common/file_checks.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/edge_contrast.hpp"
 #include "tools/eval/pose_eval.hpp"
@@ -146,6 +146,9 @@ void RunEval(const EvalArgs& a) {
   inputs.insert(inputs.end(), {a.camera, a.truth});
   if (const std::string* in = SameFileAsAny(a.contact_sheet, inputs))
     BadOption("--contact-sheet", a.contact_sheet, "a file other than the input " + *in);
+  if (!a.contact_sheet.empty())
+    if (const std::string why = OutputFileProblem(a.contact_sheet); !why.empty())
+      BadOption("--contact-sheet", a.contact_sheet, "a PNG file to write (" + why + ")");
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   (void)WithSearchArgs(RecognizerOptions{}, a.search, camera);  // --region, before the model

@@ -14,8 +14,8 @@
 #include "core/lines/segment_detector.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/image_io.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/image_io.hpp"
 #include "tools/render/view_options.hpp"
 
 namespace tribors::tools {

@@ -12,8 +12,8 @@
 #include "core/model/model_view.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/mapped_file.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/mapped_file.hpp"
 #include "tools/refine/feature_log.hpp"
 #include "tools/refine/refine.hpp"
 #include "tools/render/view_options.hpp"
@@ -41,6 +41,8 @@ void RunRefine(const RefineArgs& a) {
     BadOption("-o", a.out, "a file other than the --model it refines");
   if (const std::string* log = SameFileAsAny(a.out, a.logs))
     BadOption("-o", a.out, "a file other than the feature log " + *log);
+  if (const std::string why = OutputFileProblem(a.out); !why.empty())
+    BadOption("-o", a.out, "a model file to write (" + why + ")");
   for (std::size_t i = 0; i < a.logs.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       if (a.logs[i] == a.logs[j] || SameFile(a.logs[i], a.logs[j]))

@@ -22,8 +22,8 @@
 #include "tools/cli/commands.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/mapped_file.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/mapped_file.hpp"
 #include "tools/render/view_options.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"
@@ -62,6 +62,8 @@ double PeakRssMiB() {
 void RunTrain(const TrainArgs& a) {
   for (const std::string* in : {&a.cad, &a.camera})
     if (SameFile(a.out, *in)) BadOption("-o", a.out, "a file other than the input " + *in);
+  if (const std::string why = OutputFileProblem(a.out); !why.empty())
+    BadOption("-o", a.out, "a model file to write (" + why + ")");
   if (a.views < 10 || a.views > 20000)
     BadOption("--views", std::to_string(a.views), "10..20000 viewpoints");
   if (a.renders < 3 || a.renders > 10000)

@@ -13,6 +13,7 @@
 
 #include "core/util/printable.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/common/opencv_storage.hpp"
 
 namespace tribors::tools {
@@ -220,9 +221,12 @@ Camera LoadCalibration(const std::string& path) {
 }
 
 void SaveCalibration(const std::string& path, const Camera& camera, const std::string& comment) {
+  // Built in memory in the format the name asks for (.yaml, .yml, .xml, .json), then written
+  // whole and checked: a full disk or a device path is an error, not a half-written file.
+  const std::string ext = std::filesystem::path(path).extension().string();
   cv::FileStorage fs;
   try {
-    fs.open(path, cv::FileStorage::WRITE);
+    fs.open(ext.empty() ? ".yaml" : ext, cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
   } catch (const cv::Exception&) {
   }
   if (!fs.isOpened()) throw InputError(Where(path, 0, "cannot write calibration file"));
@@ -230,6 +234,8 @@ void SaveCalibration(const std::string& path, const Camera& camera, const std::s
   fs << "image_width" << camera.width() << "image_height" << camera.height();
   fs << "camera_matrix" << CameraMatrix(camera) << "distortion_coefficients"
      << DistortionVector(camera);
+  const std::string text = fs.releaseAndGetString();
+  WriteFileWhole(path, text.data(), text.size(), "calibration file");
 }
 
 cv::Mat CameraMatrix(const Camera& camera) {

@@ -1,7 +1,14 @@
 #include "tools/common/file_checks.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <map>
+
+#include "tools/common/error.hpp"
 
 namespace tribors::tools {
 
@@ -25,6 +32,48 @@ std::string NotARegularFile(const std::string& path) {
   if (std::filesystem::is_fifo(st)) return "is a FIFO (named pipe), expected a regular file";
   if (std::filesystem::is_socket(st)) return "is a socket, expected a regular file";
   return "is a device, expected a regular file";
+}
+
+std::string OutputFileProblem(const std::string& path) {
+  if (path.empty()) return "an empty path";
+  if (std::string why = NotARegularFile(path); !why.empty()) return why;
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
+    return "its directory " + dir.string() + " does not exist";
+  return {};
+}
+
+void WriteFileWhole(const std::string& path, const void* bytes, std::size_t size,
+                    const std::string& what) {
+  if (const std::string why = NotARegularFile(path); !why.empty())
+    throw InputError(Where(path, 0, why + " (the " + what + " to write)"));
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0)
+    throw InputError(Where(path, 0, "cannot write the " + what + ": " + std::strerror(errno)));
+  const auto* p = static_cast<const char*>(bytes);
+  std::size_t done = 0;
+  int err = 0;
+  while (done < size) {
+    const ssize_t n = ::write(fd, p + done, size - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      err = n < 0 ? errno : EIO;
+      break;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (err == 0 && ::fsync(fd) != 0) err = errno;
+  if (::close(fd) != 0 && err == 0) err = errno;
+  std::error_code ec;
+  if (err == 0) std::filesystem::rename(tmp, path, ec);
+  if (err != 0 || ec) {
+    std::filesystem::remove(tmp, ec);
+    throw InputError(Where(path, 0,
+                           "cannot write the " + what + ": " +
+                               (err != 0 ? std::string(std::strerror(err)) : ec.message())));
+  }
 }
 
 std::string OverlayPath(const std::string& dir, const std::string& image) {

@@ -3,6 +3,7 @@
 /// what it reads: opening an output truncates it, and a memory-mapped input truncated under a
 /// command is a SIGBUS), and inputs that are not regular files.
 
+#include <cstddef>
 #include <span>
 #include <string>
 
@@ -24,6 +25,19 @@ std::string OverlayNameClash(const std::string& dir, std::span<const std::string
 /// it cannot be read as a file: "is a directory", "is a FIFO (named pipe)", "is a device". A
 /// FIFO's open() waits for a writer: a command given one would hang.
 std::string NotARegularFile(const std::string& path);
+
+/// Empty when `path` can be an output file: it is a regular file or does not exist yet, and its
+/// directory exists. Otherwise what is wrong ("is a directory, expected a file", "its directory
+/// /x does not exist"), so a command can refuse it before its work instead of after.
+std::string OutputFileProblem(const std::string& path);
+
+/// Writes `bytes` to `path` whole or not at all: into PATH.tmp, checked, then renamed over PATH.
+/// Throws InputError naming `path` (and `what`, e.g. "model file") when `path` exists and is
+/// not a regular file (a device such as /dev/full, a directory), when PATH.tmp cannot be
+/// written in full (disk full) or the rename fails; PATH.tmp is removed then and an existing
+/// PATH stays as it was.
+void WriteFileWhole(const std::string& path, const void* bytes, std::size_t size,
+                    const std::string& what);
 
 /// DIR/<stem of image>.png, the overlay file of `image`.
 std::string OverlayPath(const std::string& dir, const std::string& image);

@@ -140,18 +140,7 @@ model::ModelData BuildModelData(const Wireframe& w, const Camera& camera, const 
 
 void WriteModelFile(const std::string& path, const model::ModelData& data) {
   const model::SerializedModel bytes = model::Serialize(data);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw InputError(Where(path, 0, "cannot write model file"));
-    f.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size_bytes));
-    f.flush();
-    if (!f) throw InputError(Where(path, 0, "write failed (disk full?)"));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError(Where(path, 0, "cannot replace model file: " + ec.message()));
+  WriteFileWhole(path, bytes.data(), bytes.size_bytes, "model file");
 }
 
 void HashFile(const std::string& path, std::uint32_t* crc, std::uint64_t* bytes) {

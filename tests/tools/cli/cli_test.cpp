@@ -275,6 +275,39 @@ TEST(Cli, InputsThatAreNotRegularFilesAreRefusedNotWaitedOn) {
   }
 }
 
+// An output that cannot be one is refused before the work (training, evaluation, the target
+// search), exit 2: its directory missing, a directory, a device. /dev/full used to take the
+// calibration and report success; a model written over a directory left PATH.tmp behind.
+TEST(Cli, OutputsThatCannotBeWrittenAreRefusedBeforeTheWork) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string img = tribors::test::CubeFramePath(0);
+  const std::string dir = tribors::test::TempDir() + "/outputs";
+  std::filesystem::create_directories(dir);
+  const std::string cao = tribors::test::VispPath("mbt/cube.cao");
+  struct Case {
+    std::string args, must_name;
+  };
+  const Case cases[] = {
+      {"train " + cao + " -o /nonexistent/m.trbm --camera " + cam, "its directory /nonexistent"},
+      {"train " + cao + " -o " + dir + " --camera " + cam, "is a directory"},
+      {"train " + cao + " -o /dev/full --camera " + cam, "is a device"},
+      {"calibrate " + img + " --target chessboard --grid 9x6 --spacing 0.025 -o /dev/full",
+       "is a device"},
+      {"eval --model " + model + " --camera " + cam + " --contact-sheet /nonexistent/s.png " + img,
+       "its directory /nonexistent"},
+      {"refine --model " + model + " --features " + model + " -o /nonexistent/r.trbm",
+       "its directory /nonexistent"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = Tribors(c.args);
+    ExpectOneLineError(r, c.must_name);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + ".tmp"));
+}
+
 TEST(Cli, ModelAndDetectInputErrors) {
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   // Not a model file.
