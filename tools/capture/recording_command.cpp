@@ -78,6 +78,12 @@ void RunExport(const std::string& path, const std::string& dir, long first, long
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(Where(dir, 0, "cannot create directory: " + ec.message()));
   if (first < 0) throw InputError(Where("--first", 0, "expected a frame index >= 0"));
+  if (static_cast<std::uint64_t>(first) >= reader.frame_count())
+    throw InputError(Where("--first", 0,
+                           "frame " + std::to_string(first) + ": expected an index below the " +
+                               std::to_string(reader.frame_count()) + " frames of " + path));
+  if (count == 0 || count < -1)
+    throw InputError(Where("--count", 0, std::to_string(count) + ": expected a frame count >= 1"));
   const std::uint64_t end =
       count < 0 ? reader.frame_count()
                 : std::min<std::uint64_t>(reader.frame_count(),

@@ -223,6 +223,26 @@ void RunEval(const EvalArgs& a) {
   for (const auto& p : a.negatives)
     neg.push_back(run(p, true));
 
+  if (!a.truth.empty()) {
+    // An image whose frame number (from its name) has no reference pose is not graded: say so,
+    // and fail when that is every image (a poses file of another sequence).
+    std::size_t without = 0;
+    const std::string* first_without = nullptr;
+    for (std::size_t i = 0; i < pos.size(); ++i) {
+      if (pos[i].has_truth) continue;
+      if (!first_without) first_without = &a.images[i];
+      ++without;
+    }
+    if (without > 0 && without == pos.size())
+      throw InputError(Where(
+          a.truth, 0,
+          "no reference pose for the frame number of any image (first: " + *first_without + ")"));
+    if (without > 0)
+      std::fprintf(stderr,
+                   "tribors eval: %zu of %zu images have no reference pose in %s and are not "
+                   "graded (first: %s)\n",
+                   without, pos.size(), a.truth.c_str(), first_without->c_str());
+  }
   int graded = 0, correct = 0, matched = 0, false_accepts = 0;
   int truth_verified = 0, search_misses = 0, verifier_misses = 0;
   std::array<int, kFaintGroups> faint_graded{}, faint_correct{}, faint_verified{};

@@ -153,7 +153,8 @@ void RunRender(const RenderOptions& o) {
     throw CLI::ValidationError("--poses",
                                "cannot be combined with --views, --azimuth, "
                                "--elevation, --roll or --distance");
-  if (sampled && o.views <= 0) BadOption("--views", std::to_string(o.views), "a count > 0");
+  if (sampled && (o.views <= 0 || o.views > 100000))
+    BadOption("--views", std::to_string(o.views), "a count of 1..100000 renders");
   (void)ParseViewAngles(o.view);  // validates the ranges before any file is read
 
   const Camera camera = LoadCalibration(o.camera);

@@ -308,6 +308,46 @@ TEST(Cli, OutputsThatCannotBeWrittenAreRefusedBeforeTheWork) {
   EXPECT_FALSE(std::filesystem::exists(dir + ".tmp"));
 }
 
+// Values that used to pass: a render count that allocated gigabytes (2e9: bad_alloc), an
+// export past the recording's end ("exported 0 frames", exit 0) or with a negative count (all
+// frames), NaN acceptance overrides (the model's value, silently), a poses file that grades no
+// image ("0 graded", exit 0).
+TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string img = tribors::test::CubeFramePath(0);
+  const std::string rec = tribors::test::CubeRecording(0, 3);
+  const std::string out = tribors::test::TempDir() + "/oor";
+  const std::string truth = out + "_truth.txt";
+  std::ofstream(truth) << "100 0 0 0.5 0 0 0\n";
+  struct Case {
+    std::string args, must_name;
+    int exit_code;
+  };
+  const Case cases[] = {
+      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           " --views 2000000000",
+       "--views", 2},
+      {"recording export " + rec + " -o " + out + " --first 3", "--first", 3},
+      {"recording export " + rec + " -o " + out + " --count -5", "--count", 3},
+      {"recording export " + rec + " -o " + out + " --count 0", "--count", 3},
+      {"detect --model " + model + " --camera " + cam + " --min-matched nan " + img,
+       "--min-matched", 2},
+      {"detect --model " + model + " --camera " + cam + " --min-explained 1.5 " + img,
+       "--min-explained", 2},
+      {"detect --model " + model + " --camera " + cam + " --max-residual inf " + img,
+       "--max-residual", 2},
+      {"eval --model " + model + " --camera " + cam + " --truth " + truth + " " + img,
+       "no reference pose", 3},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = Tribors(c.args);
+    ExpectOneLineError(r, c.must_name);
+    EXPECT_EQ(r.exit_code, c.exit_code) << r.err;
+  }
+}
+
 TEST(Cli, ModelAndDetectInputErrors) {
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
   // Not a model file.
