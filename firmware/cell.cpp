@@ -1050,10 +1050,15 @@ void Cell::Step() {
 
 bool Cell::Reload(const CellConfig& config, std::string* error) {
   Impl& m = *impl_;
+  std::error_code dir_error;
   Brain fresh;
   const int rc = BuildBrain(config, m.clock, &fresh, error);
   if (rc == kExitOk && config.start_job >= static_cast<int>(fresh.jobs.size())) {
     *error = config.path + ": model.job: out of range";
+  } else if (rc == kExitOk && !config.overlay_dir.empty() &&
+             !(std::filesystem::create_directories(config.overlay_dir, dir_error),
+               std::filesystem::is_directory(config.overlay_dir))) {
+    *error = config.path + ": overlay.dir: cannot create " + config.overlay_dir;
   } else if (rc == kExitOk && (fresh.camera.width() != m.brain.camera.width() ||
                                fresh.camera.height() != m.brain.camera.height())) {
     *error = config.calibration_file +
@@ -1097,6 +1102,15 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
       gpio_changed |= !same_line(new_io.outputs[k], now_io.outputs[k]);
     restart_only(gpio_changed, "gpio");
     restart_only(config.record_frames != m.config.record_frames, "recording.frames");
+    restart_only(config.realtime.cpu_affinity != m.config.realtime.cpu_affinity ||
+                     config.realtime.sched_fifo_priority != m.config.realtime.sched_fifo_priority ||
+                     config.realtime.lock_memory != m.config.realtime.lock_memory,
+                 "realtime");
+    if (config.log_level != m.config.log_level) {  // applies at once
+      LogLevel level = LogLevel::kInfo;
+      if (ParseLogLevel(config.log_level, &level)) SetLogLevel(level);
+      LogInfo("reload: logging.level %s", config.log_level.c_str());
+    }
     restart_only(config.record_features != m.config.record_features, "recording.features");
     m.brain = std::move(fresh);
     const CellConfig old = m.config;
@@ -1107,6 +1121,7 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
     m.config.modbus = old.modbus;
     m.config.modbus_enabled = old.modbus_enabled;
     m.config.gpio = old.gpio;
+    m.config.realtime = old.realtime;
     m.config.record_frames = old.record_frames;
     m.config.record_features = old.record_features;
     m.ReassignFeatureLogs();

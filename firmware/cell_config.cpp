@@ -537,7 +537,8 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
   RecognitionSettings& r = c->recognition;
   if (!Region(s, &r.region)) return false;
   const char* from_model = "-1 = from the model";
-  if (!(Number(s, "time_budget_ms", 0, 10000, &r.time_budget_ms) &&
+  // At most 2 s: a cycle runs on the loop thread between watchdog pings (WatchdogSec=5s).
+  if (!(Number(s, "time_budget_ms", 0, 2000, &r.time_budget_ms) &&
         Int(s, "search_segments", 3, 512, &r.search_segments) &&
         Int(s, "max_hypotheses", 1, 4096, &r.max_hypotheses) &&
         Int(s, "stall_hypotheses", 0, 4096, &r.stall_hypotheses) &&

@@ -413,7 +413,7 @@ TEST(CellConfig, SearchRegion) {
 
 TEST(CellConfig, OutOfRange) {
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\ntime_budget_ms = -3\n"),
-            "t.toml:8: recognition.time_budget_ms: -3 is out of range (0..10000)");
+            "t.toml:8: recognition.time_budget_ms: -3 is out of range (0..2000)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_matched_share = 1.5\n"),
             "t.toml:8: recognition.min_matched_share: 1.5 is out of range (0..1)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_evidence = -0.1\n"),

@@ -623,18 +623,29 @@ TEST(Cell, ReloadNamesEverySettingThatNeedsARestart) {
   changed.modbus.idle_timeout_ms = 5000;
   changed.gpio.debounce_us = 5;
   changed.record_frames = test::TempDir() + "/not_now.trrec";
-  changed.recognition.max_hypotheses = 64;  // this one applies
+  changed.realtime.sched_fifo_priority = 10;
+  changed.recognition.max_hypotheses = 64;                         // this one applies
+  changed.overlay_dir = test::TempDir() + "/reload_overlays/new";  // created by the reload
   ::testing::internal::CaptureStderr();
   ASSERT_TRUE(cell.Reload(changed, &error)) << error;
   const std::string log = ::testing::internal::GetCapturedStderr();
-  for (const char* key : {"camera.exposure_us", "camera.timeout_ms", "modbus.word_order",
-                          "modbus.unit_id", "modbus.idle_timeout_ms", "gpio", "recording.frames"})
+  for (const char* key :
+       {"camera.exposure_us", "camera.timeout_ms", "modbus.word_order", "modbus.unit_id",
+        "modbus.idle_timeout_ms", "gpio", "recording.frames", "realtime"})
     EXPECT_THAT(log, HasSubstr(std::string("reload: ") + key +
                                " changed; restart the service to apply it"));
   EXPECT_THAT(log, Not(HasSubstr("recognition")));
   EXPECT_EQ(cell.config().camera.timeout_ms, c.camera.timeout_ms);  // kept
   EXPECT_EQ(cell.config().modbus.unit_id, c.modbus.unit_id);
   EXPECT_EQ(cell.config().recognition.max_hypotheses, 64);
+  EXPECT_EQ(cell.config().realtime.sched_fifo_priority, c.realtime.sched_fifo_priority);
+  EXPECT_TRUE(std::filesystem::is_directory(changed.overlay_dir));  // as Start() does
+  // An overlay directory that cannot be made fails the reload; the running config stays.
+  CellConfig bad = c;
+  bad.overlay_dir = "/proc/tribors_no_such/overlays";
+  EXPECT_FALSE(cell.Reload(bad, &error));
+  EXPECT_THAT(error, HasSubstr("overlay.dir: cannot create /proc/tribors_no_such/overlays"));
+  EXPECT_EQ(cell.config().overlay_dir, changed.overlay_dir);
 }
 
 // [recording] select = "rejects" and [overlay] select = "rejects": only the frames whose result
