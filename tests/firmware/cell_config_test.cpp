@@ -168,6 +168,9 @@ TEST(CellConfig, ProductionExamples) {
   EXPECT_THAT(v.camera.uri, StartsWith("v4l2:/dev/"));
   EXPECT_EQ(v.trigger, TriggerSource::kFreeRun);
   EXPECT_EQ(v.gpio.backend, "none");
+  // What the service writes lies where its unit lets it write (ProtectSystem=strict).
+  EXPECT_THAT(v.record_frames, StartsWith("/var/lib/tribors/"));
+  EXPECT_THAT(v.overlay_dir, StartsWith("/var/lib/tribors/"));
 }
 
 TEST(CellConfig, FullConfigValues) {
