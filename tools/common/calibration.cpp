@@ -216,7 +216,9 @@ Camera ReadCalibration(const std::string& path, const std::string& text) {
 Camera LoadCalibration(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError(Where(path, 0, "no such calibration file"));
+    throw InputError(
+        Where(path, 0,
+              NotARegularFile(path).empty() ? "no such calibration file" : NotARegularFile(path)));
   return ReadCalibration(path, ReadText(path));
 }
 

@@ -7,13 +7,16 @@
 #include <streambuf>
 
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::tools {
 
 cv::Mat ReadGrey(const std::string& path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError(Where(path, 0, "no such image file"));
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    const std::string why = NotARegularFile(path);
+    throw InputError(Where(path, 0, why.empty() ? "no such image file" : why));
+  }
   cv::Mat img;
   {
     // OpenCV's decoders write their own complaints to std::cerr; ours is the one-line message.

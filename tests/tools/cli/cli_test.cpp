@@ -339,6 +339,11 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
        "--max-residual", 2},
       {"eval --model " + model + " --camera " + cam + " --truth " + truth + " " + img,
        "no reference pose", 3},
+      {"calibrate " + img + " " + img + " --target chessboard --grid 9x6 --spacing 0.025 -o " +
+           out + ".yaml",
+       "each image once", 2},
+      {"detect --model " + model + " --camera " + tribors::test::TempDir() + " " + img,
+       "is a directory", 3},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
@@ -468,7 +473,8 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --spacing: expected the point spacing, > 0");
   // calibrate: images that do not show the target often enough are bad input, 3.
   const std::string grid = tribors::test::VispPath("calibration/grid36-01.pgm");
-  ExpectExit(Tribors("calibrate " + grid + " " + grid +
+  const std::string grid2 = tribors::test::VispPath("calibration/grid36-02.pgm");
+  ExpectExit(Tribors("calibrate " + grid + " " + grid2 +
                      " --target circles --grid 6x6 --spacing "
                      "0.03 -o " +
                      tribors::test::TempDir() + "/exit_c.yaml"),
