@@ -225,13 +225,17 @@ class LoopThread {
   std::thread thread_;
 };
 
-TEST(Cell, ModbusTriggerHandshakeWithoutOverwrite) {
-  const std::string rec = test::CubeRecording(0, 12);
-  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
+/// A Modbus-triggered cell on a replay of 12 cube frames that keeps each result until the ack.
+CellConfig ModbusTriggeredReplay() {
+  CellConfig c = BaseConfig("replay:" + test::CubeRecording(0, 12) + "?pace=fast");
   c.trigger = TriggerSource::kModbus;
   c.overwrite_unacknowledged = false;
   c.modbus_enabled = true;
-  Cell cell(c);
+  return c;
+}
+
+TEST(Cell, ModbusTriggerHandshakeWithoutOverwrite) {
+  Cell cell(ModbusTriggeredReplay());
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;
   LoopThread loop(cell);
@@ -509,12 +513,7 @@ TEST(Cell, StartRefusesMissingModelAndBadUri) {
 // new trigger at once (1 -> 7) while a result waits: both triggers are served. They used to be
 // judged against READY as it stood before the write, so they were dropped as overruns.
 TEST(Cell, ATriggerWrittenTogetherWithTheEnableOrTheAckIsServed) {
-  const std::string rec = test::CubeRecording(0, 12);
-  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
-  c.trigger = TriggerSource::kModbus;
-  c.overwrite_unacknowledged = false;
-  c.modbus_enabled = true;
-  Cell cell(c);
+  Cell cell(ModbusTriggeredReplay());
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;
   LoopThread loop(cell);

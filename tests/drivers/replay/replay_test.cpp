@@ -43,6 +43,24 @@ std::unique_ptr<FrameSource> Open(const std::string& uri) {
   return source;
 }
 
+/// Plays the six frames of `uri` and checks the recorded pace of 40 ms a frame: none early (a
+/// sleep only overshoots), the last not absurdly late on a loaded machine.
+void ExpectFortyMillisecondPace(const std::string& uri) {
+  auto source = Open(uri);
+  ASSERT_NE(source, nullptr);
+  OwnedFrame frame(source->frame_bytes());
+  ASSERT_EQ(source->grab(frame.slot(), 1000), 0);
+  const auto t0 = Clock::now();
+  std::vector<double> at;
+  for (int i = 1; i < 6; ++i) {
+    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
+    at.push_back(Seconds(t0, Clock::now()));
+  }
+  for (int i = 0; i < 5; ++i)
+    EXPECT_GE(at[i], 0.040 * (i + 1) - 0.002) << "frame " << i + 1;
+  EXPECT_LT(at[4], 0.200 + 0.5);
+}
+
 TEST(Replay, FastPlaysEveryFrameOnceThenEnds) {
   const std::string path = Temp("fast.trrec");
   ASSERT_EQ(WriteRecording(path, kW, kH, 5, 200'000'000), "");  // 200 ms apart when recorded
@@ -71,21 +89,7 @@ TEST(Replay, FastPlaysEveryFrameOnceThenEnds) {
 TEST(Replay, RecordedPaceFollowsTimestamps) {
   const std::string path = Temp("paced.trrec");
   ASSERT_EQ(WriteRecording(path, kW, kH, 6, 40'000'000), "");  // 40 ms apart: 200 ms in all
-  auto source = Open("replay:" + path);                        // pace=recorded is the default
-  ASSERT_NE(source, nullptr);
-  OwnedFrame frame(source->frame_bytes());
-  ASSERT_EQ(source->grab(frame.slot(), 1000), 0);
-  const auto t0 = Clock::now();
-  std::vector<double> at;
-  for (int i = 1; i < 6; ++i) {
-    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
-    at.push_back(Seconds(t0, Clock::now()));
-  }
-  // Never early (sleep only overshoots), and not absurdly late on a loaded machine.
-  for (int i = 0; i < 5; ++i) {
-    EXPECT_GE(at[i], 0.040 * (i + 1) - 0.002) << "frame " << i + 1;
-  }
-  EXPECT_LT(at[4], 0.200 + 0.5);
+  ExpectFortyMillisecondPace("replay:" + path);                // pace=recorded is the default
 }
 
 // Timestamps that go back part-way (a camera whose clock restarted on a reconnect): the frames
@@ -104,19 +108,7 @@ TEST(Replay, RecordedPaceGoesOnAfterTheTimestampsJumpBack) {
     }
     ASSERT_EQ(writer.close(), 0);
   }
-  auto source = Open("replay:" + path);
-  ASSERT_NE(source, nullptr);
-  OwnedFrame frame(source->frame_bytes());
-  ASSERT_EQ(source->grab(frame.slot(), 1000), 0);
-  const auto t0 = Clock::now();
-  std::vector<double> at;
-  for (int i = 1; i < 6; ++i) {
-    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
-    at.push_back(Seconds(t0, Clock::now()));
-  }
-  for (int i = 0; i < 5; ++i)  // never early
-    EXPECT_GE(at[i], 0.040 * (i + 1) - 0.002) << "frame " << i + 1;
-  EXPECT_LT(at[4], 0.200 + 0.5);
+  ExpectFortyMillisecondPace("replay:" + path);
 }
 
 TEST(Replay, SpeedFactorScalesThePace) {
