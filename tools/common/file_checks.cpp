@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include "tools/common/error.hpp"
 
@@ -82,12 +83,22 @@ std::string OverlayPath(const std::string& dir, const std::string& image) {
 
 std::string OverlayNameClash(const std::string& dir, std::span<const std::string> images) {
   if (dir.empty()) return {};
+  // By resolved path (symbolic links and ".." followed), so thousands of images stay cheap.
+  const auto resolved = [](const std::string& p) {
+    std::error_code ec;
+    const std::filesystem::path r = std::filesystem::weakly_canonical(p, ec);
+    return ec ? std::filesystem::path(p).lexically_normal().string() : r.string();
+  };
+  std::set<std::string> inputs;
+  for (const std::string& image : images)
+    inputs.insert(resolved(image));
   std::map<std::string, const std::string*> by_name;
   for (const std::string& image : images) {
     const std::string out = OverlayPath(dir, image);
-    if (SameFileAsAny(out, images)) return "the overlay " + out + " is one of the input images";
-    const auto [it, fresh] = by_name.emplace(out, &image);
-    if (!fresh && !SameFile(*it->second, image) && *it->second != image)
+    const std::string out_resolved = resolved(out);
+    if (inputs.count(out_resolved)) return "the overlay " + out + " is one of the input images";
+    const auto [it, fresh] = by_name.emplace(out_resolved, &image);
+    if (!fresh && resolved(*it->second) != resolved(image))
       return *it->second + " and " + image + " would both write " + out;
   }
   return {};
