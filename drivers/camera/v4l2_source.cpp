@@ -368,7 +368,7 @@ int V4l2Source::grab(FrameSlot& slot, int timeout_ms) {
   }
   if (int rc = Xioctl(VIDIOC_QBUF, &b); rc != 0) return DeviceError("VIDIOC_QBUF", -rc);
   if (corrupt) {
-    ++stats_.dropped;
+    ++stats_.bad;  // returned as -EBADMSG: a frame-level error (SourceStats), not a silent drop
     return Fail(-EBADMSG, "%s: driver flagged frame %u as corrupt", device_.c_str(), b.sequence);
   }
   slot.sequence = sequence_++;
