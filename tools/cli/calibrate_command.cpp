@@ -36,10 +36,8 @@ struct CalibrateArgs {
 
 void RunCalibrate(const CalibrateArgs& a) {
   const Target target = ParseTargetOptions(a.target, a.grid, a.spacing);
-  for (std::size_t i = 0; i < a.images.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      if (a.images[i] == a.images[j] || SameFile(a.images[i], a.images[j]))
-        BadOption("images", a.images[i], "each image once (a repeated view fakes precision)");
+  if (const std::string* image = RepeatedFile(a.images))
+    BadOption("images", *image, "each image once (a repeated view fakes precision)");
   if (const std::string* in = SameFileAsAny(a.out, a.images))
     BadOption("-o", a.out, "a file other than the input image " + *in);
   if (const std::string why = OutputFileProblem(a.out); !why.empty())

@@ -43,10 +43,8 @@ void RunRefine(const RefineArgs& a) {
     BadOption("-o", a.out, "a file other than the feature log " + *log);
   if (const std::string why = OutputFileProblem(a.out); !why.empty())
     BadOption("-o", a.out, "a model file to write (" + why + ")");
-  for (std::size_t i = 0; i < a.logs.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j)
-      if (a.logs[i] == a.logs[j] || SameFile(a.logs[i], a.logs[j]))
-        BadOption("--features", a.logs[i], "each log once (its frames would count twice)");
+  if (const std::string* log = RepeatedFile(a.logs))
+    BadOption("--features", *log, "each log once (its frames would count twice)");
 
   const MappedFile file(a.model);
   model::ModelView view;

@@ -19,6 +19,13 @@ bool SameFile(const std::string& a, const std::string& b) {
   return std::filesystem::equivalent(a, b, ec) && !ec;
 }
 
+const std::string* RepeatedFile(std::span<const std::string> paths) {
+  for (std::size_t i = 0; i < paths.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (paths[i] == paths[j] || SameFile(paths[i], paths[j])) return &paths[i];
+  return nullptr;
+}
+
 const std::string* SameFileAsAny(const std::string& output, std::span<const std::string> inputs) {
   for (const std::string& in : inputs)
     if (SameFile(output, in)) return &in;

@@ -13,6 +13,9 @@ namespace tribors::tools {
 /// it. False when either does not exist (a new output is no input).
 bool SameFile(const std::string& a, const std::string& b);
 
+/// The first of `paths` that repeats an earlier one (the same string, or SameFile), or null.
+const std::string* RepeatedFile(std::span<const std::string> paths);
+
 /// The first of `inputs` that is the same file as `output` (SameFile), or null.
 const std::string* SameFileAsAny(const std::string& output, std::span<const std::string> inputs);
 
