@@ -17,6 +17,7 @@
 #include "core/geometry/pose.hpp"
 #include "core/util/printable.hpp"
 #include "drivers/camera/uri.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::cell {
 
@@ -770,14 +771,9 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
   // What the cell writes must not be what it reads: opening a recording truncates its file, and
   // the replay source, the models and the calibration are memory-mapped or read from theirs (a
   // truncated mapping is a SIGBUS in the middle of a cycle).
+  // By resolved path: the outputs need not exist yet.
   const auto same_file = [](const std::string& a, const std::string& b) {
-    if (a.empty() || b.empty()) return false;
-    std::error_code ea, eb;
-    const std::filesystem::path pa = std::filesystem::weakly_canonical(a, ea);
-    const std::filesystem::path pb = std::filesystem::weakly_canonical(b, eb);
-    return ea || eb ? std::filesystem::path(a).lexically_normal() ==
-                          std::filesystem::path(b).lexically_normal()
-                    : pa == pb;
+    return !a.empty() && !b.empty() && tools::ResolvedPath(a) == tools::ResolvedPath(b);
   };
   std::vector<std::pair<std::string, std::string>> inputs;  // path, what it is
   camera::SourceUri source;
@@ -857,9 +853,7 @@ bool ParseCellConfig(const std::string& text, const std::string& name, const std
 bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* error) {
   std::string local_error;
   if (!error) error = &local_error;
-  std::error_code ec;
-  const auto status = std::filesystem::status(path, ec);
-  if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status)) {
+  if (!tools::NotARegularFile(path).empty()) {
     // A FIFO's open would wait for a writer; a directory opens and reads as empty.
     *error = path + ":0: not a regular file (expected the TOML configuration)";
     return false;
@@ -875,6 +869,7 @@ bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* er
     *error = path + ":0: cannot read the configuration file";
     return false;
   }
+  std::error_code ec;
   std::filesystem::path dir = std::filesystem::absolute(path, ec).parent_path();
   if (ec) dir = std::filesystem::path(path).parent_path();
   return ParseCellConfig(text.str(), path, dir.lexically_normal().string(), config, error);

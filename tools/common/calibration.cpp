@@ -215,10 +215,10 @@ Camera ReadCalibration(const std::string& path, const std::string& text) {
 
 Camera LoadCalibration(const std::string& path) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError(
-        Where(path, 0,
-              NotARegularFile(path).empty() ? "no such calibration file" : NotARegularFile(path)));
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    const std::string why = NotARegularFile(path);
+    throw InputError(Where(path, 0, why.empty() ? "no such calibration file" : why));
+  }
   return ReadCalibration(path, ReadText(path));
 }
 

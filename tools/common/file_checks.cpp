@@ -19,6 +19,12 @@ bool SameFile(const std::string& a, const std::string& b) {
   return std::filesystem::equivalent(a, b, ec) && !ec;
 }
 
+std::string ResolvedPath(const std::string& path) {
+  std::error_code ec;
+  const std::filesystem::path r = std::filesystem::weakly_canonical(path, ec);
+  return ec ? std::filesystem::path(path).lexically_normal().string() : r.string();
+}
+
 const std::string* RepeatedFile(std::span<const std::string> paths) {
   for (std::size_t i = 0; i < paths.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
@@ -91,21 +97,16 @@ std::string OverlayPath(const std::string& dir, const std::string& image) {
 std::string OverlayNameClash(const std::string& dir, std::span<const std::string> images) {
   if (dir.empty()) return {};
   // By resolved path (symbolic links and ".." followed), so thousands of images stay cheap.
-  const auto resolved = [](const std::string& p) {
-    std::error_code ec;
-    const std::filesystem::path r = std::filesystem::weakly_canonical(p, ec);
-    return ec ? std::filesystem::path(p).lexically_normal().string() : r.string();
-  };
   std::set<std::string> inputs;
   for (const std::string& image : images)
-    inputs.insert(resolved(image));
+    inputs.insert(ResolvedPath(image));
   std::map<std::string, const std::string*> by_name;
   for (const std::string& image : images) {
     const std::string out = OverlayPath(dir, image);
-    const std::string out_resolved = resolved(out);
+    const std::string out_resolved = ResolvedPath(out);
     if (inputs.count(out_resolved)) return "the overlay " + out + " is one of the input images";
     const auto [it, fresh] = by_name.emplace(out_resolved, &image);
-    if (!fresh && resolved(*it->second) != resolved(image))
+    if (!fresh && ResolvedPath(*it->second) != ResolvedPath(image))
       return *it->second + " and " + image + " would both write " + out;
   }
   return {};

@@ -13,6 +13,11 @@ namespace tribors::tools {
 /// it. False when either does not exist (a new output is no input).
 bool SameFile(const std::string& a, const std::string& b);
 
+/// `path` with symbolic links, "." and ".." resolved as far as it exists (weakly_canonical),
+/// lexically normalized when that fails: two names of one file, existing or not yet, compare
+/// equal (SameFile needs both to exist).
+std::string ResolvedPath(const std::string& path);
+
 /// The first of `paths` that repeats an earlier one (the same string, or SameFile), or null.
 const std::string* RepeatedFile(std::span<const std::string> paths);
 
