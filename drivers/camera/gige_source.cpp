@@ -419,8 +419,7 @@ int GigeSource::StartStream() {
   // The buffer pool is buffer_count payloads: a payload size far beyond the configured frame (a
   // camera's bad PayloadSize) would be a huge allocation, and a bad_alloc on the reconnect
   // thread ends the service. Chunk data and padding add little to a frame.
-  const std::size_t frame = static_cast<std::size_t>(config_.width) * config_.height *
-                            (significant_bits_ > 8 ? 2 : 1);  // as the camera sends it
+  const std::size_t frame = CameraFrameBytes();
   if (payload < frame || payload > 4 * frame + (std::size_t{1} << 20))
     return Fail(-EINVAL, "gige:%s: payload size %u bytes does not fit a %dx%d frame of %zu bytes",
                 id_.c_str(), payload, config_.width, config_.height, frame);
@@ -567,8 +566,7 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
     std::size_t size = 0;
     const auto* data = static_cast<const std::uint8_t*>(arv_buffer_get_image_data(buffer, &size));
     const int w = config_.width, h = config_.height;
-    const std::size_t need = static_cast<std::size_t>(w) * h * (significant_bits_ > 8 ? 2 : 1);
-    if (data == nullptr || size < need) {
+    if (data == nullptr || size < CameraFrameBytes()) {
       ++stats_.dropped;
       arv_stream_push_buffer(impl_->stream, buffer);
       continue;

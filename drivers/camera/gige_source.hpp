@@ -84,6 +84,11 @@ class GigeSource final : public FrameSource {
   int packet_size_ = 0;
   std::uint32_t arv_format_ = 0;
   int significant_bits_ = 8;
+  /// [bytes] one frame of the configured size as the camera sends it (1 or 2 bytes a pixel).
+  [[nodiscard]] std::size_t CameraFrameBytes() const {
+    return static_cast<std::size_t>(config_.width) * static_cast<std::size_t>(config_.height) *
+           (significant_bits_ > 8 ? 2 : 1);
+  }
   std::uint64_t sequence_ = 0;
   bool want_running_ = false;  // a reconnect restarts streaming
   std::int64_t next_attempt_ns_ = 0;
