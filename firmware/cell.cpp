@@ -164,6 +164,17 @@ io::ErrorCode CameraErrorOf(int rc) {
                                          : io::ErrorCode::kCameraLost;
 }
 
+/// Creates `config`'s overlay directory when it has one. False (with the message in `error`)
+/// when it cannot be made; Start() and Reload() refuse such a config.
+bool MakeOverlayDir(const CellConfig& config, std::string* error) {
+  if (config.overlay_dir.empty()) return true;
+  std::error_code ec;
+  std::filesystem::create_directories(config.overlay_dir, ec);
+  if (std::filesystem::is_directory(config.overlay_dir)) return true;
+  *error = config.path + ": overlay.dir: cannot create " + config.overlay_dir;
+  return false;
+}
+
 camera::TriggerMode CameraTriggerOf(TriggerSource t) {
   switch (t) {
     case TriggerSource::kFreeRun:
@@ -981,14 +992,7 @@ int Cell::Start(std::string* error) {
       m.recording = true;
     }
   }
-  if (!c.overlay_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(c.overlay_dir, ec);
-    if (!std::filesystem::is_directory(c.overlay_dir)) {
-      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir;
-      return kExitConfig;
-    }
-  }
+  if (!MakeOverlayDir(c, error)) return kExitConfig;
 
   if (c.modbus_enabled) {
     io::ModbusServerOptions mo = c.modbus;
@@ -1050,15 +1054,12 @@ void Cell::Step() {
 
 bool Cell::Reload(const CellConfig& config, std::string* error) {
   Impl& m = *impl_;
-  std::error_code dir_error;
   Brain fresh;
   const int rc = BuildBrain(config, m.clock, &fresh, error);
   if (rc == kExitOk && config.start_job >= static_cast<int>(fresh.jobs.size())) {
     *error = config.path + ": model.job: out of range";
-  } else if (rc == kExitOk && !config.overlay_dir.empty() &&
-             !(std::filesystem::create_directories(config.overlay_dir, dir_error),
-               std::filesystem::is_directory(config.overlay_dir))) {
-    *error = config.path + ": overlay.dir: cannot create " + config.overlay_dir;
+  } else if (rc == kExitOk && !MakeOverlayDir(config, error)) {
+    // *error says why
   } else if (rc == kExitOk && (fresh.camera.width() != m.brain.camera.width() ||
                                fresh.camera.height() != m.brain.camera.height())) {
     *error = config.calibration_file +
