@@ -279,10 +279,15 @@ struct ModbusRequestHandler::Impl {
     return outcome;
   }
 
+  /// The JOB SELECT values accepted: 0 .. JobCount() - 1, as the loop last published them (a
+  /// reload changes them), or the option before it has published.
+  int JobCount() const {
+    const int published = state.status.Load().job_count;
+    return published > 0 ? published : options.job_count;
+  }
+
   /// 0 when libmodbus may answer `adu` normally, else the exception code to reply.
   int Check(const std::uint8_t* adu, std::size_t adu_length, Request* request) const {
-    const int published_jobs = state.status.Load().job_count;  // follows a reload
-    const int job_count = published_jobs > 0 ? published_jobs : options.job_count;
     const int unit = adu[6];
     if (unit != options.unit_id && unit != 0 && unit != 255) return MODBUS_EXCEPTION_GATEWAY_TARGET;
     const std::uint8_t* pdu = adu + kMbapLength;
@@ -342,7 +347,7 @@ struct ModbusRequestHandler::Impl {
       const int address = request->write_address + i;
       if (address == reg::kControl && (value & ~reg::kCtlAllBits) != 0)
         return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
-      if (address == reg::kJobSelect && value >= job_count)
+      if (address == reg::kJobSelect && value >= JobCount())
         return MODBUS_EXCEPTION_ILLEGAL_DATA_VALUE;
     }
     return 0;
