@@ -271,6 +271,7 @@ struct Cell::Impl {
   std::uint32_t taken_modbus = 0, taken_gpio = 0, seen_acks = 0, seen_clears = 0;
   std::uint32_t modbus_triggers_now = 0, gpio_triggers_now = 0;  ///< read by ReadPlcInputs()
   int seen_gpio_error = 0;
+  std::uint64_t seen_cut_pulses = 0;  ///< Gpio::cut_pulses() when last logged
   bool trigger_pending = false;
   std::int64_t trigger_ns = 0;
 
@@ -475,6 +476,24 @@ struct Cell::Impl {
       SetError(io::ErrorCode::kGpioFailed);
       Publish();
     }
+    // Results faster than the pulses: logged at the 1st, 10th, 100th, ... such pulse.
+    const std::uint64_t cut = gpio->cut_pulses();
+    if (cut != seen_cut_pulses && Log10Floor(cut) != Log10Floor(seen_cut_pulses)) {
+      LogWarn(
+          "gpio: %llu result pulses merged or cut short: results came within gpio.pulse_ms = "
+          "%d ms of each other (PASS and REJECT are never active together; the newer result "
+          "wins); make pulse_ms shorter than the time between triggers",
+          static_cast<unsigned long long>(cut), config.gpio.pulse_ms);
+    }
+    seen_cut_pulses = cut;
+  }
+
+  /// -1 for 0, else floor(log10(n)).
+  static int Log10Floor(std::uint64_t n) {
+    int k = -1;
+    for (; n > 0; n /= 10)
+      ++k;
+    return k;
   }
 
   void ReadPlcInputs() {

@@ -42,6 +42,13 @@ std::int64_t EventTimeNs(const gpiod_line_event& event, std::int64_t now_ns) {
   return t;
 }
 
+/// PASS for REJECT and REJECT for PASS (the two result lines), -1 for the others.
+int OtherResultLine(int i) {
+  if (i == static_cast<int>(GpioOutput::kPass)) return static_cast<int>(GpioOutput::kReject);
+  if (i == static_cast<int>(GpioOutput::kReject)) return static_cast<int>(GpioOutput::kPass);
+  return -1;
+}
+
 std::string Quote(const std::string& s) {
   return "\"" + s + "\"";
 }
@@ -144,6 +151,7 @@ struct Gpio::Impl {
   // Published by the driver's thread.
   std::atomic<std::uint64_t> triggers{0};
   std::atomic<std::uint64_t> bounces{0};
+  std::atomic<std::uint64_t> cut_pulses{0};
   std::atomic<int> error{0};
 };
 
@@ -344,29 +352,50 @@ void Gpio::Impl::Run(bool initial_raw) {
     // a change pending, its deadline would stay in the past and ppoll() would spin.
     std::int64_t deadline = now + kMaxWaitNs;
     if (fds[1].fd >= 0) deadline = std::min(deadline, debouncer.deadline_ns());
+    bool wanted[kOutputs] = {};
+    for (const int i : kReadOrder) {
+      if (!outputs[i]) continue;
+      wanted[i] = requested[i].load(std::memory_order_acquire);
+      const std::uint32_t p = pulses[i].load(std::memory_order_acquire);
+      if (p != seen[i]) {
+        // Pulses asked for since the last wake-up beyond the first, and a pulse still running,
+        // merge into this one: each is a result the PLC does not see as a pulse of its own.
+        std::uint64_t merged = p - seen[i] - 1;
+        timers[i].Update(now);
+        if (timers[i].active()) ++merged;
+        seen[i] = p;
+        timers[i].Start(now);
+        // PASS and REJECT are never active together: the newer result ends the other's pulse.
+        const int other = OtherResultLine(i);
+        if (other >= 0 && timers[other].Update(now)) {
+          timers[other].Cancel();
+          ++merged;
+        }
+        if (merged > 0) cut_pulses.fetch_add(merged, std::memory_order_relaxed);
+      }
+    }
     bool levels[kOutputs] = {};
     for (const int i : kReadOrder) {
       if (!outputs[i]) continue;
-      const bool wanted = requested[i].load(std::memory_order_acquire);
-      const std::uint32_t p = pulses[i].load(std::memory_order_acquire);
-      if (p != seen[i]) {
-        seen[i] = p;
-        timers[i].Start(now);
-      }
       timers[i].Update(now);
       deadline = std::min(deadline, timers[i].deadline_ns());
-      levels[i] = wanted || timers[i].active();
+      levels[i] = wanted[i] || timers[i].active();
     }
-    for (int k = kOutputs - 1; k >= 0; --k) {
-      const int i = kReadOrder[k];
-      if (!outputs[i]) continue;
-      const bool level = levels[i];
-      if (level == applied[i]) continue;
-      if (gpiod_line_set_value(outputs[i], level ? 1 : 0) < 0) {
-        RecordError(errno);  // retried at the next wake-up
-        continue;
+    // A result line that ends goes first, so that PASS and REJECT are not active together
+    // even between two writes; then every other change in the order above.
+    for (int round = 0; round < 2; ++round) {
+      for (int k = kOutputs - 1; k >= 0; --k) {
+        const int i = kReadOrder[k];
+        if (!outputs[i]) continue;
+        const bool level = levels[i];
+        if (level == applied[i]) continue;
+        if (round == 0 && (level || OtherResultLine(i) < 0)) continue;
+        if (gpiod_line_set_value(outputs[i], level ? 1 : 0) < 0) {
+          RecordError(errno);  // retried at the next wake-up
+          continue;
+        }
+        applied[i] = level;
       }
-      applied[i] = level;
     }
 
     const std::int64_t wait_ns = std::max<std::int64_t>(0, deadline - now);
@@ -447,6 +476,10 @@ std::uint64_t Gpio::triggers() const {
 
 std::uint64_t Gpio::bounces() const {
   return impl_->bounces.load(std::memory_order_relaxed);
+}
+
+std::uint64_t Gpio::cut_pulses() const {
+  return impl_->cut_pulses.load(std::memory_order_relaxed);
 }
 
 int Gpio::error() const {

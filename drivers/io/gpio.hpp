@@ -57,11 +57,17 @@ class Gpio {
   void Stop();
   /// Level outputs (READY, BUSY, FAULT; PASS/REJECT too, for level use).
   void Set(GpioOutput output, bool active);
-  /// Activates `output` for options.pulse_ms (PASS, REJECT).
+  /// Activates `output` for options.pulse_ms (PASS, REJECT; see cut_pulses() for pulses that
+  /// come within pulse_ms of each other).
   void Pulse(GpioOutput output);
   [[nodiscard]] const char* reason() const;
   [[nodiscard]] std::uint64_t triggers() const;  ///< accepted trigger edges
   [[nodiscard]] std::uint64_t bounces() const;   ///< edges discarded by the debounce
+  /// Pulses the PLC did not see as pulses of their own: a Pulse() while the same line's pulse
+  /// still runs restarts it (the two merge), and one on PASS ends a running REJECT pulse at once
+  /// and vice versa (the lines are never active together; the newer result wins). Results come
+  /// faster than pulse_ms when this grows.
+  [[nodiscard]] std::uint64_t cut_pulses() const;
   /// 0, or -errno of the running thread's latest failure (reading the trigger, setting an
   /// output; e.g. -ENODEV when the chip went away). Failed output writes are retried.
   [[nodiscard]] int error() const;

@@ -491,5 +491,50 @@ TEST_F(FakeChip, TriggerLostMidDebounceDoesNotSpin) {
   EXPECT_EQ(gpio.triggers(), 0U);
 }
 
+// Results faster than pulse_ms: a REJECT asked for during a PASS pulse ends the PASS pulse (the
+// two lines were both active, an answer no PLC can read), and a second REJECT during the REJECT
+// pulse restarts it. Both count in cut_pulses(), which the cell logs.
+TEST_F(FakeChip, PassAndRejectPulsesAreNeverActiveTogether) {
+  CellState state;
+  GpioOptions o = Options();
+  o.pulse_ms = 200;
+  Gpio gpio(o, state);
+  ASSERT_EQ(gpio.Start(), 0) << gpio.reason();
+  gpio.Pulse(GpioOutput::kPass);
+  ASSERT_TRUE(Eventually([] { return OutputValue(kPass) == 1; }));
+  EXPECT_EQ(gpio.cut_pulses(), 0U);
+  gpio.Pulse(GpioOutput::kReject);
+  ASSERT_TRUE(Eventually([] { return OutputValue(kReject) == 1; }));
+  EXPECT_EQ(OutputValue(kPass), 0);
+  EXPECT_EQ(gpio.cut_pulses(), 1U);
+  std::this_thread::sleep_for(100ms);
+  gpio.Pulse(GpioOutput::kReject);  // merges with the running pulse
+  ASSERT_TRUE(Eventually([&] { return gpio.cut_pulses() == 2U; }));
+  const auto restarted = Clock::now();
+  ASSERT_TRUE(Eventually([] { return OutputValue(kReject) == 0; }, 2s));
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - restarted).count();
+  std::printf("REJECT ended %.1f ms after the restart (pulse_ms 200)\n", ms);
+  EXPECT_GE(ms, 150.0);  // the restart, not the first pulse's end 100 ms in
+  gpio.Stop();
+
+  // Replayed in write order, the two result lines are never active at once.
+  std::vector<OutputWrite> writes;
+  {
+    std::lock_guard lock(g_mutex);
+    writes = g_writes;
+  }
+  int pass = 0, reject = 0, both = 0, rejects_on = 0;
+  for (const OutputWrite& w : writes) {
+    if (w.offset == kPass) pass = w.value;
+    if (w.offset == kReject) {
+      rejects_on += w.value == 1 && reject == 0;
+      reject = w.value;
+    }
+    both += pass == 1 && reject == 1;
+  }
+  EXPECT_EQ(both, 0);
+  EXPECT_EQ(rejects_on, 1);  // one REJECT pulse, restarted, not two
+}
+
 }  // namespace
 }  // namespace tribors::io
