@@ -169,8 +169,24 @@ gpiod_line* Gpio::Impl::FindLine(const char* field, const GpioLineConfig& config
     errno = 0;
     line = gpiod_chip_get_line(chip, static_cast<unsigned>(config.offset));
   } else {
-    errno = 0;
-    line = gpiod_chip_find_line(chip, config.name.c_str());
+    // Line names are not unique on every chip (libgpiod takes the first match): a name on two
+    // lines is refused, as a wrong line driven is worse than none.
+    const unsigned count = gpiod_chip_num_lines(chip);
+    int first = -1;
+    for (unsigned k = 0; k < count; ++k) {
+      gpiod_line* l = gpiod_chip_get_line(chip, k);
+      const char* n = l ? gpiod_line_name(l) : nullptr;
+      if (!n || config.name != n) continue;
+      if (first >= 0) {
+        *err = EINVAL;
+        reason = where + " is not unique on " + chip_name + " (lines " + std::to_string(first) +
+                 " and " + std::to_string(k) + " have that name; give the offset instead)";
+        return nullptr;
+      }
+      first = static_cast<int>(k);
+      line = l;
+    }
+    errno = first >= 0 ? 0 : ENOENT;
   }
   if (!line) {
     *err = errno ? errno : ENOENT;

@@ -164,11 +164,8 @@ gpiod_line* gpiod_chip_get_line(gpiod_chip* chip, unsigned int offset) {
   }
   return &chip->lines[offset];
 }
-gpiod_line* gpiod_chip_find_line(gpiod_chip* chip, const char* name) {
-  for (gpiod_line& l : chip->lines)
-    if (l.name == name) return &l;
-  errno = ENOENT;
-  return nullptr;
+const char* gpiod_line_name(gpiod_line* line) {
+  return line->name.empty() ? nullptr : line->name.c_str();  // libgpiod: NULL when unnamed
 }
 int gpiod_line_request_output_flags(gpiod_line* line, const char*, int flags, int value) {
   return Request(line, flags, true, value);
@@ -384,6 +381,21 @@ TEST_F(FakeChip, LineErrorsNameTheLine) {
     Gpio gpio(o, state);
     EXPECT_EQ(gpio.Start(), -EBUSY);
     EXPECT_STREQ(gpio.reason(), "gpio.fault: line 5 on gpiochip0 is the same line as gpio.pass");
+  }
+  {
+    {
+      std::lock_guard lock(g_mutex);
+      g_chip.lines[7].name = "PASS_OUT";  // a second line of that name
+    }
+    Gpio gpio(Options(), state);
+    EXPECT_EQ(gpio.Start(), -EINVAL);
+    EXPECT_STREQ(gpio.reason(),
+                 "gpio.pass: line \"PASS_OUT\" is not unique on gpiochip0 (lines 5 and 7 have "
+                 "that name; give the offset instead)");
+    std::lock_guard lock(g_mutex);
+    g_chip.lines[7].name.clear();
+    for (const auto& l : g_chip.lines)
+      EXPECT_FALSE(l.requested) << l.offset;
   }
   {
     {
