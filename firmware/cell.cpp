@@ -41,6 +41,8 @@ namespace {
 constexpr int kIdleWaitUs = 500;     // poll period while waiting for a trigger
 constexpr int kGrabSliceMs = 100;    // a grab waits at most this long per Step()
 constexpr int kFreeRunIdleMs = 100;  // pause of an ended / faulted source per Step()
+/// [ms] Shutdown() waits this long for a camera call of the reconnect (main.cpp's stop within 1 s).
+constexpr int kStopWaitMs = 500;
 
 void SleepUs(int us) {
   timespec ts{us / 1000000, static_cast<long>(us % 1000000) * 1000L};
@@ -247,6 +249,7 @@ struct Cell::Impl {
   std::condition_variable recovery_cv;
   // Guarded by recovery_mu:
   bool recovery_exit = false;
+  bool recovery_busy = false;    // the recovery thread is in a camera call (lock released)
   bool recovery_active = false;  // the recovery thread owns `source`
   bool recovery_done = false;    // the source runs again: the loop takes it back
   bool recovered_software_trigger = false;
@@ -379,6 +382,18 @@ struct Cell::Impl {
     recovery_cv.notify_all();
   }
 
+  /// The recovery thread runs `call` (which may block for seconds on a vanished camera) with
+  /// recovery_mu released and recovery_busy set, so that StopRecovery() can tell it is there.
+  template <typename F>
+  void CameraCall(std::unique_lock<std::mutex>& lock, F call) {
+    recovery_busy = true;
+    lock.unlock();
+    call();
+    lock.lock();
+    recovery_busy = false;
+    recovery_cv.notify_all();
+  }
+
   /// The recovery thread: closes the source it was handed, then reopens it with backoff.
   void RecoveryMain() {
     std::unique_lock<std::mutex> lock(recovery_mu);
@@ -386,16 +401,13 @@ struct Cell::Impl {
       recovery_cv.wait(lock, [&] { return recovery_exit || (recovery_active && !recovery_done); });
       if (recovery_exit) return;
       const int delay_ms = recovery_delay_ms;
-      lock.unlock();
-      source->close();
-      lock.lock();
+      CameraCall(lock, [&] { source->close(); });
       if (recovery_cv.wait_for(lock, std::chrono::milliseconds(delay_ms),
                                [&] { return recovery_exit; }))
         return;
-      lock.unlock();
       bool software = false;
-      const int rc = OpenCamera(&software);
-      lock.lock();
+      int rc = 0;
+      CameraCall(lock, [&] { rc = OpenCamera(&software); });
       if (rc == 0) {
         recovery_done = true;
         recovered_software_trigger = software;
@@ -450,14 +462,24 @@ struct Cell::Impl {
     }
   }
 
-  void StopRecovery() {
+  /// Ends the recovery thread. A camera call under way there (closing or reopening a camera
+  /// that went away: Aravis waits 5 x 500 ms per GVCP command) is waited for at most `limit`;
+  /// false when it is still running then: the thread keeps the source, and a later call (the
+  /// destructor's, without a limit) waits for it.
+  bool StopRecovery(std::chrono::milliseconds limit = std::chrono::milliseconds::max()) {
     {
-      std::lock_guard<std::mutex> lock(recovery_mu);
+      std::unique_lock<std::mutex> lock(recovery_mu);
       recovery_exit = true;
+      recovery_cv.notify_all();
+      const auto idle = [&] { return !recovery_busy; };
+      if (limit == std::chrono::milliseconds::max())
+        recovery_cv.wait(lock, idle);
+      else if (!recovery_cv.wait_for(lock, limit, idle))
+        return false;
     }
-    recovery_cv.notify_all();
     if (recovery_thread.joinable()) recovery_thread.join();
     recovery_active = false;  // the loop owns the source again
+    return true;
   }
 
   // --- PLC inputs -----------------------------------------------------------------------
@@ -953,6 +975,7 @@ Cell::Cell(CellConfig config, CellHooks hooks) : impl_(std::make_unique<Impl>())
 }
 
 Cell::~Cell() {
+  impl_->StopRecovery();  // first: also a camera call an earlier Shutdown() left running
   Shutdown();
 }
 
@@ -1173,13 +1196,18 @@ void Cell::RequestStop() {
   impl_->stop_requested.store(true, std::memory_order_relaxed);
 }
 
-void Cell::Shutdown() {
+bool Cell::Shutdown() {
   Impl& m = *impl_;
   m.stop_requested = true;
   if (m.modbus) m.modbus->Stop();
   if (m.gpio) m.gpio->Stop();
-  m.StopRecovery();  // waits for a reopen attempt under way
-  if (m.source) {
+  const bool stopped = m.StopRecovery(std::chrono::milliseconds(kStopWaitMs));
+  if (!stopped) {
+    LogWarn(
+        "stop: a camera call of the reconnect (camera %s) is still under way after %d ms; "
+        "not waiting for it",
+        m.setup.camera.uri.c_str(), kStopWaitMs);
+  } else if (m.source) {
     m.source->stop();
     m.source->close();
   }
@@ -1195,6 +1223,7 @@ void Cell::Shutdown() {
   m.st.online = false;
   m.st.ready = false;
   m.Publish();
+  return stopped;
 }
 
 const io::CellState& Cell::state() const {

@@ -90,8 +90,11 @@ class Cell {
   void ReloadFailed(const std::string& why);
   /// Async-signal-safe: makes a Step() waiting on the camera return at once.
   void RequestStop();
-  /// Stops the servers and the camera. Idempotent.
-  void Shutdown();
+  /// Stops the servers and the camera. Idempotent. False when a camera call of the reconnect
+  /// (closing or reopening a camera that went away, which Aravis can make last seconds) did not
+  /// end within 500 ms: everything else is stopped and that call is left running; the destructor
+  /// waits for it, and tribors-cell exits without waiting (main.cpp).
+  bool Shutdown();
 
   [[nodiscard]] const io::CellState& state() const;
   [[nodiscard]] io::CellStatus status() const;

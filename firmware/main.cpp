@@ -10,6 +10,7 @@
 #include <sys/mman.h>
 #include <systemd/sd-daemon.h>
 
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <cerrno>
@@ -172,6 +173,12 @@ int main(int argc, char** argv) {
   sd_notify(0, "STOPPING=1");
   LogInfo("stopping");
   g_cell = nullptr;
-  cell.Shutdown();
+  if (!cell.Shutdown()) {
+    // A reconnect's camera call still blocks (logged): the servers, GPIO and files are closed,
+    // and waiting for Aravis' GVCP timeouts would break the stop within 1 s (and, past
+    // TimeoutStopSec, end in SIGKILL). The kernel closes the camera's sockets.
+    std::fflush(nullptr);
+    _exit(kExitOk);
+  }
   return kExitOk;
 }

@@ -205,5 +205,59 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
       faults, stall_ms, offline_stall_ms);
 }
 
+// A stop while the cell reconnects to a camera that went away: the recovery thread is inside
+// Aravis' GVCP commands to the vanished camera (5 x 500 ms each). Shutdown() waited for them
+// (seconds; past the service's TimeoutStopSec a SIGKILL); now it gives up after 500 ms, having
+// stopped everything else, and the destructor waits for the camera call.
+TEST(CellGige, ShutdownDuringAReconnectEndsWithinASecond) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  test::Pattern pattern;
+  for (int i = 0; i < test::kImages; ++i)
+    pattern.images.push_back(test::LoadCube(i));
+  const std::string serial = "TRBSHUT" + std::to_string(getpid() % 10000);
+  auto fake = std::make_unique<test::FakeCamera>(serial, &pattern);
+  ASSERT_TRUE(fake->running()) << "the fake camera could not bind 127.0.0.1:3956";
+  CellConfig c = test::CubeCellConfig("gige-stop.toml", "gige:" + serial);
+  c.camera.timeout_ms = 1000;
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 1000;
+  auto cell = std::make_unique<Cell>(c);
+  std::string error;
+  ASSERT_EQ(cell->Start(&error), kExitOk) << error;
+  auto loop = std::make_unique<test::CellLoop>(*cell);
+  test::PlcClient plc(cell->modbus_port());
+  ASSERT_TRUE(plc.ok());
+  ASSERT_TRUE(plc.Trigger(10000).ok);
+
+  // The camera goes away; triggers until the cell notices (offline: the recovery thread has the
+  // source and closes it, which blocks on the vanished camera).
+  fake.reset();
+  using namespace io::reg;
+  std::uint16_t regs[io::reg::kResultRegisters];
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  bool offline = false;
+  while (!offline && std::chrono::steady_clock::now() < deadline) {
+    ASSERT_TRUE(plc.Read(regs));
+    offline = (regs[kStatus] & kStOnline) == 0;
+    if (!offline && (regs[kStatus] & kStReady) != 0) plc.Trigger(30000);
+    if (!offline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(offline) << "the cell never noticed the camera was gone";
+  loop->Stop();
+  loop.reset();
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool stopped = cell->Shutdown();
+  const double shutdown_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const auto t1 = std::chrono::steady_clock::now();
+  cell.reset();
+  const double destructor_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();
+  std::printf("Shutdown() %.0f ms (%s), then the destructor %.0f ms\n", shutdown_ms,
+              stopped ? "everything stopped" : "a camera call left running", destructor_ms);
+  EXPECT_LT(shutdown_ms, 1000.0);
+  EXPECT_FALSE(stopped) << "the reconnect was not in a camera call: the test checks nothing";
+}
+
 }  // namespace
 }  // namespace tribors::cell
