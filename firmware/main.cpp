@@ -9,15 +9,17 @@
 #include <sched.h>
 #include <sys/mman.h>
 #include <systemd/sd-daemon.h>
-
 #include <unistd.h>
+
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <thread>
 
 #include "firmware/cell.hpp"
 #include "firmware/cell_config.hpp"
@@ -135,7 +137,25 @@ int main(int argc, char** argv) {
   sigaction(SIGHUP, &sa, nullptr);
   std::signal(SIGPIPE, SIG_IGN);
 
+  // A SIGTERM while Start() opens the camera (a GigE camera that does not answer: Aravis' GVCP
+  // commands wait 5 x 500 ms each) ends the process 1 s after the signal at the latest; nothing
+  // has been published to the PLC yet, and the kernel closes what was opened.
+  std::atomic<bool> started{false};
+  std::thread start_guard([&] {
+    while (!started.load() && !g_stop.load())
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const std::int64_t until = MonotonicNs() + 1'000'000'000;
+    while (!started.load() && MonotonicNs() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (started.load()) return;
+    LogWarn("stop: the start (camera %s) did not end within 1 s of the signal; exiting",
+            config.camera.uri.c_str());
+    std::fflush(nullptr);
+    _exit(kExitOk);
+  });
   const int rc = cell.Start(&error);
+  started.store(true);
+  start_guard.join();
   if (rc != kExitOk) {
     std::fprintf(stderr, "tribors-cell: %s\n", error.c_str());
     cell.Shutdown();

@@ -346,6 +346,28 @@ using test::PlayedFrames;
 using test::RecordingCheck;
 using test::RecordingInfo;
 
+// SIGTERM while Start() opens a GigE camera that does not answer (a TEST-NET address: Aravis
+// waits 5 x 500 ms for its GVCP reply; it exited 2.6 s after the signal): the start guard ends
+// the process 1 s after the signal. Where the network refuses the address at once, the start
+// fails over to the reconnect thread and the ordinary stop is timed instead.
+TEST(CellFaults, SigtermWhileTheCameraOpensStopsWithinASecondAndAHalf) {
+  const std::string config = test::WriteTextFile(
+      "gige_start.toml", CellConfigText("gige:192.0.2.1", "modbus", test::FreePort(), ""));
+  CellChild cell(config, "gige_start");
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));  // models loaded, camera opening
+  ASSERT_TRUE(cell.running()) << cell.log();
+  const auto t0 = std::chrono::steady_clock::now();
+  cell.Signal(SIGTERM);
+  ASSERT_TRUE(cell.Wait(10000)) << cell.log();
+  const double stop_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const bool guard = cell.log().find("did not end within 1 s of the signal") != std::string::npos;
+  std::printf("stopped %.0f ms after SIGTERM (%s)\n", stop_ms,
+              guard ? "the start guard ended it" : "the start had returned");
+  EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
+  EXPECT_LT(stop_ms, 1500.0) << cell.log();
+}
+
 TEST(CellFaults, KilledWhileWritingARecordingPlaysToItsLastCompleteFrame) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
   // Mostly empty-scene frames: ~1 ms cycles, so a good share of the time is the record write.
