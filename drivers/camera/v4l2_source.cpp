@@ -309,6 +309,7 @@ int V4l2Source::start() {
   }
   streaming_ = true;
   sequence_ = 0;
+  io_errors_in_a_row_ = 0;
   state_ = SourceState::kRunning;
   return 0;
 }
@@ -341,8 +342,18 @@ int V4l2Source::grab(FrameSlot& slot, int timeout_ms) {
       ++stats_.timeouts;
       return Fail(-ETIMEDOUT, "%s: no frame within %d ms", device_.c_str(), timeout_ms);
     }
+    // EIO can be temporary (signal loss; the V4L2 spec), and the driver may have dequeued a
+    // buffer without saying which: the stream is restarted, which queues every buffer again.
+    // Only kMaxIoErrorsInARow of them in a row, or a restart that fails, is a lost device.
+    if (rc == -EIO && ++io_errors_in_a_row_ <= kMaxIoErrorsInARow) {
+      if (int r = RestartStreaming(); r != 0) return r;
+      ++stats_.bad;
+      return Fail(-EBADMSG, "%s: VIDIOC_DQBUF: %s (%d in a row); stream restarted", device_.c_str(),
+                  std::strerror(EIO), io_errors_in_a_row_);
+    }
     return DeviceError("VIDIOC_DQBUF", -rc);
   }
+  io_errors_in_a_row_ = 0;
   // A frame short of its last row's pixels is not whole (the row would keep an older frame's).
   const bool corrupt = (b.flags & V4L2_BUF_FLAG_ERROR) != 0 || b.index >= buffers_.size() ||
                        b.bytesused < frame_min_bytes_;
@@ -373,6 +384,21 @@ int V4l2Source::grab(FrameSlot& slot, int timeout_ms) {
   }
   slot.sequence = sequence_++;
   ++stats_.delivered;
+  return 0;
+}
+
+int V4l2Source::RestartStreaming() {
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (int rc = Xioctl(VIDIOC_STREAMOFF, &type); rc != 0)  // dequeues every buffer
+    return DeviceError("VIDIOC_STREAMOFF", -rc);
+  for (std::uint32_t i = 0; i < buffers_.size(); ++i) {
+    v4l2_buffer b{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    b.index = i;
+    if (int rc = Xioctl(VIDIOC_QBUF, &b); rc != 0) return DeviceError("VIDIOC_QBUF", -rc);
+  }
+  if (int rc = Xioctl(VIDIOC_STREAMON, &type); rc != 0) return DeviceError("VIDIOC_STREAMON", -rc);
   return 0;
 }
 

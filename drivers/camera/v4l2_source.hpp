@@ -8,6 +8,8 @@
 /// and gain (V4L2_CID_GAIN, in the driver's raw units: gain_db is passed as is) controls when
 /// the device has them. start(): VIDIOC_REQBUFS (MMAP, buffer_count), QUERYBUF + mmap, QBUF all,
 /// STREAMON. grab(): poll() with the timeout, DQBUF, convert into the slot, QBUF.
+/// A DQBUF that fails with EIO (temporary, e.g. signal loss) restarts the stream and is a bad
+/// frame (-EBADMSG); the 4th in a row, like ENODEV, is a device loss.
 /// Device loss (ENODEV, or POLLERR after unplug) enters the Error state with -ENODEV; close()
 /// and open() again recover once the node is back. Timestamps are the driver's buffer
 /// timestamps (CLOCK_MONOTONIC on current kernels); frame_id is the buffer sequence number.
@@ -48,6 +50,11 @@ class V4l2Source final : public FrameSource {
   int Xioctl(unsigned long request, void* arg);
   int DeviceError(const char* what, int e);
   void ReleaseBuffers();
+  /// STREAMOFF, QBUF of every buffer, STREAMON (after an EIO that may have lost a buffer).
+  int RestartStreaming();
+
+  /// DQBUF failing with EIO this many times in a row is a lost device (fewer: bad frames).
+  static constexpr int kMaxIoErrorsInARow = 3;
 
   struct Buffer {
     void* start = nullptr;
@@ -63,6 +70,7 @@ class V4l2Source final : public FrameSource {
   std::vector<Buffer> buffers_;
   bool streaming_ = false;
   std::uint64_t sequence_ = 0;
+  int io_errors_in_a_row_ = 0;
 };
 
 }  // namespace tribors::camera
