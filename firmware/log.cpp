@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
 
 namespace tribors::cell {
@@ -23,6 +24,9 @@ void Write(int fd, const char* prefix, const char* format, va_list args) {
   ssize_t off = 0;
   while (off < n) {
     const ssize_t w = ::write(fd, line + off, static_cast<std::size_t>(n - off));
+    // A signal (tribors-cell's handlers have no SA_RESTART) while the journal's pipe is full
+    // interrupts the write: try again, or the line is lost.
+    if (w < 0 && errno == EINTR) continue;
     if (w <= 0) return;  // a closed stderr is not our problem to solve here
     off += w;
   }
