@@ -42,6 +42,7 @@ struct CaptureOptions {
   std::string trigger = "free";
   int buffers = 4;
   int max_errors = 20;
+  std::string pixel_format = "grey8";
   bool quiet = false;
 };
 
@@ -51,6 +52,15 @@ void Copy(char* dst, std::size_t size, const std::string& src) {
 
 void RunCapture(const CaptureOptions& o) {
   if (o.frames <= 0) throw InputError(Where("--frames", 0, "expected a frame count > 0"));
+  if (o.timeout_ms < 1 || o.timeout_ms > 600000)
+    throw InputError(
+        Where("--timeout-ms", 0, std::to_string(o.timeout_ms) + ": expected 1..600000 [ms]"));
+  if (o.max_errors < 1 || o.max_errors > 1000000)
+    throw InputError(
+        Where("--max-errors", 0, std::to_string(o.max_errors) + ": expected 1..1000000"));
+  if (o.pixel_format != "grey8" && o.pixel_format != "grey16")
+    throw InputError(
+        Where("--pixel-format", 0, "'" + o.pixel_format + "': expected grey8 or grey16"));
   std::string error;
   std::unique_ptr<FrameSource> source = camera::CreateFrameSource(o.camera, &error);
   if (!source) throw InputError(Where("--camera", 0, error));
@@ -68,14 +78,16 @@ void RunCapture(const CaptureOptions& o) {
   config.exposure_us = o.exposure_us;
   config.gain_db = o.gain_db;
   config.buffer_count = o.buffers;
+  config.pixel_format =
+      o.pixel_format == "grey16" ? camera::PixelFormat::kGrey16 : camera::PixelFormat::kGrey8;
   if (o.trigger == "free") {
     config.trigger = camera::TriggerMode::kFreeRun;
   } else if (o.trigger == "software") {
     config.trigger = camera::TriggerMode::kSoftware;
-  } else if (o.trigger.rfind("line", 0) == 0 && o.trigger.size() > 4 &&
+  } else if (o.trigger.rfind("line", 0) == 0 && o.trigger.size() > 4 && o.trigger.size() <= 8 &&
              o.trigger.find_first_not_of("0123456789", 4) == std::string::npos) {
     config.trigger = camera::TriggerMode::kHardware;
-    config.trigger_line = std::stoi(o.trigger.substr(4));
+    config.trigger_line = std::stoi(o.trigger.substr(4));  // at most 4 digits: no overflow
   } else {
     throw InputError(Where("--trigger", 0,
                            "'" + o.trigger + "': expected free, software or lineN (e.g. line0)"));
@@ -143,8 +155,9 @@ void RunCapture(const CaptureOptions& o) {
       break;
     } else if (rc == -EBADMSG || rc == -ETIMEDOUT ||
                (rc == -ENODEV && o.camera.rfind("gige:", 0) == 0)) {
-      // Frame-level problems and (GigE) reconnects in progress: keep going, within limits.
-      if (rc != -EBADMSG && ++consecutive_errors >= o.max_errors) {
+      // Frame-level problems and (GigE) reconnects in progress: keep going, within limits (bad
+      // frames too: a looped recording of bad frames spun forever).
+      if (++consecutive_errors >= o.max_errors) {
         stop_reason = std::string(source->reason()) + " (" + std::to_string(consecutive_errors) +
                       " consecutive failures)";
         failed = true;
@@ -171,6 +184,10 @@ void RunCapture(const CaptureOptions& o) {
     failed = true;
   }
   if (g_interrupted) stop_reason = "interrupted";
+  if (written == 0 && !failed && !g_interrupted) {
+    stop_reason += stop_reason.empty() ? "no frame recorded" : "; no frame recorded";
+    failed = true;
+  }
   const double s = std::chrono::duration<double>(Clock::now() - t0).count();
   std::printf("wrote %ld frames (%dx%d %s) to %s in %.2f s", written, config.width, config.height,
               camera::PixelFormatName(config.pixel_format), o.output.c_str(), s);
@@ -200,7 +217,11 @@ void AddCaptureCommand(CLI::App& app) {
   cmd->add_option("--trigger", o->trigger, "free, software or lineN")->capture_default_str();
   cmd->add_option("--buffers", o->buffers, "Buffers in the source's pool (2..64)")
       ->capture_default_str();
-  cmd->add_option("--max-errors", o->max_errors, "Consecutive timeouts/losses before giving up")
+  cmd->add_option("--max-errors", o->max_errors,
+                  "Consecutive timeouts, bad frames or losses before giving up (1..1000000)")
+      ->capture_default_str();
+  cmd->add_option("--pixel-format", o->pixel_format,
+                  "grey8 or grey16 (16-bit sources are converted to grey8 unless grey16)")
       ->capture_default_str();
   cmd->add_flag("-q,--quiet", o->quiet, "No progress line");
   cmd->callback([o] { RunCapture(*o); });

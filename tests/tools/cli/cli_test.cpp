@@ -15,6 +15,7 @@
 
 #include "core/model/model_view.hpp"
 #include "core/model/model_writer.hpp"
+#include "drivers/camera/recording.hpp"
 #include "tests/support/cell_fixture.hpp"
 #include "tests/support/run_command.hpp"
 #include "tests/support/test_paths.hpp"
@@ -513,6 +514,81 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --camera: camera URI 'bogus:xyz': unknown scheme 'bogus'");
   ExpectExit(Tribors("capture --camera images:/x/%04d.pgm --frames 0 -o " + rec), 3,
              "tribors: --frames: expected a frame count > 0");
+}
+
+/// A 4x3 recording of `frames` frames in TempDir()/name (Grey8 values 10 + k, or Grey16); with
+/// `corrupt`, one payload byte of every record flipped (each frame fails its CRC).
+std::string SmallRecording(
+    const std::string& name, int frames, bool corrupt,
+    tribors::camera::PixelFormat format = tribors::camera::PixelFormat::kGrey8) {
+  const std::string path = tribors::test::TempDir() + "/" + name;
+  tribors::camera::RecordingWriter w;
+  tribors::camera::RecordingMetadata meta{};
+  meta.frame_rate_hz = 10;
+  EXPECT_EQ(w.open(path, 4, 3, format, meta), 0) << w.reason();
+  const int bpp = format == tribors::camera::PixelFormat::kGrey16 ? 2 : 1;
+  for (int k = 0; k < frames; ++k) {
+    std::vector<std::uint8_t> px(static_cast<std::size_t>(4 * 3 * bpp),
+                                 static_cast<std::uint8_t>(10 + k));
+    EXPECT_EQ(w.write(px.data(), 4 * bpp, static_cast<std::uint64_t>(k), k * 100000000LL), 0);
+  }
+  EXPECT_EQ(w.close(), 0);
+  if (corrupt) {
+    const auto size = static_cast<long>(std::filesystem::file_size(path));
+    const long record = (size - 256) / frames;
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    for (int k = 0; k < frames; ++k) {
+      const long at = 256 + k * record + 32;  // record k: 32-byte header, then the payload
+      f.seekg(at);
+      const char c = static_cast<char>(f.get() ^ 0x5A);
+      f.seekp(at);
+      f.put(c);
+    }
+  }
+  return path;
+}
+
+// capture on a source whose every frame is bad: with loop=1 it spun forever at 100% CPU (bad
+// frames did not count toward --max-errors), without loop it exited 0 having written nothing.
+TEST(Cli, CaptureOfOnlyBadFramesFailsInsteadOfSpinningOrSucceeding) {
+  const std::string bad = SmallRecording("allbad.trrec", 2, true);
+  const std::string out = tribors::test::TempDir() + "/allbad-out.trrec";
+  const CliRun looped = Tribors("capture --camera 'replay:" + bad +
+                                "?pace=fast&loop=1' --frames 1 --max-errors 5 -q -o " + out);
+  EXPECT_EQ(looped.exit_code, 1) << looped.err;
+  EXPECT_NE(looped.out.find("(5 consecutive failures)"), std::string::npos) << looped.out;
+  const CliRun once =
+      Tribors("capture --camera 'replay:" + bad + "?pace=fast' --frames 1 -q -o " + out);
+  EXPECT_EQ(once.exit_code, 1) << once.err;
+  EXPECT_NE(once.out.find("no frame recorded"), std::string::npos) << once.out;
+  // Good frames still record, with exit 0.
+  const std::string good = SmallRecording("good.trrec", 3, false);
+  EXPECT_EQ(
+      Tribors("capture --camera 'replay:" + good + "?pace=fast' --frames 3 -q -o " + out).exit_code,
+      0);
+}
+
+TEST(Cli, CaptureOptionsAreCheckedAndGrey16IsKeptWhenAsked) {
+  const std::string good =
+      SmallRecording("g16.trrec", 2, false, tribors::camera::PixelFormat::kGrey16);
+  const std::string out = tribors::test::TempDir() + "/g16-out.trrec";
+  const std::string cam =
+      "capture --camera 'replay:" + good + "?pace=fast' --frames 2 -q -o " + out;
+  ExpectExit(Tribors(cam + " --timeout-ms 0"), 3,
+             "tribors: --timeout-ms: 0: expected 1..600000 [ms]");
+  ExpectExit(Tribors(cam + " --max-errors -1"), 3,
+             "tribors: --max-errors: -1: expected 1..1000000");
+  ExpectExit(Tribors(cam + " --pixel-format grey12"), 3,
+             "tribors: --pixel-format: 'grey12': expected grey8 or grey16");
+  ExpectExit(
+      Tribors(cam + " --trigger line99999999999"), 3,
+      "tribors: --trigger: 'line99999999999': expected free, software or lineN (e.g. line0)");
+  ASSERT_EQ(Tribors(cam + " --pixel-format grey16").exit_code, 0);
+  const CliRun i16 = Tribors("recording info " + out);
+  EXPECT_NE(i16.out.find("grey16"), std::string::npos) << i16.out;
+  ASSERT_EQ(Tribors(cam).exit_code, 0);  // the default converts
+  const CliRun i8 = Tribors("recording info " + out);
+  EXPECT_NE(i8.out.find("grey8"), std::string::npos) << i8.out;
 }
 
 TEST(Cli, DetectReportsEachBadImageOnItsOwnLineAndExitsThree) {
