@@ -169,6 +169,8 @@ std::vector<PoseRecord> ReadPoses(const std::string& path) {
   std::map<int, int> first_line;  // frame -> the line it was read from
   std::string line;
   int line_no = 0;
+  std::size_t form = 0;  // 6 or 7 fields: the form of the first pose line
+  int form_line = 0;
   while (std::getline(in, line)) {
     ++line_no;
     if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
@@ -182,6 +184,18 @@ std::vector<PoseRecord> ReadPoses(const std::string& path) {
                              "expected `tx ty tz rx ry rz` (6 numbers, optionally after a frame "
                              "number), got " +
                                  std::to_string(words.size()) + " fields"));
+    // One form per file: a line of 6 among lines of 7 is a pose that lost a field (its frame
+    // number would be read as tx), not one without a frame number.
+    if (form == 0) {
+      form = words.size();
+      form_line = line_no;
+    } else if (words.size() != form) {
+      throw InputError(Where(path, line_no,
+                             "expected " + std::to_string(form) + " fields as at line " +
+                                 std::to_string(form_line) + " (`" + (form == 7 ? "frame " : "") +
+                                 "tx ty tz rx ry rz`), got " + std::to_string(words.size()) +
+                                 ": a missing or extra number?"));
+    }
     PoseRecord rec;
     rec.frame = static_cast<int>(records.size());
     std::size_t first = 0;
@@ -204,6 +218,15 @@ std::vector<PoseRecord> ReadPoses(const std::string& path) {
         throw InputError(Where(path, line_no, "'" + w + "': expected a finite number"));
     }
     const Eigen::Vector3d t(v[0], v[1], v[2]), rvec(v[3], v[4], v[5]);
+    // camera-from-model: the model's origin lies in front of the camera, at a sane distance.
+    if (!(v[2] > 0))
+      throw InputError(Where(path, line_no,
+                             "tz '" + words[first + 2] +
+                                 "': expected > 0 (the model's origin in front of the camera)"));
+    if (!(t.norm() <= 1e6))
+      throw InputError(Where(path, line_no,
+                             "translation '" + words[first] + " " + words[first + 1] + " " +
+                                 words[first + 2] + "': expected at most 1e6 (CAD units)"));
     // Each number is finite, but the rotation's angle (their length) can still overflow, and
     // the rotation would then be NaN.
     if (!std::isfinite(rvec.norm()))

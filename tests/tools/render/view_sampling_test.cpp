@@ -238,7 +238,15 @@ TEST(PosesFileTest, MalformedLinesAreRejectedWithFileAndLine) {
       {"0 0 1e999 0 0 0\n", 1, "'1e999'"},
       {"0 0 1 1e200 1e200 0\n", 1, "rotation vector '1e200 1e200 0': expected a finite angle"},
       {"4 0 0 1 0 0 0\n5 0 0 1 0 0 0\n\n4 0 0 2 0 0 0\n", 4, "frame 4 again (first at line 1)"},
-      {"0 0 1 0 0 0\n0 0 0 1 0 0 0\n", 2, "frame 0 again (first at line 1)"},
+      // One form per file: a 7-field line after 6-field ones, and a pose that lost its rz
+      // among numbered ones (it was read as frame-less, tx = the frame number).
+      {"0 0 1 0 0 0\n0 0 0 1 0 0 0\n", 2, "expected 6 fields as at line 1"},
+      {"0 0 0 1 0 0 0\n1 0.02 0.1 0.51 2.08 1.13\n", 2,
+       "expected 7 fields as at line 1 (`frame tx ty tz rx ry rz`), got 6: a missing or extra "
+       "number?"},
+      {"0 0 0 0 0 0 0\n", 1, "tz '0': expected > 0 (the model's origin in front of the camera)"},
+      {"0 0 -0.5 0 0 0\n", 1, "tz '-0.5': expected > 0"},
+      {"0 1e300 1e300 1e300 0 0 0\n", 1, "expected at most 1e6 (CAD units)"},
   };
   int k = 0;
   for (const Case& c : cases) {
