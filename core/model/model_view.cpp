@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "core/util/crc32.hpp"
+#include "core/util/printable.hpp"
 
 namespace tribors::model {
 namespace {
@@ -178,6 +179,8 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
     const std::string r = Rec("objects", i);
     if (strnlen(o.name, kNameBytes) == kNameBytes)
       return Fail(error, r + ": name is not NUL-terminated");
+    if (const std::string_view name(o.name); !IsValidUtf8(name) || FirstControl(name) != name.npos)
+      return Fail(error, r + ": name is not printable UTF-8 text");
     if (o.reserved != 0 || o.symmetry > 1) return Fail(error, r + ": bad symmetry/reserved field");
     if (o.vertex_begin != nv || o.edge_begin != ne || o.face_begin != nf ||
         o.triangle_begin != nt || o.view_class_begin != nc)

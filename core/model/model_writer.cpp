@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "core/util/crc32.hpp"
+#include "core/util/printable.hpp"
 
 namespace tribors::model {
 namespace {
@@ -23,7 +24,14 @@ std::uint64_t Align8(std::uint64_t n) {
 
 void SetName(ObjectRecord* object, const std::string& name) {
   std::memset(object->name, 0, sizeof(object->name));
-  std::memcpy(object->name, name.data(), std::min<std::size_t>(name.size(), kNameBytes - 1));
+  // What the loader takes (printable UTF-8): control characters escaped, the bytes of a name
+  // that is not UTF-8 (a file name in another encoding) as '?', never half a character.
+  std::string text = EscapeControl(name);
+  if (!IsValidUtf8(text))
+    for (char& c : text)
+      if (static_cast<unsigned char>(c) >= 0x80) c = '?';
+  const std::string_view kept = Utf8Prefix(text, kNameBytes - 1);
+  std::memcpy(object->name, kept.data(), kept.size());
 }
 
 ModelData ToModelData(const ModelView& v) {

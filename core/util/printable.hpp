@@ -3,6 +3,7 @@
 /// character is, and the text with its control characters escaped.
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -19,6 +20,48 @@ inline std::size_t FirstControl(std::string_view text) {
   for (std::size_t i = 0; i < text.size(); ++i)
     if (IsControlByte(text[i])) return i;
   return std::string_view::npos;
+}
+
+/// Whether `text` is well-formed UTF-8: no stray continuation byte, no truncated or overlong
+/// sequence, no surrogate (U+D800..U+DFFF), nothing above U+10FFFF. (JSON output needs it.)
+inline bool IsValidUtf8(std::string_view text) {
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    if (b < 0x80) {
+      ++i;
+      continue;
+    }
+    std::size_t n;
+    std::uint32_t cp, min;
+    if ((b & 0xE0) == 0xC0) {
+      n = 1, cp = b & 0x1Fu, min = 0x80;
+    } else if ((b & 0xF0) == 0xE0) {
+      n = 2, cp = b & 0x0Fu, min = 0x800;
+    } else if ((b & 0xF8) == 0xF0) {
+      n = 3, cp = b & 0x07u, min = 0x10000;
+    } else {
+      return false;
+    }
+    if (i + n >= text.size()) return false;  // truncated
+    for (std::size_t k = 1; k <= n; ++k) {
+      const auto c = static_cast<unsigned char>(text[i + k]);
+      if ((c & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (c & 0x3Fu);
+    }
+    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += n + 1;
+  }
+  return true;
+}
+
+/// The longest prefix of `text` of at most `max_bytes` bytes that does not cut a UTF-8 sequence.
+inline std::string_view Utf8Prefix(std::string_view text, std::size_t max_bytes) {
+  if (text.size() <= max_bytes) return text;
+  std::size_t n = max_bytes;
+  while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xC0u) == 0x80u)
+    --n;
+  return text.substr(0, n);
 }
 
 /// `text` with each control character written as \n, \r, \t or \xNN (so it stays on one line).

@@ -18,6 +18,7 @@
 
 #include "core/lines/binning.hpp"
 #include "core/model/model_view.hpp"
+#include "core/util/printable.hpp"
 #include "tools/cad/load_cad.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/calibration.hpp"
@@ -30,6 +31,8 @@
 
 namespace tribors::tools {
 namespace {
+
+constexpr auto kReplaceInvalidUtf8 = nlohmann::json::error_handler_t::replace;
 
 struct TrainArgs {
   std::string cad, out, camera, symmetry = "auto";
@@ -219,16 +222,28 @@ void RunModelInfo(const std::string& path, bool json, int top) {
     out["objects"].push_back(jo);
   }
   if (json) {
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", out.dump(-1, ' ', false, kReplaceInvalidUtf8).c_str());
     return;
   }
   std::printf("%s: tribors model v%u, %zu bytes, camera %ux%u fx=%.1f, distance %.3f..%.3f m\n",
               path.c_str(), v.header().version, file.bytes().size(), c.width, c.height, c.fx,
               c.min_distance, c.max_distance);
-  if (meta.contains("tool"))
-    std::printf("  trained by %s from %s (seed %s)\n", meta["tool"].get<std::string>().c_str(),
-                meta.value("source", nlohmann::json::object()).value("path", "?").c_str(),
-                meta.contains("seed") ? meta["seed"].dump().c_str() : "?");
+  // The metadata is free JSON text: a field of another type than written, or text that is not
+  // UTF-8, is shown as "?" or with replacement characters, not a json type_error.
+  const auto text = [](const nlohmann::json& j, const char* key) -> std::string {
+    if (!j.is_object()) return "?";
+    const auto it = j.find(key);
+    if (it == j.end()) return "?";
+    const std::string s =
+        it->is_string() ? it->get<std::string>() : it->dump(-1, ' ', false, kReplaceInvalidUtf8);
+    return EscapeControl(s);
+  };
+  if (meta.is_object() && meta.contains("tool")) {
+    const auto source = meta.find("source");
+    std::printf("  trained by %s from %s (seed %s)\n", text(meta, "tool").c_str(),
+                source != meta.end() ? text(*source, "path").c_str() : "?",
+                text(meta, "seed").c_str());
+  }
   for (const auto& jo : out["objects"]) {
     std::printf("  object %s: %d vertices, %d edges, %d faces, symmetry %s, %zu view classes\n",
                 jo["name"].get<std::string>().c_str(), jo["vertices"].get<int>(),

@@ -2,10 +2,13 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include "core/model/model_view.hpp"
 #include "core/model/model_writer.hpp"
 #include "core/util/crc32.hpp"
+#include "core/util/printable.hpp"
 
 namespace tribors::model {
 namespace {
@@ -204,6 +207,12 @@ TEST(ModelFile, HostileButCorrectlySealedFilesAreRejectedWithAReason) {
       {"camera", [](ModelData* d) { d->camera.fx = -1; }, "camera"},
       {"distances", [](ModelData* d) { d->camera.min_distance = 2; }, "distance"},
       {"name", [](ModelData* d) { std::memset(d->objects[0].name, 'x', kNameBytes); }, "name"},
+      // `detect` wrote no line at all for such a model (its JSON output threw on the name).
+      {"name not UTF-8", [](ModelData* d) { std::strcpy(d->objects[0].name, "cube\xff"); },
+       "objects[0]: name is not printable UTF-8 text"},
+      {"name with a control character",
+       [](ModelData* d) { std::strcpy(d->objects[0].name, "\x1b[31mcube"); },
+       "objects[0]: name is not printable UTF-8 text"},
       {"object ranges", [](ModelData* d) { d->objects[0].edge_count = 11; }, "objects"},
       {"edge stat", [](ModelData* d) { d->edge_stats[0].detection_rate = 2; }, "edge_stats[0]"},
       {"view member class", [](ModelData* d) { d->view_members[3].view_class = 1; },
@@ -224,6 +233,46 @@ TEST(ModelFile, HostileButCorrectlySealedFilesAreRejectedWithAReason) {
     EXPECT_FALSE(OpenCopy(bytes, &storage, &v, &error)) << c.name;
     EXPECT_NE(error.find(c.expect), std::string::npos) << c.name << ": " << error;
   }
+}
+
+// The writer stores what the loader takes: a CAD file name in another encoding or with control
+// characters, or one longer than the field, becomes printable UTF-8 cut at a character boundary.
+TEST(ModelFile, SetNameKeepsNamesPrintableUtf8) {
+  ObjectRecord o{};
+  SetName(&o, "W\xfcrfel");  // Latin-1
+  EXPECT_STREQ(o.name, "W?rfel");
+  SetName(&o, "a\tb\x1b");
+  EXPECT_STREQ(o.name, "a\\tb\\x1b");
+  const std::string euro = "\xe2\x82\xac";  // U+20AC, 3 bytes
+  std::string long_name;
+  while (long_name.size() < kNameBytes)
+    long_name += euro;
+  SetName(&o, long_name);
+  const std::string kept(o.name);
+  EXPECT_LE(kept.size(), kNameBytes - 1);
+  EXPECT_EQ(kept.size() % 3, 0u);
+  EXPECT_TRUE(IsValidUtf8(kept));
+  ModelData d = SmallModel();
+  SetName(&d.objects[0], "W\xfcrfel \xe2\x82\xac");
+  std::vector<std::uint8_t> bytes = Bytes(Serialize(d));
+  std::vector<std::uint64_t> storage;
+  ModelView v;
+  std::string error;
+  EXPECT_TRUE(OpenCopy(bytes, &storage, &v, &error)) << error;
+}
+
+TEST(Printable, IsValidUtf8) {
+  EXPECT_TRUE(IsValidUtf8(""));
+  EXPECT_TRUE(IsValidUtf8("cube"));
+  EXPECT_TRUE(IsValidUtf8("W\xc3\xbcrfel \xe2\x82\xac \xf0\x9f\x98\x80"));
+  EXPECT_FALSE(IsValidUtf8("\xff"));
+  EXPECT_FALSE(IsValidUtf8("\x80"));              // a stray continuation byte
+  EXPECT_FALSE(IsValidUtf8("\xe2\x82"));          // truncated
+  EXPECT_FALSE(IsValidUtf8("\xc0\xaf"));          // overlong '/'
+  EXPECT_FALSE(IsValidUtf8("\xed\xa0\x80"));      // a surrogate
+  EXPECT_FALSE(IsValidUtf8("\xf4\x90\x80\x80"));  // above U+10FFFF
+  EXPECT_EQ(Utf8Prefix("\xe2\x82\xac\xe2\x82\xac", 4), "\xe2\x82\xac");
+  EXPECT_EQ(Utf8Prefix("abc", 8), "abc");
 }
 
 TEST(ModelFile, HeaderChecksNameTheProblem) {

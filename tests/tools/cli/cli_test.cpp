@@ -665,6 +665,20 @@ TEST(Cli, ModelMetadataThatIsNotJsonIsShownEmpty) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["metadata"], nlohmann::json::object());
   EXPECT_EQ(j["objects"][0]["name"], "cube");
+
+  // JSON of other types than written: `model info` ended in `[json.exception.type_error.306]`
+  // without naming anything. (Text that is not UTF-8 does not parse: shown as {}, above.)
+  data.metadata = "{\"tool\": 5, \"source\": \"x\", \"seed\": [1]}";
+  const tribors::model::SerializedModel odd = tribors::model::Serialize(data);
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(odd.data()),
+             static_cast<std::streamsize>(odd.size_bytes));
+  const CliRun plain = Tribors("model info " + path);
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_NE(plain.out.find("trained by 5 from ? (seed [1])"), std::string::npos) << plain.out;
+  const CliRun js = Tribors("model info --json " + path);
+  ASSERT_EQ(js.exit_code, 0) << js.err;
+  EXPECT_EQ(nlohmann::json::parse(js.out)["metadata"]["tool"], 5);
 }
 
 }  // namespace
