@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <unordered_map>
 #include <unordered_set>
@@ -59,12 +60,26 @@ Wireframe MeshToWireframe(TriangleMesh mesh, const CadOptions& options, const st
     if (notes) notes->push_back(Where(path, 0, message));
   };
   if (mesh.triangles.empty()) throw InputError(Where(path, 0, "the mesh has no triangles"));
-  Eigen::Vector3d lo = mesh.vertices[0], hi = mesh.vertices[0];
-  for (const auto& v : mesh.vertices) {
+  for (const auto& v : mesh.vertices)
     if (!v.allFinite()) throw InputError(Where(path, 0, "non-finite vertex coordinate"));
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
+  // The extent (and with it the weld distance) of the vertices the triangles use: one stray
+  // vertex far away made the weld distance so large that it merged the whole part.
+  std::vector<char> used(mesh.vertices.size(), 0);
+  for (const auto& t : mesh.triangles)
+    for (const auto i : t)
+      if (i < used.size()) used[i] = 1;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  std::size_t unused = 0;
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (!used[i]) {
+      ++unused;
+      continue;
+    }
+    lo = lo.cwiseMin(mesh.vertices[i]);
+    hi = hi.cwiseMax(mesh.vertices[i]);
   }
+  if (unused > 0) note(std::to_string(unused) + " vertices that no triangle uses were ignored");
   const double diameter = (hi - lo).norm();
   if (!(diameter > 0) || !std::isfinite(diameter)) {
     throw InputError(Where(path, 0, "all vertices coincide (the model has no extent)"));
@@ -76,6 +91,7 @@ Wireframe MeshToWireframe(TriangleMesh mesh, const CadOptions& options, const st
   std::vector<std::uint32_t> rep(mesh.vertices.size());
   std::vector<Eigen::Vector3d> welded;
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    if (!used[i]) continue;  // no triangle refers to it (rep[i] stays unread)
     const Eigen::Vector3d& p = mesh.vertices[i];
     std::array<std::int64_t, 3> cell;
     for (int c = 0; c < 3; ++c)

@@ -298,6 +298,26 @@ TEST(CadTest, CubeMeshesInEveryFormat) {
   EXPECT_EQ(LoadCad(Write("cube_named.obj", Obj(cube, false))).name, "cube_named");
 }
 
+// A vertex that no triangle uses, far away (a stray point in an exported OBJ): the weld distance
+// came from the extent of every vertex, and a 1 m x 1 m x 5 mm plate with a point at 20 km
+// welded into one 4-vertex face. The extent is now the triangles'.
+TEST(CadTest, AStrayVertexFarAwayDoesNotWeldThePartFlat) {
+  Mesh plate = CubeMesh(1.0);
+  for (auto& v : plate.v)
+    v.z() *= 0.005;
+  std::string obj = Obj(plate, false);
+  obj += "v 20000 0 0\n";
+  std::vector<std::string> notes;
+  const Wireframe w = LoadCad(Write("stray.obj", obj), {}, &notes);
+  EXPECT_EQ(w.vertices.size(), 8u);
+  EXPECT_EQ(w.faces.size(), 6u);
+  EXPECT_EQ(w.edges.size(), 12u);
+  bool noted = false;
+  for (const auto& n : notes)
+    noted = noted || n.find("1 vertices that no triangle uses were ignored") != std::string::npos;
+  EXPECT_TRUE(noted);
+}
+
 TEST(CadTest, MeshEdgesFollowTheCreaseAngle) {
   const Wireframe gentle = LoadCad(Write("bend10.stl", AsciiStl(BentStrip(10.0))));
   EXPECT_EQ(gentle.faces.size(), 2u);  // not coplanar, so two faces ...
