@@ -299,6 +299,19 @@ struct Cell::Impl {
     if (gpio) gpio->Set(io::GpioOutput::kFault, st.error);
   }
 
+  /// A standing condition (recording_failed, reload_failed) that outlives the camera errors: the
+  /// register holds one code, so a camera timeout or loss may show over it, and when that one
+  /// clears by itself (a good frame, the camera back) the standing one shows again instead of 0
+  /// (it was lost, and the PLC never heard of the stopped recording again). CLEAR ERROR ends it;
+  /// reload_failed also a good reload.
+  io::ErrorCode standing_error = io::ErrorCode::kNone;
+  void RaiseStanding(io::ErrorCode code) {
+    standing_error = code;
+    SetError(code);
+  }
+  /// The end of a camera error that clears by itself.
+  void CameraErrorCleared() { SetError(standing_error); }
+
   // --- camera ---------------------------------------------------------------------------
 
   /// open + configure + start, by whoever owns `source`; touches nothing but `source` and the
@@ -359,7 +372,7 @@ struct Cell::Impl {
     if (st.error_code == io::ErrorCode::kCameraLost ||
         st.error_code == io::ErrorCode::kCameraTimeout ||
         st.error_code == io::ErrorCode::kCameraConfig || st.error_code == io::ErrorCode::kBadFrame)
-      SetError(io::ErrorCode::kNone);
+      CameraErrorCleared();
   }
 
   /// The loop gives the source up to the recovery thread (which closes it first).
@@ -532,6 +545,7 @@ struct Cell::Impl {
     if (clears != seen_clears) {
       seen_clears = clears;
       // Camera faults clear themselves when the camera is back; everything else clears here.
+      standing_error = io::ErrorCode::kNone;
       if (camera_running || (st.error_code != io::ErrorCode::kCameraLost &&
                              st.error_code != io::ErrorCode::kCameraConfig))
         SetError(io::ErrorCode::kNone);
@@ -804,7 +818,7 @@ struct Cell::Impl {
       BeginCycle();
     }
     if (st.error_code == io::ErrorCode::kCameraTimeout || st.error_code == io::ErrorCode::kBadFrame)
-      SetError(io::ErrorCode::kNone);
+      CameraErrorCleared();
     Recognizer& rec = *brain.jobs[static_cast<std::size_t>(job)].recognizer;
     const Result r = rec.Recognize(slot.view());
     ++counters.cycles;
@@ -837,7 +851,7 @@ struct Cell::Impl {
     } catch (const tools::InputError& e) {
       LogWarn("features stopped: %s", e.what());
       feature_logs[j].reset();
-      SetError(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
+      RaiseStanding(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
       Publish();
     }
   }
@@ -867,6 +881,7 @@ struct Cell::Impl {
         }
         // A full disk is a runtime condition (as for recordings): the cell runs without it.
         LogWarn("features not started: %s", e.what());
+        standing_error = io::ErrorCode::kRecordingFailed;
         if (st.error_code == io::ErrorCode::kNone) SetError(io::ErrorCode::kRecordingFailed);
       } catch (const tools::InputError& e) {
         *error = config.path + ": recording.features: " + e.what();
@@ -935,7 +950,7 @@ struct Cell::Impl {
       LogWarn("recording stopped: %s", recorder.reason());
       recorder.close();
       recording = false;
-      SetError(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
+      RaiseStanding(io::ErrorCode::kRecordingFailed);  // recognition goes on; the PLC is told
       Publish();
     } else if (config.record_max_frames > 0 &&
                recorder.frame_count() >= static_cast<std::uint64_t>(config.record_max_frames)) {
@@ -1026,6 +1041,7 @@ int Cell::Start(std::string* error) {
       // A full disk is a runtime condition, not a config error: the cell runs without its
       // diagnostics recording (as when the disk fills up while recording).
       LogWarn("recording not started: %s", m.recorder.reason());
+      m.standing_error = io::ErrorCode::kRecordingFailed;
       if (m.st.error_code == io::ErrorCode::kNone) m.SetError(io::ErrorCode::kRecordingFailed);
     } else if (rc_rec < 0) {
       *error = c.path + ": recording.frames: " + m.recorder.reason();
@@ -1175,7 +1191,8 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
     }
     m.st.job = static_cast<std::uint16_t>(m.job);
     m.st.job_count = static_cast<std::uint16_t>(m.brain.jobs.size());
-    if (m.st.error_code == io::ErrorCode::kReloadFailed) m.SetError(io::ErrorCode::kNone);
+    if (m.standing_error == io::ErrorCode::kReloadFailed) m.standing_error = io::ErrorCode::kNone;
+    if (m.st.error_code == io::ErrorCode::kReloadFailed) m.SetError(m.standing_error);
     m.Publish();
     ++m.counters.reloads;
     LogInfo("reload: %zu model(s) from %s", m.brain.jobs.size(), config.path.c_str());
@@ -1188,7 +1205,7 @@ bool Cell::Reload(const CellConfig& config, std::string* error) {
 void Cell::ReloadFailed(const std::string& why) {
   Impl& m = *impl_;
   LogWarn("reload failed, keeping the running config: %s", why.c_str());
-  m.SetError(io::ErrorCode::kReloadFailed);
+  m.RaiseStanding(io::ErrorCode::kReloadFailed);
   m.Publish();
 }
 

@@ -46,7 +46,7 @@
 ///     agree with trigger.mode (free_run -> "free_run", modbus/gpio -> "software", camera ->
 ///     "hardware"); the camera's trigger mode is always derived from trigger.mode.
 ///   model: files 1..16 non-empty entries, job 0..files-1.
-///   recognition: time_budget_ms 0..10000, search_segments 3..512 (<= max_segments),
+///   recognition: time_budget_ms 0..2000, search_segments 3..512 (<= max_segments),
 ///     max_hypotheses 1..4096, stall_hypotheses 0..4096 (0 = off), batch_triplets 1..64,
 ///     matches_per_triplet 1..16, max_segments 16..65535, min_matched 1..1000, min_explained 0..1,
 ///     max_residual_px 0.1..100 (these three: or -1 = from the model), min_matched_share,

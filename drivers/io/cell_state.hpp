@@ -77,11 +77,11 @@ enum class ErrorCode : std::uint16_t {
   kCameraTimeout = 1,    ///< no frame within the grab timeout
   kCameraLost = 2,       ///< the camera went away; reconnecting with backoff
   kCameraConfig = 3,     ///< the camera refused the configuration
-  kBadFrame = 4,         ///< a frame could not be used (size, format, corrupt)
-  kTriggerOverrun = 5,   ///< trigger while a result was unacknowledged (trigger ignored)
+  kBadFrame = 4,         ///< a frame could not be used (corrupt, incomplete)
+  kTriggerOverrun = 5,   ///< a trigger while the cell was not READY (trigger ignored)
   kReloadFailed = 6,     ///< SIGHUP reload failed; the old config and model stay active
   kSourceEnded = 7,      ///< a finite source (replay) ended and does not loop
-  kInternal = 8,         ///< anything else
+  kInternal = 8,         ///< reserved: faults without a code of their own (not raised)
   kRecordingFailed = 9,  ///< the frame recording stopped (disk full); results go on
   kGpioFailed = 10,      ///< the GPIO driver failed (chip gone, trigger unreadable, output write)
 };

@@ -1154,6 +1154,64 @@ TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt
   loop.Stop();
 }
 
+// The error register holds one code. A standing condition (here reload_failed; recording_failed
+// works the same) under a camera timeout: the good frame after the timeout cleared the register
+// to 0, and the PLC never heard of the failed reload again. Now the standing code comes back;
+// CLEAR ERROR ends it.
+TEST(Cell, AStandingErrorComesBackAfterACameraErrorClearsItself) {
+  CellConfig c = BaseConfig("scripted:");
+  c.camera.timeout_ms = 200;
+  c.trigger = TriggerSource::kModbus;
+  c.overwrite_unacknowledged = false;
+  c.modbus_enabled = true;
+  std::atomic<int> mode{ScriptedCamera::kFrames};
+  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<ScriptedCamera>(frame, &mode);
+  };
+  Cell cell(c, hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  CellConfig bad = c;
+  bad.model_files = {"/nonexistent/other.trbm"};
+  EXPECT_FALSE(cell.Reload(bad, &error));
+  auto loop = std::make_unique<test::CellLoop>(cell);
+  test::PlcClient plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  constexpr auto kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+  constexpr auto kReloadFailed = static_cast<std::uint16_t>(io::ErrorCode::kReloadFailed);
+
+  test::Handshake h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_NE(h.code, kFault);
+  EXPECT_EQ(h.error, kReloadFailed);
+  mode = ScriptedCamera::kTimeOut;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_EQ(h.code, kFault);
+  EXPECT_EQ(h.error, static_cast<std::uint16_t>(io::ErrorCode::kCameraTimeout));
+  mode = ScriptedCamera::kFrames;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_NE(h.code, kFault);
+  EXPECT_EQ(h.error, kReloadFailed) << "the standing error was lost with the camera timeout";
+
+  // CLEAR ERROR ends it, and the next camera error clears to 0.
+  std::uint16_t regs[46];
+  ASSERT_TRUE(plc.Control(io::reg::kCtlTriggerEnable | io::reg::kCtlClearError));
+  ASSERT_TRUE(plc.Control(io::reg::kCtlTriggerEnable));
+  ASSERT_TRUE(plc.WaitStatus(io::reg::kStError, 0, regs, 5000));
+  mode = ScriptedCamera::kTimeOut;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  mode = ScriptedCamera::kFrames;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_EQ(h.error, static_cast<std::uint16_t>(io::ErrorCode::kNone));
+  loop->Stop();
+}
+
 /// A live camera in software trigger mode: each trigger() queues one frame numbered by the
 /// trigger, except the frame of trigger `late_at`, which arrives `late_ms` after its trigger
 /// (after camera.timeout_ms, as a GigE frame delayed by resends does).
