@@ -1,14 +1,15 @@
 #include "drivers/camera/recording.hpp"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <new>
 
 #include "core/util/crc32.hpp"
 
@@ -188,10 +189,10 @@ RecordingReader::~RecordingReader() {
 }
 
 void RecordingReader::close() {
-  if (map_ != nullptr) ::munmap(const_cast<std::uint8_t*>(map_), map_size_);
-  map_ = nullptr;
-  map_size_ = 0;
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
   frames_ = complete_ = 0;
+  record_ = {};  // the record buffer goes with the file
 }
 
 int RecordingReader::Fail(int code, const std::string& message) {
@@ -200,39 +201,57 @@ int RecordingReader::Fail(int code, const std::string& message) {
   return code;
 }
 
+namespace {
+
+/// Reads exactly `size` bytes at `offset`; false on an error or a short read (end of file).
+bool ReadAll(int fd, void* data, std::size_t size, off_t offset) {
+  auto* p = static_cast<std::uint8_t*>(data);
+  while (size > 0) {
+    const ssize_t n = ::pread(fd, p, size, offset);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+    offset += n;
+  }
+  return true;
+}
+
+/// The header's text fields, which readers print: NUL-terminated within their field.
+const char* UnterminatedText(const RecordingHeader& h) {
+  if (strnlen(h.source_uri, sizeof h.source_uri) == sizeof h.source_uri) return "source_uri";
+  if (strnlen(h.camera_model, sizeof h.camera_model) == sizeof h.camera_model)
+    return "camera_model";
+  if (strnlen(h.camera_serial, sizeof h.camera_serial) == sizeof h.camera_serial)
+    return "camera_serial";
+  return nullptr;
+}
+
+}  // namespace
+
 int RecordingReader::open(const std::string& path) {
   close();
   path_ = path;
   reason_.clear();
   // O_NONBLOCK: a FIFO's open() would wait for a writer; the S_ISREG test below refuses it.
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-  if (fd < 0) {
+  fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd_ < 0) {
     const int e = errno;
     return Fail(-e, "cannot open: " + Errno(e));
   }
   struct stat st {};
-  if (::fstat(fd, &st) != 0) {
+  if (::fstat(fd_, &st) != 0) {
     const int e = errno;
-    ::close(fd);
     return Fail(-e, "cannot stat: " + Errno(e));
   }
-  if (!S_ISREG(st.st_mode)) {
-    ::close(fd);
+  if (!S_ISREG(st.st_mode))
     return Fail(-EINVAL, "not a regular file (a FIFO, device or directory)");
-  }
-  const auto size = static_cast<std::size_t>(st.st_size);
-  if (size < sizeof(RecordingHeader)) {
-    ::close(fd);
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  if (size < sizeof(RecordingHeader))
     return Fail(-EINVAL, "not a tribors recording (" + std::to_string(size) +
                              " bytes, shorter than the 256-byte header)");
-  }
-  void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE, fd, 0);
-  const int map_errno = errno;
-  ::close(fd);
-  if (map == MAP_FAILED) return Fail(-map_errno, "mmap: " + Errno(map_errno));
-  map_ = static_cast<const std::uint8_t*>(map);
-  map_size_ = size;
-  std::memcpy(&header_, map_, sizeof(header_));
+  if (!ReadAll(fd_, &header_, sizeof(header_), 0))
+    return Fail(-EIO, "cannot read the header: " + Errno(errno ? errno : EIO));
 
   if (std::memcmp(header_.magic, kRecordingMagic, sizeof(kRecordingMagic)) != 0)
     return Fail(-EINVAL, "not a tribors recording (bad magic)");
@@ -245,24 +264,51 @@ int RecordingReader::open(const std::string& path) {
   const int bpp = BytesPerPixel(static_cast<PixelFormat>(header_.pixel_format));
   if (bpp == 0)
     return Fail(-EINVAL, "unknown pixel format " + std::to_string(header_.pixel_format));
+  // The writer's limits: 1..65535 px a side.
+  if (header_.width > 65535 || header_.height > 65535)
+    return Fail(-EINVAL, "image size " + std::to_string(header_.width) + "x" +
+                             std::to_string(header_.height) + " out of range 1..65535");
   if (header_.header_size < sizeof(RecordingHeader) || header_.width == 0 || header_.height == 0 ||
       static_cast<std::uint64_t>(header_.width) * header_.height * bpp != header_.frame_bytes ||
       header_.record_bytes != RecordBytes(header_.frame_bytes))
     return Fail(-EINVAL, "inconsistent header (size/format/record length)");
+  if (const char* field = UnterminatedText(header_))
+    return Fail(-EINVAL, std::string("header field ") + field + " is not NUL-terminated");
+  // The settings are informational, but they are copied and printed: finite, and a rate of at
+  // most 1 MHz (0 = unknown).
+  if (!std::isfinite(header_.exposure_us) || !std::isfinite(header_.gain_db) ||
+      !(header_.frame_rate_hz >= 0 && header_.frame_rate_hz <= 1e6))
+    return Fail(-EINVAL, "header settings out of range (exposure " +
+                             std::to_string(header_.exposure_us) + " us, gain " +
+                             std::to_string(header_.gain_db) + " dB, rate " +
+                             std::to_string(header_.frame_rate_hz) + " Hz)");
 
-  const std::uint64_t body = size - std::min<std::size_t>(size, header_.header_size);
+  const std::uint64_t body = size - std::min<std::uint64_t>(size, header_.header_size);
   complete_ = body / header_.record_bytes;
   const std::uint64_t with_tail = complete_ + ((body % header_.record_bytes) != 0 ? 1 : 0);
   frames_ = std::max<std::uint64_t>(
       with_tail, std::min<std::uint64_t>(header_.frame_count, with_tail + kMaxMissingFrames));
+  // One record's buffer, only for a file that holds one (a header that announces a huge frame
+  // without the bytes allocates nothing).
+  if (complete_ > 0) {
+    record_.reset(new (std::nothrow) std::uint8_t[header_.record_bytes]);
+    if (!record_)
+      return Fail(-ENOMEM,
+                  "no memory for a " + std::to_string(header_.record_bytes) + "-byte frame record");
+  }
   return 0;
 }
 
 RecordedFrame RecordingReader::frame(std::uint64_t index) const {
   RecordedFrame out;
-  if (map_ == nullptr || index >= frames_) return out;  // kTruncated
-  if (index >= complete_) return out;                   // cut off or missing
-  const std::uint8_t* record = map_ + header_.header_size + index * header_.record_bytes;
+  if (fd_ < 0 || index >= frames_) return out;  // kTruncated
+  if (index >= complete_) return out;           // cut off or missing
+  // Read, not mapped: a file that shrinks under the reader (truncated, or rewritten by another
+  // process) gives a short read here, where a mapping ended the process with SIGBUS.
+  const auto offset =
+      static_cast<off_t>(header_.header_size + index * std::uint64_t{header_.record_bytes});
+  std::uint8_t* record = record_.get();
+  if (!ReadAll(fd_, record, header_.record_bytes, offset)) return out;  // kTruncated: shrank
   RecordFrameHeader fh;
   std::memcpy(&fh, record, sizeof(fh));
   if (fh.magic != kFrameMagic || fh.payload_bytes != header_.frame_bytes ||

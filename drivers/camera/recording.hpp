@@ -140,8 +140,9 @@ struct RecordedFrame {
   const std::uint8_t* pixels = nullptr;  ///< width * height * bpp bytes, rows packed (kOk only)
 };
 
-/// Read-only view of a recording through mmap. Validates the header at open(); frames are
-/// checked (both CRCs) when read.
+/// Reads a recording with pread() (no mapping: a file that shrinks under the reader gives a
+/// truncated frame, not SIGBUS). Validates the header at open() and allocates one record's buffer
+/// there; frames are checked (both CRCs) when read.
 class RecordingReader {
  public:
   RecordingReader() = default;
@@ -168,7 +169,9 @@ class RecordingReader {
   [[nodiscard]] std::uint64_t complete_records() const { return complete_; }
   /// True when the header's count differs from the complete records found (crash mid-write).
   [[nodiscard]] bool count_stale() const { return header_.frame_count != complete_; }
-  /// Frame i < frame_count(). Checks CRCs; no allocation.
+  /// Frame i < frame_count(). Checks CRCs; no allocation. Its pixels lie in the reader's record
+  /// buffer: valid until the next frame() or close(). A record that can no longer be read whole
+  /// (the file shrank) is kTruncated.
   [[nodiscard]] RecordedFrame frame(std::uint64_t index) const;
   [[nodiscard]] const char* reason() const { return reason_.c_str(); }
   [[nodiscard]] const std::string& path() const { return path_; }
@@ -176,8 +179,8 @@ class RecordingReader {
  private:
   int Fail(int code, const std::string& message);
   std::string path_;
-  const std::uint8_t* map_ = nullptr;
-  std::size_t map_size_ = 0;
+  int fd_ = -1;
+  std::unique_ptr<std::uint8_t[]> record_;  ///< one record (frame() reads into it)
   RecordingHeader header_{};
   std::uint64_t frames_ = 0;
   std::uint64_t complete_ = 0;

@@ -5,6 +5,7 @@
 #include <cinttypes>
 #include <utility>
 
+#include "core/util/printable.hpp"
 #include "drivers/camera/clock.hpp"
 #include "drivers/camera/convert.hpp"
 
@@ -25,8 +26,8 @@ int ReplaySource::open() {
   if (state_ != SourceState::kClosed) close();
   if (int rc = reader_.open(path_); rc != 0) return Fail(rc, "%s", reader_.reason());
   const RecordingHeader& h = reader_.header();
-  info_.model = h.camera_model;
-  info_.serial = h.camera_serial;
+  info_.model = EscapeControl(h.camera_model);  // logged: one line
+  info_.serial = EscapeControl(h.camera_serial);
   info_.native_width = reader_.width();
   info_.native_height = reader_.height();
   config_ = StreamConfig{};

@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "core/util/printable.hpp"
 #include "drivers/camera/pgm.hpp"
 #include "drivers/camera/recording.hpp"
 #include "tools/cli/commands.hpp"
@@ -30,9 +31,12 @@ void RunInfo(const std::string& path) {
   std::printf("file:        %s\n", path.c_str());
   std::printf("format:      trrec v%u, %dx%d %s, %u bytes per frame\n", h.version, reader.width(),
               reader.height(), camera::PixelFormatName(reader.format()), h.frame_bytes);
-  std::printf("source:      %s\n", h.source_uri[0] ? h.source_uri : "(unknown)");
-  std::printf("camera:      %s%s%s\n", h.camera_model[0] ? h.camera_model : "(unknown)",
-              h.camera_serial[0] ? ", serial " : "", h.camera_serial);
+  // The text fields come from the file: control characters escaped (one line each).
+  std::printf("source:      %s\n",
+              h.source_uri[0] ? EscapeControl(h.source_uri).c_str() : "(unknown)");
+  std::printf("camera:      %s%s%s\n",
+              h.camera_model[0] ? EscapeControl(h.camera_model).c_str() : "(unknown)",
+              h.camera_serial[0] ? ", serial " : "", EscapeControl(h.camera_serial).c_str());
   if (h.created_unix_ns > 0) {
     const std::time_t t = static_cast<std::time_t>(h.created_unix_ns / 1000000000LL);
     char when[64];

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -229,6 +230,73 @@ TEST(Recording, CorruptFileHeaderIsRejectedWithAReason) {
   RecordingReader reader;
   EXPECT_EQ(reader.open(bad), -ENOTSUP);
   EXPECT_NE(std::string(reader.reason()).find("version 2"), std::string::npos) << reader.reason();
+}
+
+// A file that shrinks under its reader (truncated, or rewritten by another process's capture
+// -o): the reader mapped the file, and touching a page past the new end killed the process with
+// SIGBUS (the cell too, replaying). It reads now: the lost frames are truncated.
+TEST(Recording, AFileThatShrinksUnderTheReaderGivesTruncatedFramesNotSigbus) {
+  const std::string path = Temp("shrinks.trrec");
+  ASSERT_EQ(WriteRecording(path, kW, kH, kFrames), "");
+  RecordingReader reader;
+  ASSERT_EQ(reader.open(path), 0) << reader.reason();
+  ASSERT_EQ(reader.frame(kFrames - 1).status, FrameStatus::kOk);
+  const std::uint64_t keep = reader.header().header_size + 2 * reader.header().record_bytes;
+  ASSERT_EQ(::truncate(path.c_str(), static_cast<off_t>(keep)), 0);
+  EXPECT_EQ(reader.frame(0).status, FrameStatus::kOk);
+  EXPECT_EQ(reader.frame(1).status, FrameStatus::kOk);
+  for (int i = 2; i < kFrames; ++i)
+    EXPECT_EQ(reader.frame(static_cast<std::uint64_t>(i)).status, FrameStatus::kTruncated) << i;
+  ASSERT_EQ(::truncate(path.c_str(), 0), 0);
+  EXPECT_EQ(reader.frame(0).status, FrameStatus::kTruncated);
+}
+
+// Header fields that the CRC seals but that no writer makes: sizes beyond the writer's 65535,
+// text fields without their NUL (readers printed on into the next fields), settings that are not
+// finite (copied into new recordings and printed as 300-digit numbers or "nan").
+TEST(Recording, ImplausibleButSealedHeadersAreRejectedWithAReason) {
+  const std::string path = Temp("sealed_src.trrec");
+  ASSERT_EQ(WriteRecording(path, kW, kH, 1), "");
+  const auto bytes = ReadAll(path);
+  struct Case {
+    const char* name;
+    void (*mutate)(RecordingHeader*);
+    const char* expect;
+  };
+  const Case cases[] = {
+      {"width 70000",
+       [](RecordingHeader* h) {
+         h->width = 70000;
+         h->height = 1;
+         h->frame_bytes = 70000;
+         h->record_bytes = static_cast<std::uint32_t>(RecordBytes(70000));
+       },
+       "image size 70000x1 out of range 1..65535"},
+      {"source_uri", [](RecordingHeader* h) { std::memset(h->source_uri, 'A', 96); },
+       "header field source_uri is not NUL-terminated"},
+      {"camera_serial", [](RecordingHeader* h) { std::memset(h->camera_serial, 'C', 32); },
+       "header field camera_serial is not NUL-terminated"},
+      {"rate nan", [](RecordingHeader* h) { h->frame_rate_hz = std::nan(""); },
+       "header settings out of range"},
+      {"exposure inf", [](RecordingHeader* h) { h->exposure_us = HUGE_VAL; },
+       "header settings out of range"},
+      {"rate 1e300", [](RecordingHeader* h) { h->frame_rate_hz = 1e300; },
+       "header settings out of range"},
+  };
+  const std::string bad = Temp("sealed_bad.trrec");
+  for (const Case& c : cases) {
+    auto copy = bytes;
+    RecordingHeader h;
+    std::memcpy(&h, copy.data(), sizeof h);
+    c.mutate(&h);
+    h.header_crc = Crc32(&h, offsetof(RecordingHeader, header_crc));
+    std::memcpy(copy.data(), &h, sizeof h);
+    WriteAll(bad, copy, copy.size());
+    RecordingReader reader;
+    EXPECT_EQ(reader.open(bad), -EINVAL) << c.name;
+    EXPECT_NE(std::string(reader.reason()).find(c.expect), std::string::npos)
+        << c.name << ": " << reader.reason();
+  }
 }
 
 TEST(Recording, WriterRejectsBadArguments) {
