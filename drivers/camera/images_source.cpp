@@ -126,12 +126,30 @@ int ImagesSource::open() {
     return Fail(-ENOENT, "images:%s: no such file, directory or %%d pattern", target_.c_str());
   }
 
+  if (options_.start_index >= 0 && !pattern_)
+    return Fail(-EINVAL,
+                "images:%s: start=%d applies to a %%d pattern only (a directory or a file "
+                "plays from its first image)",
+                target_.c_str(), options_.start_index);
+
   // The first image fixes the stream geometry (open() may allocate; grab() does not).
   const char* first = PathOf(0);
   struct stat st {};
   if (::stat(first, &st) != 0)
     return Fail(-errno, "%s: cannot stat: %s", first, std::strerror(errno));
-  std::vector<std::uint8_t> whole(static_cast<std::size_t>(st.st_size) + 1);
+  // No PGM this reads is larger (65535 x 65535 16-bit samples): a bigger (sparse) file is not
+  // one, and reading it whole ended in bad_alloc.
+  constexpr std::uint64_t kMaxPgmBytes = kMaxHeaderBytes + 65535ull * 65535ull * 2ull;
+  if (static_cast<std::uint64_t>(st.st_size) > kMaxPgmBytes)
+    return Fail(-EFBIG, "%s: %lld bytes, more than a PGM of 65535 x 65535 16-bit pixels", first,
+                static_cast<long long>(st.st_size));
+  std::vector<std::uint8_t> whole;
+  try {
+    whole.resize(static_cast<std::size_t>(st.st_size) + 1);
+  } catch (const std::bad_alloc&) {
+    return Fail(-ENOMEM, "%s: no memory to read its %lld bytes", first,
+                static_cast<long long>(st.st_size));
+  }
   std::size_t file_size = 0;
   PgmInfo pi;
   char why[160];
@@ -198,10 +216,10 @@ int ImagesSource::start() {
   }
   if (state_ != SourceState::kConfigured)
     return Fail(-EPIPE, "start() needs a configured source (state %s)", SourceStateName(state_));
-  const std::size_t bytes_per_sample = maxval_ > 255 ? 2 : 1;
+  // Room for 16-bit samples even when the first image has 8: the images of a sequence may mix
+  // depths (each is converted on its own), and a 16-bit one after an 8-bit first did not fit.
   file_capacity_ = kMaxHeaderBytes + static_cast<std::size_t>(info_.native_width) *
-                                         static_cast<std::size_t>(info_.native_height) *
-                                         bytes_per_sample;
+                                         static_cast<std::size_t>(info_.native_height) * 2;
   file_buffer_.reset(new std::uint8_t[file_capacity_]);
   next_ = 0;
   sequence_ = 0;

@@ -115,7 +115,13 @@ int ReplaySource::grab(FrameSlot& slot, int timeout_ms) {
     ++loops_;
     // The next loop starts one recorded interval after the last frame of this one.
     if (base_set_) {
-      base_clock_ns_ = last_target_ns_ + last_interval_ns_;
+      // A one-frame recording has no recorded interval: its nominal rate, if it has one (it
+      // looped at 200,000 frames per second).
+      std::int64_t interval = last_interval_ns_;
+      const double rate = reader_.header().frame_rate_hz;
+      if (interval == 0 && rate > 0)
+        interval = static_cast<std::int64_t>(1e9 / (rate * options_.speed));
+      base_clock_ns_ = last_target_ns_ + interval;
       base_stamp_ns_ = INT64_MIN;  // re-based on the first good frame of the loop
     }
   }

@@ -168,9 +168,11 @@ std::unique_ptr<FrameSource> CreateFrameSource(std::string_view uri, std::string
   if (u.scheme == "images") {
     if (!CheckKeys(uri, u, {"rate", "loop", "start"}, error)) return nullptr;
     ImagesOptions options;
-    if (const auto* v = u.option("rate"); v && !ParseDouble(*v, 0.0, 10000.0, &options.rate_hz)) {
-      *error =
-          BadValue(uri, "rate", *v, "frames per second in [0, 10000] (0: as fast as possible)");
+    // A rate below 0.001 Hz (1e-300) made the frame times infinite.
+    if (const auto* v = u.option("rate"); v && (!ParseDouble(*v, 0.0, 10000.0, &options.rate_hz) ||
+                                                (options.rate_hz > 0 && options.rate_hz < 0.001))) {
+      *error = BadValue(uri, "rate", *v,
+                        "frames per second in [0.001, 10000], or 0 (as fast as possible)");
       return nullptr;
     }
     if (const auto* v = u.option("loop"); v && !ParseBool(*v, &options.loop)) {

@@ -3,7 +3,9 @@
 #include "drivers/camera/images_source.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -280,6 +282,64 @@ TEST(Images, AHeaderLongerThanTheRoomForItFailsOpen) {
   EXPECT_EQ(source.open(), -EFBIG);
   EXPECT_NE(std::string(source.reason()).find("PGM header of"), std::string::npos)
       << source.reason();
+}
+
+// A sequence whose images mix 8 and 16 bits: the buffer was sized by the first image's depth,
+// so a 16-bit image after an 8-bit first failed ("larger than the buffer") once the images were
+// big enough (at 4 x 3 the header room hid it).
+TEST(Images, ASequenceMayMixEightAndSixteenBitImages) {
+  const std::string dir = tribors::test::TempDir() + "/mixed_depth";
+  fs::create_directories(dir);
+  std::vector<std::uint8_t> px8(100 * 100, 40);
+  std::vector<std::uint8_t> px16(100 * 100 * 2);
+  for (std::size_t i = 0; i < px16.size(); i += 2) {
+    px16[i] = 0x00;  // little-endian 0xC800 (the writer stores big-endian)
+    px16[i + 1] = 0xC8;
+  }
+  ASSERT_EQ(WritePgm((dir + "/a.pgm").c_str(), px8.data(), 100, 100, 100, 1), 0);
+  ASSERT_EQ(WritePgm((dir + "/b.pgm").c_str(), px16.data(), 100, 100, 200, 2), 0);
+  ImagesSource source(dir, {});
+  ASSERT_EQ(source.open(), 0) << source.reason();
+  StreamConfig config;
+  ASSERT_EQ(source.configure(config, nullptr), 0) << source.reason();
+  ASSERT_EQ(source.start(), 0) << source.reason();
+  OwnedFrame frame(source.frame_bytes());
+  ASSERT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
+  EXPECT_EQ(frame.slot().data[0], 40);
+  ASSERT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
+  EXPECT_EQ(frame.slot().data[0], 0xC8);
+}
+
+// start= applies to a %d pattern; on a directory it was ignored silently.
+TEST(Images, StartOnADirectoryIsRefused) {
+  const std::string dir = tribors::test::TempDir() + "/start_dir";
+  fs::create_directories(dir);
+  const std::uint8_t px[1] = {9};
+  ASSERT_EQ(WritePgm((dir + "/a.pgm").c_str(), px, 1, 1, 1, 1), 0);
+  ImagesOptions o;
+  o.start_index = 3;
+  ImagesSource source(dir, o);
+  EXPECT_EQ(source.open(), -EINVAL);
+  EXPECT_NE(std::string(source.reason()).find("start=3 applies to a %d pattern only"),
+            std::string::npos)
+      << source.reason();
+}
+
+// A file larger than any PGM (a sparse file): it was read whole and ended in bad_alloc.
+TEST(Images, AFileLargerThanAnyPgmIsRefusedBeforeItIsRead) {
+  const std::string path = tribors::test::TempDir() + "/huge.pgm";
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << "P5\n1 1\n255\n";
+  }
+  if (::truncate(path.c_str(), static_cast<off_t>(9'000'000'000LL)) != 0)
+    GTEST_SKIP() << "this file system takes no sparse 9 GB file";
+  ImagesSource source(path, {});
+  EXPECT_EQ(source.open(), -EFBIG);
+  EXPECT_NE(std::string(source.reason()).find("more than a PGM of 65535 x 65535 16-bit pixels"),
+            std::string::npos)
+      << source.reason();
+  std::remove(path.c_str());
 }
 
 TEST(Images, OpenErrorsNameTheTarget) {

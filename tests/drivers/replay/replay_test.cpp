@@ -160,6 +160,23 @@ TEST(Replay, LoopRestartsAfterTheLastFrame) {
   EXPECT_EQ(static_cast<ReplaySource*>(source.get())->loops(), 3u);
 }
 
+// A one-frame recording played in a loop has no recorded interval: it looped at about 200,000
+// frames per second; now at its nominal rate (25 Hz here).
+TEST(Replay, AOneFrameRecordingLoopsAtItsNominalRate) {
+  const std::string path = Temp("one.trrec");
+  ASSERT_EQ(WriteRecording(path, kW, kH, 1, 40'000'000), "");
+  auto source = Open("replay:" + path + "?loop=1");
+  ASSERT_NE(source, nullptr);
+  OwnedFrame frame(source->frame_bytes());
+  ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
+  const auto t0 = Clock::now();
+  for (int i = 0; i < 5; ++i)
+    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
+  const double s = Seconds(t0, Clock::now());
+  EXPECT_GE(s, 0.200 - 0.002);
+  EXPECT_LT(s, 0.200 + 0.5);
+}
+
 TEST(Replay, CorruptAndTruncatedFramesAreFrameLevelErrorsAndTheGoodOnesPlay) {
   const std::string path = Temp("bad.trrec");
   ASSERT_EQ(WriteRecording(path, kW, kH, 5), "");

@@ -65,6 +65,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadUri{"replay:/r.trrec?rate=5", "unknown option 'rate' for replay"},
         BadUri{"images:/seq?start=-1", "start='-1'"},
         BadUri{"images:/seq?rate=fast", "rate='fast'"},
+        BadUri{"images:/seq?rate=1e-300", "rate='1e-300': expected frames per second in [0.001"},
         BadUri{"v4l2:/dev/video0?format=mjpeg", "format='mjpeg': expected auto, grey, y16 or yuyv"},
         BadUri{"gige:GV01?packet_size=12", "packet_size='12'"},
         BadUri{"gige:GV01?resend=maybe", "resend='maybe'"},
