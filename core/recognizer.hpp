@@ -353,6 +353,10 @@ class Recognizer {
 
   [[nodiscard]] bool ok() const;
   [[nodiscard]] const std::string& error() const;
+  /// Empty, or why the calibration looks like another camera than the model was trained for
+  /// (CameraMismatch()): the recognizer runs, but callers should say so (detect, eval and
+  /// tribors-cell log it as a warning).
+  [[nodiscard]] const std::string& camera_warning() const;
 
   /// Allocation-free. The frame must have the camera's size.
   Result Recognize(const ImageView& frame);
@@ -409,5 +413,10 @@ class Recognizer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Empty when `camera` (binned by `binning` already) is close to the camera the model was
+/// trained for (focal lengths within 10%, principal point within 5% of the side), else a one-line
+/// description of the difference.
+std::string CameraMismatch(const model::CameraRecord& trained, const Camera& camera, int binning);
 
 }  // namespace tribors

@@ -135,6 +135,9 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
                             job.recognizer->error() + " (calibration " + c.calibration_file + ")");
       return kExitData;
     }
+    if (!job.recognizer->camera_warning().empty())
+      LogWarn("%s: %s (calibration %s)", path.c_str(), job.recognizer->camera_warning().c_str(),
+              c.calibration_file.c_str());
     if (const int k = job.recognizer->binning(); k > 1)
       LogInfo("%s: trained for %dx%d frames: the camera's %dx%d are binned by %d", path.c_str(),
               job.recognizer->camera().width(), job.recognizer->camera().height(),

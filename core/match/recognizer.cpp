@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -143,6 +144,7 @@ struct Recognizer::Impl {
   RecognizerOptions options;
   Clock& clock;
   std::string error;
+  std::string camera_warning;  ///< the calibration far from the camera the model was trained for
   bool ok = false;
 
   SegmentDetector detector;
@@ -239,6 +241,7 @@ struct Recognizer::Impl {
               std::to_string(kMaxBinning) + " times it, for binning)";
       return;
     }
+    camera_warning = CameraMismatch(c, camera, binning);
     frame_region = options.region;
     if (binning > 1) {
       binned.resize(static_cast<std::size_t>(camera.width()) *
@@ -1459,6 +1462,33 @@ bool Recognizer::ok() const {
 }
 const std::string& Recognizer::error() const {
   return impl_->error;
+}
+const std::string& Recognizer::camera_warning() const {
+  return impl_->camera_warning;
+}
+
+std::string CameraMismatch(const model::CameraRecord& trained, const Camera& camera, int binning) {
+  // Focal lengths within 10%, the principal point within 5% of the image's side: calibrations
+  // of one camera agree far better; beyond that the trained distance range and views no longer
+  // match what the camera sees.
+  const double kFocal = 0.10, kCentre = 0.05;
+  char text[320];
+  const char* what = nullptr;
+  if (std::abs(camera.fx() / trained.fx - 1.0) > kFocal ||
+      std::abs(camera.fy() / trained.fy - 1.0) > kFocal)
+    what = "focal length";
+  else if (std::abs(camera.cx() - trained.cx) > kCentre * trained.width ||
+           std::abs(camera.cy() - trained.cy) > kCentre * trained.height)
+    what = "principal point";
+  if (what == nullptr) return {};
+  std::snprintf(
+      text, sizeof text,
+      "the calibration's %s (fx %.1f, fy %.1f, cx %.1f, cy %.1f%s) is far from the camera "
+      "the model was trained for (fx %.1f, fy %.1f, cx %.1f, cy %.1f): recognition "
+      "expects that camera; train the model with this calibration",
+      what, camera.fx(), camera.fy(), camera.cx(), camera.cy(), binning > 1 ? ", binned" : "",
+      trained.fx, trained.fy, trained.cx, trained.cy);
+  return text;
 }
 Result Recognizer::Recognize(const ImageView& frame) {
   return impl_->Run(frame);

@@ -88,6 +88,9 @@ void RunDetect(const DetectArgs& a) {
   Recognizer rec(model, camera, limits, options, clock);
   if (!rec.ok())
     throw InputError(Where(a.model, 0, rec.error() + " (calibration " + a.camera + ")"));
+  if (!rec.camera_warning().empty())
+    std::fprintf(stderr, "tribors: warning: %s: %s (%s)\n", a.model.c_str(),
+                 rec.camera_warning().c_str(), a.camera.c_str());
   if (!a.overlay.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(a.overlay, ec);

@@ -119,6 +119,9 @@ struct GradedModel {
     rec = std::make_unique<Recognizer>(
         model, camera, limits, WithSearchArgs(RecognizerOptions{}, a.search, camera), clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
+    if (!rec->camera_warning().empty())
+      std::fprintf(stderr, "tribors: warning: %s: %s\n", path.c_str(),
+                   rec->camera_warning().c_str());
   }
   MappedFile file;
   model::ModelView model;

@@ -1,5 +1,7 @@
 #include "tools/common/calibration.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -205,13 +207,51 @@ Camera ReadCalibration(const std::string& path, const std::string& text) {
              "distortion_coefficients: value " + std::to_string(i + 1) +
                  " is not zero (only k1 k2 p1 p2 k3 are supported)");
   }
+  // A misspelt key (`distortion_coeffs`) left the lens without distortion, silently.
+  for (const StorageNode& e : root.children)
+    if (e.key != "distortion_coefficients" && e.key != "distortion_model" &&
+        e.key != "camera_matrix" &&
+        (e.key.rfind("distortion", 0) == 0 || e.key.rfind("camera_mat", 0) == 0))
+      Fail(path, &e,
+           "unknown key '" + EscapeControl(e.key) +
+               "' (expected distortion_coefficients, distortion_model or camera_matrix)");
   Camera cam(width, height, K.at(0, 0), K.at(1, 1), K.at(0, 2), K.at(1, 2), d);
   std::string why;
   if (!cam.IsValid(&why)) throw InputError(Where(path, 0, why));
+  if (const std::string odd = CameraImplausibility(cam); !odd.empty())
+    Fail(path, odd.rfind("distortion", 0) == 0 ? root.Find("distortion_coefficients") : k_node,
+         odd);
   return cam;
 }
 
 }  // namespace
+
+std::string CameraImplausibility(const Camera& cam) {
+  // Finite but no camera's: a focal length below 1 px or over 100 x the image's side, pixels
+  // more than 5:1 out of square, a principal point over 5 image sides from the centre (a region
+  // of a larger sensor keeps its own), distortion coefficients over 1000.
+  const double fx = cam.fx(), fy = cam.fy(), cx = cam.cx(), cy = cam.cy();
+  const double w = cam.width(), h = cam.height(), side = std::max(w, h);
+  char text[200];
+  auto say = [&](const char* what, double value, const char* expected) {
+    std::snprintf(text, sizeof text, "%s = %g: expected %s", what, value, expected);
+    return std::string(text);
+  };
+  if (fx < 1 || fx > 100 * side)
+    return say("camera_matrix: fx", fx, "1 .. 100 x the image's larger side [px]");
+  if (fy < 1 || fy > 100 * side)
+    return say("camera_matrix: fy", fy, "1 .. 100 x the image's larger side [px]");
+  if (fx / fy > 5 || fy / fx > 5) return say("camera_matrix: fx / fy", fx / fy, "0.2 .. 5");
+  if (std::abs(cx - 0.5 * w) > 5.0 * w)
+    return say("camera_matrix: cx", cx, "within 5 image widths of the centre [px]");
+  if (std::abs(cy - 0.5 * h) > 5.0 * h)
+    return say("camera_matrix: cy", cy, "within 5 image heights of the centre [px]");
+  const Distortion& d = cam.distortion();
+  for (const double k : {d.k1, d.k2, d.p1, d.p2, d.k3})
+    if (std::abs(k) > 1000)
+      return say("distortion_coefficients: a coefficient", k, "at most 1000 in size");
+  return {};
+}
 
 Camera LoadCalibration(const std::string& path) {
   std::error_code ec;

@@ -11,8 +11,14 @@
 
 namespace tribors::tools {
 
-/// Throws InputError `file:line: field: what was expected` on any problem.
+/// Throws InputError `file:line: field: what was expected` on any problem, values that no camera
+/// has included (CameraImplausibility) and keys that look like misspelt ones
+/// (`distortion_coeffs`).
 Camera LoadCalibration(const std::string& path);
+/// Empty, or `field = value: expected ...` for a finite value that no camera has: a focal length
+/// below 1 px or over 100 x the image's larger side, fx / fy beyond 5:1, a principal point more
+/// than 5 image sides from the centre, a distortion coefficient over 1000 in size.
+std::string CameraImplausibility(const Camera& camera);
 /// Writes the same format, with `comment` (one line, if any) at the top.
 void SaveCalibration(const std::string& path, const Camera& camera,
                      const std::string& comment = "");

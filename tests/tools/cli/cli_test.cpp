@@ -591,6 +591,33 @@ TEST(Cli, CaptureOptionsAreCheckedAndGrey16IsKeptWhenAsked) {
   EXPECT_NE(i8.out.find("grey8"), std::string::npos) << i8.out;
 }
 
+// A calibration of another camera than the model was trained for (here fx doubled): detect ran
+// and rejected every frame without a word. It still runs (a refined calibration of the same
+// camera differs a little), but says so.
+TEST(Cli, DetectWarnsWhenTheCalibrationIsFarFromTheModelsCamera) {
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string good = tribors::test::VispPath("mbt/cube/image0000.pgm");
+  const std::string far = tribors::test::TempDir() + "/far_camera.yaml";
+  std::ofstream(far) << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+                        "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                        "   data: [ 1095.5, 0., 338.7, 0., 1084.1, 234.5, 0., 0., 1. ]\n"
+                        "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n"
+                        "   dt: d\n   data: [ 0., 0., 0., 0., 0. ]\n";
+  const CliRun r = Tribors("detect --model " + model + " --camera " + far + " " + good);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("tribors: warning: " + model +
+                       ": the calibration's focal length (fx 1095.5, fy 1084.1"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("train the model with this calibration (" + far + ")"), std::string::npos)
+      << r.err;
+  const CliRun same = Tribors("detect --model " + model + " --camera " +
+                              tribors::test::DataPath("visp-cube/camera.yaml") + " " + good);
+  EXPECT_EQ(same.exit_code, 0) << same.err;
+  EXPECT_EQ(same.err, "");
+}
+
 TEST(Cli, DetectReportsEachBadImageOnItsOwnLineAndExitsThree) {
   const std::string model = tribors::test::CachedCubeModel();
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");

@@ -195,6 +195,49 @@ TEST(Calibration, FieldErrorsNameTheirLine) {
   }
 }
 
+// Finite values that no camera has were accepted (fx = 1e-30, cx = 1e9, k1 = 1e300), and a
+// misspelt distortion key left the lens undistorted without a word.
+TEST(Calibration, ImplausibleValuesAndMisspeltKeysAreRefused) {
+  const std::string head = "%YAML:1.0\nimage_width: 640\nimage_height: 480\n";
+  auto matrix = [](const char* data) {
+    return std::string("camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n") +
+           "   data: [ " + data + " ]\n";
+  };
+  const char* dist_k1 =
+      "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n"
+      "   dt: d\n   data: [ 1e300, 0., 0., 0., 0. ]\n";
+  const char* typo =
+      "distortion_coeffs: !!opencv-matrix\n   rows: 1\n   cols: 5\n"
+      "   dt: d\n   data: [ -0.4, 0., 0., 0., 0. ]\n";
+  const std::vector<BadText> cases = {
+      {head + matrix("1e-30, 0., 320., 0., 1e-30, 240., 0., 0., 1."), 4,
+       "camera_matrix: fx = 1e-30: expected 1 .. 100 x the image's larger side [px]"},
+      {head + matrix("1e300, 0., 320., 0., 1e300, 240., 0., 0., 1."), 4,
+       "camera_matrix: fx = 1e+300"},
+      {head + matrix("500., 0., 320., 0., 50., 240., 0., 0., 1."), 4,
+       "camera_matrix: fx / fy = 10: expected 0.2 .. 5"},
+      {head + matrix("500., 0., 1e9, 0., 500., 240., 0., 0., 1."), 4,
+       "camera_matrix: cx = 1e+09: expected within 5 image widths of the centre [px]"},
+      {head + matrix("500., 0., 320., 0., 500., -1e9, 0., 0., 1."), 4,
+       "camera_matrix: cy = -1e+09"},
+      {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + dist_k1, 9,
+       "distortion_coefficients: a coefficient = 1e+300: expected at most 1000 in size"},
+      {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + typo, 9,
+       "unknown key 'distortion_coeffs' (expected distortion_coefficients"},
+  };
+  for (const BadText& c : cases) {
+    const std::string path = WriteFile("implausible.yaml", c.text);
+    const std::string msg = ErrorOf(path);
+    EXPECT_NE(msg.find(path + ":" + std::to_string(c.line) + ": "), std::string::npos)
+        << c.text << "\n-> " << msg;
+    EXPECT_NE(msg.find(c.what), std::string::npos) << c.text << "\n-> " << msg;
+  }
+  // A region of a larger sensor keeps the sensor's principal point, off its own centre.
+  const std::string roi =
+      WriteFile("roi.yaml", head + matrix("2400., 0., 1224., 0., 2400., 1024., 0., 0., 1."));
+  EXPECT_EQ(ErrorOf(roi), "");
+}
+
 void ExpectSameCamera(const Camera& a, const Camera& b, const std::string& what) {
   EXPECT_EQ(a.width(), b.width()) << what;
   EXPECT_EQ(a.height(), b.height()) << what;
@@ -336,7 +379,7 @@ std::optional<Camera> ReadWithOpenCv(const std::string& path) {
     }
     Camera cam(static_cast<int>(w), static_cast<int>(h), k.at<double>(0, 0), k.at<double>(1, 1),
                k.at<double>(0, 2), k.at<double>(1, 2), d);
-    if (!cam.IsValid(nullptr)) return std::nullopt;
+    if (!cam.IsValid(nullptr) || !CameraImplausibility(cam).empty()) return std::nullopt;
     return cam;
   } catch (const std::exception&) {
     return std::nullopt;
@@ -452,7 +495,9 @@ TEST(Calibration, AgreesWithOpenCvsReaderOnGeneratedDocuments) {
   }
   std::printf("generated documents: %d accepted, %d refused by both; %d with a key twice\n",
               accepted, refused, twice);
-  EXPECT_GT(accepted, 1000);
+  // Both kinds well represented (987 / 2,653 with seed 36 since implausible cameras, random
+  // matrix values among them, are refused by both).
+  EXPECT_GT(accepted, 800);
   EXPECT_GT(refused, 1000);
 }
 
