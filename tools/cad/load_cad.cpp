@@ -249,6 +249,15 @@ Wireframe LoadCad(const std::string& path, const CadOptions& options,
                                " (expected .cao, .stl, .obj or .ply)"));
   }
   w.name = p.stem().string();
+  // Units are metres: a part tens of metres across is most likely a file in millimetres.
+  if (notes != nullptr && w.Diameter() > 10.0) {
+    char text[160];
+    std::snprintf(text, sizeof text,
+                  "the part is %.1f m across (units are metres): for a file in millimetres give "
+                  "--scale 0.001",
+                  w.Diameter());
+    notes->push_back(Where(path, 0, text));
+  }
   return w;
 }
 

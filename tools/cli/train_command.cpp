@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "core/lines/binning.hpp"
 #include "core/model/model_view.hpp"
@@ -92,7 +93,10 @@ void RunTrain(const TrainArgs& a) {
                   std::to_string(calibration.width()) + "x" + std::to_string(calibration.height()));
   CadOptions cad;
   cad.scale = a.scale;
-  const Wireframe model = LoadCad(a.cad, cad);
+  std::vector<std::string> cad_notes;
+  const Wireframe model = LoadCad(a.cad, cad, &cad_notes);
+  for (const std::string& n : cad_notes)  // what the import dropped or doubts: not silent
+    std::fprintf(stderr, "tribors train: note: %s\n", n.c_str());
   if (model.triangles.empty())
     throw InputError(Where(a.cad, 0, "the model has no faces (training renders need faces)"));
 

@@ -160,7 +160,10 @@ void RunRender(const RenderOptions& o) {
   const Camera camera = LoadCalibration(o.camera);
   CadOptions cad_options;
   cad_options.scale = o.scale;
-  Wireframe model = LoadCad(o.cad, cad_options);
+  std::vector<std::string> cad_notes;
+  Wireframe model = LoadCad(o.cad, cad_options, &cad_notes);
+  for (const std::string& n : cad_notes)  // what the import dropped or doubts: not silent
+    std::fprintf(stderr, "tribors render: note: %s\n", n.c_str());
   if (model.triangles.empty())
     throw InputError(Where(o.cad, 0, "the model has no faces to render"));
   if (o.poses.empty() && !sampled)

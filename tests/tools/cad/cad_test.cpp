@@ -318,6 +318,21 @@ TEST(CadTest, AStrayVertexFarAwayDoesNotWeldThePartFlat) {
   EXPECT_TRUE(noted);
 }
 
+// Units are metres: a part read 100 m across was most likely exported in millimetres, and
+// nothing suggested --scale 0.001 (a model trained on it finds nothing).
+TEST(CadTest, APartTensOfMetresAcrossGetsTheScaleHint) {
+  std::vector<std::string> notes;
+  LoadCad(Write("cube_in_mm.stl", BinaryStl(CubeMesh(100.0))), {}, &notes);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("the part is 173.2 m across (units are metres): for a file in "
+                          "millimetres give --scale 0.001"),
+            std::string::npos)
+      << notes[0];
+  notes.clear();
+  LoadCad(Write("cube_scaled.stl", BinaryStl(CubeMesh(100.0))), {0.001, 20.0}, &notes);
+  EXPECT_TRUE(notes.empty());
+}
+
 TEST(CadTest, MeshEdgesFollowTheCreaseAngle) {
   const Wireframe gentle = LoadCad(Write("bend10.stl", AsciiStl(BentStrip(10.0))));
   EXPECT_EQ(gentle.faces.size(), 2u);  // not coplanar, so two faces ...
