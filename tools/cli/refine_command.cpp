@@ -7,6 +7,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/model/model_view.hpp"
@@ -50,6 +51,19 @@ void RunRefine(const RefineArgs& a) {
   model::ModelView view;
   std::string error;
   if (!view.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));
+
+  // The same log under two names (a copy) counted its frames twice, as a log given twice did.
+  std::vector<std::pair<std::uint32_t, std::uint64_t>> hashes;
+  for (std::size_t i = 0; i < a.logs.size(); ++i) {
+    std::pair<std::uint32_t, std::uint64_t> h;
+    HashFile(a.logs[i], &h.first, &h.second);
+    for (std::size_t j = 0; j < i; ++j)
+      if (hashes[j] == h)
+        BadOption("--features", a.logs[i],
+                  "each log once: it holds the same bytes as " + a.logs[j] +
+                      " (its frames would count twice)");
+    hashes.push_back(h);
+  }
 
   std::vector<FeatureLog> logs;
   std::vector<std::string> notes;

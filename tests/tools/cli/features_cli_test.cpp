@@ -166,6 +166,25 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   EXPECT_THAT(strict.err, HasSubstr(cut + ": record " + std::to_string(matches - 1) + " at byte"));
 }
 
+// A copy of a log under another name passed the "each log once" check (same name or same file)
+// and counted its frames twice: refine grew a class from 138 to 205 triplets on one log's frames.
+TEST(FeaturesCli, RefineRefusesACopyOfALogGivenBesideIt) {
+  const std::string a = tribors::test::TempDir() + "/copy-a.trfl";
+  const std::string b = tribors::test::TempDir() + "/copy-b.trfl";
+  tribors::tools::FeatureLogInfo info;
+  info.model_crc = 0x11111111u;
+  info.model_name = "a.trbm";
+  info.image_width = 640;
+  info.image_height = 480;
+  tribors::tools::FeatureLogWriter(a, info).Close();
+  std::filesystem::copy_file(a, b, std::filesystem::copy_options::overwrite_existing);
+  const CliRun r = Tribors("refine --model " + CubeModel() + " --features " + a + " " + b + " -o " +
+                           tribors::test::TempDir() + "/copy-out.trbm");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("it holds the same bytes as " + a));
+}
+
 TEST(FeaturesCli, LogsOfDifferentModelsAreAnError) {
   const std::string a = tribors::test::TempDir() + "/model-a.trfl";
   const std::string b = tribors::test::TempDir() + "/model-b.trfl";
