@@ -1,5 +1,6 @@
 #include "core/model/model_view.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -168,8 +169,20 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
         c.azimuth_min, c.azimuth_max, c.elevation_min, c.elevation_max, c.roll_min, c.roll_max})
     if (!Finite(x)) return Fail(error, "camera: non-finite value");
   if (!(c.fx > 0 && c.fy > 0)) return Fail(error, "camera: focal lengths must be > 0");
+  // Finite but no camera's or no training's (a CRC-sealed file says what it likes): the bounds of
+  // tribors' calibrations and of `train`'s view options.
+  const double side = std::max(c.width, c.height);
+  if (!(c.fx >= 1 && c.fy >= 1 && c.fx <= 100 * side && c.fy <= 100 * side))
+    return Fail(error, "camera: focal lengths must be 1 .. 100 x the image's larger side");
   if (!(c.min_distance > 0 && c.min_distance <= c.max_distance))
     return Fail(error, "camera: distance range must satisfy 0 < min <= max");
+  if (!(c.max_distance <= 1e6)) return Fail(error, "camera: distance range beyond 1e6");
+  if (!(c.azimuth_min <= c.azimuth_max && c.azimuth_min >= -720 && c.azimuth_max <= 720) ||
+      !(c.elevation_min <= c.elevation_max && c.elevation_min >= -90 && c.elevation_max <= 90) ||
+      !(c.roll_min <= c.roll_max && c.roll_min >= -720 && c.roll_max <= 720))
+    return Fail(error,
+                "camera: view ranges must be min <= max (azimuth and roll within +-720 deg, "
+                "elevation within +-90 deg)");
 
   if (v.objects_.empty()) return Fail(error, "section objects: no object");
   // Objects tile the global arrays in order.
@@ -243,9 +256,14 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
         return Fail(error, r + ": prior must be in [0, 1] and spread >= 0");
       for (double x : {vc.rvec[0], vc.rvec[1], vc.rvec[2], vc.t[0], vc.t[1], vc.t[2]})
         if (!Finite(x)) return Fail(error, r + ": pose not finite");
-      if (!std::isfinite(vc.accept_min_matched) || !std::isfinite(vc.accept_min_explained) ||
-          !std::isfinite(vc.accept_max_residual_px) || vc.reserved != 0)
-        return Fail(error, r + ": bad verifier thresholds or reserved field");
+      // Thresholds a verifier can meet: a negative residual limit or an explained share above
+      // 1 made the class accept nothing, without a word.
+      if (!(vc.accept_min_matched >= 0 && vc.accept_min_matched <= 10000) ||
+          !(vc.accept_min_explained >= 0 && vc.accept_min_explained <= 1) ||
+          !(vc.accept_max_residual_px >= 0 && vc.accept_max_residual_px <= 1000) ||
+          vc.reserved != 0)
+        return Fail(error, r + ": bad verifier thresholds (matched 0..10000, explained 0..1, "
+                               "residual 0..1000 px) or reserved field");
       if (vc.triplet_begin != triplet_cursor ||
           !RangeOk(vc.triplet_begin, vc.triplet_count, v.triplets_.size()))
         return Fail(error, r + ": triplet range does not follow the previous class");

@@ -206,6 +206,22 @@ TEST(ModelFile, HostileButCorrectlySealedFilesAreRejectedWithAReason) {
       {"p_T", [](ModelData* d) { d->triplets[3].p_t = -0.1f; }, "p_T"},
       {"camera", [](ModelData* d) { d->camera.fx = -1; }, "camera"},
       {"distances", [](ModelData* d) { d->camera.min_distance = 2; }, "distance"},
+      // Finite but nonsense: a 1e-300 px focal length, a 1e300 m distance, reversed or
+      // impossible view ranges, thresholds no pose meets (the class accepted nothing).
+      {"fx 1e-300", [](ModelData* d) { d->camera.fx = 1e-300; }, "focal lengths must be 1 .."},
+      {"distance 1e300", [](ModelData* d) { d->camera.max_distance = 1e300; }, "beyond 1e6"},
+      {"elevation", [](ModelData* d) { d->camera.elevation_min = -300; }, "view ranges"},
+      {"azimuth reversed",
+       [](ModelData* d) {
+         d->camera.azimuth_min = 360;
+         d->camera.azimuth_max = 0;
+       },
+       "view ranges"},
+      {"negative residual limit",
+       [](ModelData* d) { d->view_classes[0].accept_max_residual_px = -5; },
+       "view_classes[0]: bad verifier thresholds"},
+      {"explained above 1", [](ModelData* d) { d->view_classes[1].accept_min_explained = 7; },
+       "view_classes[1]: bad verifier thresholds"},
       {"name", [](ModelData* d) { std::memset(d->objects[0].name, 'x', kNameBytes); }, "name"},
       // `detect` wrote no line at all for such a model (its JSON output threw on the name).
       {"name not UTF-8", [](ModelData* d) { std::strcpy(d->objects[0].name, "cube\xff"); },
