@@ -142,13 +142,17 @@ std::string FeatureFrameError(const FeatureFrame& frame) {
             kOrthonormalTolerance &&
         p.R.determinant() > 0))
     return "pose rotation is not orthonormal";
-  if (!std::isfinite(frame.score)) return "score is not finite";
-  constexpr double kFloatMax = std::numeric_limits<float>::max();
+  // What a verified match can be: the part in front of the camera, a score (the explained share)
+  // in [0, 1], segments of an image (sides up to 65535 px); refine took a pose behind the
+  // camera, end points near 1e30 and a score of -1e30 into a model.
+  if (!(p.t.z() > 0)) return "pose puts the part behind the camera (tz <= 0)";
+  if (!(frame.score >= 0 && frame.score <= 1)) return "score is not in [0, 1]";
+  constexpr double kMaxCoordinate = 1e6;  // [px]
   for (std::size_t i = 0; i < frame.segments.size(); ++i) {
     const Line2& s = frame.segments[i];
     for (double v : {s.x1, s.y1, s.x2, s.y2})
-      if (!(std::abs(v) <= kFloatMax))
-        return "segment " + std::to_string(i) + " has a non-finite end point";
+      if (!(std::abs(v) <= kMaxCoordinate))
+        return "segment " + std::to_string(i) + " has an end point beyond 1e6 px (or not finite)";
   }
   // Without allocating (the cell appends in its loop): matches <= segments <= 512, so the edge
   // and segment ids fit arrays on the stack, sorted to find one given twice.

@@ -348,6 +348,25 @@ TEST(FeatureLog, InconsistentContentsAreRejectedWithValidCrcs) {
   WriteBytes(bad, b, b.size());
   EXPECT_THAT(LoadError(bad), HasSubstr(where + "pose is not finite"));
 
+  // Finite but no verified match's: the part behind the camera, a score outside [0, 1], an end
+  // point near 1e30 (refine took them into a model).
+  auto patched = [&](std::size_t offset, const void* value, std::size_t size) {
+    std::vector<std::uint8_t> c = bytes;
+    std::memcpy(c.data() + r1 + offset, value, size);
+    Resign(c, r1);
+    WriteBytes(bad, c, c.size());
+    return LoadError(bad);
+  };
+  const double behind = -0.5;
+  EXPECT_THAT(patched(offsetof(FeatureRecordHeader, t) + 16, &behind, sizeof behind),
+              HasSubstr(where + "pose puts the part behind the camera (tz <= 0)"));
+  const float low = -1e30f;
+  EXPECT_THAT(patched(offsetof(FeatureRecordHeader, score), &low, sizeof low),
+              HasSubstr(where + "score is not in [0, 1]"));
+  const float far = 1e30f;
+  EXPECT_THAT(patched(sizeof(FeatureRecordHeader), &far, sizeof far),
+              HasSubstr(where + "segment 0 has an end point beyond 1e6 px"));
+
   // A segment count that does not fit the record size.
   b = bytes;
   const std::uint32_t seven = 7;
