@@ -371,6 +371,12 @@ TriangleMesh PlyReader::Read(std::vector<std::string>* notes) {
     if (tokens.Next(&tok)) {
       FailLine(tokens.line(), "unexpected data " + Quote(tok) + " after the last element");
     }
+  } else if (pos_ != data_.size()) {
+    // Bytes after the last element: a header that announces fewer elements than the file holds
+    // (those faces were dropped without a word), or a damaged file.
+    FailByte(pos_, std::to_string(data_.size() - pos_) +
+                       " bytes after the last element (the header announces fewer elements than "
+                       "the file holds?)");
   }
   std::size_t degenerate = 0;
   for (const Face& f : faces) {

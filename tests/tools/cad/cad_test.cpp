@@ -411,6 +411,17 @@ TEST(CadTest, MalformedInputFromTheTest) {
   std::string ply = BinaryPly(cube, false);
   ply.resize(ply.size() - 40);
   EXPECT_NE(LoadError(Write("cut.ply", ply)).find("truncated binary PLY"), std::string::npos);
+  // Binary PLY with bytes after the last element: junk, or a header that announces fewer faces
+  // than the file holds (both loaded silently, the faces past the count dropped).
+  std::string junk = BinaryPly(cube, false) + std::string(200, 'j');
+  EXPECT_NE(LoadError(Write("junk.ply", junk)).find("200 bytes after the last element"),
+            std::string::npos);
+  std::string fewer = BinaryPly(cube, true);
+  const std::size_t count = fewer.find("element face 12");
+  ASSERT_NE(count, std::string::npos);
+  fewer.replace(count, 15, "element face 10");
+  EXPECT_NE(LoadError(Write("fewer.ply", fewer)).find("bytes after the last element"),
+            std::string::npos);
   // Binary PLY with an out-of-range index.
   std::string bad = PlyHeader("binary_little_endian", cube, false);
   for (const auto& v : cube.v) {
