@@ -179,6 +179,12 @@ void RunCapture(const CaptureOptions& o) {
   progress(true);
   source->stop();
   source->close();
+  // On disk before "wrote N frames" is printed: a power loss right after capture lost frames,
+  // and a write error that only fdatasync reports (NFS, a full thin volume) went unnoticed.
+  if (!failed && writer.flush() != 0) {
+    stop_reason = writer.reason();
+    failed = true;
+  }
   if (writer.close() != 0 && !failed) {
     stop_reason = writer.reason();
     failed = true;

@@ -67,7 +67,8 @@ void RunInfo(const std::string& path) {
       reader.count_stale() ? "; count stale: writer was interrupted" : "");
   std::printf("good:        %" PRIu64 "\n", good);
   if (good > 1) {
-    const double seconds = static_cast<double>(last_ts - first_ts) * 1e-9;
+    // In double: two timestamps far apart (a crafted or a camera-reset clock) overflow int64.
+    const double seconds = (static_cast<double>(last_ts) - static_cast<double>(first_ts)) * 1e-9;
     std::printf("duration:    %.3f s, %.2f fps\n", seconds,
                 seconds > 0 ? static_cast<double>(good - 1) / seconds : 0.0);
   }
@@ -78,9 +79,7 @@ void RunInfo(const std::string& path) {
 void RunExport(const std::string& path, const std::string& dir, long first, long count) {
   RecordingReader reader;
   OpenOrThrow(reader, path);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw InputError(Where(dir, 0, "cannot create directory: " + ec.message()));
+  // The arguments first: a refused export leaves no directory behind.
   if (first < 0) throw InputError(Where("--first", 0, "expected a frame index >= 0"));
   if (static_cast<std::uint64_t>(first) >= reader.frame_count())
     throw InputError(Where("--first", 0,
@@ -88,10 +87,14 @@ void RunExport(const std::string& path, const std::string& dir, long first, long
                                std::to_string(reader.frame_count()) + " frames of " + path));
   if (count == 0 || count < -1)
     throw InputError(Where("--count", 0, std::to_string(count) + ": expected a frame count >= 1"));
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(Where(dir, 0, "cannot create directory: " + ec.message()));
+  // first < frame_count(): the frames left cannot overflow, first + count could.
+  const std::uint64_t left = reader.frame_count() - static_cast<std::uint64_t>(first);
   const std::uint64_t end =
-      count < 0 ? reader.frame_count()
-                : std::min<std::uint64_t>(reader.frame_count(),
-                                          static_cast<std::uint64_t>(first + count));
+      static_cast<std::uint64_t>(first) +
+      (count < 0 ? left : std::min<std::uint64_t>(left, static_cast<std::uint64_t>(count)));
   const int bpp = camera::BytesPerPixel(reader.format());
   std::uint64_t written = 0, bad = 0;
   for (std::uint64_t i = static_cast<std::uint64_t>(first); i < end; ++i) {
