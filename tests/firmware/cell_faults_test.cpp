@@ -50,6 +50,7 @@
 #include "tests/support/cell_handshake.hpp"
 #include "tests/support/cell_soak.hpp"
 #include "tests/support/run_command.hpp"
+#include "tests/support/sanitizers.hpp"
 
 namespace tribors::cell {
 namespace {
@@ -365,7 +366,14 @@ TEST(CellFaults, SigtermWhileTheCameraOpensStopsWithinASecondAndAHalf) {
   std::printf("stopped %.0f ms after SIGTERM (%s)\n", stop_ms,
               guard ? "the start guard ended it" : "the start had returned");
   EXPECT_EQ(cell.exit_code(), kExitOk) << cell.log();
-  EXPECT_LT(stop_ms, 1500.0) << cell.log();
+#if defined(TRIBORS_UNDER_TSAN)
+  // Under ThreadSanitizer the stop took 2.0 s (its deferred signal handling and slow exit): the
+  // bound only checks that it ends; the release and ASan runs check the 1 s guard.
+  constexpr double kLimitMs = 3500.0;
+#else
+  constexpr double kLimitMs = 1500.0;
+#endif
+  EXPECT_LT(stop_ms, kLimitMs) << cell.log();
 }
 
 TEST(CellFaults, KilledWhileWritingARecordingPlaysToItsLastCompleteFrame) {
