@@ -39,8 +39,7 @@ bool WaitStatus(modbus_t* ctx, std::uint16_t mask, std::uint16_t want, std::uint
 TEST(CellGige, FakeCameraToModbusResults) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
   test::Pattern pattern;
-  for (int i = 0; i < test::kImages; ++i)
-    pattern.images.push_back(test::LoadCube(i));
+  pattern.images = test::CubeImages();
   const std::string serial = "TRBCELL" + std::to_string(getpid() % 10000);
   test::FakeCamera fake(serial, &pattern);
   ASSERT_TRUE(fake.running()) << "the fake camera could not bind 127.0.0.1:3956";
@@ -117,8 +116,7 @@ TEST(CellGige, FakeCameraToModbusResults) {
 TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
   test::Pattern pattern;
-  for (int i = 0; i < test::kImages; ++i)
-    pattern.images.push_back(test::LoadCube(i));
+  pattern.images = test::CubeImages();
   const std::string serial = "TRBSTOP" + std::to_string(getpid() % 10000);
   auto fake = std::make_unique<test::FakeCamera>(serial, &pattern);
   ASSERT_TRUE(fake->running()) << "the fake camera could not bind 127.0.0.1:3956";
@@ -212,8 +210,7 @@ TEST(CellGige, CameraStoppedAndStartedAgainUnderTheRunningCell) {
 TEST(CellGige, ShutdownDuringAReconnectEndsWithinASecond) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
   test::Pattern pattern;
-  for (int i = 0; i < test::kImages; ++i)
-    pattern.images.push_back(test::LoadCube(i));
+  pattern.images = test::CubeImages();
   const std::string serial = "TRBSHUT" + std::to_string(getpid() % 10000);
   auto fake = std::make_unique<test::FakeCamera>(serial, &pattern);
   ASSERT_TRUE(fake->running()) << "the fake camera could not bind 127.0.0.1:3956";

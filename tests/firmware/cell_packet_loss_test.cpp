@@ -134,10 +134,9 @@ LossRun RunWithPacketLoss(double lost_ratio, const std::string& serial, test::Pa
 TEST(CellPacketLoss, GvspPacketLossEveryTriggerOneResultDeliveredFramesBitExact) {
   ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
   test::Pattern pattern;
-  for (int i = 0; i < test::kImages; ++i) {
-    pattern.images.push_back(test::LoadCube(i));
-    ASSERT_EQ(pattern.images.back().size(), static_cast<std::size_t>(test::kW * test::kH));
-  }
+  pattern.images = test::CubeImages();
+  for (const auto& image : pattern.images)
+    ASSERT_EQ(image.size(), static_cast<std::size_t>(test::kW * test::kH));
   DirectRecognizer direct;
   ASSERT_NE(direct.recognizer, nullptr);
   const std::string base = "TRBL" + std::to_string(getpid() % 100000);

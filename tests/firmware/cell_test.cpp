@@ -1100,19 +1100,29 @@ class ScriptedCamera final : public FixedFrameCamera {
   int grabs_ = 0;
 };
 
-TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt) {
-  CellConfig c = BaseConfig("scripted:");
-  c.camera.timeout_ms = 200;
-  c.trigger = TriggerSource::kModbus;
-  c.overwrite_unacknowledged = false;
-  c.modbus_enabled = true;
-  std::atomic<int> mode{ScriptedCamera::kFrames};
-  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
+/// A Modbus-triggered cell (grab timeout 200 ms, results not overwritten) whose camera is a
+/// ScriptedCamera of cube frame 0 doing what `mode` says. Outlives the Cell made from it.
+struct ScriptedCell {
+  explicit ScriptedCell(std::atomic<int>* mode)
+      : config(BaseConfig("scripted:")), frame(tools::ReadGrey(test::CubeFramePath(0))) {
+    config.camera.timeout_ms = 200;
+    config.trigger = TriggerSource::kModbus;
+    config.overwrite_unacknowledged = false;
+    config.modbus_enabled = true;
+    hooks.make_source = [this, mode](const std::string&, std::string*) {
+      return std::make_unique<ScriptedCamera>(frame, mode);
+    };
+  }
+  CellConfig config;
+  cv::Mat frame;
   CellHooks hooks;
-  hooks.make_source = [&](const std::string&, std::string*) {
-    return std::make_unique<ScriptedCamera>(frame, &mode);
-  };
-  Cell cell(c, hooks);
+};
+
+TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt) {
+  std::atomic<int> mode{ScriptedCamera::kFrames};
+  const ScriptedCell scripted(&mode);
+  const CellConfig& c = scripted.config;
+  Cell cell(c, scripted.hooks);
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;
   test::CellLoop loop(cell);
@@ -1159,18 +1169,10 @@ TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt
 // to 0, and the PLC never heard of the failed reload again. Now the standing code comes back;
 // CLEAR ERROR ends it.
 TEST(Cell, AStandingErrorComesBackAfterACameraErrorClearsItself) {
-  CellConfig c = BaseConfig("scripted:");
-  c.camera.timeout_ms = 200;
-  c.trigger = TriggerSource::kModbus;
-  c.overwrite_unacknowledged = false;
-  c.modbus_enabled = true;
   std::atomic<int> mode{ScriptedCamera::kFrames};
-  const cv::Mat frame = tools::ReadGrey(test::CubeFramePath(0));
-  CellHooks hooks;
-  hooks.make_source = [&](const std::string&, std::string*) {
-    return std::make_unique<ScriptedCamera>(frame, &mode);
-  };
-  Cell cell(c, hooks);
+  const ScriptedCell scripted(&mode);
+  const CellConfig& c = scripted.config;
+  Cell cell(c, scripted.hooks);
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;
   CellConfig bad = c;

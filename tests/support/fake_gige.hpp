@@ -72,6 +72,14 @@ inline std::vector<std::uint8_t> LoadCube(int index) {
                                    file.begin() + info.data_offset + kW * kH);
 }
 
+/// The kImages cube frames a Pattern serves (each empty when unreadable).
+inline std::vector<std::vector<std::uint8_t>> CubeImages() {
+  std::vector<std::vector<std::uint8_t>> images;
+  for (int i = 0; i < kImages; ++i)
+    images.push_back(LoadCube(i));
+  return images;
+}
+
 class FakeCamera {
  public:
   FakeCamera(const std::string& serial, Pattern* pattern, double lost_ratio = 0.0) {

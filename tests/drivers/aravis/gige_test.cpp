@@ -24,22 +24,21 @@ namespace tribors::camera {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using test::CubeImages;
 using test::Expected;
 using test::FakeCamera;
 using test::kH;
 using test::kImages;
 using test::kW;
-using test::LoadCube;
 using test::Pattern;
 
 class GigeFake : public ::testing::Test {
  protected:
   void SetUp() override {
     ASSERT_TRUE(tribors::test::HaveVisp()) << "visp-images-data is not installed";
-    for (int i = 0; i < kImages; ++i) {
-      pattern_.images.push_back(LoadCube(i));
-      ASSERT_EQ(pattern_.images.back().size(), static_cast<std::size_t>(kW * kH));
-    }
+    pattern_.images = CubeImages();
+    for (const auto& image : pattern_.images)
+      ASSERT_EQ(image.size(), static_cast<std::size_t>(kW * kH));
     serial_ = "TRB" + std::to_string(::getpid() % 100000) + "_" +
               ::testing::UnitTest::GetInstance()->current_test_info()->name();
     serial_ = serial_.substr(0, 15);

@@ -61,7 +61,8 @@ std::string Images() {
   for (int i : {0, 1, 2, 40, 80, 120, 160, 200}) {
     char name[32];
     std::snprintf(name, sizeof(name), "mbt/cube/image%04d.pgm", i);
-    images += " " + tribors::test::VispPath(name);
+    images += ' ';  // not `" " + path`: g++ 12 -O3 reports a false -Wrestrict on that here
+    images += tribors::test::VispPath(name);
   }
   return images;
 }
@@ -166,17 +167,22 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   EXPECT_THAT(strict.err, HasSubstr(cut + ": record " + std::to_string(matches - 1) + " at byte"));
 }
 
+/// A feature log without frames, of a 640x480 model with CRC `crc` named `model_name`.
+void WriteEmptyLog(const std::string& path, std::uint32_t crc, std::string model_name) {
+  tribors::tools::FeatureLogInfo info;
+  info.model_crc = crc;
+  info.model_name = std::move(model_name);
+  info.image_width = 640;
+  info.image_height = 480;
+  tribors::tools::FeatureLogWriter(path, info).Close();
+}
+
 // A copy of a log under another name passed the "each log once" check (same name or same file)
 // and counted its frames twice: refine grew a class from 138 to 205 triplets on one log's frames.
 TEST(FeaturesCli, RefineRefusesACopyOfALogGivenBesideIt) {
   const std::string a = tribors::test::TempDir() + "/copy-a.trfl";
   const std::string b = tribors::test::TempDir() + "/copy-b.trfl";
-  tribors::tools::FeatureLogInfo info;
-  info.model_crc = 0x11111111u;
-  info.model_name = "a.trbm";
-  info.image_width = 640;
-  info.image_height = 480;
-  tribors::tools::FeatureLogWriter(a, info).Close();
+  WriteEmptyLog(a, 0x11111111u, "a.trbm");
   std::filesystem::copy_file(a, b, std::filesystem::copy_options::overwrite_existing);
   const CliRun r = Tribors("refine --model " + CubeModel() + " --features " + a + " " + b + " -o " +
                            tribors::test::TempDir() + "/copy-out.trbm");
@@ -188,15 +194,8 @@ TEST(FeaturesCli, RefineRefusesACopyOfALogGivenBesideIt) {
 TEST(FeaturesCli, LogsOfDifferentModelsAreAnError) {
   const std::string a = tribors::test::TempDir() + "/model-a.trfl";
   const std::string b = tribors::test::TempDir() + "/model-b.trfl";
-  tribors::tools::FeatureLogInfo info;
-  info.model_crc = 0x11111111u;
-  info.model_name = "a.trbm";
-  info.image_width = 640;
-  info.image_height = 480;
-  tribors::tools::FeatureLogWriter(a, info).Close();
-  info.model_crc = 0x22222222u;
-  info.model_name = "b.trbm";
-  tribors::tools::FeatureLogWriter(b, info).Close();
+  WriteEmptyLog(a, 0x11111111u, "a.trbm");
+  WriteEmptyLog(b, 0x22222222u, "b.trbm");
   const CliRun r = Tribors("features info " + a + " " + b);
   EXPECT_EQ(r.exit_code, 3);
   EXPECT_EQ(Lines(r.err), 1) << r.err;
