@@ -347,6 +347,22 @@ using test::PlayedFrames;
 using test::RecordingCheck;
 using test::RecordingInfo;
 
+/// Waits until process `pid` has a handler for `sig` (the SigCgt mask of /proc/PID/status).
+bool WaitUntilSignalCaught(pid_t pid, int sig, int timeout_ms) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  const std::string path = "/proc/" + std::to_string(pid) + "/status";
+  while (std::chrono::steady_clock::now() < end) {
+    std::ifstream status(path);
+    for (std::string line; std::getline(status, line);) {
+      if (line.rfind("SigCgt:", 0) != 0) continue;
+      const unsigned long long mask = std::stoull(line.substr(7), nullptr, 16);
+      if ((mask >> (sig - 1)) & 1ull) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
 // SIGTERM while Start() opens a GigE camera that does not answer (a TEST-NET address: Aravis
 // waits 5 x 500 ms for its GVCP reply; it exited 2.6 s after the signal): the start guard ends
 // the process 1 s after the signal. Where the network refuses the address at once, the start
@@ -355,7 +371,11 @@ TEST(CellFaults, SigtermWhileTheCameraOpensStopsWithinASecondAndAHalf) {
   const std::string config = test::WriteTextFile(
       "gige_start.toml", CellConfigText("gige:192.0.2.1", "modbus", test::FreePort(), ""));
   CellChild cell(config, "gige_start");
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));  // models loaded, camera opening
+  // Once SIGTERM has its handler (installed right before Start()), the cell is in Start(): opening
+  // the camera. A fixed wait was too short under ThreadSanitizer on a loaded machine (the signal
+  // then ended the process by its default action).
+  ASSERT_TRUE(WaitUntilSignalCaught(cell.pid(), SIGTERM, 30000)) << cell.log();
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ASSERT_TRUE(cell.running()) << cell.log();
   const auto t0 = std::chrono::steady_clock::now();
   cell.Signal(SIGTERM);
