@@ -356,8 +356,8 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
   EXPECT_FALSE(std::filesystem::exists(out)) << out;
   // --first + --count past the int64 range: the frames from --first to the end.
   const std::string tail = out + "_tail";
-  const CliRun big = Tribors("recording export " + rec + " -o " + tail +
-                             " --first 1 --count 9223372036854775807");
+  const CliRun big =
+      Tribors("recording export " + rec + " -o " + tail + " --first 1 --count 9223372036854775807");
   EXPECT_EQ(big.exit_code, 0) << big.err;
   EXPECT_NE(big.out.find("exported 2 frames"), std::string::npos) << big.out;
 }
