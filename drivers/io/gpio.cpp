@@ -377,8 +377,7 @@ void Gpio::Impl::Run(bool initial_raw) {
         // Pulses asked for since the last wake-up beyond the first, and a pulse still running,
         // merge into this one: each is a result the PLC does not see as a pulse of its own.
         std::uint64_t merged = p - seen[i] - 1;
-        timers[i].Update(now);
-        if (timers[i].active()) ++merged;
+        if (timers[i].Update(now)) ++merged;  // Update() returns whether it still runs
         seen[i] = p;
         timers[i].Start(now);
         // PASS and REJECT are never active together: the newer result ends the other's pulse.
