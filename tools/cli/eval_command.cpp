@@ -120,8 +120,8 @@ struct GradedModel {
         model, camera, limits, WithSearchArgs(RecognizerOptions{}, a.search, camera), clock);
     if (!rec->ok()) throw InputError(Where(path, 0, rec->error()));
     if (!rec->camera_warning().empty())
-      std::fprintf(stderr, "tribors: warning: %s: %s\n", path.c_str(),
-                   rec->camera_warning().c_str());
+      std::fprintf(stderr, "tribors: warning: %s: %s (%s)\n", path.c_str(),
+                   rec->camera_warning().c_str(), a.camera.c_str());
   }
   MappedFile file;
   model::ModelView model;
