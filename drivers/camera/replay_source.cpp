@@ -92,10 +92,18 @@ int ReplaySource::start() {
   next_ = 0;
   loops_ = 0;
   sequence_ = 0;
+  clock_jumps_ = 0;
   base_set_ = false;
   last_interval_ns_ = 0;
   state_ = SourceState::kRunning;
   return 0;
+}
+
+bool ReplaySource::IsClockJump(std::int64_t stamp_ns) const {
+  if (stamp_ns < last_stamp_ns_) return true;
+  std::int64_t gap = 0;
+  if (__builtin_sub_overflow(stamp_ns, last_stamp_ns_, &gap)) return true;
+  return options_.max_gap_s > 0.0 && static_cast<double>(gap) > options_.max_gap_s * 1e9;
 }
 
 int ReplaySource::grab(FrameSlot& slot, int timeout_ms) {
@@ -142,12 +150,14 @@ int ReplaySource::grab(FrameSlot& slot, int timeout_ms) {
       base_stamp_ns_ = f.timestamp_ns;
     } else if (base_stamp_ns_ == INT64_MIN) {
       base_stamp_ns_ = f.timestamp_ns;
-    } else if (sequence_ > 0 && f.timestamp_ns < last_stamp_ns_) {
+    } else if (sequence_ > 0 && IsClockJump(f.timestamp_ns)) {
       // The recorded clock went back (a camera that restarted or reconnected, or camera and
-      // system timestamps mixed): pace on from here, one recorded interval after the last frame,
-      // instead of playing the rest as fast as possible.
+      // system timestamps mixed), or jumped further ahead than any real pause: pace on from
+      // here, one recorded interval after the last frame, instead of playing the rest as fast
+      // as possible or waiting out the jump.
       base_clock_ns_ = last_target_ns_ + last_interval_ns_;
       base_stamp_ns_ = f.timestamp_ns;
+      ++clock_jumps_;
     }
     std::int64_t target = now;
     std::int64_t since_base = 0;
@@ -165,7 +175,7 @@ int ReplaySource::grab(FrameSlot& slot, int timeout_ms) {
     SleepUntilNs(target);
     std::int64_t interval = 0;
     if (sequence_ > 0 && !__builtin_sub_overflow(f.timestamp_ns, last_stamp_ns_, &interval) &&
-        interval >= 0)
+        interval >= 0 && !IsClockJump(f.timestamp_ns))
       last_interval_ns_ =
           static_cast<std::int64_t>(std::min(1e18, static_cast<double>(interval) / options_.speed));
     last_target_ns_ = target;

@@ -9,6 +9,10 @@
 /// the frame index in reason(); the next grab() continues with the following frame.
 /// Delivered slots carry the recorded frame id and timestamp (recorded clock); `sequence`
 /// counts deliveries. The mapping is the buffer pool: grab() copies one frame into the slot.
+/// A recorded clock that goes back, or jumps ahead by more than `max_gap_s`, is a clock jump:
+/// the frame after it plays one recorded interval after the last, and pacing goes on from
+/// there (a camera clock reset on reconnect, or a corrupt timestamp 30 years ahead, which
+/// otherwise stalled the replay in timeouts).
 
 #include <cstdint>
 #include <string>
@@ -25,6 +29,8 @@ struct ReplayOptions {
   ReplayPace pace = ReplayPace::kRecorded;
   bool loop = false;
   double speed = 1.0;  ///< playback speed factor for kRecorded (2: twice as fast)
+  /// [s] recorded gaps longer than this are clock jumps (0: waits out any gap)
+  double max_gap_s = 60.0;
 };
 
 class ReplaySource final : public FrameSource {
@@ -44,14 +50,20 @@ class ReplaySource final : public FrameSource {
   [[nodiscard]] std::uint64_t next_index() const { return next_; }
   /// [loops] completed (loop mode).
   [[nodiscard]] std::uint64_t loops() const { return loops_; }
+  /// Clock jumps paced over (the recorded clock going back or a gap over max_gap_s).
+  [[nodiscard]] std::uint64_t clock_jumps() const { return clock_jumps_; }
 
  private:
+  // Whether the recorded clock jumps between the last delivered frame and `stamp_ns`.
+  [[nodiscard]] bool IsClockJump(std::int64_t stamp_ns) const;
+
   std::string path_;
   ReplayOptions options_;
   RecordingReader reader_;
   std::uint64_t next_ = 0;
   std::uint64_t loops_ = 0;
   std::uint64_t sequence_ = 0;
+  std::uint64_t clock_jumps_ = 0;
   bool base_set_ = false;
   std::int64_t base_clock_ns_ = 0;     // steady clock at the base frame
   std::int64_t base_stamp_ns_ = 0;     // recorded timestamp of the base frame

@@ -2,7 +2,6 @@
 
 #include <cerrno>
 #include <charconv>
-#include <cstdlib>
 
 #include "core/util/printable.hpp"
 #include "drivers/camera/gige_source.hpp"
@@ -43,11 +42,14 @@ bool ParseInt(const std::string& v, long lo, long hi, long* out) {
   return true;
 }
 
+// A plain decimal number, as ParseInt takes integers: from_chars takes no leading space, '+' or
+// hexadecimal ("speed= 2" and "speed=0x2" were read as 2 by strtod), and its result does not
+// depend on the locale.
 bool ParseDouble(const std::string& v, double lo, double hi, double* out) {
-  if (v.empty()) return false;
-  char* end = nullptr;
-  const double value = std::strtod(v.c_str(), &end);
-  if (end != v.c_str() + v.size() || !(value >= lo) || !(value <= hi)) return false;
+  double value = 0.0;
+  const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), value);
+  if (ec != std::errc() || end != v.data() + v.size() || !(value >= lo) || !(value <= hi))
+    return false;
   *out = value;
   return true;
 }
@@ -143,7 +145,7 @@ std::unique_ptr<FrameSource> CreateFrameSource(std::string_view uri, std::string
   const std::string full(uri);
 
   if (u.scheme == "replay") {
-    if (!CheckKeys(uri, u, {"pace", "loop", "speed"}, error)) return nullptr;
+    if (!CheckKeys(uri, u, {"pace", "loop", "speed", "max_gap"}, error)) return nullptr;
     ReplayOptions options;
     if (const auto* v = u.option("pace")) {
       if (*v == "recorded") {
@@ -161,6 +163,10 @@ std::unique_ptr<FrameSource> CreateFrameSource(std::string_view uri, std::string
     }
     if (const auto* v = u.option("speed"); v && !ParseDouble(*v, 0.01, 100.0, &options.speed)) {
       *error = BadValue(uri, "speed", *v, "a factor in [0.01, 100]");
+      return nullptr;
+    }
+    if (const auto* v = u.option("max_gap"); v && !ParseDouble(*v, 0.0, 1e6, &options.max_gap_s)) {
+      *error = BadValue(uri, "max_gap", *v, "seconds in [0, 1e6] (0: wait out any gap)");
       return nullptr;
     }
     return std::make_unique<ReplaySource>(u.target, options, full);

@@ -111,6 +111,51 @@ TEST(Replay, RecordedPaceGoesOnAfterTheTimestampsJumpBack) {
   ExpectFortyMillisecondPace("replay:" + path);
 }
 
+// A timestamp far ahead (a corrupt clock, 30 years on) is a clock jump like one that goes
+// back: the frames after it are paced on 40 ms apart. The replay used to wait out the gap,
+// every grab() a timeout, until the caller gave up. With max_gap=0 the gap is waited out.
+void WriteForwardJump(const std::string& path) {
+  RecordingWriter writer;
+  ASSERT_EQ(writer.open(path, kW, kH, PixelFormat::kGrey8, RecordingMetadata{}), 0)
+      << writer.reason();
+  const std::int64_t stamps_ns[] = {1'000'000'000,
+                                    1'040'000'000,
+                                    1'080'000'000,
+                                    1'000'000'000'000'000'000,
+                                    1'000'000'000'040'000'000,
+                                    1'000'000'000'080'000'000};
+  for (int i = 0; i < 6; ++i) {
+    const auto f = MakeFrame(kW, kH, i);
+    ASSERT_EQ(writer.write(f.data(), kW, 100 + i, stamps_ns[i]), 0);
+  }
+  ASSERT_EQ(writer.close(), 0);
+}
+
+TEST(Replay, RecordedPaceGoesOnAfterATimestampFarAhead) {
+  const std::string path = Temp("ahead.trrec");
+  WriteForwardJump(path);
+  ExpectFortyMillisecondPace("replay:" + path);
+  auto source = Open("replay:" + path);
+  ASSERT_NE(source, nullptr);
+  OwnedFrame frame(source->frame_bytes());
+  for (int i = 0; i < 6; ++i)
+    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << "frame " << i << ": " << source->reason();
+  EXPECT_EQ(static_cast<ReplaySource*>(source.get())->clock_jumps(), 1u);
+  EXPECT_EQ(source->stats().timeouts, 0u);
+}
+
+TEST(Replay, MaxGapZeroWaitsOutAGap) {
+  const std::string path = Temp("ahead0.trrec");
+  WriteForwardJump(path);
+  auto source = Open("replay:" + path + "?max_gap=0");
+  ASSERT_NE(source, nullptr);
+  OwnedFrame frame(source->frame_bytes());
+  for (int i = 0; i < 3; ++i)
+    ASSERT_EQ(source->grab(frame.slot(), 1000), 0) << source->reason();
+  EXPECT_EQ(source->grab(frame.slot(), 50), -ETIMEDOUT);
+  EXPECT_EQ(static_cast<ReplaySource*>(source.get())->clock_jumps(), 0u);
+}
+
 TEST(Replay, SpeedFactorScalesThePace) {
   const std::string path = Temp("speed.trrec");
   ASSERT_EQ(WriteRecording(path, kW, kH, 5, 100'000'000), "");  // 400 ms recorded
