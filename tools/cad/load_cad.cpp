@@ -197,10 +197,67 @@ bool SplitSubject(const std::string& message, std::string* kind, std::size_t* in
   return false;
 }
 
-Wireframe FinalizeCao(cad::CaoModel model, const std::string& path, double scale) {
+// A face whose points are those of an earlier face (in any order or direction): a copy of a
+// line, or a face given once from each side. It adds nothing and is dropped with a note.
+void DropRepeatedFaces(cad::CaoModel* model, std::vector<std::string>* notes) {
+  auto& faces = model->wireframe.faces;
+  std::vector<std::vector<std::uint32_t>> keys;
+  std::vector<WireFace> kept;
+  std::vector<CaoOrigin> kept_origin;
+  for (std::size_t f = 0; f < faces.size(); ++f) {
+    std::vector<std::uint32_t> key = faces[f].vertices;
+    std::sort(key.begin(), key.end());
+    const auto it = std::find(keys.begin(), keys.end(), key);
+    if (it != keys.end() && !key.empty()) {
+      if (notes != nullptr) {
+        const CaoOrigin& first = kept_origin[static_cast<std::size_t>(it - keys.begin())];
+        notes->push_back(Where(model->face_origin[f].file, model->face_origin[f].line,
+                               "face repeats the face of " + first.file + ":" +
+                                   std::to_string(first.line) + " (the same points): dropped"));
+      }
+      continue;
+    }
+    keys.push_back(std::move(key));
+    kept.push_back(std::move(faces[f]));
+    kept_origin.push_back(model->face_origin[f]);
+  }
+  faces = std::move(kept);
+  model->face_origin = std::move(kept_origin);
+}
+
+// .cao faces are accepted up to kCaoPlanarityRel of the part's size out of their plane; one
+// more than 0.1% out is most likely a typing error in a point, so it is named in a note.
+void NoteFacesOutOfPlane(const cad::CaoModel& model, double scale,
+                         std::vector<std::string>* notes) {
+  if (notes == nullptr) return;
+  const Wireframe& w = model.wireframe;
+  const double diameter = w.Diameter();
+  const double note_at = std::max(1e-4 * scale, 1e-3 * diameter);
+  for (std::size_t f = 0; f < w.faces.size() && f < model.face_origin.size(); ++f) {
+    const Eigen::Vector3d normal = w.FaceNormal(f);
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto i : w.faces[f].vertices)
+      centroid += w.vertices[i];
+    centroid /= static_cast<double>(w.faces[f].vertices.size());
+    double worst = 0;
+    for (const auto i : w.faces[f].vertices)
+      worst = std::max(worst, std::abs((w.vertices[i] - centroid).dot(normal)));
+    if (worst <= note_at) continue;
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "face is out of plane by %.3g m (%.2g%% of the part's size; accepted up to "
+                  "%.3g%%): check its points",
+                  worst, 100.0 * worst / diameter, 100.0 * kCaoPlanarityRel);
+    notes->push_back(Where(model.face_origin[f].file, model.face_origin[f].line, text));
+  }
+}
+
+Wireframe FinalizeCao(cad::CaoModel model, const std::string& path, double scale,
+                      std::vector<std::string>* notes) {
   Wireframe& w = model.wireframe;
   for (auto& v : w.vertices)
     v *= scale;
+  DropRepeatedFaces(&model, notes);
   const double tol = std::max(1e-4 * scale, kCaoPlanarityRel * w.Diameter());
   std::string error;
   if (!w.Finalize(&error, tol)) {
@@ -220,6 +277,7 @@ Wireframe FinalizeCao(cad::CaoModel model, const std::string& path, double scale
     }
     throw InputError(Where(path, 0, error));
   }
+  NoteFacesOutOfPlane(model, scale, notes);
   return std::move(model.wireframe);
 }
 
@@ -234,7 +292,7 @@ Wireframe LoadCad(const std::string& path, const CadOptions& options,
   const std::string ext = cad::Lower(p.extension().string());
   Wireframe w;
   if (ext == ".cao") {
-    w = cad::FinalizeCao(cad::ReadCao(path, notes), path, options.scale);
+    w = cad::FinalizeCao(cad::ReadCao(path, notes), path, options.scale, notes);
   } else if (ext == ".stl" || ext == ".obj" || ext == ".ply") {
     const std::string data = cad::ReadFile(path);
     cad::TriangleMesh mesh = ext == ".stl"   ? cad::ReadStl(path, data, notes)

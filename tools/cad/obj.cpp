@@ -29,8 +29,11 @@ TriangleMesh ReadObj(const std::string& path, const std::string& data,
     SplitTokens(line, &tok);
     if (tok.empty()) continue;
     if (tok[0] == "v") {
-      if (tok.size() < 4 || tok.size() > 8) {
-        fail("expected 'v x y z' (optionally w or r g b), found " + std::to_string(tok.size() - 1) +
+      // x y z, x y z w, or x y z r g b (vertex colours): 5 or 7 values are a line that lost or
+      // gained a number, which would otherwise shift into the next vertex unseen.
+      const std::size_t values = tok.size() - 1;
+      if (values != 3 && values != 4 && values != 6) {
+        fail("expected 'v x y z', 'v x y z w' or 'v x y z r g b', found " + std::to_string(values) +
              " values");
       }
       Eigen::Vector3d v;

@@ -320,6 +320,35 @@ TEST(CadTest, AStrayVertexFarAwayDoesNotWeldThePartFlat) {
 
 // Units are metres: a part read 100 m across was most likely exported in millimetres, and
 // nothing suggested --scale 0.001 (a model trained on it finds nothing).
+// A .cao face repeated (a copied line, or the face given once from each side) is dropped with a
+// note naming both lines; a face out of plane by more than 0.1% of the part (a mistyped point;
+// accepted up to 1%) is named in a note. Both used to load without a word.
+TEST(CadTest, CaoRepeatedAndSkewedFacesAreNamedInNotes) {
+  const std::string square = "V1\n5\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n0\n0\n";
+  std::vector<std::string> notes;
+  const Wireframe w = LoadCad(
+      Write("repeated.cao", square + "3\n4 0 1 2 3\n3 0 1 4\n4 3 2 1 0\n0\n0\n"), {}, &notes);
+  EXPECT_EQ(w.faces.size(), 2u);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("repeated.cao:13: face repeats the face of"), std::string::npos)
+      << notes[0];
+  EXPECT_NE(notes[0].find("repeated.cao:11 (the same points): dropped"), std::string::npos)
+      << notes[0];
+  notes.clear();
+  // Point 2 lifted by 20 mm: 5 mm from the mean plane, 0.29% of the 1.73 m part: noted, loaded.
+  const std::string skewed = "V1\n5\n0 0 0\n1 0 0\n1 1 0.02\n0 1 0\n0 0 1\n0\n0\n";
+  EXPECT_EQ(LoadCad(Write("skewed.cao", skewed + "2\n4 0 1 2 3\n3 0 1 4\n0\n0\n"), {}, &notes)
+                .faces.size(),
+            2u);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("skewed.cao:11: face is out of plane by 0.005 m (0.29%"),
+            std::string::npos)
+      << notes[0];
+  notes.clear();
+  LoadCad(Write("flat.cao", square + "2\n4 0 1 2 3\n3 0 1 4\n0\n0\n"), {}, &notes);
+  EXPECT_TRUE(notes.empty()) << notes[0];
+}
+
 TEST(CadTest, APartTensOfMetresAcrossGetsTheScaleHint) {
   std::vector<std::string> notes;
   LoadCad(Write("cube_in_mm.stl", BinaryStl(CubeMesh(100.0))), {}, &notes);
@@ -460,6 +489,19 @@ TEST(CadTest, MalformedInputFromTheTest) {
   EXPECT_NE(LoadError(Write("flat.cao", "V1\n3\n0 0 0\n1 0 0\n2 0 0\n0\n0\n1\n3 0 1 2 name=thin\n"))
                 .find("flat.cao:9: face 'thin': degenerate"),
             std::string::npos);
+  // OBJ vertex lines with 5 or 7 values (a number lost or gained); 4 (w) and 6 (r g b) load.
+  for (const char* v : {"v 0 0 0 1 2", "v 0 0 0 0.5 0.5 0.5 1"}) {
+    const std::string obj = std::string(v) + "\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    EXPECT_NE(LoadError(Write("values.obj", obj))
+                  .find("values.obj:1: expected 'v x y z', 'v x y z w' or 'v x y z r g b', found"),
+              std::string::npos)
+        << v;
+  }
+  for (const char* v : {"v 0 0 0 1", "v 0 0 0 0.5 0.5 0.5"})
+    EXPECT_EQ(LoadCad(Write("ok_values.obj", std::string(v) + "\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))
+                  .faces.size(),
+              1u)
+        << v;
   try {
     LoadCad(Write("ok.obj", Obj(cube, false)), {-1.0, 20.0});
     ADD_FAILURE() << "negative scale accepted";
