@@ -344,6 +344,11 @@ FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail,
   if (h.image_width == 0 || h.image_height == 0 || h.image_width > 65535 || h.image_height > 65535)
     fail("header: image size " + std::to_string(h.image_width) + "x" +
          std::to_string(h.image_height) + " out of range 1..65535");
+  // Version 1 writes its reserved fields as zero; anything else is a damaged or foreign file
+  // whose CRC was made over it, and what the bytes would mean is unknown.
+  for (const std::uint8_t r : h.reserved0)
+    if (r != 0) fail("header: reserved bytes 104..111 are not zero");
+  if (h.reserved1 != 0) fail("header: reserved word at byte 120 is not zero");
   log.info.model_crc = h.model_crc;
   log.info.model_bytes = h.model_bytes;
   log.info.image_width = static_cast<int>(h.image_width);
@@ -376,6 +381,7 @@ FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail,
     if (rh.magic != kFeatureRecordMagic) fail(At(index, offset) + "bad record magic");
     if (Crc32(&rh, kRecordCrcBytes) != rh.header_crc)
       fail(At(index, offset) + "record header CRC mismatch");
+    if (rh.reserved != 0) fail(At(index, offset) + "reserved word is not zero");
     if (rh.segment_count > static_cast<std::uint32_t>(kMaxLoggedSegments))
       fail(At(index, offset) + std::to_string(rh.segment_count) + " segments, more than " +
            std::to_string(kMaxLoggedSegments));

@@ -367,6 +367,20 @@ TEST(FeatureLog, InconsistentContentsAreRejectedWithValidCrcs) {
   EXPECT_THAT(patched(sizeof(FeatureRecordHeader), &far, sizeof far),
               HasSubstr(where + "segment 0 has an end point beyond 1e6 px"));
 
+  // Reserved fields that are not zero, CRCs made over them: refused, in a record and in the
+  // header (they were read as if zero).
+  const std::uint32_t one = 1;
+  EXPECT_THAT(patched(offsetof(FeatureRecordHeader, reserved), &one, sizeof one),
+              HasSubstr(where + "reserved word is not zero"));
+  for (const std::size_t at :
+       {offsetof(FeatureLogHeader, reserved0) + 3, offsetof(FeatureLogHeader, reserved1)}) {
+    b = bytes;
+    b[at] = 0x5a;
+    ResignHeader(b);
+    WriteBytes(bad, b, b.size());
+    EXPECT_THAT(LoadError(bad), HasSubstr(bad + ": header: reserved")) << at;
+  }
+
   // A segment count that does not fit the record size.
   b = bytes;
   const std::uint32_t seven = 7;
