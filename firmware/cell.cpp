@@ -43,6 +43,8 @@ constexpr int kGrabSliceMs = 100;    // a grab waits at most this long per Step(
 constexpr int kFreeRunIdleMs = 100;  // pause of an ended / faulted source per Step()
 /// [ms] Shutdown() waits this long for a camera call of the reconnect (main.cpp's stop within 1 s).
 constexpr int kStopWaitMs = 500;
+/// [ms] at most, Shutdown() serves ONLINE = 0 to the connected PLCs before the server stops.
+constexpr int kOfflineLingerMs = 250;
 
 void SleepUs(int us) {
   timespec ts{us / 1000000, static_cast<long>(us % 1000000) * 1000L};
@@ -1219,7 +1221,26 @@ void Cell::RequestStop() {
 bool Cell::Shutdown() {
   Impl& m = *impl_;
   m.stop_requested = true;
-  if (m.modbus) m.modbus->Stop();
+  // ONLINE = 0 and READY = 0 first, on GPIO and to every connected PLC: the server goes on
+  // answering until two requests per connected client have been served since (a request under
+  // way at the change may carry the old image), at most kOfflineLingerMs, so a polling PLC reads
+  // the orderly stop before its connection closes.
+  m.st.online = false;
+  m.st.ready = false;
+  if (m.gpio) m.gpio->Set(io::GpioOutput::kReady, false);
+  m.Publish();
+  if (m.modbus) {
+    const io::ModbusStats before = m.modbus->stats();
+    const auto until =
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(kOfflineLingerMs);
+    for (io::ModbusStats now = before;
+         now.clients > 0 &&
+         now.requests < before.requests + 2 * static_cast<std::uint64_t>(before.clients) &&
+         std::chrono::steady_clock::now() < until;
+         now = m.modbus->stats())
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    m.modbus->Stop();
+  }
   if (m.gpio) m.gpio->Stop();
   const bool stopped = m.StopRecovery(std::chrono::milliseconds(kStopWaitMs));
   if (!stopped) {

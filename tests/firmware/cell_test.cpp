@@ -276,6 +276,43 @@ TEST(Cell, ModbusTriggerHandshakeWithoutOverwrite) {
   EXPECT_NE(regs[kResultCode], static_cast<std::uint16_t>(io::ResultCode::kFault));
 }
 
+// A stopping cell shows ONLINE = 0 to a polling PLC before the connection closes: the last
+// status the PLC reads is offline. It used to close the connection with ONLINE = 1 the last
+// thing read. The stop waits for that within its linger bound.
+TEST(Cell, AStoppingCellShowsOfflineToAPollingPlcBeforeTheConnectionCloses) {
+  Cell cell(ModbusTriggeredReplay());
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  std::atomic<int> online_reads{0}, last_status{-1};
+  std::atomic<bool> connected{false};
+  std::thread poller([&] {
+    Plc plc(cell.modbus_port());
+    connected = plc.ok();
+    std::uint16_t regs[46];
+    while (connected && plc.Read(regs)) {  // a poll every 20 ms, until the connection closes
+      last_status = regs[io::reg::kStatus];
+      if (regs[io::reg::kStatus] & io::reg::kStOnline) ++online_reads;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  {
+    LoopThread loop(cell);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (online_reads < 3 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }  // the loop ends first, as in tribors-cell
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(cell.Shutdown());
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  poller.join();
+  EXPECT_GE(online_reads.load(), 3) << "the PLC never read ONLINE = 1";
+  ASSERT_GE(last_status.load(), 0);
+  EXPECT_EQ(last_status.load() & (io::reg::kStOnline | io::reg::kStReady), 0)
+      << "last status read: " << last_status.load();
+  EXPECT_LT(ms, 1000.0);  // at most the 250 ms linger on an idle machine
+}
+
 /// A free-running camera that delivers one fixed frame; subclasses script open() and grab().
 class FixedFrameCamera : public camera::FrameSource {
  public:
