@@ -1,0 +1,139 @@
+// The cell's side of the GPIO driver (Cell::Step's CheckGpio) against the fake chip of
+// tests/support/fake_gpiod.hpp: a failed output write becomes error gpio_failed for the PLC and
+// one log line, and result pulses that come faster than gpio.pulse_ms are logged at the 1st,
+// 10th, 100th, ... one. The driver's own behaviour is gpio_fake_chip_test's.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "firmware/cell.hpp"
+#include "tests/support/cell_fixture.hpp"
+#include "tests/support/fake_gpiod.hpp"
+#include "tests/support/test_paths.hpp"
+
+namespace tribors::cell {
+namespace {
+
+namespace fg = tribors::test::fake_gpiod;
+
+constexpr unsigned kReady = 1, kReject = 2, kFault = 3, kPass = 5;
+
+/// Sends stderr (the cell's log) to a file while alive; text() reads what arrived.
+class StderrToFile {
+ public:
+  explicit StderrToFile(const std::string& path) : path_(path) {
+    std::fflush(stderr);
+    saved_ = dup(2);
+    const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    EXPECT_GE(fd, 0) << path;
+    dup2(fd, 2);
+    close(fd);
+  }
+  ~StderrToFile() {
+    std::fflush(stderr);
+    dup2(saved_, 2);
+    close(saved_);
+  }
+  StderrToFile(const StderrToFile&) = delete;
+  StderrToFile& operator=(const StderrToFile&) = delete;
+  [[nodiscard]] std::string text() const {
+    std::ifstream in(path_);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+
+ private:
+  std::string path_;
+  int saved_ = -1;
+};
+
+int Count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1))
+    ++n;
+  return n;
+}
+
+class CellGpio : public ::testing::Test {
+ protected:
+  void SetUp() override { fg::ResetFake(); }
+  void TearDown() override { fg::ResetFake(); }
+
+  /// Free run over a looped replay of 12 cube frames, with the fake chip's outputs.
+  static CellConfig Config(int pulse_ms) {
+    CellConfig c = test::CubeCellConfig(
+        "gpio.toml", "replay:" + test::CubeRecording(0, 12) + "?pace=fast&loop=1");
+    c.camera.timeout_ms = 2000;
+    c.trigger = TriggerSource::kFreeRun;
+    c.overwrite_unacknowledged = true;
+    c.modbus_enabled = false;
+    c.realtime.lock_memory = false;
+    c.gpio.backend = "gpiod";
+    c.gpio.chip = "gpiochip0";
+    c.gpio.outputs[static_cast<int>(io::GpioOutput::kReady)].offset = kReady;
+    c.gpio.outputs[static_cast<int>(io::GpioOutput::kReject)].offset = kReject;
+    c.gpio.outputs[static_cast<int>(io::GpioOutput::kFault)].offset = kFault;
+    c.gpio.outputs[static_cast<int>(io::GpioOutput::kPass)].name = "PASS_OUT";
+    c.gpio.pulse_ms = pulse_ms;
+    return c;
+  }
+
+  template <typename Pred>
+  static bool StepUntil(Cell& cell, Pred done, double timeout_s = 30) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (!done()) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      cell.Step();
+    }
+    return true;
+  }
+};
+
+TEST_F(CellGpio, AFailedOutputWriteIsErrorGpioFailedAndOneLogLine) {
+  StderrToFile log(test::TempDir() + "/cell_gpio_fail.log");
+  Cell cell(Config(5));
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().matches >= 3; }));
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);
+  {
+    std::lock_guard lock(fg::g_mutex);
+    fg::g_chip.lines[kPass].set_errno = EIO;  // the next PASS pulse cannot be written
+  }
+  ASSERT_TRUE(
+      StepUntil(cell, [&] { return cell.status().error_code == io::ErrorCode::kGpioFailed; }))
+      << "error code " << static_cast<int>(cell.status().error_code);
+  EXPECT_TRUE(cell.status().error);
+  // Results go on, and the failure is logged once, not once a step or a result.
+  const std::uint64_t matches = cell.counters().matches;
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().matches >= matches + 5; }));
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kGpioFailed);
+  cell.Shutdown();
+  const std::string text = log.text();
+  EXPECT_EQ(Count(text, "gpio: Input/output error (gpiochip0)"), 1) << text;
+}
+
+TEST_F(CellGpio, PulsesFasterThanPulseMsAreLoggedAtTheFirstAndTheTenth) {
+  StderrToFile log(test::TempDir() + "/cell_gpio_cut.log");
+  Cell cell(Config(10000));  // every result comes within the 10 s pulse of the one before
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= 14; }));
+  cell.Shutdown();
+  const std::string text = log.text();
+  EXPECT_EQ(Count(text, "gpio: 1 result pulses merged or cut short"), 1) << text;
+  EXPECT_EQ(Count(text, "gpio: 10 result pulses merged or cut short"), 1) << text;
+  // Not one line a result: 14 results, at most the 1st and the 10th.
+  EXPECT_EQ(Count(text, "result pulses merged or cut short"), 2) << text;
+  EXPECT_NE(text.find("make pulse_ms shorter than the time between triggers"), std::string::npos);
+  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);  // a warning, not an error
+}
+
+}  // namespace
+}  // namespace tribors::cell
