@@ -149,16 +149,6 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
   return kExitOk;
 }
 
-/// [recording] features: the log of job `job` of `jobs`: the path itself for one model, else
-/// "<stem>.job<N><ext>" (a log belongs to one model).
-std::string FeatureLogPath(const std::string& path, std::size_t job, std::size_t jobs) {
-  if (jobs == 1) return path;
-  const std::filesystem::path p(path);
-  return (p.parent_path() /
-          (p.stem().string() + ".job" + std::to_string(job) + p.extension().string()))
-      .string();
-}
-
 std::uint32_t ModelCrc(const Job& job) {
   return Crc32(job.file->bytes().data(), job.file->bytes().size());
 }

@@ -770,32 +770,76 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
                   "without Modbus set it to true)");
   // What the cell writes must not be what it reads: opening a recording truncates its file, and
   // the replay source, the models and the calibration are memory-mapped or read from theirs (a
-  // truncated mapping is a SIGBUS in the middle of a cycle).
-  // By resolved path: the outputs need not exist yet.
+  // truncated mapping is a SIGBUS in the middle of a cycle); the config file is read again at a
+  // reload, the images: camera's files at every frame. By file (a symbolic or hard link is the
+  // same file) and by resolved path (the outputs need not exist yet); the features of several
+  // jobs by the names the cell gives them (FeatureLogPath).
   const auto same_file = [](const std::string& a, const std::string& b) {
-    return !a.empty() && !b.empty() && tools::ResolvedPath(a) == tools::ResolvedPath(b);
+    return !a.empty() && !b.empty() &&
+           (tools::SameFile(a, b) || tools::ResolvedPath(a) == tools::ResolvedPath(b));
   };
   std::vector<std::pair<std::string, std::string>> inputs;  // path, what it is
   camera::SourceUri source;
   std::string uri_error;
-  if (camera::ParseSourceUri(c->camera.uri, &source, &uri_error) == 0 && source.scheme == "replay")
-    inputs.emplace_back(source.target, "the replay camera's recording (camera.uri)");
+  std::string images_dir, images_ext;  // an images: directory or pattern: the files it reads
+  if (camera::ParseSourceUri(c->camera.uri, &source, &uri_error) == 0) {
+    if (source.scheme == "replay")
+      inputs.emplace_back(source.target, "the replay camera's recording (camera.uri)");
+    if (source.scheme == "images") {
+      std::error_code ec;
+      if (std::filesystem::is_directory(source.target, ec)) {
+        images_dir = source.target;
+        images_ext = ".pgm";
+      } else if (source.target.find('%') != std::string::npos) {
+        const std::filesystem::path pattern(source.target);
+        images_dir = pattern.parent_path().empty() ? "." : pattern.parent_path().string();
+        images_ext = pattern.extension().string();
+      } else {
+        inputs.emplace_back(source.target, "the images camera's image (camera.uri)");
+      }
+    }
+  }
   for (const std::string& m : c->model_files)
     inputs.emplace_back(m, "a model file (model.files)");
   inputs.emplace_back(c->calibration_file, "the calibration file (calibration.file)");
-  for (const char* key : {"frames", "features"}) {
-    const std::string& out =
-        std::string_view(key) == "frames" ? c->record_frames : c->record_features;
-    for (const auto& [path, what] : inputs)
-      if (same_file(out, path))
-        return FailAt(recording_.Get(key), recording_.Key(key),
-                      Quoted(out) + " is " + what +
-                          "; writing it would truncate what the cell "
-                          "reads");
+  inputs.emplace_back(c->path, "this configuration file");
+  struct Output {
+    const char* key;
+    std::string path;
+    std::string named;  // as the messages quote it
+  };
+  std::vector<Output> outputs;
+  if (!c->record_frames.empty())
+    outputs.push_back({"frames", c->record_frames, Quoted(c->record_frames)});
+  const std::size_t jobs = c->model_files.size();
+  for (std::size_t k = 0; !c->record_features.empty() && k < jobs; ++k) {
+    const std::string path = FeatureLogPath(c->record_features, k, jobs);
+    outputs.push_back(
+        {"features", path,
+         jobs == 1 ? Quoted(path) : Quoted(path) + " (the log of job " + std::to_string(k) + ")"});
   }
-  if (same_file(c->record_frames, c->record_features))
-    return FailAt(recording_.Get("features"), recording_.Key("features"),
-                  Quoted(c->record_features) + " is also recording.frames");
+  for (const Output& out : outputs) {
+    for (const auto& [path, what] : inputs)
+      if (same_file(out.path, path))
+        return FailAt(
+            recording_.Get(out.key), recording_.Key(out.key),
+            out.named + " is " + what + "; writing it would truncate what the cell reads");
+    const std::filesystem::path o(out.path);
+    if (!images_dir.empty() && o.extension() == images_ext &&
+        tools::ResolvedPath(o.parent_path().empty() ? "." : o.parent_path().string()) ==
+            tools::ResolvedPath(images_dir))
+      return FailAt(recording_.Get(out.key), recording_.Key(out.key),
+                    out.named + " lies among the images camera's " + images_ext +
+                        " files (camera.uri): it would be read as a frame");
+  }
+  for (std::size_t k = 0; k < outputs.size(); ++k)
+    for (std::size_t j = 0; j < k; ++j)
+      if (same_file(outputs[k].path, outputs[j].path))
+        return FailAt(
+            recording_.Get(outputs[k].key), recording_.Key(outputs[k].key),
+            outputs[k].named + " is also " +
+                (std::string_view(outputs[j].key) == "frames" ? std::string("recording.frames")
+                                                              : "the features log of another job"));
 
   // The drivers' own validation. Their messages start with the key ("modbus.port: ..."); the
   // line is that key's when the file has it, else the table's.
@@ -818,6 +862,14 @@ std::uint32_t Parser::DriverLine(const Section& root, const std::string& message
 }
 
 }  // namespace
+
+std::string FeatureLogPath(const std::string& path, std::size_t job, std::size_t jobs) {
+  if (jobs == 1) return path;
+  const std::filesystem::path p(path);
+  return (p.parent_path() /
+          (p.stem().string() + ".job" + std::to_string(job) + p.extension().string()))
+      .string();
+}
 
 bool ParseCellConfig(const std::string& text, const std::string& name, const std::string& base_dir,
                      CellConfig* config, std::string* error) {

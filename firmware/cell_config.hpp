@@ -170,6 +170,10 @@ struct CellConfig {
   SaveSelect overlay_select = SaveSelect::kAll;
 };
 
+/// [recording] features: the log of job `job` of `jobs`: the path itself for one model, else
+/// "<stem>.job<N><ext>" (a log belongs to one model).
+std::string FeatureLogPath(const std::string& path, std::size_t job, std::size_t jobs);
+
 /// Parses and validates `path`. On failure returns false and sets `error` to one line
 /// `file:line: key: what was expected` (line 0 when the problem is the whole file).
 bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* error);

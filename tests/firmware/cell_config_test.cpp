@@ -296,18 +296,76 @@ files = ["a.trbm", "b.trbm"]
   EXPECT_EQ(Error(base + "frames = \"/d/x/../run.trrec\"\n"),
             "t.toml:8: recording.frames: \"/d/x/../run.trrec\" is the replay camera's recording "
             "(camera.uri); writing it would truncate what the cell reads");
-  EXPECT_EQ(Error(base + "features = \"b.trbm\"\n"),
-            "t.toml:8: recording.features: \"/cfg/b.trbm\" is a model file (model.files); "
-            "writing it would truncate what the cell reads");
+  // Two jobs write b.job0.trbm and b.job1.trbm, not b.trbm; the job-0 log of "log.trbm" is
+  // "log.job0.trbm", here a model (it was checked by its literal name, and the cell ended in a
+  // SIGBUS with both models cut to 128 bytes).
+  CellConfig two;
+  std::string why;
+  EXPECT_TRUE(Parse(base + "features = \"b.trbm\"\n", &two, &why)) << why;
+  const std::string jobs = R"([camera]
+uri = "replay:/d/run.trrec?pace=fast"
+[calibration]
+file = "cam.yaml"
+[model]
+files = ["log.job0.trbm", "b.trbm"]
+[recording]
+)";
+  EXPECT_EQ(Error(jobs + "features = \"log.trbm\"\n"),
+            "t.toml:8: recording.features: \"/cfg/log.job0.trbm\" (the log of job 0) is a model "
+            "file (model.files); writing it would truncate what the cell reads");
   EXPECT_EQ(Error(base + "frames = \"/cfg/cam.yaml\"\n"),
             "t.toml:8: recording.frames: \"/cfg/cam.yaml\" is the calibration file "
             "(calibration.file); writing it would truncate what the cell reads");
-  EXPECT_EQ(Error(base + "frames = \"/d/out.trrec\"\nfeatures = \"/d/out.trrec\"\n"),
-            "t.toml:9: recording.features: \"/d/out.trrec\" is also recording.frames");
+  EXPECT_EQ(Error(base + "frames = \"/d/out.job1.trfl\"\nfeatures = \"/d/out.trfl\"\n"),
+            "t.toml:9: recording.features: \"/d/out.job1.trfl\" (the log of job 1) is also "
+            "recording.frames");
   CellConfig c;
   std::string error;
   EXPECT_TRUE(Parse(base + "frames = \"/d/out.trrec\"\nfeatures = \"/d/out.trfl\"\n", &c, &error))
       << error;
+}
+
+// The config file itself (read again at a reload), a hard link to a model (the same file under
+// another name), the image of an images: camera and a .pgm among the files of its directory or
+// pattern are inputs too; each was overwritten by a cell whose --check had passed.
+TEST(CellConfig, RecordingOverTheConfigALinkOrTheImagesCamerasFilesIsRefused) {
+  const std::string dir = test::TempDir() + "/cfg-inputs";
+  std::filesystem::create_directories(dir + "/seq");
+  std::ofstream(dir + "/m.trbm") << "model";
+  std::filesystem::remove(dir + "/link.trbm");
+  std::filesystem::create_hard_link(dir + "/m.trbm", dir + "/link.trbm");
+  auto load = [&](const std::string& uri, const std::string& recording) {
+    const std::string path = dir + "/cell.toml";
+    std::ofstream(path) << "[camera]\nuri = \"" << uri
+                        << "\"\n[calibration]\nfile = \"cam.yaml\"\n[model]\nfiles = "
+                           "[\"m.trbm\"]\n[recording]\n"
+                        << recording << "\n";
+    CellConfig c;
+    std::string error;
+    EXPECT_FALSE(LoadCellConfig(path, &c, &error)) << recording;
+    return error;
+  };
+  EXPECT_NE(load("v4l2:/dev/video0", "frames = \"cell.toml\"").find("is this configuration file"),
+            std::string::npos);
+  EXPECT_NE(load("v4l2:/dev/video0", "frames = \"link.trbm\"").find("is a model file"),
+            std::string::npos);
+  EXPECT_NE(load("images:" + dir + "/seq/a.pgm?loop=1", "frames = \"seq/a.pgm\"")
+                .find("is the images camera's image (camera.uri)"),
+            std::string::npos);
+  EXPECT_NE(load("images:" + dir + "/seq", "frames = \"seq/run.pgm\"")
+                .find("lies among the images camera's .pgm files (camera.uri)"),
+            std::string::npos);
+  EXPECT_NE(load("images:" + dir + "/seq/img%04d.pgm", "frames = \"seq/img0003.pgm\"")
+                .find("lies among the images camera's .pgm files"),
+            std::string::npos);
+  // A recording beside the images (another extension) is fine.
+  const std::string path = dir + "/ok.toml";
+  std::ofstream(path) << "[camera]\nuri = \"images:" << dir
+                      << "/seq\"\n[calibration]\nfile = \"cam.yaml\"\n[model]\nfiles = "
+                         "[\"m.trbm\"]\n[recording]\nframes = \"seq/run.trrec\"\n";
+  CellConfig c;
+  std::string error;
+  EXPECT_TRUE(LoadCellConfig(path, &c, &error)) << error;
 }
 
 TEST(CellConfig, CameraUriTargets) {
