@@ -1,6 +1,7 @@
 #include "tools/common/file_checks.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -62,10 +63,20 @@ void WriteFileWhole(const std::string& path, const void* bytes, std::size_t size
                     const std::string& what) {
   if (const std::string why = NotARegularFile(path); !why.empty())
     throw InputError(Where(path, 0, why + " (the " + what + " to write)"));
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // A new file of a unique name beside PATH (mkstemp): a fixed PATH.tmp truncated and then
+  // removed a file of that name, even when it was one of the command's inputs.
+  std::string tmp = path + ".tmp.XXXXXX";
+  const int fd = ::mkostemp(tmp.data(), O_CLOEXEC);
   if (fd < 0)
     throw InputError(Where(path, 0, "cannot write the " + what + ": " + std::strerror(errno)));
+  const mode_t mask = ::umask(0);  // mkstemp makes 0600; outputs are 0644 less the umask, as
+  ::umask(mask);                   // open(..., 0644) made them
+  if (::fchmod(fd, 0644 & ~mask) != 0) {
+    const int e = errno;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw InputError(Where(path, 0, "cannot write the " + what + ": " + std::strerror(e)));
+  }
   const auto* p = static_cast<const char*>(bytes);
   std::size_t done = 0;
   int err = 0;

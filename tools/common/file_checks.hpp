@@ -39,11 +39,11 @@ std::string NotARegularFile(const std::string& path);
 /// /x does not exist"), so a command can refuse it before its work instead of after.
 std::string OutputFileProblem(const std::string& path);
 
-/// Writes `bytes` to `path` whole or not at all: into PATH.tmp, checked, then renamed over PATH.
-/// Throws InputError naming `path` (and `what`, e.g. "model file") when `path` exists and is
-/// not a regular file (a device such as /dev/full, a directory), when PATH.tmp cannot be
-/// written in full (disk full) or the rename fails; PATH.tmp is removed then and an existing
-/// PATH stays as it was.
+/// Writes `bytes` to `path` whole or not at all: into a new file of a unique name beside it
+/// (PATH.tmp.XXXXXX, never an existing file), checked, then renamed over PATH. Throws InputError
+/// naming `path` (and `what`, e.g. "model file") when `path` exists and is not a regular file (a
+/// device such as /dev/full, a directory), when the new file cannot be written in full (disk
+/// full) or the rename fails; the new file is removed then and an existing PATH stays as it was.
 void WriteFileWhole(const std::string& path, const void* bytes, std::size_t size,
                     const std::string& what);
 

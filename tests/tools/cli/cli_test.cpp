@@ -306,7 +306,8 @@ TEST(Cli, OutputsThatCannotBeWrittenAreRefusedBeforeTheWork) {
     ExpectOneLineError(r, c.must_name);
     EXPECT_EQ(r.exit_code, 2) << r.err;
   }
-  EXPECT_FALSE(std::filesystem::exists(dir + ".tmp"));
+  for (const auto& e : std::filesystem::directory_iterator(tribors::test::TempDir()))
+    EXPECT_EQ(e.path().filename().string().rfind("outputs.tmp", 0), std::string::npos) << e.path();
 }
 
 // Values that used to pass: a render count that allocated gigabytes (2e9: bad_alloc), an
