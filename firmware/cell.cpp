@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -29,6 +30,7 @@
 #include "firmware/log.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
 #include "tools/common/overlay.hpp"
@@ -311,6 +313,24 @@ struct Cell::Impl {
 
   /// open + configure + start, by whoever owns `source`; touches nothing but `source` and the
   /// constant `setup`. 0 (and *software_trigger) or a negative code (logged).
+  /// Why the last OpenCamera() failed (one line).
+  char open_error[512] = {};
+
+  /// A recording or image files: what fails to open at the start will not come by waiting, as a
+  /// camera that is unplugged or still booting may.
+  bool FileSource() const {
+    return source && (source->info().kind == "replay" || source->info().kind == "images");
+  }
+
+  /// The camera setup Start() and Check() open the camera with.
+  void SetUpCamera(const CellConfig& c) {
+    setup.camera = c.camera;
+    setup.trigger = CameraTriggerOf(c.trigger);
+    setup.width = brain.camera.width();
+    setup.height = brain.camera.height();
+    setup.calibration_file = c.calibration_file;
+  }
+
   int OpenCamera(bool* software_trigger_out) {
     if (!source) return -ENODEV;
     const char* uri = setup.camera.uri.c_str();
@@ -318,6 +338,7 @@ struct Cell::Impl {
     int rc = source->open();
     if (rc < 0) {
       LogWarn("camera %s: %s", uri, source->reason());
+      std::snprintf(open_error, sizeof open_error, "%s", source->reason());
       return rc;
     }
     camera::StreamConfig sc;
@@ -336,17 +357,21 @@ struct Cell::Impl {
       LogInfo("camera %s: %s", uri, a.c_str());
     if (rc < 0) {
       LogWarn("camera %s: %s", uri, source->reason());
+      std::snprintf(open_error, sizeof open_error, "%s", source->reason());
       return rc;
     }
     if (sc.width != setup.width || sc.height != setup.height) {
-      LogWarn("camera %s: delivers %dx%d, the calibration %s expects %dx%d", uri, sc.width,
-              sc.height, setup.calibration_file.c_str(), setup.width, setup.height);
+      std::snprintf(open_error, sizeof open_error,
+                    "delivers %dx%d, the calibration %s expects %dx%d", sc.width, sc.height,
+                    setup.calibration_file.c_str(), setup.width, setup.height);
+      LogWarn("camera %s: %s", uri, open_error);
       source->close();
       return -EINVAL;
     }
     rc = source->start();
     if (rc < 0) {
       LogWarn("camera %s: %s", uri, source->reason());
+      std::snprintf(open_error, sizeof open_error, "%s", source->reason());
       return rc;
     }
     *software_trigger_out = sc.trigger == camera::TriggerMode::kSoftware;
@@ -1007,13 +1032,15 @@ int Cell::Start(std::string* error) {
     *error = c.path + ": camera.uri: " + why;
     return kExitConfig;
   }
-  m.setup.camera = c.camera;
-  m.setup.trigger = CameraTriggerOf(c.trigger);
-  m.setup.width = m.brain.camera.width();
-  m.setup.height = m.brain.camera.height();
-  m.setup.calibration_file = c.calibration_file;
-  if (!m.recovery_thread.joinable()) m.recovery_thread = std::thread([&m] { m.RecoveryMain(); });
+  m.SetUpCamera(c);
   rc = m.OpenCamera(&m.software_trigger);
+  if (rc != 0 && m.FileSource()) {
+    // A recording or an image sequence that cannot be played is a config error, as at --check;
+    // reconnecting to it retried forever.
+    *error = c.path + ": camera.uri: " + m.open_error;
+    return kExitConfig;
+  }
+  if (!m.recovery_thread.joinable()) m.recovery_thread = std::thread([&m] { m.RecoveryMain(); });
   if (rc == 0) {
     m.EnsureFrame();
     m.CameraUp();
@@ -1073,10 +1100,56 @@ int Cell::Check(std::string* error) {
   Impl& m = *impl_;
   const int rc = BuildBrain(m.config, m.clock, &m.brain, error);
   if (rc != kExitOk) return rc;
+  const CellConfig& c = m.config;
   std::string why;
-  if (!camera::CreateFrameSource(m.config.camera.uri, &why)) {
-    *error = m.config.path + ": camera.uri: " + why;
+  m.source = camera::CreateFrameSource(c.camera.uri, &why);
+  if (!m.source) {
+    *error = c.path + ": camera.uri: " + why;
     return kExitConfig;
+  }
+  // A recording or image files are opened and configured as Start() would (their frame size
+  // against the calibration); a device is not touched: the running service may hold it.
+  if (m.FileSource()) {
+    m.SetUpCamera(c);
+    bool software_trigger = false;
+    const int open_rc = m.OpenCamera(&software_trigger);
+    m.source->close();
+    if (open_rc != 0) {
+      *error = c.path + ": camera.uri: " + m.open_error;
+      return kExitConfig;
+    }
+  }
+  // The outputs Start() creates: each can be made, without making it.
+  auto output_problem = [&](const char* key, const std::string& path) {
+    if (path.empty()) return false;
+    const std::string problem = tools::OutputFileProblem(path);
+    const std::string dir = std::filesystem::path(path).parent_path().string();
+    if (!problem.empty())
+      *error = c.path + ": " + key + ": " + path + ": " + problem;
+    else if (access(dir.empty() ? "." : dir.c_str(), W_OK) != 0)
+      *error = c.path + ": " + key + ": " + path + ": its directory is not writable (" +
+               std::strerror(errno) + ")";
+    return !error->empty();
+  };
+  error->clear();
+  if (output_problem("recording.frames", c.record_frames)) return kExitConfig;
+  for (std::size_t k = 0; !c.record_features.empty() && k < m.brain.jobs.size(); ++k)
+    if (output_problem("recording.features",
+                       FeatureLogPath(c.record_features, k, m.brain.jobs.size())))
+      return kExitConfig;
+  if (!c.overlay_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::path d(c.overlay_dir);
+    while (!d.empty() && !std::filesystem::exists(d, ec))  // the nearest part that exists
+      d = d.parent_path();
+    const std::string at = d.empty() ? "." : d.string();
+    if (!std::filesystem::is_directory(at, ec))
+      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir + " (" + at +
+               " is not a directory)";
+    else if (access(at.c_str(), W_OK) != 0)
+      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir + " (" + at +
+               " is not writable: " + std::strerror(errno) + ")";
+    if (!error->empty()) return kExitConfig;
   }
   return kExitOk;
 }

@@ -3,9 +3,11 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -566,6 +568,11 @@ bool Parser::Recognition(const Section& root, CellConfig* c) {
         Number(s, "min_evidence_margin", 0, 1, &r.min_evidence_margin) &&
         Int(s, "start_tilt_rings", 0, RecognizerOptions::kMaxStartTiltRings, &r.start_tilt_rings)))
     return false;
+  // A count of matched edges: 2.5 was taken as it was (a value no count meets exactly).
+  if (r.min_matched != -1 && r.min_matched != std::floor(r.min_matched))
+    return FailAt(s.Get("min_matched"), s.Key("min_matched"),
+                  Num(r.min_matched) +
+                      " is not a whole number (a count of matched edges, or -1 = from the model)");
   if (r.search_segments > r.max_segments) {
     const bool blame_search = s.Has("search_segments");
     return FailAt(
@@ -599,11 +606,17 @@ bool Parser::Modbus(const Section& root, CellConfig* c) {
   int order = static_cast<int>(m.word_order);
   if (!(Bool(s, "enabled", &c->modbus_enabled) &&
         String(s, "listen_address", &m.listen_address, false) &&
-        Int(s, "port", 0, 65535, &m.port) && Int(s, "max_clients", 1, 1024, &m.max_clients) &&
+        Int(s, "port", 0, 65535, &m.port) && Int(s, "max_clients", 1, 64, &m.max_clients) &&
         StringList(s, "allowed_clients", 0, 256, &m.allowed_clients) &&
         Enum(s, "word_order", kWordOrderNames, &order) && Int(s, "unit_id", 0, 255, &m.unit_id) &&
         Int(s, "idle_timeout_ms", 0, 86400000, &m.idle_timeout_ms)))
     return false;
+  // Shorter than any PLC's poll: 1 ms dropped the PLC after its first reply.
+  if (m.idle_timeout_ms > 0 && m.idle_timeout_ms < 1000)
+    return FailAt(s.Get("idle_timeout_ms"), s.Key("idle_timeout_ms"),
+                  std::to_string(m.idle_timeout_ms) +
+                      " is out of range (0 = no idle timeout, or 1000..86400000: a PLC polling "
+                      "less often than that is dropped)");
   m.word_order = static_cast<io::WordOrder>(order);
   return true;
 }
@@ -757,17 +770,42 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
       return FailAt(mode, trigger_.Key("mode"), "\"gpio\" needs gpio.backend = \"gpiod\"");
     if (!c->gpio.trigger.connected())
       return Fail(gpio_.line, gpio_.Key("trigger"), "required when trigger.mode = \"gpio\"");
+  } else if (c->gpio.backend == "gpiod" && c->gpio.trigger.connected()) {
+    // A wired part sensor that nothing reads: the cell ran in another mode without a word.
+    return FailAt(gpio_.Get("trigger"), gpio_.Key("trigger"),
+                  "a trigger line, but trigger.mode = " + Quoted(ToString(c->trigger)) +
+                      " does not use it (set trigger.mode = \"gpio\", or remove gpio.trigger)");
   }
+  // A grab that waits less than the exposure, or in free run less than a frame period, times
+  // out every time (camera_timeout on every cycle).
+  if (c->camera.exposure_us > 0 && c->camera.exposure_us / 1000.0 >= c->camera.timeout_ms)
+    return FailAt(
+        camera_.Get("timeout_ms") ? camera_.Get("timeout_ms") : camera_.Get("exposure_us"),
+        camera_.Key("timeout_ms"),
+        std::to_string(c->camera.timeout_ms) + " ms is not longer than exposure_us (" +
+            Num(c->camera.exposure_us / 1000.0) + " ms): every frame would time out");
+  if (c->trigger == TriggerSource::kFreeRun && c->camera.frame_rate_hz > 0 &&
+      1000.0 / c->camera.frame_rate_hz >= c->camera.timeout_ms)
+    return FailAt(
+        camera_.Get("timeout_ms") ? camera_.Get("timeout_ms") : camera_.Get("frame_rate_hz"),
+        camera_.Key("timeout_ms"),
+        std::to_string(c->camera.timeout_ms) + " ms is not longer than the frame period (" +
+            Num(1000.0 / c->camera.frame_rate_hz) + " ms at frame_rate_hz = " +
+            Num(c->camera.frame_rate_hz) + "): every free-run frame would time out");
 
   // Only the PLC's RESULT ACK (Modbus) clears a result: without Modbus, a cell that waits for it
   // would stop after its first result.
-  if (!c->modbus_enabled && !c->overwrite_unacknowledged)
-    return FailAt(trigger_.Get("overwrite_unacknowledged")
-                      ? trigger_.Get("overwrite_unacknowledged")
-                      : modbus_.Get("enabled"),
-                  trigger_.Key("overwrite_unacknowledged"),
-                  "false needs modbus.enabled = true (only the PLC's RESULT ACK clears a result; "
-                  "without Modbus set it to true)");
+  if (!c->modbus_enabled && !c->overwrite_unacknowledged) {
+    if (trigger_.Get("overwrite_unacknowledged"))
+      return FailAt(trigger_.Get("overwrite_unacknowledged"),
+                    trigger_.Key("overwrite_unacknowledged"),
+                    "false needs modbus.enabled = true (only the PLC's RESULT ACK clears a "
+                    "result; without Modbus set it to true)");
+    // The key is not in the file: name the one that is (it named a key the file lacks).
+    return FailAt(modbus_.Get("enabled"), modbus_.Key("enabled"),
+                  "false needs trigger.overwrite_unacknowledged = true (its default, false, waits "
+                  "for the PLC's RESULT ACK, which only Modbus carries)");
+  }
   // What the cell writes must not be what it reads: opening a recording truncates its file, and
   // the replay source, the models and the calibration are memory-mapped or read from theirs (a
   // truncated mapping is a SIGBUS in the middle of a cycle); the config file is read again at a
@@ -848,7 +886,9 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
   if (c->modbus_enabled && !c->modbus.IsValid(&why))
     return Fail(DriverLine(root, why, modbus_.line), "", why);
   why.clear();
-  if (!c->gpio.IsValid(&why)) return Fail(DriverLine(root, why, gpio_.line), "", why);
+  // With backend "none" the lines are ignored, as documented: they are not checked either.
+  if (c->gpio.backend != "none" && !c->gpio.IsValid(&why))
+    return Fail(DriverLine(root, why, gpio_.line), "", why);
   return true;
 }
 
@@ -905,25 +945,34 @@ bool ParseCellConfig(const std::string& text, const std::string& name, const std
 bool LoadCellConfig(const std::string& path, CellConfig* config, std::string* error) {
   std::string local_error;
   if (!error) error = &local_error;
+  const std::string shown = path.empty() ? "''" : EscapeControl(path);  // one line
+  if (path.empty()) {
+    *error = "--config: an empty path (expected the TOML configuration file)";
+    return false;
+  }
   if (!tools::NotARegularFile(path).empty()) {
     // A FIFO's open would wait for a writer; a directory opens and reads as empty.
-    *error = path + ":0: not a regular file (expected the TOML configuration)";
+    *error = shown + ":0: not a regular file (expected the TOML configuration)";
     return false;
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    *error = path + ":0: cannot open the configuration file";
+    *error = shown + ":0: cannot open the configuration file: " + std::strerror(errno);
     return false;
   }
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) {
-    *error = path + ":0: cannot read the configuration file";
+    *error = shown + ":0: cannot read the configuration file";
     return false;
   }
+  // The directory with its symbolic links resolved: "../x" next to a config in a linked
+  // directory means what the system makes of it (it was taken lexically, another directory).
   std::error_code ec;
   std::filesystem::path dir = std::filesystem::absolute(path, ec).parent_path();
   if (ec) dir = std::filesystem::path(path).parent_path();
+  const std::filesystem::path real = std::filesystem::weakly_canonical(dir, ec);
+  if (!ec) dir = real;
   return ParseCellConfig(text.str(), path, dir.lexically_normal().string(), config, error);
 }
 

@@ -58,10 +58,14 @@
 ///     region [] or 4 integers (x, y >= 0,
 ///     width, height >= 16; inside the calibration's frame, checked at start).
 ///   trigger: mode "modbus" needs modbus.enabled; "gpio" needs gpio.backend = "gpiod" and
-///     gpio.trigger.
-///   modbus: port 0..65535, max_clients 1..1024, allowed_clients 0..256 strings, unit_id 0..255,
-///     idle_timeout_ms 0..86400000; then io::ModbusServerOptions::IsValid (job_count = number of
-///     model files), skipped when enabled = false.
+///     gpio.trigger, and a gpio.trigger needs mode "gpio" (it is read in no other mode).
+///   camera: timeout_ms longer than exposure_us, and in free run than the frame period.
+///   modbus: port 0..65535, max_clients 1..64, allowed_clients 0..256 strings, unit_id 0..255,
+///     idle_timeout_ms 0 or 1000..86400000; then io::ModbusServerOptions::IsValid (job_count =
+///     number of model files), skipped when enabled = false.
+///   recording: frames and the features logs (one per job, FeatureLogPath) are none of the
+///     files the cell reads (the replay recording or the images: camera's files, the models,
+///     the calibration, this file), also through links.
 ///   gpio: lines { offset = 0..1023 | name = "X", active_low = bool } (exactly one of offset and
 ///     name), debounce_us 0..1000000, pulse_ms 1..10000; then io::GpioOptions::IsValid.
 ///     backend = "none" ignores the lines (GPIO off).

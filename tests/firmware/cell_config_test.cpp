@@ -181,7 +181,7 @@ search_segments = 100
 min_matched = 6
 min_explained = 0.4
 [trigger]
-mode = "camera"
+mode = "gpio"
 overwrite_unacknowledged = true
 [modbus]
 enabled = true
@@ -226,7 +226,7 @@ select = "rejects"
   EXPECT_EQ(c.recognition.search_segments, 100);
   EXPECT_EQ(c.recognition.min_matched, 6);
   EXPECT_EQ(c.recognition.min_explained, 0.4);
-  EXPECT_EQ(c.trigger, TriggerSource::kCamera);
+  EXPECT_EQ(c.trigger, TriggerSource::kGpio);
   EXPECT_TRUE(c.overwrite_unacknowledged);
   EXPECT_EQ(c.modbus.port, 5020);
   ASSERT_EQ(c.modbus.allowed_clients.size(), 2U);
@@ -366,6 +366,71 @@ TEST(CellConfig, RecordingOverTheConfigALinkOrTheImagesCamerasFilesIsRefused) {
   CellConfig c;
   std::string error;
   EXPECT_TRUE(LoadCellConfig(path, &c, &error)) << error;
+}
+
+// Settings that were accepted and then did something other than written: a wired GPIO trigger
+// in another trigger mode (never read), a grab timeout no frame can meet, an idle timeout that
+// drops a polling PLC, a fractional edge count, more clients than the server takes.
+TEST(CellConfig, SettingsThatWouldNotDoWhatTheySayAreRefused) {
+  const std::string min = "[calibration]\nfile = \"cam.yaml\"\n[model]\nfiles = [\"a.trbm\"]\n";
+  EXPECT_EQ(Error(min + "[camera]\nuri = \"v4l2:/dev/video0\"\n[gpio]\nbackend = \"gpiod\"\n" +
+                  "trigger = { offset = 5 }\n"),
+            "t.toml:9: gpio.trigger: a trigger line, but trigger.mode = \"free_run\" does not use "
+            "it (set trigger.mode = \"gpio\", or remove gpio.trigger)");
+  EXPECT_EQ(Error(min + "[camera]\nuri = \"v4l2:/dev/video0\"\nexposure_us = 5000000\n" +
+                  "timeout_ms = 100\n"),
+            "t.toml:8: camera.timeout_ms: 100 ms is not longer than exposure_us (5000 ms): every "
+            "frame would time out");
+  EXPECT_EQ(Error(min + "[camera]\nuri = \"v4l2:/dev/video0\"\nframe_rate_hz = 0.5\n" +
+                  "timeout_ms = 1000\n"),
+            "t.toml:8: camera.timeout_ms: 1000 ms is not longer than the frame period (2000 ms at "
+            "frame_rate_hz = 0.5): every free-run frame would time out");
+  EXPECT_THAT(Error(std::string(kMinimal) + "[modbus]\nidle_timeout_ms = 1\n"),
+              StartsWith("t.toml:8: modbus.idle_timeout_ms: 1 is out of range (0 = no idle "
+                         "timeout, or 1000..86400000"));
+  EXPECT_EQ(Error(std::string(kMinimal) + "[recognition]\nmin_matched = 2.5\n"),
+            "t.toml:8: recognition.min_matched: 2.5 is not a whole number (a count of matched "
+            "edges, or -1 = from the model)");
+  EXPECT_EQ(Error(std::string(kMinimal) + "[modbus]\nmax_clients = 65\n"),
+            "t.toml:8: modbus.max_clients: 65 is out of range (1..64)");
+  // A slow frame rate in a triggered mode waits for the trigger, not the period; backend
+  // "none" ignores the lines, as documented (they were checked against each other).
+  CellConfig c;
+  std::string error;
+  EXPECT_TRUE(Parse(min + "[camera]\nuri = \"v4l2:/dev/video0\"\nframe_rate_hz = 0.5\n" +
+                        "timeout_ms = 1000\n[trigger]\nmode = \"modbus\"\n",
+                    &c, &error))
+      << error;
+  EXPECT_TRUE(
+      Parse(std::string(kMinimal) +
+                "[gpio]\nbackend = \"none\"\nready = { offset = 5 }\nbusy = { offset = 5 }\n",
+            &c, &error))
+      << error;
+}
+
+// A config in a directory reached through a symbolic link: "../x" means what the system makes
+// of it (the link's target's parent), not the link's parent. The config's path is one line in
+// messages even with a newline in it, and an empty path names --config.
+TEST(CellConfig, PathsBesideALinkedConfigAndBadConfigPaths) {
+  const std::string root = test::TempDir() + "/linked";
+  std::filesystem::remove_all(root);
+  std::filesystem::create_directories(root + "/real/cfg");
+  std::filesystem::create_directories(root + "/elsewhere");
+  std::filesystem::create_directory_symlink(root + "/real/cfg", root + "/elsewhere/cfg");
+  std::ofstream(root + "/real/cfg/cell.toml") << "[camera]\nuri = \"v4l2:/dev/video0\"\n"
+                                                 "[calibration]\nfile = \"../cam.yaml\"\n"
+                                                 "[model]\nfiles = [\"../m.trbm\"]\n";
+  CellConfig c;
+  std::string error;
+  ASSERT_TRUE(LoadCellConfig(root + "/elsewhere/cfg/cell.toml", &c, &error)) << error;
+  EXPECT_EQ(c.calibration_file,
+            std::filesystem::weakly_canonical(root + "/real").string() + "/cam.yaml");
+  EXPECT_FALSE(LoadCellConfig("", &c, &error));
+  EXPECT_EQ(error, "--config: an empty path (expected the TOML configuration file)");
+  EXPECT_FALSE(LoadCellConfig(root + "/no\nsuch.toml", &c, &error));
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  EXPECT_THAT(error, HasSubstr("no\\nsuch.toml:0: cannot open the configuration file: No such "
+                               "file or directory"));
 }
 
 TEST(CellConfig, CameraUriTargets) {
@@ -701,8 +766,9 @@ TEST(CellConfig, DriverOptionsValidatedByTheDrivers) {
               StartsWith("t.toml:8: modbus.max_clients"));
   EXPECT_THAT(
       Error(std::string(kMinimal) +
-            "[gpio]\nbackend = \"gpiod\"\ntrigger = { offset = 3 }\nfault = { offset = 3 }\n"),
-      StartsWith("t.toml:10: gpio.fault"));
+            "[trigger]\nmode = \"gpio\"\n[gpio]\nbackend = \"gpiod\"\ntrigger = { offset = 3 }\n"
+            "fault = { offset = 3 }\n"),
+      StartsWith("t.toml:12: gpio.fault"));
 
   // Not validated when the server is off.
   CellConfig c;
@@ -718,6 +784,10 @@ TEST(CellConfig, DriverOptionsValidatedByTheDrivers) {
 // stop the cell after its first result, in every trigger mode, so the config is refused.
 TEST(CellConfig, WaitingForAnAckNeedsModbus) {
   EXPECT_EQ(Error(std::string(kMinimal) + "[modbus]\nenabled = false\n"),
+            "t.toml:8: modbus.enabled: false needs trigger.overwrite_unacknowledged = true (its "
+            "default, false, waits for the PLC's RESULT ACK, which only Modbus carries)");
+  EXPECT_EQ(Error(std::string(kMinimal) +
+                  "[trigger]\noverwrite_unacknowledged = false\n[modbus]\nenabled = false\n"),
             "t.toml:8: trigger.overwrite_unacknowledged: false needs modbus.enabled = true (only "
             "the PLC's RESULT ACK clears a result; without Modbus set it to true)");
   EXPECT_EQ(Error(std::string(kMinimal) +

@@ -329,19 +329,41 @@ TEST(CellPlc, SighupWithAnInvalidConfigOrModelKeepsTheRunningOne) {
 
 TEST(CellPlc, CheckModeAndStartFailuresExitWithTheirCodes) {
   const std::string model = test::CachedCubeModel();
+  const std::string rec = test::CubeRecording(0, 3);
   {
     const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config x.toml --no-such-option");
     EXPECT_EQ(r.exit_code, kExitConfig);
     EXPECT_THAT(r.out, HasSubstr("--no-such-option"));
   }
   {
-    // --check: config, calibration and models; neither the camera nor the network.
-    const std::string ok =
-        test::WriteTextFile("check.toml", Config("replay:/nonexistent.trrec", 1, model));
+    // --check: config, calibration, models, a recording or image files as the camera (opened
+    // and checked against the calibration) and whether the outputs can be made; neither a
+    // camera device nor the network.
+    const std::string ok = test::WriteTextFile("check.toml", Config("replay:" + rec, 1, model));
     const ShellRun r = Shell(std::string(TRIBORS_CELL) + " --config " + ok + " --check");
     EXPECT_EQ(r.exit_code, kExitOk) << r.out;
-    EXPECT_THAT(r.out, HasSubstr(ok + ": ok (1 model(s), camera replay:/nonexistent.trrec)"));
-    std::string text = Config("replay:/nonexistent.trrec", 1, model);
+    EXPECT_THAT(r.out, HasSubstr(ok + ": ok (1 model(s), camera replay:" + rec + ")"));
+    const std::string dev =
+        test::WriteTextFile("check_dev.toml", Config("v4l2:/dev/video99", 1, model));
+    EXPECT_EQ(Shell(std::string(TRIBORS_CELL) + " --config " + dev + " --check").exit_code,
+              kExitOk);
+    const std::string gone =
+        test::WriteTextFile("check_gone.toml", Config("replay:/nonexistent.trrec", 1, model));
+    const ShellRun g = Shell(std::string(TRIBORS_CELL) + " --config " + gone + " --check");
+    EXPECT_EQ(g.exit_code, kExitConfig) << g.out;
+    EXPECT_THAT(g.out, HasSubstr(gone + ": camera.uri: /nonexistent.trrec: cannot open"));
+    const std::string unwritable = test::WriteTextFile(
+        "check_out.toml",
+        Config("replay:" + rec, 1, model, "[recording]\nframes = \"/nonexistent/dir/x.trrec\"\n"));
+    const ShellRun u = Shell(std::string(TRIBORS_CELL) + " --config " + unwritable + " --check");
+    EXPECT_EQ(u.exit_code, kExitConfig) << u.out;
+    EXPECT_THAT(u.out, HasSubstr("recording.frames: /nonexistent/dir/x.trrec: its directory "
+                                 "/nonexistent/dir does not exist"));
+    // Started, the missing recording is a config error too (it was retried forever).
+    CellProcess started(gone, "check_gone");
+    EXPECT_EQ(started.Wait(10000), kExitConfig);
+    EXPECT_THAT(started.log(), HasSubstr("camera.uri: /nonexistent.trrec: cannot open"));
+    std::string text = Config("replay:" + rec, 1, model);
     const std::string cal = test::DataPath("visp-cube/camera.yaml");
     text.replace(text.find(cal), cal.size(), test::DataPath("calib/negative_focal.yaml"));
     const std::string bad = test::WriteTextFile("check_calib.toml", text);
@@ -362,7 +384,7 @@ TEST(CellPlc, CheckModeAndStartFailuresExitWithTheirCodes) {
     getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
     const int port = ntohs(a.sin_port);
     const std::string taken =
-        test::WriteTextFile("port_taken.toml", Config("replay:/nonexistent.trrec", port, model));
+        test::WriteTextFile("port_taken.toml", Config("replay:" + rec, port, model));
     CellProcess cell(taken, "port_taken");
     EXPECT_EQ(cell.Wait(10000), kExitFailure);
     EXPECT_THAT(cell.log(), HasSubstr("modbus: cannot bind 127.0.0.1:" + std::to_string(port)));
@@ -372,7 +394,7 @@ TEST(CellPlc, CheckModeAndStartFailuresExitWithTheirCodes) {
     // A recording that cannot be created (no such directory) is a config error (exit 2); a full
     // disk is not (cell_disk_full_test).
     const std::string bad_rec = test::WriteTextFile(
-        "bad_recording.toml", Config("replay:/nonexistent.trrec", FreePort(), model,
+        "bad_recording.toml", Config("replay:" + rec, FreePort(), model,
                                      "[recording]\nframes = \"/nonexistent-dir/r.trrec\"\n"));
     CellProcess cell(bad_rec, "bad_recording");
     EXPECT_EQ(cell.Wait(10000), kExitConfig);
@@ -381,7 +403,7 @@ TEST(CellPlc, CheckModeAndStartFailuresExitWithTheirCodes) {
   }
   {
     // A GPIO chip that is not there: exit 1 naming it.
-    std::string text = Config("replay:/nonexistent.trrec", FreePort(), model);
+    std::string text = Config("replay:" + rec, FreePort(), model);
     const std::string none = "[gpio]\nbackend = \"none\"\n";
     text.replace(text.find(none), none.size(),
                  "[gpio]\nbackend = \"gpiod\"\nchip = \"/dev/tribors-no-such-gpiochip\"\nready = { "

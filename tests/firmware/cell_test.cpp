@@ -969,8 +969,43 @@ TEST(Cell, StartRefusesASearchRegionOutsideTheCalibrationsFrame) {
   EXPECT_THAT(error, HasSubstr("camera.yaml"));
 }
 
+/// A free-running camera that delivers its fixed frame at every grab.
+class SteadyCamera final : public FixedFrameCamera {
+ public:
+  using FixedFrameCamera::FixedFrameCamera;
+  int grab(camera::FrameSlot& slot, int) override { return Deliver(slot, next_++); }
+
+ private:
+  int next_ = 0;
+};
+
+// A camera whose frames are not the calibration's size is a runtime fault (camera_config): the
+// cell retries with backoff and never recognizes a frame of the wrong size. A recording of the
+// wrong size is refused at the start (it will not change by waiting; it used to retry forever).
 TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
-  // A 320x240 recording against the 640x480 calibration: the replay can only deliver its size.
+  const cv::Mat small(240, 320, CV_8UC1, cv::Scalar(128));
+  CellConfig c = BaseConfig("small:");
+  c.camera.reconnect_initial_ms = 10;
+  c.camera.reconnect_max_ms = 20;
+  CellHooks hooks;
+  hooks.make_source = [&](const std::string&, std::string*) {
+    return std::make_unique<SteadyCamera>(small, "small");
+  };
+  {
+    Cell cell(c, hooks);
+    std::string error;
+    ASSERT_EQ(cell.Start(&error), kExitOk) << error;  // a runtime fault, not a start failure
+    EXPECT_FALSE(cell.status().online);
+    EXPECT_TRUE(cell.status().error);
+    EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+    while (std::chrono::steady_clock::now() < end)
+      cell.Step();
+    EXPECT_EQ(cell.counters().cycles, 0u);
+    EXPECT_FALSE(cell.status().online);
+    EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
+  }
+
   const std::string rec = test::TempDir() + "/small_320x240.trrec";
   {
     camera::RecordingWriter w;
@@ -981,22 +1016,11 @@ TEST(Cell, CameraFrameSizeOtherThanTheCalibrationIsACameraConfigFault) {
       ASSERT_EQ(w.write(px.data(), 320, static_cast<std::uint64_t>(i), i * 40000000LL), 0);
     w.close();
   }
-  CellConfig c = BaseConfig("replay:" + rec + "?pace=fast");
-  c.camera.reconnect_initial_ms = 10;
-  c.camera.reconnect_max_ms = 20;
-  Cell cell(c);
+  Cell cell(BaseConfig("replay:" + rec + "?pace=fast"));
   std::string error;
-  ASSERT_EQ(cell.Start(&error), kExitOk) << error;  // a runtime fault, not a start failure
-  EXPECT_FALSE(cell.status().online);
-  EXPECT_TRUE(cell.status().error);
-  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
-  // It keeps retrying with backoff and never recognizes a frame of the wrong size.
-  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
-  while (std::chrono::steady_clock::now() < end)
-    cell.Step();
-  EXPECT_EQ(cell.counters().cycles, 0u);
-  EXPECT_FALSE(cell.status().online);
-  EXPECT_EQ(cell.status().error_code, io::ErrorCode::kCameraConfig);
+  EXPECT_EQ(cell.Start(&error), kExitConfig);
+  EXPECT_THAT(error, HasSubstr("camera.uri: delivers 320x240, the calibration "));
+  EXPECT_THAT(error, HasSubstr("expects 640x480"));
 }
 
 /// A camera on its own hardware trigger: a frame for each Pulse() (the trigger line firing),
