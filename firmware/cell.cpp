@@ -106,10 +106,12 @@ struct Brain {
 
 /// Builds calibration, models and recognizers. kExitOk or kExitData/kExitConfig with `error`.
 int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error) {
+  // Each message names the config's key before the file's own (`cell.toml: model.files:
+  // /x.trbm: ...`): the file alone did not say which setting to fix.
   try {
     out->camera = tools::LoadCalibration(c.calibration_file);
   } catch (const tools::InputError& e) {
-    *error = e.what();
+    *error = c.path + ": calibration.file: " + e.what();
     return kExitData;
   }
   if (std::string region_error;
@@ -124,18 +126,19 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
     try {
       job.file = std::make_unique<tools::MappedFile>(path);
     } catch (const tools::InputError& e) {
-      *error = e.what();
+      *error = c.path + ": model.files: " + e.what();
       return kExitData;
     }
     std::string why;
     if (!job.view->Open(job.file->bytes(), &why)) {
-      *error = tools::Where(path, 0, why);
+      *error = c.path + ": model.files: " + tools::Where(path, 0, why);
       return kExitData;
     }
     job.recognizer = std::make_unique<Recognizer>(*job.view, out->camera, LimitsOf(c.recognition),
                                                   OptionsOf(c.recognition), clock);
     if (!job.recognizer->ok()) {
-      *error = tools::Where(path, 0,
+      *error = c.path + ": model.files: " +
+               tools::Where(path, 0,
                             job.recognizer->error() + " (calibration " + c.calibration_file + ")");
       return kExitData;
     }
