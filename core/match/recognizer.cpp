@@ -201,13 +201,20 @@ struct Recognizer::Impl {
         limits(l),
         options(o),
         clock(c),
-        detector(DetectorOptions(o.lines, camera, l)),
-        segments(static_cast<std::size_t>(l.max_segments)),
-        all_lines(static_cast<std::size_t>(l.max_segments)),
-        order(static_cast<std::size_t>(l.max_segments)),
-        search_lines(static_cast<std::size_t>(l.search_segments)),
-        search(l.search_segments),
-        matcher(MaxEdges(m), l.max_segments) {}
+        detector(DetectorOptions(o.lines, camera, Allocatable(l))),
+        segments(static_cast<std::size_t>(Allocatable(l).max_segments)),
+        all_lines(static_cast<std::size_t>(Allocatable(l).max_segments)),
+        order(static_cast<std::size_t>(Allocatable(l).max_segments)),
+        search_lines(static_cast<std::size_t>(Allocatable(l).search_segments)),
+        search(Allocatable(l).search_segments),
+        matcher(MaxEdges(m), Allocatable(l).max_segments) {}
+
+  /// The limits the members are sized from: `l` when it is valid, else the defaults, so that
+  /// limits Build() refuses (search_segments -1 or 100000) are refused with a reason instead
+  /// of ending in std::length_error or bad_alloc here.
+  static RecognizerLimits Allocatable(const RecognizerLimits& l) {
+    return l.IsValid(nullptr) ? l : RecognizerLimits{};
+  }
 
   static SegmentDetectorOptions DetectorOptions(SegmentDetectorOptions o, const Camera& cam,
                                                 const RecognizerLimits& l) {

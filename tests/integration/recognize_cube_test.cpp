@@ -222,6 +222,21 @@ TEST_F(RecognizeCube, ASearchRegionAroundTheCubeFindsItAndOneBesideItDoesNot) {
   EXPECT_EQ(bad.Recognize(View(Frame(0))).status, Status::kFault);
 }
 
+// Limits out of range are refused with a reason, before anything is sized from them: a
+// search_segments of -1 or 100000 ended the constructor in std::length_error / bad_alloc.
+TEST_F(RecognizeCube, LimitsOutOfRangeAreRefusedNotAllocated) {
+  const Camera& cam = model_->camera;
+  for (const int segments : {-1, 100000, 1 << 30}) {
+    RecognizerLimits limits;
+    limits.search_segments = segments;
+    limits.max_segments = segments;
+    Recognizer bad(view_, cam, limits, RecognizerOptions{}, clock_);
+    EXPECT_FALSE(bad.ok()) << segments;
+    EXPECT_EQ(bad.error(), "max_segments: expected 3..65535") << segments;
+    EXPECT_EQ(bad.Recognize(View(Frame(0))).status, Status::kFault);
+  }
+}
+
 // Verification started at the reference pose keeps it (within the reference's own accuracy).
 TEST_F(RecognizeCube, VerifyFromTheReferencePoseConfirmsIt) {
   auto rec = MakeRecognizer();

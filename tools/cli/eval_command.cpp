@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -35,6 +36,19 @@
 namespace tribors::tools {
 namespace {
 
+std::string Lower(std::string s) {
+  for (char& c : s)
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  return s;
+}
+
+/// A pixel threshold as the tables print it ("5", "2.5", "12345").
+std::string FormatPx(double px) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", px);
+  return buf;
+}
+
 struct EvalArgs {
   std::vector<std::string> models;  // one, except with --triplet-rates
   std::string camera, truth, symmetry = "auto", contact_sheet;
@@ -47,6 +61,7 @@ struct EvalArgs {
   bool wrong_starts = false;
   bool verify_truth = false;
   int triplet_k = 4;
+  bool triplet_k_given = false, faint_grey_given = false;  ///< given on the command line
 };
 
 /// A wrong-but-close start verified (--wrong-starts) that ended in an accepted pose.
@@ -135,10 +150,32 @@ struct GradedModel {
 
 /// The grading options, checked the same way in both modes: --max-error-px and --faint-grey.
 void CheckGradingArgs(const EvalArgs& a) {
-  if (!(a.max_reprojection_px > 0))
-    BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels > 0");
+  // inf graded every match correct.
+  if (!(a.max_reprojection_px > 0 && a.max_reprojection_px <= 1e4))
+    BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels in (0, 10000]");
   if (!(a.faint_grey > 0 && a.faint_grey <= 255))
     BadOption("--faint-grey", std::to_string(a.faint_grey), "grey levels in (0, 255]");
+}
+
+/// Options that only one mode reads, given to the other: they did nothing, without a word.
+void CheckModeOptions(const EvalArgs& a) {
+  if (a.triplet_rates) {
+    if (a.wrong_starts)
+      BadOption("--wrong-starts", "set", "no --wrong-starts with --triplet-rates");
+    if (a.verify_truth)
+      BadOption("--verify-truth", "set", "no --verify-truth with --triplet-rates");
+    if (!a.contact_sheet.empty())
+      BadOption("--contact-sheet", a.contact_sheet, "no contact sheet with --triplet-rates");
+  } else {
+    if (a.triplet_k_given)
+      BadOption("--triplet-k", std::to_string(a.triplet_k), "--triplet-k with --triplet-rates");
+    if (a.verbose) BadOption("--verbose", "set", "--verbose with --triplet-rates");
+  }
+  if (a.faint_grey_given && !a.verify_truth)
+    BadOption("--faint-grey", std::to_string(a.faint_grey), "--faint-grey with --verify-truth");
+  // One image twice was graded (and timed) twice.
+  if (const std::string* again = RepeatedFile(a.images))
+    BadOption("images", *again, "each image once (it is given twice)");
 }
 
 void RunEval(const EvalArgs& a) {
@@ -149,9 +186,14 @@ void RunEval(const EvalArgs& a) {
   inputs.insert(inputs.end(), {a.camera, a.truth});
   if (const std::string* in = SameFileAsAny(a.contact_sheet, inputs))
     BadOption("--contact-sheet", a.contact_sheet, "a file other than the input " + *in);
-  if (!a.contact_sheet.empty())
+  if (!a.contact_sheet.empty()) {
     if (const std::string why = OutputFileProblem(a.contact_sheet); !why.empty())
       BadOption("--contact-sheet", a.contact_sheet, "a PNG file to write (" + why + ")");
+    // The name decides the format: one OpenCV cannot write ended the run after all its frames.
+    const std::string ext = Lower(std::filesystem::path(a.contact_sheet).extension().string());
+    if (ext != ".png" && ext != ".jpg" && ext != ".jpeg")
+      BadOption("--contact-sheet", a.contact_sheet, "a .png (or .jpg) file to write");
+  }
   CheckSearchArgs(a.search);
   const Camera camera = LoadCalibration(a.camera);
   (void)WithSearchArgs(RecognizerOptions{}, a.search, camera);  // --region, before the model
@@ -656,6 +698,7 @@ ModelRates RateModel(const EvalArgs& a, const std::string& path, const Camera& c
 
 void RunTripletRates(const EvalArgs& a) {
   CheckGradingArgs(a);
+  CheckSearchArgs(a.search);  // they were left to the recognizer: exit 3 blaming the model
   if (a.triplet_k < 1 || a.triplet_k > Recognizer::kMaxTrialCandidates)
     BadOption("--triplet-k", std::to_string(a.triplet_k),
               "1.." + std::to_string(Recognizer::kMaxTrialCandidates));
@@ -756,7 +799,7 @@ void RunTripletRates(const EvalArgs& a) {
       a.triplet_k,
       truth.empty() ? ""
                     : (" with a correct pose (max vertex error <= " +
-                       std::to_string(a.max_reprojection_px).substr(0, 4) + " px)")
+                       FormatPx(a.max_reprojection_px) + " px)")
                           .c_str());
   std::printf("%-34s", "");
   for (std::size_t i = 0; i < rates.size(); ++i)
@@ -875,13 +918,12 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--faint-grey", a->faint_grey,
                   "with --verify-truth: an edge whose median grey step at the true pose is below "
                   "this is faint (default 5)");
-  cmd->callback([a]() {
+  cmd->callback([a, cmd]() {
     if (a->symmetry != "auto") ParseSymmetry(a->symmetry);
+    a->triplet_k_given = cmd->count("--triplet-k") > 0;
+    a->faint_grey_given = cmd->count("--faint-grey") > 0;
+    CheckModeOptions(*a);
     if (a->triplet_rates) {
-      if (a->wrong_starts)
-        BadOption("--wrong-starts", "set", "no --wrong-starts with --triplet-rates");
-      if (a->verify_truth)
-        BadOption("--verify-truth", "set", "no --verify-truth with --triplet-rates");
       RunTripletRates(*a);
       return;
     }

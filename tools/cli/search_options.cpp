@@ -53,10 +53,12 @@ SearchRegion ParseRegion(const std::string& text) {
 }  // namespace
 
 void CheckSearchArgs(const SearchArgs& a) {
-  if (!(a.budget_ms >= 0))
-    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time >= 0 ms (0 = none)");
-  if (a.max_hypotheses < 1)
-    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count >= 1");
+  // The recognizer's own ranges (RecognizerLimits::IsValid): beyond them it refused and the
+  // message blamed the model file (exit 3); inf passed as a budget.
+  if (!(a.budget_ms >= 0 && a.budget_ms <= 1e6))
+    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time in 0..1000000 ms (0 = none)");
+  if (a.max_hypotheses < 1 || a.max_hypotheses > 100000)
+    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count in 1..100000");
   if (a.stall_hypotheses < 0 || a.stall_hypotheses > 100000)
     BadOption("--stall-hypotheses", std::to_string(a.stall_hypotheses),
               "a count in 0..100000 (0 = off)");

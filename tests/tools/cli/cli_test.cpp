@@ -346,6 +346,23 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
        "each image once", 2},
       {"detect --model " + model + " --camera " + tribors::test::TempDir() + " " + img,
        "is a directory", 3},
+      // eval: options left to the recognizer (length_error, or exit 3 blaming the model), inf,
+      // an image twice, a sheet no format fits (after all the frames), options of the other mode.
+      {"eval --triplet-rates --model " + model + " --camera " + cam + " --search-segments -1 " +
+           img,
+       "--search-segments", 2},
+      {"eval --model " + model + " --camera " + cam + " --max-hypotheses 200000 " + img,
+       "--max-hypotheses", 2},
+      {"eval --model " + model + " --camera " + cam + " --budget-ms inf " + img, "--budget-ms", 2},
+      {"eval --model " + model + " --camera " + cam + " --max-error-px inf " + img,
+       "--max-error-px", 2},
+      {"eval --model " + model + " --camera " + cam + " " + img + " " + img, "each image once", 2},
+      {"eval --model " + model + " --camera " + cam + " --contact-sheet " + out + ".txt " + img,
+       "a .png (or .jpg) file", 2},
+      {"eval --model " + model + " --camera " + cam + " --faint-grey 10 " + img,
+       "--faint-grey with --verify-truth", 2},
+      {"eval --model " + model + " --camera " + cam + " --triplet-k 2 " + img,
+       "--triplet-k with --triplet-rates", 2},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
@@ -461,7 +478,7 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --stall-hypotheses: expected a count in 0..100000 (0 = off), got '-1'");
   // Not blamed on the model file (eval did that before it checked the option itself).
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --budget-ms -1 x.pgm"), 2,
-             "tribors: --budget-ms: expected a time >= 0 ms (0 = none), got '-1.000000'");
+             "tribors: --budget-ms: expected a time in 0..1000000 ms (0 = none), got '-1.000000'");
   ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --search-segments 2 x.pgm"), 2,
              "tribors: --search-segments: expected a count in 3..1024, got '2'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --search-segments 1025 x.pgm"), 2,
