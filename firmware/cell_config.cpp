@@ -819,24 +819,7 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
   std::vector<std::pair<std::string, std::string>> inputs;  // path, what it is
   camera::SourceUri source;
   std::string uri_error;
-  std::string images_dir, images_ext;  // an images: directory or pattern: the files it reads
-  if (camera::ParseSourceUri(c->camera.uri, &source, &uri_error) == 0) {
-    if (source.scheme == "replay")
-      inputs.emplace_back(source.target, "the replay camera's recording (camera.uri)");
-    if (source.scheme == "images") {
-      std::error_code ec;
-      if (std::filesystem::is_directory(source.target, ec)) {
-        images_dir = source.target;
-        images_ext = ".pgm";
-      } else if (source.target.find('%') != std::string::npos) {
-        const std::filesystem::path pattern(source.target);
-        images_dir = pattern.parent_path().empty() ? "." : pattern.parent_path().string();
-        images_ext = pattern.extension().string();
-      } else {
-        inputs.emplace_back(source.target, "the images camera's image (camera.uri)");
-      }
-    }
-  }
+  const bool file_source = camera::ParseSourceUri(c->camera.uri, &source, &uri_error) == 0;
   for (const std::string& m : c->model_files)
     inputs.emplace_back(m, "a model file (model.files)");
   inputs.emplace_back(c->calibration_file, "the calibration file (calibration.file)");
@@ -862,13 +845,15 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
         return FailAt(
             recording_.Get(out.key), recording_.Key(out.key),
             out.named + " is " + what + "; writing it would truncate what the cell reads");
-    const std::filesystem::path o(out.path);
-    if (!images_dir.empty() && o.extension() == images_ext &&
-        tools::ResolvedPath(o.parent_path().empty() ? "." : o.parent_path().string()) ==
-            tools::ResolvedPath(images_dir))
-      return FailAt(recording_.Get(out.key), recording_.Key(out.key),
-                    out.named + " lies among the images camera's " + images_ext +
-                        " files (camera.uri): it would be read as a frame");
+    if (const std::string reads = file_source ? camera::SourceReadsFile(source, out.path) : "";
+        !reads.empty())
+      return FailAt(
+          recording_.Get(out.key), recording_.Key(out.key),
+          out.named + (reads.rfind("among", 0) == 0
+                           ? " lies " + reads + " (camera.uri): it would be read as a frame"
+                           : " is " + reads +
+                                 " (camera.uri); writing it would truncate what the "
+                                 "cell reads"));
   }
   for (std::size_t k = 0; k < outputs.size(); ++k)
     for (std::size_t j = 0; j < k; ++j)

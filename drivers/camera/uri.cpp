@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <charconv>
+#include <filesystem>
 
 #include "core/util/printable.hpp"
 #include "drivers/camera/gige_source.hpp"
@@ -82,6 +83,38 @@ std::string BadValue(std::string_view uri, const std::string& key, const std::st
 }
 
 }  // namespace
+
+std::string SourceReadsFile(const SourceUri& uri, const std::string& path) {
+  namespace fs = std::filesystem;
+  if (path.empty() || (uri.scheme != "replay" && uri.scheme != "images")) return {};
+  auto resolved = [](const fs::path& p) {
+    std::error_code ec;
+    const fs::path r = fs::weakly_canonical(p.empty() ? fs::path(".") : p, ec);
+    return ec ? p.lexically_normal() : r;
+  };
+  auto same = [&](const fs::path& a, const fs::path& b) {
+    std::error_code ec;
+    return (fs::equivalent(a, b, ec) && !ec) || resolved(a) == resolved(b);
+  };
+  if (uri.scheme == "replay")
+    return same(path, uri.target) ? "the replay camera's recording" : std::string();
+  std::error_code ec;
+  fs::path dir;
+  std::string ext;
+  if (fs::is_directory(uri.target, ec)) {
+    dir = uri.target;
+    ext = ".pgm";
+  } else if (uri.target.find('%') != std::string::npos) {
+    dir = fs::path(uri.target).parent_path();
+    ext = fs::path(uri.target).extension().string();
+  } else {
+    return same(path, uri.target) ? "the images camera's image" : std::string();
+  }
+  const fs::path p(path);
+  if (p.extension() == ext && resolved(p.parent_path()) == resolved(dir))
+    return "among the images camera's " + ext + " files";
+  return {};
+}
 
 const std::string* SourceUri::option(std::string_view key) const {
   for (const auto& [k, v] : options)

@@ -35,6 +35,14 @@ struct SourceUri {
 /// quotes the URI and says what was expected.
 int ParseSourceUri(std::string_view text, SourceUri* out, std::string* error);
 
+/// Whether the `replay:` or `images:` source `uri` reads the file `path`: its recording or its
+/// image (the same file, also through a link, or the same resolved path), or, for an images:
+/// directory or %d pattern, a file with its extension (.pgm for a directory) in its directory:
+/// written there, it would be read as a frame. False for the other schemes. `path` need not
+/// exist. Empty when it does not; else what the source reads, for a message
+/// ("the replay camera's recording", "the images camera's .pgm files").
+std::string SourceReadsFile(const SourceUri& uri, const std::string& path);
+
 /// Creates the source named by `uri` (not yet opened; call open()). Null with a one-line message
 /// in `error` for a malformed URI, an unknown scheme, an unknown option or a bad option value.
 std::unique_ptr<FrameSource> CreateFrameSource(std::string_view uri, std::string* error);

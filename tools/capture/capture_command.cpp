@@ -64,12 +64,18 @@ void RunCapture(const CaptureOptions& o) {
   std::string error;
   std::unique_ptr<FrameSource> source = camera::CreateFrameSource(o.camera, &error);
   if (!source) throw InputError(Where("--camera", 0, error));
-  // The recording's open truncates its file: not the one a replay camera reads (memory-mapped).
+  // The recording's open truncates its file: not the one a replay camera reads (memory-mapped),
+  // nor an image of the images: camera, nor a file among those it reads (a .pgm in its
+  // directory was overwritten, then read back as a bad frame).
   camera::SourceUri uri;
-  if (camera::ParseSourceUri(o.camera, &uri, &error) == 0 &&
-      (uri.scheme == "replay" || uri.scheme == "images") && SameFile(o.output, uri.target))
-    throw InputError(Where(
-        "-o", 0, "'" + o.output + "': expected a file other than the camera's " + uri.target));
+  if (camera::ParseSourceUri(o.camera, &uri, &error) == 0)
+    if (const std::string reads = camera::SourceReadsFile(uri, o.output); !reads.empty())
+      throw InputError(Where("-o", 0,
+                             "'" + o.output + "': the camera reads it (" + reads + ", " +
+                                 uri.target + "); expected another file"));
+  // A FIFO would block the open until a reader comes; a directory or a device is no recording.
+  if (const std::string why = OutputFileProblem(o.output); !why.empty())
+    throw InputError(Where("-o", 0, "'" + o.output + "': " + why));
 
   StreamConfig config;
   config.width = o.width;

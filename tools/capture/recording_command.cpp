@@ -13,6 +13,7 @@
 #include "drivers/camera/recording.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -108,6 +109,9 @@ void RunExport(const std::string& path, const std::string& dir, long first, long
     char name[64];
     std::snprintf(name, sizeof(name), "/frame%06" PRIu64 ".pgm", i);
     const std::string out = dir + name;
+    // A FIFO of that name would block the open until a reader comes.
+    if (const std::string why = NotARegularFile(out); !why.empty())
+      throw InputError(Where(out, 0, why));
     if (camera::WritePgm(out.c_str(), f.pixels, reader.width(), reader.height(),
                          static_cast<std::ptrdiff_t>(reader.width()) * bpp, bpp) != 0)
       throw InputError(Where(out, 0, "cannot write"));

@@ -66,13 +66,25 @@ void RunLines(const LinesArgs& args) {
     const std::string out = args.images.size() == 1 ? args.overlay : IndexedPath(args.overlay, i);
     if (const std::string* in = SameFileAsAny(out, args.images))
       BadOption("--overlay", args.overlay, "a file other than the input image " + *in);
+    // Before the first image: a FIFO hung the write, a missing directory or a name no image
+    // format fits failed after the first result was printed.
+    if (const std::string why = OutputFileProblem(out); !why.empty())
+      BadOption("--overlay", args.overlay, "an image file to write (" + out + ": " + why + ")");
+    std::string ext = std::filesystem::path(out).extension().string();
+    for (char& c : ext)
+      if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+    if (ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".pgm" && ext != ".ppm" &&
+        ext != ".bmp")
+      BadOption("--overlay", args.overlay, "a .png, .jpg, .ppm or .bmp file to write");
   }
   std::unique_ptr<SegmentDetector> detector;
   std::unique_ptr<FixedVector<Segment>> segments;
   SegmentDetectorOptions options;
   options.min_length_px = args.min_length_px;
   std::string why;
-  if (!options.IsValid(&why)) throw InputError("--min-length: " + why);
+  // A bad command line (exit 2), with the value: NaN passed CLI11's range and was exit 3.
+  if (!options.IsValid(&why))
+    BadOption("--min-length", std::to_string(args.min_length_px), "pixels in [2, 10000]");
   for (std::size_t i = 0; i < args.images.size(); ++i) {
     const std::string& path = args.images[i];
     const cv::Mat grey = ReadGrey(path);

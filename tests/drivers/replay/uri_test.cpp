@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "drivers/camera/replay_source.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace tribors::camera {
 namespace {
@@ -101,6 +104,28 @@ TEST(SourceUri, ControlCharactersAreRefusedAndShownEscaped) {
   // Bytes of UTF-8 text are printable: a path with them is taken as it is.
   std::string error;
   EXPECT_NE(CreateFrameSource("replay:/data/Prüfstand/a.trrec", &error), nullptr) << error;
+}
+
+// What a replay: or images: camera reads, for the checks that an output is none of it.
+TEST(SourceUri, SourceReadsFileNamesTheRecordingTheImageAndTheSequencesFiles) {
+  const std::string dir = tribors::test::TempDir() + "/reads";
+  std::filesystem::create_directories(dir + "/seq");
+  auto reads = [](const std::string& uri, const std::string& path) {
+    SourceUri u;
+    std::string error;
+    EXPECT_EQ(ParseSourceUri(uri, &u, &error), 0) << error;
+    return SourceReadsFile(u, path);
+  };
+  EXPECT_EQ(reads("replay:/d/run.trrec", "/d/x/../run.trrec"), "the replay camera's recording");
+  EXPECT_EQ(reads("replay:/d/run.trrec", "/d/other.trrec"), "");
+  EXPECT_EQ(reads("images:/d/a.pgm", "/d/a.pgm"), "the images camera's image");
+  EXPECT_EQ(reads("images:" + dir + "/seq", dir + "/seq/new.pgm"),
+            "among the images camera's .pgm files");
+  EXPECT_EQ(reads("images:" + dir + "/seq", dir + "/seq/run.trrec"), "");
+  EXPECT_EQ(reads("images:" + dir + "/seq/f%04d.pgm", dir + "/seq/f0001.pgm"),
+            "among the images camera's .pgm files");
+  EXPECT_EQ(reads("images:" + dir + "/seq/f%04d.pgm", dir + "/f0001.pgm"), "");
+  EXPECT_EQ(reads("v4l2:/dev/video0", "/dev/video0"), "");
 }
 
 TEST(SourceUri, FactoryMakesTheRightKindUnopened) {

@@ -574,6 +574,51 @@ std::string SmallRecording(
   return path;
 }
 
+// Outputs that hung or were read back: a FIFO as capture's -o, lines' --overlay or a frame file
+// of recording export (each open waited for a reader); capture -o among the .pgm files its
+// images: camera reads (overwritten, then read as a bad frame); lines --overlay with a name no
+// image format fits or a NaN --min-length (refused after the first result / as exit 3).
+TEST(Cli, OutputsThatWouldHangOrBeReadBackAreRefused) {
+  const std::string dir = tribors::test::TempDir() + "/hang";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir + "/seq");
+  for (int i = 0; i < 3; ++i)
+    std::filesystem::copy_file(tribors::test::CubeFramePath(i),
+                               dir + "/seq/image000" + std::to_string(i) + ".pgm");
+  ASSERT_EQ(mkfifo((dir + "/fifo.trrec").c_str(), 0600), 0);
+  ASSERT_EQ(mkfifo((dir + "/fifo.png").c_str(), 0600), 0);
+  const std::string img = tribors::test::CubeFramePath(0);
+  struct Case {
+    std::string args, must_name;
+    int exit_code;
+  };
+  const Case cases[] = {
+      {"capture --camera images:" + dir + "/seq --frames 3 -o " + dir + "/seq/image0002.pgm",
+       "the camera reads it (among the images camera's .pgm files", 3},
+      {"capture --camera images:" + dir + "/seq --frames 3 -o " + dir + "/fifo.trrec", "is a FIFO",
+       3},
+      {"lines " + img + " --overlay " + dir + "/fifo.png", "is a FIFO", 2},
+      {"lines " + img + " --overlay " + dir + "/x.xyz", "a .png, .jpg, .ppm or .bmp file", 2},
+      {"lines " + img + " --min-length nan", "--min-length: expected pixels in [2, 10000]", 2},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = Tribors(c.args);
+    ExpectOneLineError(r, c.must_name);
+    EXPECT_EQ(r.exit_code, c.exit_code) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;  // refused before any result
+  }
+  const std::string image2 = dir + "/seq/image0002.pgm";
+  EXPECT_EQ(std::filesystem::file_size(image2), std::filesystem::file_size(img));
+  // recording export into a directory whose frame file is a FIFO.
+  const std::string rec = tribors::test::CubeRecording(0, 3);
+  std::filesystem::create_directories(dir + "/export");
+  ASSERT_EQ(mkfifo((dir + "/export/frame000000.pgm").c_str(), 0600), 0);
+  const CliRun e = Tribors("recording export " + rec + " -o " + dir + "/export");
+  ExpectOneLineError(e, "frame000000.pgm: is a FIFO");
+  EXPECT_EQ(e.exit_code, 3) << e.err;
+}
+
 // capture on a source whose every frame is bad: with loop=1 it spun forever at 100% CPU (bad
 // frames did not count toward --max-errors), without loop it exited 0 having written nothing.
 TEST(Cli, CaptureOfOnlyBadFramesFailsInsteadOfSpinningOrSucceeding) {
