@@ -279,7 +279,7 @@ void AddTrainCommand(CLI::App& app) {
   AddViewRangeOptions(cmd, &a->range);
   cmd->add_option("--views", a->views, "viewing directions sampled for the view classes");
   cmd->add_option("--renders", a->renders, "training renders per view class");
-  cmd->add_option("--seed", a->seed, "random seed (results are deterministic for a seed)");
+  AddSeedOption(cmd, &a->seed, "random seed (results are deterministic for a seed)");
   cmd->add_option("--threads", a->threads, "worker threads (0 = all cores)");
   cmd->add_option("--binning", a->binning,
                   "train for the camera's frames binned by this factor, 1..4 (recognition then "
@@ -302,7 +302,11 @@ void AddTrainCommand(CLI::App& app) {
   info->add_option("model", *path, "model file (.trbm)")->required();
   info->add_flag("--json", *json, "one JSON object");
   info->add_option("--top", *top, "best triplets shown per view class");
-  info->callback([path, json, top]() { RunModelInfo(*path, *json, std::max(0, *top)); });
+  info->callback([path, json, top]() {
+    if (*top < 0 || *top > 1000)  // -5 was taken as 0
+      BadOption("--top", std::to_string(*top), "a count in 0..1000");
+    RunModelInfo(*path, *json, *top);
+  });
 }
 
 }  // namespace tribors::tools

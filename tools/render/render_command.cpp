@@ -20,6 +20,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -43,6 +44,7 @@
 #include "tools/cli/commands.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/step_contrast.hpp"
 #include "tools/render/random.hpp"
@@ -149,10 +151,10 @@ void RunRender(const RenderOptions& o) {
   if (!(o.min_edge_px >= 0 && std::isfinite(o.min_edge_px)))
     BadOption("--min-edge", Str(o.min_edge_px), "a length >= 0 pixels");
   const bool sampled = o.views_option && o.views_option->count() > 0;
-  if (!o.poses.empty() && (sampled || o.view.any()))
+  if (!o.poses.empty() && (sampled || o.view.any() || o.sampling != "random" || o.view.up != "z"))
     throw CLI::ValidationError("--poses",
-                               "cannot be combined with --views, --azimuth, "
-                               "--elevation, --roll or --distance");
+                               "cannot be combined with --views, --sampling, --azimuth, "
+                               "--elevation, --roll, --distance or --up");
   if (sampled && (o.views <= 0 || o.views > 100000))
     BadOption("--views", std::to_string(o.views), "a count of 1..100000 renders");
   (void)ParseViewAngles(o.view);  // validates the ranges before any file is read
@@ -180,6 +182,31 @@ void RunRender(const RenderOptions& o) {
                                       : SampleViews(range, o.views, MixSeed(o.seed, ~0ull));
   }
 
+  // What it writes into -o: poses.txt, render_NNNNN.<format> and .json. None may be an input:
+  // a poses file there was rewritten (renumbered), a calibration named render_00000.json
+  // overwritten.
+  for (const auto& [input, option] : {std::pair{&o.cad, "cad"}, std::pair{&o.camera, "--camera"},
+                                      std::pair{&o.poses, "--poses"}}) {
+    if (input->empty()) continue;
+    const std::filesystem::path p(*input);
+    if (ResolvedPath(p.parent_path().empty() ? "." : p.parent_path().string()) !=
+        ResolvedPath(o.out))
+      continue;
+    const std::string name = p.filename().string();
+    bool clash = name == "poses.txt";
+    const std::size_t dot = name.rfind('.');
+    if (name.rfind("render_", 0) == 0 && dot != std::string::npos && dot > 7) {
+      const std::string digits = name.substr(7, dot - 7), ext = name.substr(dot + 1);
+      std::size_t index = 0;
+      const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), index);
+      clash = clash || (ec == std::errc() && end == digits.data() + digits.size() &&
+                        index < poses.size() && (ext == "json" || ext == o.format));
+    }
+    if (clash)
+      BadOption(
+          "-o", o.out,
+          std::string("a directory where the renders do not overwrite ") + option + " " + *input);
+  }
   std::error_code ec;
   std::filesystem::create_directories(o.out, ec);
   if (!std::filesystem::is_directory(o.out))
@@ -263,7 +290,7 @@ void AddRenderCommand(CLI::App& app) {
       cmd->add_option("--views", opt->views, "number of views sampled over the view sphere");
   cmd->add_option("--sampling", opt->sampling, "view sampling: random (default) or fibonacci");
   AddViewRangeOptions(cmd, &opt->view);
-  cmd->add_option("--seed", opt->seed, "random seed (views, lights, clutter, noise)");
+  AddSeedOption(cmd, &opt->seed, "random seed (views, lights, clutter, noise)");
   cmd->add_option("--scale", opt->scale, "CAD units to metres (e.g. 0.001 for mm)");
   cmd->add_option("--format", opt->format, "image format: png (default) or pgm");
   cmd->add_flag("--clutter", opt->clutter, "random cluttered background");

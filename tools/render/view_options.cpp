@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 
@@ -16,6 +17,19 @@ void AddViewRangeOptions(CLI::App* cmd, ViewRangeArgs* a) {
   cmd->add_option("--distance", a->distance,
                   "camera distance range MIN:MAX [m] (default: from the model size)");
   cmd->add_option("--up", a->up, "model axis of elevation +90: x, y, z, -x, -y, -z (default z)");
+}
+
+void AddSeedOption(CLI::App* cmd, std::uint64_t* seed, const std::string& help) {
+  cmd->add_option_function<std::string>(
+      "--seed",
+      [seed](const std::string& text) {
+        std::uint64_t v = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+        if (ec != std::errc() || end != text.data() + text.size())
+          BadOption("--seed", text, "a whole number in 0..18446744073709551615");
+        *seed = v;
+      },
+      help);
 }
 
 void BadOption(const std::string& option, const std::string& value, const std::string& expected) {
@@ -76,8 +90,9 @@ ViewRange ParseViewAngles(const ViewRangeArgs& a) {
   if (!a.distance.empty()) {
     std::tie(range.distance_min_m, range.distance_max_m) =
         ParseRange("--distance", a.distance, "MIN:MAX metres");
-    if (!(range.distance_min_m > 0))
-      BadOption("--distance", a.distance, "MIN:MAX metres with MIN > 0");
+    // 1e-300 made the poses NaN, 1e155 overflowed them; a model holds up to 1e6 m.
+    if (!(range.distance_min_m >= 1e-4 && range.distance_max_m <= 1e6))
+      BadOption("--distance", a.distance, "MIN:MAX metres within 0.0001:1000000");
   }
   return range;
 }

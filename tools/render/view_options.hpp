@@ -3,6 +3,7 @@
 ///   --azimuth A:B  --elevation A:B  --roll A:B  (degrees)  --distance MIN:MAX (metres)  --up AXIS
 /// Values are validated with one-line errors naming the option and the value.
 
+#include <cstdint>
 #include <string>
 
 #include "core/geometry/camera.hpp"
@@ -25,6 +26,10 @@ struct ViewRangeArgs {
 
 /// Registers the five options on `cmd`.
 void AddViewRangeOptions(CLI::App* cmd, ViewRangeArgs* args);
+
+/// --seed as an unsigned 64-bit decimal: "-1" and "18446744073709551616" were wrapped or
+/// saturated to 2^64 - 1 (the same renders for different seeds); they are refused.
+void AddSeedOption(CLI::App* cmd, std::uint64_t* seed, const std::string& help);
 
 /// Throws CLI::ValidationError `--option: expected ..., got '...'`.
 [[noreturn]] void BadOption(const std::string& option, const std::string& value,

@@ -322,6 +322,7 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
   const std::string out = tribors::test::TempDir() + "/oor";
   const std::string truth = out + "_truth.txt";
   std::ofstream(truth) << "100 0 0 0.5 0 0 0\n";
+  std::ofstream(tribors::test::TempDir() + "/poses.txt") << "0 0 0 0.5 0 0 0\n";
   struct Case {
     std::string args, must_name;
     int exit_code;
@@ -363,6 +364,24 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
        "--faint-grey with --verify-truth", 2},
       {"eval --model " + model + " --camera " + cam + " --triplet-k 2 " + img,
        "--triplet-k with --triplet-rates", 2},
+      // render/train: seeds that wrapped to 2^64 - 1, distances that made the poses NaN, the
+      // poses file rewritten (renumbered) as the output's poses.txt, --up ignored with --poses.
+      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           " --views 1 --seed -1",
+       "--seed: expected a whole number", 2},
+      {"train " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           ".trbm --seed 18446744073709551616",
+       "--seed: expected a whole number", 2},
+      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           " --views 1 --distance 1e-300:1e-300",
+       "--distance: expected MIN:MAX metres within 0.0001:1000000", 2},
+      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " +
+           tribors::test::TempDir() + " --poses " + tribors::test::TempDir() + "/poses.txt",
+       "a directory where the renders do not overwrite --poses", 2},
+      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           " --poses " + truth + " --up x",
+       "--poses: cannot be combined", 2},
+      {"model info " + model + " --top -5", "--top: expected a count in 0..1000", 2},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
