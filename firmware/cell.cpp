@@ -1140,20 +1140,11 @@ int Cell::Check(std::string* error) {
     if (output_problem("recording.features",
                        FeatureLogPath(c.record_features, k, m.brain.jobs.size())))
       return kExitConfig;
-  if (!c.overlay_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::path d(c.overlay_dir);
-    while (!d.empty() && !std::filesystem::exists(d, ec))  // the nearest part that exists
-      d = d.parent_path();
-    const std::string at = d.empty() ? "." : d.string();
-    if (!std::filesystem::is_directory(at, ec))
-      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir + " (" + at +
-               " is not a directory)";
-    else if (access(at.c_str(), W_OK) != 0)
-      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir + " (" + at +
-               " is not writable: " + std::strerror(errno) + ")";
-    if (!error->empty()) return kExitConfig;
-  }
+  if (!c.overlay_dir.empty())
+    if (const std::string why = tools::OutputDirProblem(c.overlay_dir); !why.empty()) {
+      *error = c.path + ": overlay.dir: cannot create " + c.overlay_dir + " (" + why + ")";
+      return kExitConfig;
+    }
   return kExitOk;
 }
 

@@ -107,6 +107,11 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
   if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
     BadOption("--overlay", a.overlay,
               "a directory where each image gets its own overlay (" + clash + ")");
+  if (const std::string* image = RepeatedFile(a.images))
+    BadOption("images", *image, "each image once (a repeated view fakes precision)");
+  if (!a.overlay.empty())
+    if (const std::string why = OutputDirProblem(a.overlay); !why.empty())
+      BadOption("--overlay", a.overlay, "a directory for the overlays (" + why + ")");
   if ((target.cols + target.rows) % 2 == 0)
     BadOption("--grid", a.grid,
               "cols + rows odd (e.g. 9x6): a board with cols + rows even looks the same after a "

@@ -45,6 +45,9 @@ void RunCalibrate(const CalibrateArgs& a) {
   if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
     BadOption("--overlay", a.overlay,
               "a directory where each image gets its own overlay (" + clash + ")");
+  if (!a.overlay.empty())
+    if (const std::string why = OutputDirProblem(a.overlay); !why.empty())
+      BadOption("--overlay", a.overlay, "a directory for the overlays (" + why + ")");
   const std::string grid = std::to_string(target.cols) + "x" + std::to_string(target.rows);
   std::vector<std::vector<cv::Point2f>> views;
   std::vector<std::size_t> view_image;  // index into a.images

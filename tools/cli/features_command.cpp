@@ -11,7 +11,9 @@
 
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 #include "tools/refine/feature_log.hpp"
+#include "tools/render/view_options.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -23,6 +25,8 @@ struct FeaturesInfoArgs {
 };
 
 void RunFeaturesInfo(const FeaturesInfoArgs& a) {
+  if (const std::string* again = RepeatedFile(a.logs))  // its frames were counted twice
+    BadOption("LOG", *again, "each log once (it is given twice)");
   std::vector<std::string> notes;
   const std::vector<FeatureLog> logs = LoadFeatureLogs(a.logs, !a.strict, &notes);
   for (const std::string& n : notes)

@@ -59,6 +59,18 @@ std::string OutputFileProblem(const std::string& path) {
   return {};
 }
 
+std::string OutputDirProblem(const std::string& dir) {
+  if (dir.empty()) return "an empty path";
+  std::error_code ec;
+  std::filesystem::path d(dir);
+  while (!d.empty() && !std::filesystem::exists(d, ec))  // the nearest part that exists
+    d = d.parent_path();
+  const std::string at = d.empty() ? "." : d.string();
+  if (!std::filesystem::is_directory(at, ec)) return at + " is not a directory";
+  if (::access(at.c_str(), W_OK) != 0) return at + " is not writable: " + std::strerror(errno);
+  return {};
+}
+
 void WriteFileWhole(const std::string& path, const void* bytes, std::size_t size,
                     const std::string& what) {
   if (const std::string why = NotARegularFile(path); !why.empty())

@@ -39,6 +39,12 @@ std::string NotARegularFile(const std::string& path);
 /// /x does not exist"), so a command can refuse it before its work instead of after.
 std::string OutputFileProblem(const std::string& path);
 
+/// Empty when `dir` can be an output directory: it is a writable directory, or the nearest part
+/// of it that exists is one (the rest can be created). Otherwise what is wrong ("/x/f is not a
+/// directory", "/x is not writable: Permission denied"), so a command can refuse it before its
+/// work instead of after (the calibration was written, then the overlay failed).
+std::string OutputDirProblem(const std::string& dir);
+
 /// Writes `bytes` to `path` whole or not at all: into a new file of a unique name beside it
 /// (PATH.tmp.XXXXXX, never an existing file), checked, then renamed over PATH. Throws InputError
 /// naming `path` (and `what`, e.g. "model file") when `path` exists and is not a regular file (a

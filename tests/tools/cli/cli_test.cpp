@@ -382,6 +382,14 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
            " --poses " + truth + " --up x",
        "--poses: cannot be combined", 2},
       {"model info " + model + " --top -5", "--top: expected a count in 0..1000", 2},
+      // An --overlay that cannot be a directory (refused after the calibration was written),
+      // an image or a log twice (counted twice: a fake gain in precision, twice the frames).
+      {"calibrate " + img + " --target chessboard --grid 9x6 --spacing 0.025 -o " + out +
+           "_cal.yaml --overlay " + truth,
+       "is not a directory", 2},
+      {"calibrate-cell " + img + " " + img + " --camera " + cam + " --grid 9x6 --spacing 0.025",
+       "each image once", 2},
+      {"features info " + truth + " " + truth, "each log once", 2},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
@@ -389,8 +397,10 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
     ExpectOneLineError(r, c.must_name);
     EXPECT_EQ(r.exit_code, c.exit_code) << r.err;
   }
-  // A refused export leaves no directory behind (it created -o first).
+  // A refused export leaves no directory behind (it created -o first), a refused calibration
+  // no file.
   EXPECT_FALSE(std::filesystem::exists(out)) << out;
+  EXPECT_FALSE(std::filesystem::exists(out + "_cal.yaml"));
   // --first + --count past the int64 range: the frames from --first to the end.
   const std::string tail = out + "_tail";
   const CliRun big =
