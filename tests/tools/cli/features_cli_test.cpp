@@ -147,8 +147,14 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   EXPECT_GT(j["mean_matches"].get<double>(), 3.0);
   EXPECT_GE(j["mean_segments"].get<double>(), j["mean_matches"].get<double>());
 
-  // Two logs of the same model combine; the text form names the model.
-  const CliRun two = Tribors("features info " + log + " " + log);
+  // Two logs of the same model combine; the text form names the model. (One log given twice
+  // is refused: its frames were counted twice.)
+  const std::string copy = tribors::test::TempDir() + "/run-copy.trfl";
+  std::filesystem::copy_file(log, copy, std::filesystem::copy_options::overwrite_existing);
+  const CliRun twice = Tribors("features info " + log + " " + log);
+  EXPECT_EQ(twice.exit_code, 2) << twice.err;
+  EXPECT_THAT(twice.err, HasSubstr("each log once"));
+  const CliRun two = Tribors("features info " + log + " " + copy);
   ASSERT_EQ(two.exit_code, 0) << two.err;
   EXPECT_THAT(two.out, HasSubstr("frames:   " + std::to_string(2 * matches)));
   EXPECT_THAT(two.out, HasSubstr("cube.trbm"));
