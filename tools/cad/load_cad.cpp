@@ -26,8 +26,9 @@ std::string Num(double x) {
 }  // namespace
 
 bool CadOptions::IsValid(std::string* error) const {
-  if (!(std::isfinite(scale) && scale > 0)) {
-    if (error) *error = "--scale: expected a positive number, got " + Num(scale);
+  // 1e300 overflowed the coordinates and the file was blamed ("side 0 has zero length").
+  if (!(std::isfinite(scale) && scale >= 1e-9 && scale <= 1e9)) {
+    if (error) *error = "--scale: expected a factor in 1e-9..1e9, got " + Num(scale);
     return false;
   }
   if (!(crease_angle_deg >= 0 && crease_angle_deg < 180)) {

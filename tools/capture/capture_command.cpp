@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -51,7 +52,16 @@ void Copy(char* dst, std::size_t size, const std::string& src) {
 }
 
 void RunCapture(const CaptureOptions& o) {
-  if (o.frames <= 0) throw InputError(Where("--frames", 0, "expected a frame count > 0"));
+  if (o.frames <= 0 || o.frames > 1000000000000LL)
+    throw InputError(Where("--frames", 0, "expected a frame count in 1..1000000000000"));
+  // NaN and infinities were taken as "leave the camera's setting" without a word.
+  if (!std::isfinite(o.exposure_us) || !std::isfinite(o.gain_db) || !std::isfinite(o.fps))
+    throw InputError(Where(!std::isfinite(o.exposure_us) ? "--exposure-us"
+                           : !std::isfinite(o.gain_db)   ? "--gain-db"
+                                                         : "--fps",
+                           0, "expected a finite number"));
+  if (o.buffers < 2 || o.buffers > 64)
+    throw InputError(Where("--buffers", 0, std::to_string(o.buffers) + ": expected 2..64"));
   if (o.timeout_ms < 1 || o.timeout_ms > 600000)
     throw InputError(
         Where("--timeout-ms", 0, std::to_string(o.timeout_ms) + ": expected 1..600000 [ms]"));

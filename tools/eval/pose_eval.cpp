@@ -13,7 +13,7 @@ namespace tribors::tools {
 Symmetry ParseSymmetry(const std::string& s) {
   if (s == "none") return Symmetry::kNone;
   if (s == "cube") return Symmetry::kCube;
-  throw CLI::ValidationError("--symmetry", "expected none or cube, got '" + s + "'");
+  throw CLI::ValidationError("--symmetry", "expected auto, none or cube, got '" + s + "'");
 }
 
 std::vector<Eigen::Matrix3d> SymmetryRotations(Symmetry s) {

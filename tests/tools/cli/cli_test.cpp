@@ -568,7 +568,7 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
   ExpectExit(Tribors("capture --camera bogus:xyz --frames 3 -o " + rec), 3,
              "tribors: --camera: camera URI 'bogus:xyz': unknown scheme 'bogus'");
   ExpectExit(Tribors("capture --camera images:/x/%04d.pgm --frames 0 -o " + rec), 3,
-             "tribors: --frames: expected a frame count > 0");
+             "tribors: --frames: expected a frame count in 1..1000000000000");
 }
 
 /// A 4x3 recording of `frames` frames in TempDir()/name (Grey8 values 10 + k, or Grey16); with
@@ -770,7 +770,7 @@ TEST(Cli, EvalStopsAtABadTruthFileOrImage) {
   ExpectExit(Tribors("eval --model " + model + " --camera " + cam + " " + good + " " + small), 3,
              "tribors: " + small + ": image is 320x240, the calibration expects 640x480");
   ExpectExit(Tribors("eval --model " + model + " --camera " + cam + " --symmetry sphere " + good),
-             2, "tribors: --symmetry: expected none or cube, got 'sphere'");
+             2, "tribors: --symmetry: expected auto, none or cube, got 'sphere'");
 }
 
 // tribors reads no JSON file; the only JSON it parses is the metadata block inside a model (under
