@@ -82,7 +82,12 @@ CalibrationFit CalibrateIntrinsics(const std::vector<std::vector<cv::Point2f>>& 
   if (views.size() < 3)
     throw InputError("calibration needs the target in at least 3 images, got " +
                      std::to_string(views.size()));
-  const std::vector<cv::Point3f> object = TargetPoints(target);
+  // The fit runs in units of the spacing (points 1 apart) and the translations are scaled back:
+  // OpenCV's tolerances are absolute, and a spacing of 1e-5 pinned cx, cy at the image centre
+  // with fx 1.4% off (the same images with 0.03 or 30 gave the right camera).
+  Target unit = target;
+  unit.spacing = 1.0;
+  const std::vector<cv::Point3f> object = TargetPoints(unit);
   const std::vector<std::vector<cv::Point3f>> objects(views.size(), object);
   int flags = 0;
   if (!options.fit_k3) flags |= cv::CALIB_FIX_K3;
@@ -107,8 +112,9 @@ CalibrationFit CalibrateIntrinsics(const std::vector<std::vector<cv::Point2f>>& 
   for (std::size_t v = 0; v < views.size(); ++v) {
     fit.view_rms_px.push_back(view_errors.at<double>(static_cast<int>(v)));
     const cv::Vec3d r = rvecs[v], t = tvecs[v];
-    fit.camera_from_target.push_back(
-        Pose::FromRvecT(Eigen::Vector3d(r[0], r[1], r[2]), Eigen::Vector3d(t[0], t[1], t[2])));
+    fit.camera_from_target.push_back(Pose::FromRvecT(
+        Eigen::Vector3d(r[0], r[1], r[2]),
+        target.spacing * Eigen::Vector3d(t[0], t[1], t[2])));  // back to the target's units
   }
   return fit;
 }
@@ -246,7 +252,11 @@ bool OrientChessboard(const cv::Mat& grey, const Target& target, std::vector<cv:
 
 TargetFit LocateTarget(const std::vector<std::vector<cv::Point2f>>& views, const Target& target,
                        const Camera& camera) {
-  const std::vector<cv::Point3f> object = TargetPoints(target);
+  // In units of the spacing, scaled back at the end, as in CalibrateIntrinsics: a spacing of
+  // 1e-9 left 1.99 px RMS and the rotation 5 degrees off.
+  Target unit = target;
+  unit.spacing = 1.0;
+  const std::vector<cv::Point3f> object = TargetPoints(unit);
   if (views.empty()) throw InputError("locating the target needs at least one view of it");
   const Intrinsics in{CameraMatrix(camera), DistortionVector(camera)};
   const cv::TermCriteria until(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12);
@@ -335,6 +345,12 @@ TargetFit LocateTarget(const std::vector<std::vector<cv::Point2f>>& views, const
   const double largest =
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov_rotation).eigenvalues().maxCoeff();
   fit.sigma_rotation_deg = std::sqrt(std::max(0.0, largest)) * 180.0 / std::numbers::pi;
+  // Back to the target's units: the translations scale, the covariance with the square.
+  const double s = target.spacing;
+  fit.camera_from_target.t *= s;
+  for (Pose& p : fit.view_camera_from_target)
+    p.t *= s;
+  fit.camera_position_covariance *= s * s;
   return fit;
 }
 

@@ -169,6 +169,13 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
     for (const Row& row : rows)
       if (row.used && row.view == v) moved.push_back(row.image);
   const double distance = fit.camera_from_target.t.norm();
+  // The cell's config takes camera_to_cell.t within 100 m: farther, --spacing is most likely
+  // not in metres (25 for 25 mm squares put the camera 368 m away).
+  if (!(camera_to_cell.t.norm() <= 100.0) || !(distance <= 100.0))
+    throw InputError("the board comes out " + std::to_string(distance) +
+                     " m from the camera, the camera " + std::to_string(camera_to_cell.t.norm()) +
+                     " m from the cell's origin (at most 100 m): is --spacing in metres (0.025 "
+                     "for 25 mm squares)?");
   const double tilt_deg = std::acos(std::clamp(fit.camera_from_target.R(2, 2), -1.0, 1.0)) / kDeg;
 
   char comment[400];

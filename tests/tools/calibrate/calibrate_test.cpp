@@ -195,6 +195,42 @@ TEST(Calibrate, TheVispCircleGridImagesCalibrateTheirCamera) {
   }
 }
 
+// The spacing is a unit, not part of the problem: the same images give the same camera and
+// poses scaled by the spacing, from 30 mm down to 10 nm and up to 30 m. With a spacing of
+// 1e-5 the fit pinned cx, cy at the image centre and took fx 1.4% off (OpenCV's tolerances
+// are absolute); LocateTarget left 1.99 px RMS at 1e-9.
+TEST(Calibrate, TheSpacingsUnitDoesNotChangeTheFit) {
+  ASSERT_TRUE(test::HaveVisp()) << "visp-images-data is not installed";
+  std::vector<std::vector<cv::Point2f>> views;
+  for (int i = 1; i <= 4; ++i) {
+    std::vector<cv::Point2f> points;
+    ASSERT_TRUE(FindTarget(cv::imread(test::VispGrid(i), cv::IMREAD_GRAYSCALE),
+                           test::VispGridTarget(), &points));
+    views.push_back(points);
+  }
+  Target target = test::VispGridTarget();
+  const CalibrationFit ref = CalibrateIntrinsics(views, target, {640, 480}, {});
+  const TargetFit ref_pose = LocateTarget(views, target, ref.camera);
+  for (const double scale : {1e-6, 1e-3, 1e3}) {
+    SCOPED_TRACE(scale);
+    target.spacing = test::VispGridTarget().spacing * scale;
+    const CalibrationFit fit = CalibrateIntrinsics(views, target, {640, 480}, {});
+    EXPECT_NEAR(fit.camera.fx(), ref.camera.fx(), 1e-6 * ref.camera.fx());
+    EXPECT_NEAR(fit.camera.cx(), ref.camera.cx(), 1e-6 * ref.camera.fx());
+    EXPECT_NEAR(fit.camera.cy(), ref.camera.cy(), 1e-6 * ref.camera.fx());
+    EXPECT_NEAR(fit.rms_px, ref.rms_px, 1e-6);
+    EXPECT_NEAR(fit.camera_from_target[0].t.z(), scale * ref.camera_from_target[0].t.z(),
+                1e-6 * scale * ref.camera_from_target[0].t.z());
+    const TargetFit pose = LocateTarget(views, target, ref.camera);
+    EXPECT_NEAR(pose.rms_px, ref_pose.rms_px, 1e-6);
+    EXPECT_NEAR(pose.camera_from_target.t.norm(), scale * ref_pose.camera_from_target.t.norm(),
+                1e-6 * scale * ref_pose.camera_from_target.t.norm());
+    EXPECT_NEAR(std::sqrt(pose.camera_position_covariance(2, 2)),
+                scale * std::sqrt(ref_pose.camera_position_covariance(2, 2)),
+                1e-3 * scale * std::sqrt(ref_pose.camera_position_covariance(2, 2)));
+  }
+}
+
 // --- calibrate-cell: the board's frame and the camera's pose ----------------------------------
 
 /// Where `p` (in the target frame) appears in the synthetic camera's image.
