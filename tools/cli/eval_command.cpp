@@ -417,7 +417,11 @@ void RunEval(const EvalArgs& a) {
                            {"faint_grey", a.faint_grey},     {"by_faint_edges", groups}};
   }
 
-  if (!a.contact_sheet.empty()) {
+  // The sheet after the results are printed: one that cannot be written (a full disk) no
+  // longer throws the whole run's results away.
+  auto write_sheet = [&] {
+    if (a.contact_sheet.empty()) return;
+    std::fflush(stdout);
     std::vector<cv::Mat> thumbs;
     for (auto* v : {&pos, &neg})
       for (auto& f : *v)
@@ -432,9 +436,10 @@ void RunEval(const EvalArgs& a) {
                                         thumbs[i].rows)));
       WriteImage(a.contact_sheet, sheet);
     }
-  }
+  };
   if (a.json) {
     std::printf("%s\n", out.dump().c_str());
+    write_sheet();
     return;
   }
   std::printf(
@@ -487,6 +492,7 @@ void RunEval(const EvalArgs& a) {
         "(%.2f%%)\n",
         starts_tried, starts_accepted - starts_wrong, starts_wrong,
         starts_tried > 0 ? 100.0 * starts_wrong / starts_tried : 0.0);
+  write_sheet();
 }
 
 // ---------------------------------------------------------------------------------------------
