@@ -776,6 +776,16 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
                   "a trigger line, but trigger.mode = " + Quoted(ToString(c->trigger)) +
                       " does not use it (set trigger.mode = \"gpio\", or remove gpio.trigger)");
   }
+  // The cell reconnects a lost camera itself (camera.reconnect_initial_ms / reconnect_max_ms);
+  // the GigE source's own backoff options in the URI were a second, competing schedule.
+  if (camera::SourceUri u;
+      camera::ParseSourceUri(c->camera.uri, &u, nullptr) == 0 && u.scheme == "gige")
+    for (const char* key : {"reconnect_ms", "reconnect_max_ms"})
+      if (u.option(key))
+        return FailAt(camera_.Get("uri"), camera_.Key("uri"),
+                      std::string("the URI option ") + key +
+                          " is not for the cell: it reconnects by camera.reconnect_initial_ms "
+                          "and camera.reconnect_max_ms");
   // A grab that waits less than the exposure, or in free run less than a frame period, times
   // out every time (camera_timeout on every cycle).
   if (c->camera.exposure_us > 0 && c->camera.exposure_us / 1000.0 >= c->camera.timeout_ms)

@@ -393,6 +393,9 @@ TEST(CellConfig, SettingsThatWouldNotDoWhatTheySayAreRefused) {
             "edges, or -1 = from the model)");
   EXPECT_EQ(Error(std::string(kMinimal) + "[modbus]\nmax_clients = 65\n"),
             "t.toml:8: modbus.max_clients: 65 is out of range (1..64)");
+  EXPECT_EQ(Error(min + "[camera]\nuri = \"gige:GV01?reconnect_ms=1\"\n"),
+            "t.toml:6: camera.uri: the URI option reconnect_ms is not for the cell: it reconnects "
+            "by camera.reconnect_initial_ms and camera.reconnect_max_ms");
   // A slow frame rate in a triggered mode waits for the trigger, not the period; backend
   // "none" ignores the lines, as documented (they were checked against each other).
   CellConfig c;
