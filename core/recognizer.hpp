@@ -144,8 +144,9 @@ struct RecognizerOptions {
   double min_matched = -1;
   double min_explained = -1;
   double max_residual_px = -1;
-  /// The residual limit is at least this [px]: training renders give tight limits, but after the
-  /// refinement on gradient evidence, segments of real frames scatter about 1 px around it.
+  /// The model's residual limit is at least this [px]: training renders give tight limits, but
+  /// after the refinement on gradient evidence, segments of real frames scatter about 1 px
+  /// around it. A max_residual_px given above is used as it is.
   double min_residual_limit_px = 1.5;
   /// Accept only when at least this share of the samples along the visible edges finds a
   /// grey-level step (Result::evidence), and at most max_continuation of the samples beyond the

@@ -321,8 +321,13 @@ struct Recognizer::Impl {
       d.min_matched = options.min_matched >= 0 ? options.min_matched : vc.accept_min_matched;
       d.min_explained =
           options.min_explained >= 0 ? options.min_explained : vc.accept_min_explained;
-      d.max_residual_px =
-          options.max_residual_px >= 0 ? options.max_residual_px : vc.accept_max_residual_px;
+      // A limit given in the options is in the frame's pixels and applies as given; the
+      // model's (from training renders) is at least min_residual_limit_px. It was floored at
+      // 1.5 px either way, and counted in binned pixels (--max-residual 0.01 accepted 0.79 px).
+      d.max_residual_px = options.max_residual_px >= 0
+                              ? options.max_residual_px / std::max(1, binning)
+                              : std::max(static_cast<double>(vc.accept_max_residual_px),
+                                         options.min_residual_limit_px);
       classes.push_back(d);
       const Wireframe& w = wireframes[vc.object];
       for (std::uint32_t j = 0; j < vc.triplet_count; ++j) {
@@ -1133,7 +1138,7 @@ struct Recognizer::Impl {
   /// The acceptance test of a verified pose.
   bool Accepted(const ClassData& cd, const Verified& v) const {
     return v.valid && v.matched >= cd.min_matched && v.explained >= cd.min_explained &&
-           v.residual <= std::max(cd.max_residual_px, options.min_residual_limit_px) &&
+           v.residual <= cd.max_residual_px &&
            EdgesFound(v) >= MinMatchedShare(v) * v.visible_edges && v.evidence >= MinEvidence(v) &&
            v.continuation <= options.max_continuation &&
            v.evidence - v.continuation >= options.min_evidence_margin;

@@ -237,6 +237,25 @@ TEST_F(RecognizeCube, LimitsOutOfRangeAreRefusedNotAllocated) {
   }
 }
 
+// A residual limit given in the options applies as given: below the model's floor of 1.5 px it
+// rejects poses that fit worse (it was floored at 1.5 px: --max-residual 0.01 accepted 0.79).
+TEST_F(RecognizeCube, AnExplicitResidualLimitAppliesBelowTheModelsFloor) {
+  const Result base = MakeRecognizer()->Recognize(View(Frame(0)));
+  ASSERT_EQ(base.status, Status::kMatch);
+  ASSERT_GT(base.residual_px, 0.05f);
+  RecognizerOptions strict;
+  strict.max_residual_px = 0.5 * base.residual_px;
+  const Result tight =
+      MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict)->Recognize(View(Frame(0)));
+  if (tight.status == Status::kMatch) {
+    EXPECT_LE(tight.residual_px, strict.max_residual_px);
+  }
+  strict.max_residual_px = 0.01;
+  EXPECT_NE(
+      MakeRecognizer(RecognizerLimits{}.max_hypotheses, strict)->Recognize(View(Frame(0))).status,
+      Status::kMatch);
+}
+
 // Verification started at the reference pose keeps it (within the reference's own accuracy).
 TEST_F(RecognizeCube, VerifyFromTheReferencePoseConfirmsIt) {
   auto rec = MakeRecognizer();
