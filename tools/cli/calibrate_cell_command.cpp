@@ -20,6 +20,7 @@
 
 #include "tools/calibrate/calibrate.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/result_json.hpp"
 #include "tools/cli/target_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
@@ -235,7 +236,7 @@ void RunCalibrateCell(const CalibrateCellArgs& a) {
         {"moved_images", moved},
         {"config_line", line},
         {"output", a.out}};
-    std::printf("%s\n", j.dump().c_str());
+    std::printf("%s\n", JsonLine(j).c_str());
   } else {
     for (const Row& row : rows) {
       if (!row.used) {

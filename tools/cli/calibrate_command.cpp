@@ -13,6 +13,7 @@
 
 #include "tools/calibrate/calibrate.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/result_json.hpp"
 #include "tools/cli/target_options.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
@@ -133,7 +134,7 @@ void RunCalibrate(const CalibrateArgs& a) {
         {"rms_px", RoundTo(fit.rms_px, 1e-4)},
         {"suspect_images", suspects},
         {"output", a.out}};
-    std::printf("%s\n", j.dump().c_str());
+    std::printf("%s\n", JsonLine(j).c_str());
   } else {
     for (const auto& row : per_image) {
       const std::string image = row["image"];

@@ -118,9 +118,9 @@ void RunDetect(const DetectArgs& a) {
     try {
       img = ReadGrey(path);
     } catch (const InputError& e) {
-      std::printf(
-          "%s\n",
-          nlohmann::json{{"image", path}, {"status", "error"}, {"error", e.what()}}.dump().c_str());
+      std::printf("%s\n", JsonLine(nlohmann::json{
+                                       {"image", path}, {"status", "error"}, {"error", e.what()}})
+                              .c_str());
       any_error = true;
       continue;
     }
@@ -128,7 +128,7 @@ void RunDetect(const DetectArgs& a) {
       const std::string msg = path + ": " + size;
       std::printf(
           "%s\n",
-          nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}.dump().c_str());
+          JsonLine(nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}).c_str());
       any_error = true;
       continue;
     }
@@ -142,16 +142,16 @@ void RunDetect(const DetectArgs& a) {
                                 std::to_string(FrameNumberOf(path));
         std::printf(
             "%s\n",
-            nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}.dump().c_str());
+            JsonLine(nlohmann::json{{"image", path}, {"status", "error"}, {"error", msg}}).c_str());
         any_error = true;
         continue;
       }
       r = rec.VerifyFrom(View(img), 0, it->second);
     }
-    std::printf("%s\n",
-                ResultJson(path, r, r.status == Status::kMatch ? model.ObjectName(r.object) : "")
-                    .dump()
-                    .c_str());
+    std::printf(
+        "%s\n",
+        JsonLine(ResultJson(path, r, r.status == Status::kMatch ? model.ObjectName(r.object) : ""))
+            .c_str());
     std::fflush(stdout);
     if (features && r.status == Status::kMatch)
       features->Append(LoggedFrame(path, index, r, rec, &dropped_matches));

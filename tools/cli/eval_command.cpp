@@ -438,7 +438,7 @@ void RunEval(const EvalArgs& a) {
     }
   };
   if (a.json) {
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", JsonLine(out).c_str());
     write_sheet();
     return;
   }
@@ -795,7 +795,7 @@ void RunTripletRates(const EvalArgs& a) {
       models.push_back(j);
     }
     out["models"] = models;
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", JsonLine(out).c_str());
     return;
   }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "tools/cli/commands.hpp"
+#include "tools/cli/result_json.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/refine/feature_log.hpp"
@@ -62,7 +63,7 @@ void RunFeaturesInfo(const FeaturesInfoArgs& a) {
         {"mean_segments", std::round(mean_segments * 100) / 100},
         {"mean_matches", std::round(mean_matches * 100) / 100},
         {"notes", notes}};
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", JsonLine(out).c_str());
     return;
   }
   std::printf("model:    %s (CRC-32 0x%08x, %llu bytes), images %dx%d\n", info.model_name.c_str(),

@@ -13,6 +13,7 @@
 
 #include "core/lines/segment_detector.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/result_json.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
@@ -111,7 +112,7 @@ void RunLines(const LinesArgs& args) {
       for (const Segment& s : *segments)
         segs.push_back({Round3(s.x1), Round3(s.y1), Round3(s.x2), Round3(s.y2)});
       const nlohmann::json obj = {{"image", path}, {"segments", segs}, {"time_ms", Round3(ms)}};
-      std::printf("%s\n", obj.dump().c_str());
+      std::printf("%s\n", JsonLine(obj).c_str());
     } else {
       std::printf("%s: %zu segments in %.2f ms (%dx%d)\n", path.c_str(), segments->size(), ms,
                   grey.cols, grey.rows);

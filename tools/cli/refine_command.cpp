@@ -12,6 +12,7 @@
 
 #include "core/model/model_view.hpp"
 #include "tools/cli/commands.hpp"
+#include "tools/cli/result_json.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/common/mapped_file.hpp"
@@ -97,7 +98,7 @@ void RunRefine(const RefineArgs& a) {
                              {"triplets_before", r.triplets_before},
                              {"triplets_after", r.triplets_after},
                              {"notes", r.notes}};
-    std::printf("%s\n", out.dump().c_str());
+    std::printf("%s\n", JsonLine(out).c_str());
     return;
   }
   std::printf(

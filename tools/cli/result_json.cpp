@@ -11,6 +11,10 @@ double Round(double v, double q) {
 
 }  // namespace
 
+std::string JsonLine(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 nlohmann::json ResultJson(const std::string& image, const Result& r, std::string_view object) {
   nlohmann::json j;
   j["image"] = image;

@@ -12,6 +12,10 @@
 
 namespace tribors::tools {
 
+/// One line of JSON; bytes that are not UTF-8 (an image path such as "bad\xffname.pgm") are
+/// replaced by U+FFFD instead of ending the run with a json type_error (316).
+std::string JsonLine(const nlohmann::json& j);
+
 /// `object` is the matched object's name (ignored for a reject).
 nlohmann::json ResultJson(const std::string& image, const Result& r, std::string_view object);
 
