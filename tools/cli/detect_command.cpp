@@ -59,8 +59,9 @@ void RunDetect(const DetectArgs& a) {
   CheckSearchArgs(a.search);
   // The acceptance overrides: -1 (the default) keeps the model's value.
   const auto is_default = [](double v) { return v == -1; };
-  if (!is_default(a.min_matched) && !(a.min_matched >= 0 && a.min_matched <= 1000))
-    BadOption("--min-matched", std::to_string(a.min_matched), "an edge count 0..1000");
+  if (!is_default(a.min_matched) &&
+      !(a.min_matched >= 0 && a.min_matched <= 1000 && a.min_matched == std::floor(a.min_matched)))
+    BadOption("--min-matched", std::to_string(a.min_matched), "a whole edge count 0..1000");
   if (!is_default(a.min_explained) && !(a.min_explained >= 0 && a.min_explained <= 1))
     BadOption("--min-explained", std::to_string(a.min_explained), "a share in [0, 1]");
   if (!is_default(a.max_residual) && !(a.max_residual > 0 && a.max_residual <= 1000))
@@ -74,6 +75,35 @@ void RunDetect(const DetectArgs& a) {
   if (const std::string clash = OverlayNameClash(a.overlay, a.images); !clash.empty())
     BadOption("--overlay", a.overlay,
               "a directory where each image gets its own overlay (" + clash + ")");
+  // Before any image: a FIFO hung the open (the log, an overlay), and an overlay that could not
+  // be written ended the run with the rest of the images unrecognized.
+  if (!a.features.empty()) {
+    // In the overlay directory, which is made before the log is opened, it need not exist yet.
+    const std::string dir = std::filesystem::path(a.features).parent_path().string();
+    const bool in_overlay_dir =
+        !a.overlay.empty() && ResolvedPath(dir.empty() ? "." : dir) == ResolvedPath(a.overlay);
+    if (const std::string why =
+            in_overlay_dir ? NotARegularFile(a.features) : OutputFileProblem(a.features);
+        !why.empty())
+      BadOption("--features", a.features, "a feature log to write (" + why + ")");
+  }
+  if (!a.overlay.empty()) {
+    if (const std::string why = OutputDirProblem(a.overlay); !why.empty())
+      BadOption("--overlay", a.overlay, "a directory for the overlays (" + why + ")");
+    for (const std::string& image : a.images) {
+      const std::string out = OverlayPath(a.overlay, image);
+      if (const std::string why = NotARegularFile(out); !why.empty())
+        BadOption("--overlay", a.overlay, "a directory for the overlays (" + out + " " + why + ")");
+      // The log written as an overlay: a PNG under the log's name, the log lost.
+      if (!a.features.empty() &&
+          (SameFile(out, a.features) || ResolvedPath(out) == ResolvedPath(a.features)))
+        BadOption("--features", a.features, "a file that is not one of the overlays");
+    }
+  }
+  // One frame in the log several times counts several times in refine (--min-frames defeated).
+  if (!a.features.empty())
+    if (const std::string* again = RepeatedFile(a.images))
+      BadOption("images", *again, "each image once with --features (it is given twice)");
   const Camera camera = LoadCalibration(a.camera);
   RecognizerOptions options = WithSearchArgs(RecognizerOptions{}, a.search, camera);
   const MappedFile file(a.model);
@@ -86,6 +116,10 @@ void RunDetect(const DetectArgs& a) {
   options.max_residual_px = a.max_residual;
   SteadyClock clock;
   Recognizer rec(model, camera, limits, options, clock);
+  // A region that is too small once binned is the command line's (it was exit 3 on the model).
+  if (!rec.ok() && rec.error().rfind("region:", 0) == 0)
+    BadOption("--region", a.search.region,
+              "a region inside the frame (" + rec.error().substr(8) + ")");
   if (!rec.ok())
     throw InputError(Where(a.model, 0, rec.error() + " (calibration " + a.camera + ")"));
   if (!rec.camera_warning().empty())
@@ -155,7 +189,16 @@ void RunDetect(const DetectArgs& a) {
     std::fflush(stdout);
     if (features && r.status == Status::kMatch)
       features->Append(LoggedFrame(path, index, r, rec, &dropped_matches));
-    if (!a.overlay.empty()) DrawOverlay(OverlayPath(a.overlay, path), img, rec, r);
+    if (!a.overlay.empty()) {
+      // An overlay that cannot be written (a full disk) is that image's error; the other
+      // images are still recognized (the run ended there).
+      try {
+        DrawOverlay(OverlayPath(a.overlay, path), img, rec, r);
+      } catch (const InputError& e) {
+        std::fprintf(stderr, "tribors: %s\n", e.what());
+        any_error = true;
+      }
+    }
   }
   if (features) {
     features->Close();

@@ -648,6 +648,43 @@ TEST(Cli, OutputsThatWouldHangOrBeReadBackAreRefused) {
   EXPECT_EQ(e.exit_code, 3) << e.err;
 }
 
+// detect's outputs, checked before the first image: a FIFO as --features or as an overlay
+// (the open hung), an overlay that is a directory (the run ended there, the rest of the images
+// unrecognized), --features named like an overlay (the log written over with a PNG), an image
+// twice with --features (counted twice in refine), a fractional --min-matched.
+TEST(Cli, DetectOutputsAreCheckedBeforeTheFirstImage) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string model = tribors::test::CachedCubeModel();
+  const std::string img = tribors::test::CubeFramePath(0);
+  const std::string dir = tribors::test::TempDir() + "/detect-out";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir + "/ov/image0001.png");
+  ASSERT_EQ(mkfifo((dir + "/fifo.trfl").c_str(), 0600), 0);
+  const std::string detect = "detect --model " + model + " --camera " + cam + " ";
+  struct Case {
+    std::string args, must_name;
+  };
+  const Case cases[] = {
+      {detect + "--features " + dir + "/fifo.trfl " + img, "is a FIFO"},
+      {detect + "--overlay " + dir + "/ov " + img + " " + tribors::test::CubeFramePath(1),
+       "image0001.png is a directory"},
+      {detect + "--overlay " + dir + "/ov2 --features " + dir + "/ov2/image0000.png " + img,
+       "--features: expected a file that is not one of the overlays"},
+      {detect + "--features " + dir + "/twice.trfl " + img + " " + img,
+       "each image once with --features"},
+      {detect + "--min-matched 2.5 " + img, "--min-matched: expected a whole edge count"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = Tribors(c.args);
+    ExpectOneLineError(r, c.must_name);
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+  // Without --features the same image twice is fine (nothing counts it twice).
+  EXPECT_EQ(Tribors(detect + img + " " + img).exit_code, 0);
+}
+
 // capture on a source whose every frame is bad: with loop=1 it spun forever at 100% CPU (bad
 // frames did not count toward --max-errors), without loop it exited 0 having written nothing.
 TEST(Cli, CaptureOfOnlyBadFramesFailsInsteadOfSpinningOrSucceeding) {

@@ -224,7 +224,7 @@ TEST(FeaturesCli, DetectFeaturesToAnUnwritablePathIsAnError) {
   const CliRun r = Tribors("detect --model " + CubeModel() + " --camera " + cam +
                            " --features /nonexistent-dir/run.trfl " +
                            tribors::test::VispPath("mbt/cube/image0000.pgm"));
-  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_EQ(r.exit_code, 2);  // checked with the options, as every output is
   EXPECT_EQ(Lines(r.err), 1) << r.err;
   EXPECT_THAT(r.err, HasSubstr("/nonexistent-dir/run.trfl"));
   EXPECT_TRUE(r.out.empty()) << r.out;
