@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -73,6 +74,15 @@ void RunRefine(const RefineArgs& a) {
   for (const std::string& n : notes)
     std::fprintf(stderr, "tribors: note: %s\n", n.c_str());
 
+  // Logs without a frame (detect on images that all failed) refine nothing: no model is
+  // written (one identical to the input was, with exit 0).
+  std::size_t frames = 0;
+  for (const FeatureLog& log : logs)
+    frames += log.frames.size();
+  if (frames == 0)
+    throw std::runtime_error(
+        "the feature logs hold no frame (detect logs one per match): "
+        "nothing to refine, no model written");
   RefineOptions o;
   o.blend = a.blend;
   o.min_frames_per_class = a.min_frames;

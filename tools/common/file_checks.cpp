@@ -56,6 +56,10 @@ std::string OutputFileProblem(const std::string& path) {
   std::error_code ec;
   if (!dir.empty() && !std::filesystem::is_directory(dir, ec))
     return "its directory " + dir.string() + " does not exist";
+  // Found after the work otherwise (train's renders, then "cannot write the model file").
+  const std::string at = dir.empty() ? "." : dir.string();
+  if (::access(at.c_str(), W_OK) != 0)
+    return "its directory " + at + " is not writable: " + std::strerror(errno);
   return {};
 }
 

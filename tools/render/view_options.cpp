@@ -73,8 +73,9 @@ ViewRange ParseViewAngles(const ViewRangeArgs& a) {
   if (!a.azimuth.empty()) {
     std::tie(range.azimuth_min_deg, range.azimuth_max_deg) =
         ParseRange("--azimuth", a.azimuth, "A:B degrees");
-    if (range.azimuth_max_deg - range.azimuth_min_deg > 360)
-      BadOption("--azimuth", a.azimuth, "a range of at most 360 degrees");
+    if (range.azimuth_max_deg - range.azimuth_min_deg > 360 || range.azimuth_min_deg < -720 ||
+        range.azimuth_max_deg > 720)
+      BadOption("--azimuth", a.azimuth, "a range of at most 360 degrees within -720:720");
   }
   if (!a.elevation.empty()) {
     std::tie(range.elevation_min_deg, range.elevation_max_deg) =
@@ -84,8 +85,9 @@ ViewRange ParseViewAngles(const ViewRangeArgs& a) {
   }
   if (!a.roll.empty()) {
     std::tie(range.roll_min_deg, range.roll_max_deg) = ParseRange("--roll", a.roll, "A:B degrees");
-    if (range.roll_max_deg - range.roll_min_deg > 360)
-      BadOption("--roll", a.roll, "a range of at most 360 degrees");
+    if (range.roll_max_deg - range.roll_min_deg > 360 || range.roll_min_deg < -720 ||
+        range.roll_max_deg > 720)
+      BadOption("--roll", a.roll, "a range of at most 360 degrees within -720:720");
   }
   if (!a.distance.empty()) {
     std::tie(range.distance_min_m, range.distance_max_m) =

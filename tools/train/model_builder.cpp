@@ -5,7 +5,9 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 
+#include "core/model/model_view.hpp"
 #include "core/util/crc32.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
@@ -140,6 +142,13 @@ model::ModelData BuildModelData(const Wireframe& w, const Camera& camera, const 
 
 void WriteModelFile(const std::string& path, const model::ModelData& data) {
   const model::SerializedModel bytes = model::Serialize(data);
+  // Read back as every reader will: a model the loader refuses is not written (train wrote
+  // one with --azimuth 800:820, and detect, model info and the cell refused it).
+  model::ModelView check;
+  std::string why;
+  if (!check.Open({bytes.data(), bytes.size_bytes}, &why))
+    throw std::runtime_error(path + ": the model built fails its own checks (" + why +
+                             "); nothing written");
   WriteFileWhole(path, bytes.data(), bytes.size_bytes, "model file");
 }
 

@@ -382,6 +382,13 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
            " --poses " + truth + " --up x",
        "--poses: cannot be combined", 2},
       {"model info " + model + " --top -5", "--top: expected a count in 0..1000", 2},
+      // Ranges the model format cannot hold: train wrote a model every reader refused.
+      {"train " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           ".trbm --azimuth 800:820",
+       "--azimuth: expected a range of at most 360 degrees within -720:720", 2},
+      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
+           " --views 1 --roll 1000:1010",
+       "--roll: expected a range of at most 360 degrees within -720:720", 2},
       // An --overlay that cannot be a directory (refused after the calibration was written),
       // an image or a log twice (counted twice: a fake gain in precision, twice the frames).
       {"calibrate " + img + " --target chessboard --grid 9x6 --spacing 0.025 -o " + out +

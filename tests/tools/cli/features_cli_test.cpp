@@ -197,6 +197,22 @@ TEST(FeaturesCli, RefineRefusesACopyOfALogGivenBesideIt) {
   EXPECT_THAT(r.err, HasSubstr("it holds the same bytes as " + a));
 }
 
+// Logs without a frame refine nothing: exit 1 and no model (one identical to the input was
+// written, exit 0).
+TEST(FeaturesCli, RefineOfLogsWithoutFramesFailsAndWritesNothing) {
+  std::uint32_t crc = 0;
+  std::uint64_t bytes = 0;
+  tribors::tools::HashFile(CubeModel(), &crc, &bytes);
+  const std::string log = tribors::test::TempDir() + "/no-frames.trfl";
+  WriteEmptyLog(log, crc, "cube.trbm");
+  const std::string out = tribors::test::TempDir() + "/no-frames-out.trbm";
+  std::filesystem::remove(out);
+  const CliRun r = Tribors("refine --model " + CubeModel() + " --features " + log + " -o " + out);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("the feature logs hold no frame"));
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 TEST(FeaturesCli, LogsOfDifferentModelsAreAnError) {
   const std::string a = tribors::test::TempDir() + "/model-a.trfl";
   const std::string b = tribors::test::TempDir() + "/model-b.trfl";
