@@ -45,6 +45,8 @@ $CELL --config config/demo.toml 2> "$OUT/cell.log" > "$OUT/cell-results.log" &
 CELL_PID=$!
 trap 'kill $CELL_PID 2>/dev/null || true' EXIT
 for _ in $(seq 100); do
+  # A cell that ended (a port already taken): stop here, not talk to whatever holds the port.
+  kill -0 $CELL_PID 2>/dev/null || { echo "demo: tribors-cell ended; see $OUT/cell.log" >&2; cat "$OUT/cell.log" >&2; exit 1; }
   (exec 3<>/dev/tcp/127.0.0.1/1502) 2>/dev/null && break
   sleep 0.05
 done
