@@ -285,14 +285,12 @@ job = 2
 // the calibration truncates a file that is memory-mapped (a SIGBUS mid-cycle), so the config is
 // refused, naming the key and the file. The paths are compared after resolving them.
 TEST(CellConfig, RecordingOverAFileTheCellReadsIsRefused) {
-  const std::string base = R"([camera]
-uri = "replay:/d/run.trrec?pace=fast"
-[calibration]
-file = "cam.yaml"
-[model]
-files = ["a.trbm", "b.trbm"]
-[recording]
-)";
+  const auto with_models = [](const std::string& files) {
+    return "[camera]\nuri = \"replay:/d/run.trrec?pace=fast\"\n[calibration]\nfile = "
+           "\"cam.yaml\"\n[model]\nfiles = " +
+           files + "\n[recording]\n";
+  };
+  const std::string base = with_models(R"(["a.trbm", "b.trbm"])");
   EXPECT_EQ(Error(base + "frames = \"/d/x/../run.trrec\"\n"),
             "t.toml:8: recording.frames: \"/d/x/../run.trrec\" is the replay camera's recording "
             "(camera.uri); writing it would truncate what the cell reads");
@@ -302,14 +300,7 @@ files = ["a.trbm", "b.trbm"]
   CellConfig two;
   std::string why;
   EXPECT_TRUE(Parse(base + "features = \"b.trbm\"\n", &two, &why)) << why;
-  const std::string jobs = R"([camera]
-uri = "replay:/d/run.trrec?pace=fast"
-[calibration]
-file = "cam.yaml"
-[model]
-files = ["log.job0.trbm", "b.trbm"]
-[recording]
-)";
+  const std::string jobs = with_models(R"(["log.job0.trbm", "b.trbm"])");
   EXPECT_EQ(Error(jobs + "features = \"log.trbm\"\n"),
             "t.toml:8: recording.features: \"/cfg/log.job0.trbm\" (the log of job 0) is a model "
             "file (model.files); writing it would truncate what the cell reads");

@@ -20,6 +20,7 @@ namespace tribors::cell {
 namespace {
 
 namespace fg = tribors::test::fake_gpiod;
+using test::StepUntil;
 
 constexpr unsigned kReady = 1, kReject = 2, kFault = 3, kPass = 5;
 
@@ -82,16 +83,6 @@ class CellGpio : public ::testing::Test {
     c.gpio.outputs[static_cast<int>(io::GpioOutput::kPass)].name = "PASS_OUT";
     c.gpio.pulse_ms = pulse_ms;
     return c;
-  }
-
-  template <typename Pred>
-  static bool StepUntil(Cell& cell, Pred done, double timeout_s = 30) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (!done()) {
-      if (std::chrono::steady_clock::now() > end) return false;
-      cell.Step();
-    }
-    return true;
   }
 };
 

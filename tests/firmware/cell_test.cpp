@@ -49,16 +49,7 @@ CellConfig BaseConfig(const std::string& uri) {
   return c;
 }
 
-/// Steps until `done` or `timeout_s` passes.
-template <typename Pred>
-bool StepUntil(Cell& cell, Pred done, double timeout_s = 30) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    cell.Step();
-  }
-  return true;
-}
+using test::StepUntil;
 
 TEST(CellPose, IdentityExtrinsicsGiveMillimetresAndZyxAngles) {
   const std::array<double, 9> I = {1, 0, 0, 0, 1, 0, 0, 0, 1};

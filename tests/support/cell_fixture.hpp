@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -78,6 +79,17 @@ inline cell::CellConfig CubeCellConfig(const std::string& path, const std::strin
   c.modbus.port = 0;
   c.log_results = false;
   return c;
+}
+
+/// Steps `cell` (a cell::Cell) until `done()` or `timeout_s` passes; false on the timeout.
+template <typename CellT, typename Pred>
+bool StepUntil(CellT& cell, Pred done, double timeout_s = 30) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    cell.Step();
+  }
+  return true;
 }
 
 /// Writes `text` to TempDir()/name and returns the path.

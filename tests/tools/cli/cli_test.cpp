@@ -323,6 +323,9 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
   const std::string truth = out + "_truth.txt";
   std::ofstream(truth) << "100 0 0 0.5 0 0 0\n";
   std::ofstream(tribors::test::TempDir() + "/poses.txt") << "0 0 0 0.5 0 0 0\n";
+  const std::string cao = tribors::test::VispPath("mbt/cube.cao");
+  const std::string render = "render " + cao + " --camera " + cam + " -o " + out;
+  const std::string train = "train " + cao + " --camera " + cam + " -o " + out;
   struct Case {
     std::string args, must_name;
     int exit_code;
@@ -366,28 +369,19 @@ TEST(Cli, OutOfRangeValuesThatUsedToPassAreRefused) {
        "--triplet-k with --triplet-rates", 2},
       // render/train: seeds that wrapped to 2^64 - 1, distances that made the poses NaN, the
       // poses file rewritten (renumbered) as the output's poses.txt, --up ignored with --poses.
-      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
-           " --views 1 --seed -1",
-       "--seed: expected a whole number", 2},
-      {"train " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
-           ".trbm --seed 18446744073709551616",
-       "--seed: expected a whole number", 2},
-      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
-           " --views 1 --distance 1e-300:1e-300",
+      {render + " --views 1 --seed -1", "--seed: expected a whole number", 2},
+      {train + ".trbm --seed 18446744073709551616", "--seed: expected a whole number", 2},
+      {render + " --views 1 --distance 1e-300:1e-300",
        "--distance: expected MIN:MAX metres within 0.0001:1000000", 2},
-      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " +
-           tribors::test::TempDir() + " --poses " + tribors::test::TempDir() + "/poses.txt",
+      {"render " + cao + " --camera " + cam + " -o " + tribors::test::TempDir() + " --poses " +
+           tribors::test::TempDir() + "/poses.txt",
        "a directory where the renders do not overwrite --poses", 2},
-      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
-           " --poses " + truth + " --up x",
-       "--poses: cannot be combined", 2},
+      {render + " --poses " + truth + " --up x", "--poses: cannot be combined", 2},
       {"model info " + model + " --top -5", "--top: expected a count in 0..1000", 2},
       // Ranges the model format cannot hold: train wrote a model every reader refused.
-      {"train " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
-           ".trbm --azimuth 800:820",
+      {train + ".trbm --azimuth 800:820",
        "--azimuth: expected a range of at most 360 degrees within -720:720", 2},
-      {"render " + tribors::test::VispPath("mbt/cube.cao") + " --camera " + cam + " -o " + out +
-           " --views 1 --roll 1000:1010",
+      {render + " --views 1 --roll 1000:1010",
        "--roll: expected a range of at most 360 degrees within -720:720", 2},
       // An --overlay that cannot be a directory (refused after the calibration was written),
       // an image or a log twice (counted twice: a fake gain in precision, twice the frames).
