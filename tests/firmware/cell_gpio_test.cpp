@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
@@ -88,14 +89,17 @@ class CellGpio : public ::testing::Test {
 
 TEST_F(CellGpio, AFailedOutputWriteIsErrorGpioFailedAndOneLogLine) {
   StderrToFile log(test::TempDir() + "/cell_gpio_fail.log");
-  Cell cell(Config(5));
+  Cell cell(Config(1));
   std::string error;
   ASSERT_EQ(cell.Start(&error), kExitOk) << error;
   ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().matches >= 3; }));
   EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);
   {
     std::lock_guard lock(fg::g_mutex);
-    fg::g_chip.lines[kPass].set_errno = EIO;  // the next PASS pulse cannot be written
+    // Every output write fails from now on: a PASS pulse may be restarted without a write
+    // while results come faster than pulse_ms, but READY and the pulse ends are written.
+    for (const unsigned line : {kReady, kReject, kFault, kPass})
+      fg::g_chip.lines[line].set_errno = EIO;
   }
   ASSERT_TRUE(
       StepUntil(cell, [&] { return cell.status().error_code == io::ErrorCode::kGpioFailed; }))
@@ -118,10 +122,20 @@ TEST_F(CellGpio, PulsesFasterThanPulseMsAreLoggedAtTheFirstAndTheTenth) {
   ASSERT_TRUE(StepUntil(cell, [&] { return cell.counters().cycles >= 14; }));
   cell.Shutdown();
   const std::string text = log.text();
-  EXPECT_EQ(Count(text, "gpio: 1 result pulses merged or cut short"), 1) << text;
-  EXPECT_EQ(Count(text, "gpio: 10 result pulses merged or cut short"), 1) << text;
-  // Not one line a result: 14 results, at most the 1st and the 10th.
-  EXPECT_EQ(Count(text, "result pulses merged or cut short"), 2) << text;
+  // One line per decade of the count (the 1st to 9th, then the 10th to 99th), not one a result:
+  // the driver's thread counts, the loop looks between cycles, so the first line may say 2.
+  std::vector<long> counts;
+  for (std::size_t at = text.find("gpio: "); at != std::string::npos;
+       at = text.find("gpio: ", at + 1)) {
+    const std::size_t end = text.find(" result pulses merged or cut short", at);
+    if (end == std::string::npos || end > text.find('\n', at)) continue;
+    counts.push_back(std::stol(text.substr(at + 6, end - at - 6)));
+  }
+  ASSERT_EQ(counts.size(), 2u) << text;
+  EXPECT_GE(counts[0], 1);
+  EXPECT_LE(counts[0], 9);
+  EXPECT_GE(counts[1], 10);
+  EXPECT_LE(counts[1], 99);
   EXPECT_NE(text.find("make pulse_ms shorter than the time between triggers"), std::string::npos);
   EXPECT_EQ(cell.status().error_code, io::ErrorCode::kNone);  // a warning, not an error
 }
