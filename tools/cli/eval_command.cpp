@@ -7,7 +7,6 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -35,12 +34,6 @@
 
 namespace tribors::tools {
 namespace {
-
-std::string Lower(std::string s) {
-  for (char& c : s)
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-  return s;
-}
 
 /// A pixel threshold as the tables print it ("5", "2.5", "12345").
 std::string FormatPx(double px) {
@@ -190,8 +183,7 @@ void RunEval(const EvalArgs& a) {
     if (const std::string why = OutputFileProblem(a.contact_sheet); !why.empty())
       BadOption("--contact-sheet", a.contact_sheet, "a PNG file to write (" + why + ")");
     // The name decides the format: one OpenCV cannot write ended the run after all its frames.
-    const std::string ext = Lower(std::filesystem::path(a.contact_sheet).extension().string());
-    if (ext != ".png" && ext != ".jpg" && ext != ".jpeg")
+    if (!HasExtension(a.contact_sheet, {".png", ".jpg", ".jpeg"}))
       BadOption("--contact-sheet", a.contact_sheet, "a .png (or .jpg) file to write");
   }
   CheckSearchArgs(a.search);

@@ -71,11 +71,7 @@ void RunLines(const LinesArgs& args) {
     // format fits failed after the first result was printed.
     if (const std::string why = OutputFileProblem(out); !why.empty())
       BadOption("--overlay", args.overlay, "an image file to write (" + out + ": " + why + ")");
-    std::string ext = std::filesystem::path(out).extension().string();
-    for (char& c : ext)
-      if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-    if (ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".pgm" && ext != ".ppm" &&
-        ext != ".bmp")
+    if (!HasExtension(out, {".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp"}))
       BadOption("--overlay", args.overlay, "a .png, .jpg, .ppm or .bmp file to write");
   }
   std::unique_ptr<SegmentDetector> detector;

@@ -102,6 +102,13 @@ void WriteImage(const std::string& path, const cv::Mat& image) {
     throw InputError(Where(path, 0, "cannot write image (check the directory and extension)"));
 }
 
+bool HasExtension(const std::string& path, std::initializer_list<std::string_view> extensions) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext)
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  return std::find(extensions.begin(), extensions.end(), ext) != extensions.end();
+}
+
 ImageView View(const cv::Mat& grey) {
   return {grey.data, grey.cols, grey.rows, static_cast<std::ptrdiff_t>(grey.step[0])};
 }
