@@ -2,7 +2,6 @@
 
 #include <sys/stat.h>
 #include <time.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -1123,18 +1122,12 @@ int Cell::Check(std::string* error) {
     }
   }
   // The outputs Start() creates: each can be made, without making it.
+  // OutputFileProblem also checks that the directory can be written.
   auto output_problem = [&](const char* key, const std::string& path) {
-    if (path.empty()) return false;
-    const std::string problem = tools::OutputFileProblem(path);
-    const std::string dir = std::filesystem::path(path).parent_path().string();
-    if (!problem.empty())
-      *error = c.path + ": " + key + ": " + path + ": " + problem;
-    else if (access(dir.empty() ? "." : dir.c_str(), W_OK) != 0)
-      *error = c.path + ": " + key + ": " + path + ": its directory is not writable (" +
-               std::strerror(errno) + ")";
-    return !error->empty();
+    const std::string problem = path.empty() ? "" : tools::OutputFileProblem(path);
+    if (!problem.empty()) *error = c.path + ": " + key + ": " + path + ": " + problem;
+    return !problem.empty();
   };
-  error->clear();
   if (output_problem("recording.frames", c.record_frames)) return kExitConfig;
   for (std::size_t k = 0; !c.record_features.empty() && k < m.brain.jobs.size(); ++k)
     if (output_problem("recording.features",
