@@ -273,7 +273,8 @@ struct Cell::Impl {
   std::uint32_t taken_modbus = 0, taken_gpio = 0, seen_acks = 0, seen_clears = 0;
   std::uint32_t modbus_triggers_now = 0, gpio_triggers_now = 0;  ///< read by ReadPlcInputs()
   int seen_gpio_error = 0;
-  std::uint64_t seen_cut_pulses = 0;  ///< Gpio::cut_pulses() when last logged
+  std::uint64_t seen_cut_pulses = 0;    ///< Gpio::cut_pulses() when last logged
+  std::uint64_t bad_frames_in_row = 0;  ///< grab() -EBADMSG since the last good frame
   bool trigger_pending = false;
   std::int64_t trigger_ns = 0;
 
@@ -809,7 +810,16 @@ struct Cell::Impl {
       return;
     }
     if (rc == -EBADMSG) {
-      LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+      // A camera that sends only frames of another kind (its region or format changed by
+      // another program) does so at its frame rate: logged at the 1st, 10th, 100th, ... in a row.
+      ++bad_frames_in_row;
+      if (Log10Floor(bad_frames_in_row) != Log10Floor(bad_frames_in_row - 1)) {
+        if (bad_frames_in_row == 1)
+          LogWarn("camera %s: %s", config.camera.uri.c_str(), source->reason());
+        else
+          LogWarn("camera %s: %llu bad frames in a row, the last: %s", config.camera.uri.c_str(),
+                  static_cast<unsigned long long>(bad_frames_in_row), source->reason());
+      }
       SetError(io::ErrorCode::kBadFrame);
       if (triggered) PublishResult(io::ResultCode::kFault, nullptr, 0);
       Publish();
@@ -821,6 +831,7 @@ struct Cell::Impl {
       Publish();
       return;
     }
+    bad_frames_in_row = 0;
     const camera::FrameSlot& slot = frame->slot();
     if (config.trigger == TriggerSource::kCamera && st.result_valid &&
         !config.overwrite_unacknowledged) {

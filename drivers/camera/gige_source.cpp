@@ -1,5 +1,7 @@
 #include "drivers/camera/gige_source.hpp"
 
+#include "drivers/camera/gige_frame.hpp"
+
 #include <arv.h>
 
 #include <algorithm>
@@ -553,35 +555,53 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
       ++stats_.timeouts;
       return Fail(-ETIMEDOUT, "gige:%s: no complete frame within %d ms", id_.c_str(), timeout_ms);
     }
-    const bool complete = arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS &&
-                          arv_buffer_get_payload_type(buffer) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE &&
-                          arv_buffer_get_image_width(buffer) == config_.width &&
-                          arv_buffer_get_image_height(buffer) == config_.height &&
-                          arv_buffer_get_image_pixel_format(buffer) == arv_format_;
-    if (!complete) {
-      ++stats_.dropped;
-      arv_stream_push_buffer(impl_->stream, buffer);
-      continue;
-    }
+    GigeBufferInfo info;
+    info.complete = arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS;
+    info.larger_than_buffer = arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SIZE_MISMATCH;
+    info.buffer_size = impl_->payload;
+    info.payload_type = static_cast<int>(arv_buffer_get_payload_type(buffer));
     std::size_t size = 0;
-    const auto* data = static_cast<const std::uint8_t*>(arv_buffer_get_image_data(buffer, &size));
-    const int w = config_.width, h = config_.height;
-    if (data == nullptr || size < CameraFrameBytes()) {
+    const std::uint8_t* data = nullptr;
+    if (info.complete) {
+      info.width = arv_buffer_get_image_width(buffer);
+      info.height = arv_buffer_get_image_height(buffer);
+      info.pixel_format = static_cast<std::uint32_t>(arv_buffer_get_image_pixel_format(buffer));
+      gint x_padding = 0, y_padding = 0;
+      arv_buffer_get_image_padding(buffer, &x_padding, &y_padding);
+      info.x_padding = x_padding;
+      data = static_cast<const std::uint8_t*>(arv_buffer_get_image_data(buffer, &size));
+      info.size = size;
+      info.has_data = data != nullptr;
+    }
+    const GigeExpectedFrame expected{config_.width, config_.height, arv_format_,
+                                     significant_bits_ > 8 ? 2 : 1};
+    std::ptrdiff_t stride = 0;
+    const GigeFrameVerdict verdict = CheckGigeFrame(info, expected, &stride);
+    if (verdict == GigeFrameVerdict::kIncomplete) {
       ++stats_.dropped;
       arv_stream_push_buffer(impl_->stream, buffer);
       continue;
     }
+    if (verdict != GigeFrameVerdict::kUse) {
+      // A whole buffer that is not the configured frame: each one would be the same, so say why
+      // rather than wait for a frame that never comes.
+      const guint64 frame_id = arv_buffer_get_frame_id(buffer);
+      arv_stream_push_buffer(impl_->stream, buffer);
+      ++stats_.bad;
+      return Fail(-EBADMSG, "gige:%s: frame %" PRIu64 ": %s", id_.c_str(),
+                  static_cast<std::uint64_t>(frame_id),
+                  DescribeGigeFrame(verdict, info, expected).c_str());
+    }
+    const int w = config_.width, h = config_.height;
     if (significant_bits_ == 8) {
       if (config_.pixel_format == PixelFormat::kGrey8)
-        CopyGrey8(data, w, w, h, slot.data, slot.stride);
+        CopyGrey8(data, stride, w, h, slot.data, slot.stride);
       else
-        Grey8ToGrey16(data, w, w, h, slot.data, slot.stride);
+        Grey8ToGrey16(data, stride, w, h, slot.data, slot.stride);
     } else if (config_.pixel_format == PixelFormat::kGrey8) {
-      Grey16ToGrey8(data, static_cast<std::ptrdiff_t>(w) * 2, w, h, significant_bits_, slot.data,
-                    slot.stride);
+      Grey16ToGrey8(data, stride, w, h, significant_bits_, slot.data, slot.stride);
     } else {  // MSB-align into Grey16
-      Grey16ToGrey16Msb(data, static_cast<std::ptrdiff_t>(w) * 2, w, h, significant_bits_,
-                        slot.data, slot.stride);
+      Grey16ToGrey16Msb(data, stride, w, h, significant_bits_, slot.data, slot.stride);
     }
     slot.frame_id = arv_buffer_get_frame_id(buffer);
     const guint64 ts = arv_buffer_get_timestamp(buffer);

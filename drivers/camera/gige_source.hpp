@@ -9,9 +9,14 @@
 /// size (given, or negotiated with the camera when 0). start(): creates the stream with the
 /// resend policy, allocates `buffer_count` payload buffers once (one contiguous block) and pushes
 /// them to the stream, starts acquisition. grab(): pops a buffer with the timeout; buffers that
-/// are not complete (missing packets, size mismatch, timeouts, aborted) or whose geometry
-/// differs from the configuration are pushed back, counted in stats().dropped and never handed
-/// out; a complete one is converted into the slot and pushed back.
+/// are not complete (missing packets, timeouts, aborted) are pushed back, counted in
+/// stats().dropped and never handed out. A complete buffer that is not the configured frame
+/// (another size or pixel format, no image in its payload, less data than its rows need, or more
+/// than a buffer holds) is pushed back and returned as -EBADMSG with what came and what was
+/// expected (stats().bad; gige_frame.hpp): every later one would be the same, and waiting for a
+/// frame that never comes would look like a silent camera. Chunk data after the image
+/// (ChunkModeActive) and row padding are allowed. A good one is converted into the slot and
+/// pushed back.
 ///
 /// Software trigger: trigger() queues the command for a thread of the source and returns at once
 /// (a GVCP write to a camera that stopped answering waits 5 x 500 ms in Aravis); a send that

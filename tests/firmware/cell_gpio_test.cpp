@@ -2,19 +2,16 @@
 // tests/support/fake_gpiod.hpp: a failed output write becomes error gpio_failed for the PLC and
 // one log line, and result pulses that come faster than gpio.pulse_ms are logged at the 1st,
 // 10th, 100th, ... one. The driver's own behaviour is gpio_fake_chip_test's.
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <chrono>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
 #include "tests/support/fake_gpiod.hpp"
+#include "tests/support/stderr_capture.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace tribors::cell {
@@ -23,44 +20,10 @@ namespace {
 namespace fg = tribors::test::fake_gpiod;
 using test::StepUntil;
 
+using test::Count;
+using test::StderrToFile;
+
 constexpr unsigned kReady = 1, kReject = 2, kFault = 3, kPass = 5;
-
-/// Sends stderr (the cell's log) to a file while alive; text() reads what arrived.
-class StderrToFile {
- public:
-  explicit StderrToFile(const std::string& path) : path_(path) {
-    std::fflush(stderr);
-    saved_ = dup(2);
-    const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    EXPECT_GE(fd, 0) << path;
-    dup2(fd, 2);
-    close(fd);
-  }
-  ~StderrToFile() {
-    std::fflush(stderr);
-    dup2(saved_, 2);
-    close(saved_);
-  }
-  StderrToFile(const StderrToFile&) = delete;
-  StderrToFile& operator=(const StderrToFile&) = delete;
-  [[nodiscard]] std::string text() const {
-    std::ifstream in(path_);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  }
-
- private:
-  std::string path_;
-  int saved_ = -1;
-};
-
-int Count(const std::string& text, const std::string& what) {
-  int n = 0;
-  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1))
-    ++n;
-  return n;
-}
 
 class CellGpio : public ::testing::Test {
  protected:

@@ -24,6 +24,7 @@
 #include "firmware/cell.hpp"
 #include "tests/support/cell_fixture.hpp"
 #include "tests/support/cell_handshake.hpp"
+#include "tests/support/stderr_capture.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/image_io.hpp"
 #include "tools/common/mapped_file.hpp"
@@ -1127,7 +1128,7 @@ TEST(Cell, ACameraThatCannotDoWhatTheConfigAsksIsACameraConfigFault) {
 /// frame (-EBADMSG, what a replay with a bad CRC or an unreadable image gives).
 class ScriptedCamera final : public FixedFrameCamera {
  public:
-  enum Mode { kFrames, kTimeOut, kCorruptOnce };
+  enum Mode { kFrames, kTimeOut, kCorruptOnce, kCorruptAlways };
   ScriptedCamera(cv::Mat frame, std::atomic<int>* mode)
       : FixedFrameCamera(std::move(frame), "scripted"), mode_(mode) {
     info_.finite = true;  // nothing queued to drain before a trigger
@@ -1139,6 +1140,11 @@ class ScriptedCamera final : public FixedFrameCamera {
       std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout_ms, 20)));
       ++stats_.timeouts;
       return -ETIMEDOUT;
+    }
+    if (mode_->load() == kCorruptAlways) {
+      ++stats_.bad;
+      return Fail(-EBADMSG, "scripted: frame %d: the image is 1280x1024, the configuration 640x480",
+                  grabs_);
     }
     if (mode_->exchange(kFrames) == kCorruptOnce) {
       ++stats_.bad;
@@ -1214,6 +1220,41 @@ TEST(Cell, TimeoutAndCorruptFrameEndTheirTriggersInAFaultAndTheNextFrameClearsIt
   EXPECT_NE(h.code, kFault);
   EXPECT_EQ(h.error, kNone);
   loop.Stop();
+}
+
+// A camera that sends only frames of another kind (its region changed by another program) does
+// so at its frame rate: every trigger ends in a FAULT with bad_frame, and the log says so at the
+// 1st and the 10th bad frame in a row, not at each one. A good frame starts the count again.
+TEST(Cell, BadFramesInARowAreEachAFaultAndLoggedAtTheFirstAndTheTenth) {
+  std::atomic<int> mode{ScriptedCamera::kCorruptAlways};
+  const ScriptedCell scripted(&mode);
+  Cell cell(scripted.config, scripted.hooks);
+  std::string error;
+  ASSERT_EQ(cell.Start(&error), kExitOk) << error;
+  test::StderrToFile log(test::TempDir() + "/cell_bad_frames.log");
+  test::CellLoop loop(cell);
+  test::PlcClient plc(cell.modbus_port());
+  ASSERT_TRUE(plc.ok());
+  constexpr auto kFault = static_cast<std::uint16_t>(io::ResultCode::kFault);
+  for (int i = 0; i < 12; ++i) {
+    const test::Handshake h = plc.Trigger(5000);
+    ASSERT_TRUE(h.ok) << i << ": " << h.what;
+    EXPECT_EQ(h.code, kFault) << i;
+    EXPECT_EQ(h.error, static_cast<std::uint16_t>(io::ErrorCode::kBadFrame)) << i;
+  }
+  mode = ScriptedCamera::kFrames;
+  test::Handshake h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_NE(h.code, kFault);
+  mode = ScriptedCamera::kCorruptAlways;
+  h = plc.Trigger(5000);
+  ASSERT_TRUE(h.ok) << h.what;
+  EXPECT_EQ(h.code, kFault);
+  loop.Stop();
+  const std::string text = log.text();
+  EXPECT_EQ(test::Count(text, "the image is 1280x1024, the configuration 640x480"), 3) << text;
+  EXPECT_EQ(test::Count(text, "10 bad frames in a row, the last: scripted: frame"), 1) << text;
+  EXPECT_EQ(test::Count(text, "bad frames in a row"), 1) << text;
 }
 
 // The error register holds one code. A standing condition (here reload_failed; recording_failed
