@@ -61,11 +61,11 @@ void RunDetect(const DetectArgs& a) {
   const auto is_default = [](double v) { return v == -1; };
   if (!is_default(a.min_matched) &&
       !(a.min_matched >= 0 && a.min_matched <= 1000 && a.min_matched == std::floor(a.min_matched)))
-    BadOption("--min-matched", std::to_string(a.min_matched), "a whole edge count 0..1000");
+    BadOption("--min-matched", a.min_matched, "a whole edge count 0..1000");
   if (!is_default(a.min_explained) && !(a.min_explained >= 0 && a.min_explained <= 1))
-    BadOption("--min-explained", std::to_string(a.min_explained), "a share in [0, 1]");
+    BadOption("--min-explained", a.min_explained, "a share in [0, 1]");
   if (!is_default(a.max_residual) && !(a.max_residual > 0 && a.max_residual <= 1000))
-    BadOption("--max-residual", std::to_string(a.max_residual), "pixels in (0, 1000]");
+    BadOption("--max-residual", a.max_residual, "pixels in (0, 1000]");
   // Nothing is written over an input (the feature log's open truncates its file; the model is
   // memory-mapped).
   std::vector<std::string> inputs = a.images;

@@ -145,9 +145,9 @@ struct GradedModel {
 void CheckGradingArgs(const EvalArgs& a) {
   // inf graded every match correct.
   if (!(a.max_reprojection_px > 0 && a.max_reprojection_px <= 1e4))
-    BadOption("--max-error-px", std::to_string(a.max_reprojection_px), "pixels in (0, 10000]");
+    BadOption("--max-error-px", a.max_reprojection_px, "pixels in (0, 10000]");
   if (!(a.faint_grey > 0 && a.faint_grey <= 255))
-    BadOption("--faint-grey", std::to_string(a.faint_grey), "grey levels in (0, 255]");
+    BadOption("--faint-grey", a.faint_grey, "grey levels in (0, 255]");
 }
 
 /// Options that only one mode reads, given to the other: they did nothing, without a word.
@@ -161,11 +161,11 @@ void CheckModeOptions(const EvalArgs& a) {
       BadOption("--contact-sheet", a.contact_sheet, "no contact sheet with --triplet-rates");
   } else {
     if (a.triplet_k_given)
-      BadOption("--triplet-k", std::to_string(a.triplet_k), "--triplet-k with --triplet-rates");
+      BadOption("--triplet-k", a.triplet_k, "--triplet-k with --triplet-rates");
     if (a.verbose) BadOption("--verbose", "set", "--verbose with --triplet-rates");
   }
   if (a.faint_grey_given && !a.verify_truth)
-    BadOption("--faint-grey", std::to_string(a.faint_grey), "--faint-grey with --verify-truth");
+    BadOption("--faint-grey", a.faint_grey, "--faint-grey with --verify-truth");
   // One image twice was graded (and timed) twice.
   if (const std::string* again = RepeatedFile(a.images))
     BadOption("images", *again, "each image once (it is given twice)");
@@ -698,8 +698,7 @@ void RunTripletRates(const EvalArgs& a) {
   CheckGradingArgs(a);
   CheckSearchArgs(a.search);  // they were left to the recognizer: exit 3 blaming the model
   if (a.triplet_k < 1 || a.triplet_k > Recognizer::kMaxTrialCandidates)
-    BadOption("--triplet-k", std::to_string(a.triplet_k),
-              "1.." + std::to_string(Recognizer::kMaxTrialCandidates));
+    BadOption("--triplet-k", a.triplet_k, "1.." + std::to_string(Recognizer::kMaxTrialCandidates));
   if (!a.negatives.empty())
     BadOption("--negatives", a.negatives.front(), "no negatives with --triplet-rates");
   const Camera camera = LoadCalibration(a.camera);

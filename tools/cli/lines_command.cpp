@@ -80,8 +80,7 @@ void RunLines(const LinesArgs& args) {
   options.min_length_px = args.min_length_px;
   std::string why;
   // A bad command line (exit 2), with the value: NaN passed CLI11's range and was exit 3.
-  if (!options.IsValid(&why))
-    BadOption("--min-length", std::to_string(args.min_length_px), "pixels in [2, 10000]");
+  if (!options.IsValid(&why)) BadOption("--min-length", args.min_length_px, "pixels in [2, 10000]");
   for (std::size_t i = 0; i < args.images.size(); ++i) {
     const std::string& path = args.images[i];
     const cv::Mat grey = ReadGrey(path);

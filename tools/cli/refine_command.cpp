@@ -36,10 +36,9 @@ struct RefineArgs {
 
 void RunRefine(const RefineArgs& a) {
   if (!(a.blend >= 0 && a.blend <= 1) || !std::isfinite(a.blend))
-    BadOption("--blend", std::to_string(a.blend),
-              "a weight in [0, 1] (0 = real statistics only, 1 = synthetic)");
+    BadOption("--blend", a.blend, "a weight in [0, 1] (0 = real statistics only, 1 = synthetic)");
   if (a.min_frames < 1 || a.min_frames > 1000000)
-    BadOption("--min-frames", std::to_string(a.min_frames), "a frame count in 1..1000000");
+    BadOption("--min-frames", a.min_frames, "a frame count in 1..1000000");
   if (a.out == a.model || SameFile(a.out, a.model))
     BadOption("-o", a.out, "a file other than the --model it refines");
   if (const std::string* log = SameFileAsAny(a.out, a.logs))

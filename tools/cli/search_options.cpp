@@ -56,18 +56,17 @@ void CheckSearchArgs(const SearchArgs& a) {
   // The recognizer's own ranges (RecognizerLimits::IsValid): beyond them it refused and the
   // message blamed the model file (exit 3); inf passed as a budget.
   if (!(a.budget_ms >= 0 && a.budget_ms <= 1e6))
-    BadOption("--budget-ms", std::to_string(a.budget_ms), "a time in 0..1000000 ms (0 = none)");
+    BadOption("--budget-ms", a.budget_ms, "a time in 0..1000000 ms (0 = none)");
   if (a.max_hypotheses < 1 || a.max_hypotheses > 100000)
-    BadOption("--max-hypotheses", std::to_string(a.max_hypotheses), "a count in 1..100000");
+    BadOption("--max-hypotheses", a.max_hypotheses, "a count in 1..100000");
   if (a.stall_hypotheses < 0 || a.stall_hypotheses > 100000)
-    BadOption("--stall-hypotheses", std::to_string(a.stall_hypotheses),
-              "a count in 0..100000 (0 = off)");
+    BadOption("--stall-hypotheses", a.stall_hypotheses, "a count in 0..100000 (0 = off)");
   if (a.batch_triplets < 1 || a.batch_triplets > 1000)
-    BadOption("--batch-triplets", std::to_string(a.batch_triplets), "a count in 1..1000");
+    BadOption("--batch-triplets", a.batch_triplets, "a count in 1..1000");
   if (a.search_segments < 3 || a.search_segments > 1024)
-    BadOption("--search-segments", std::to_string(a.search_segments), "a count in 3..1024");
+    BadOption("--search-segments", a.search_segments, "a count in 3..1024");
   if (a.start_tilts < 0 || a.start_tilts > RecognizerOptions::kMaxStartTiltRings)
-    BadOption("--start-tilts", std::to_string(a.start_tilts),
+    BadOption("--start-tilts", a.start_tilts,
               "a count in 0.." + std::to_string(RecognizerOptions::kMaxStartTiltRings));
   if (!a.region.empty()) ParseRegion(a.region);
 }

@@ -24,8 +24,7 @@ Target ParseTargetOptions(const std::string& kind, const std::string& grid, doub
   }
   if (t.cols < 3 || t.cols > 64 || t.rows < 3 || t.rows > 64) BadOption("--grid", grid, expected);
   if (!(spacing > 0) || !std::isfinite(spacing))
-    BadOption("--spacing", std::to_string(spacing),
-              "the point spacing, > 0 (e.g. 0.025 for 25 mm)");
+    BadOption("--spacing", spacing, "the point spacing, > 0 (e.g. 0.025 for 25 mm)");
   t.spacing = spacing;
   return t;
 }

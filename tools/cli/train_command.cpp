@@ -68,17 +68,14 @@ void RunTrain(const TrainArgs& a) {
     if (SameFile(a.out, *in)) BadOption("-o", a.out, "a file other than the input " + *in);
   if (const std::string why = OutputFileProblem(a.out); !why.empty())
     BadOption("-o", a.out, "a model file to write (" + why + ")");
-  if (a.views < 10 || a.views > 20000)
-    BadOption("--views", std::to_string(a.views), "10..20000 viewpoints");
+  if (a.views < 10 || a.views > 20000) BadOption("--views", a.views, "10..20000 viewpoints");
   if (a.renders < 3 || a.renders > 10000)
-    BadOption("--renders", std::to_string(a.renders), "3..10000 renders per view class");
-  if (a.threads < 0 || a.threads > 256)
-    BadOption("--threads", std::to_string(a.threads), "0..256 (0 = all cores)");
+    BadOption("--renders", a.renders, "3..10000 renders per view class");
+  if (a.threads < 0 || a.threads > 256) BadOption("--threads", a.threads, "0..256 (0 = all cores)");
   if (a.binning < 1 || a.binning > kMaxBinning)
-    BadOption("--binning", std::to_string(a.binning),
+    BadOption("--binning", a.binning,
               "1.." + std::to_string(kMaxBinning) + " (pixels per side of a binned block)");
-  if (!(a.scale > 0) || !std::isfinite(a.scale))
-    BadOption("--scale", std::to_string(a.scale), "a factor > 0");
+  if (!(a.scale > 0) || !std::isfinite(a.scale)) BadOption("--scale", a.scale, "a factor > 0");
   if (a.symmetry != "auto" && a.symmetry != "none" && a.symmetry != "cube")
     BadOption("--symmetry", a.symmetry, "auto, none or cube");
   ParseViewAngles(a.range);  // option errors before any file is read
@@ -88,7 +85,7 @@ void RunTrain(const TrainArgs& a) {
   // recognizer given that calibration bins its frames by k (RecognitionBinning()).
   const Camera camera = a.binning > 1 ? calibration.Binned(a.binning) : calibration;
   if (camera.width() < 64 || camera.height() < 64)
-    BadOption("--binning", std::to_string(a.binning),
+    BadOption("--binning", a.binning,
               "a binning that leaves at least 64 x 64 px of the calibration's " +
                   std::to_string(calibration.width()) + "x" + std::to_string(calibration.height()));
   CadOptions cad;
@@ -304,7 +301,7 @@ void AddTrainCommand(CLI::App& app) {
   info->add_option("--top", *top, "best triplets shown per view class");
   info->callback([path, json, top]() {
     if (*top < 0 || *top > 1000)  // -5 was taken as 0
-      BadOption("--top", std::to_string(*top), "a count in 0..1000");
+      BadOption("--top", *top, "a count in 0..1000");
     RunModelInfo(*path, *json, *top);
   });
 }

@@ -138,14 +138,13 @@ void RunRender(const RenderOptions& o) {
     BadOption("--sampling", o.sampling, "random or fibonacci");
   if (!(o.scale > 0) || !std::isfinite(o.scale)) BadOption("--scale", Str(o.scale), "a factor > 0");
   if (o.lights < 1 || o.lights > kMaxLights)
-    BadOption("--lights", std::to_string(o.lights), "1.." + std::to_string(kMaxLights));
+    BadOption("--lights", o.lights, "1.." + std::to_string(kMaxLights));
   if (o.aa != 1 && o.aa != 4 && o.aa != 8 && o.aa != 16)
-    BadOption("--aa", std::to_string(o.aa), "1, 4, 8 or 16 samples per pixel");
+    BadOption("--aa", o.aa, "1, 4, 8 or 16 samples per pixel");
   if (!(o.blur >= 0 && o.blur <= 20)) BadOption("--blur", Str(o.blur), "0..20 pixels");
   if (!(o.noise >= 0 && o.noise <= 100)) BadOption("--noise", Str(o.noise), "0..100 grey levels");
-  if (o.threads < 1 || o.threads > 256) BadOption("--threads", std::to_string(o.threads), "1..256");
-  if (o.occluders < 0 || o.occluders > 16)
-    BadOption("--occluders", std::to_string(o.occluders), "0..16");
+  if (o.threads < 1 || o.threads > 256) BadOption("--threads", o.threads, "1..256");
+  if (o.occluders < 0 || o.occluders > 16) BadOption("--occluders", o.occluders, "0..16");
   if (!(o.occluder_size > 0 && o.occluder_size <= 2))
     BadOption("--occluder-size", Str(o.occluder_size), "a size in (0, 2]");
   if (!(o.min_edge_px >= 0 && std::isfinite(o.min_edge_px)))
@@ -156,7 +155,7 @@ void RunRender(const RenderOptions& o) {
                                "cannot be combined with --views, --sampling, --azimuth, "
                                "--elevation, --roll, --distance or --up");
   if (sampled && (o.views <= 0 || o.views > 100000))
-    BadOption("--views", std::to_string(o.views), "a count of 1..100000 renders");
+    BadOption("--views", o.views, "a count of 1..100000 renders");
   (void)ParseViewAngles(o.view);  // validates the ranges before any file is read
 
   const Camera camera = LoadCalibration(o.camera);

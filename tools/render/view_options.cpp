@@ -36,6 +36,12 @@ void BadOption(const std::string& option, const std::string& value, const std::s
   throw CLI::ValidationError(option, "expected " + expected + ", got '" + value + "'");
 }
 
+void BadOption(const std::string& option, double value, const std::string& expected) {
+  char text[64];
+  const auto r = std::to_chars(text, text + sizeof text, value);
+  BadOption(option, std::string(text, r.ptr), expected);
+}
+
 double ParseNumber(const std::string& option, const std::string& all, const std::string& s,
                    const std::string& expected) {
   char* end = nullptr;

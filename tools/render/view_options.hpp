@@ -34,6 +34,9 @@ void AddSeedOption(CLI::App* cmd, std::uint64_t* seed, const std::string& help);
 /// Throws CLI::ValidationError `--option: expected ..., got '...'`.
 [[noreturn]] void BadOption(const std::string& option, const std::string& value,
                             const std::string& expected);
+/// The same for a number, written as its shortest exact form (2.5, not 2.500000; 1e-300, not
+/// 0.000000).
+[[noreturn]] void BadOption(const std::string& option, double value, const std::string& expected);
 /// A finite number, or BadOption(option, all, expected).
 double ParseNumber(const std::string& option, const std::string& all, const std::string& s,
                    const std::string& expected);

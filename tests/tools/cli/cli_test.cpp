@@ -508,7 +508,12 @@ TEST(Cli, ExitCodesTwoForTheCommandLineThreeForBadFiles) {
              "tribors: --stall-hypotheses: expected a count in 0..100000 (0 = off), got '-1'");
   // Not blamed on the model file (eval did that before it checked the option itself).
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --budget-ms -1 x.pgm"), 2,
-             "tribors: --budget-ms: expected a time in 0..1000000 ms (0 = none), got '-1.000000'");
+             "tribors: --budget-ms: expected a time in 0..1000000 ms (0 = none), got '-1'");
+  // Numbers are echoed as given, not as std::to_string formats them ('2.500000', '-0.500000').
+  ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --min-matched 2.5 x.pgm"), 2,
+             "tribors: --min-matched: expected a whole edge count 0..1000, got '2.5'");
+  ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --max-error-px -0.5 x.pgm"), 2,
+             "tribors: --max-error-px: expected pixels in (0, 10000], got '-0.5'");
   ExpectExit(Tribors("detect --model m.trbm --camera " + cam + " --search-segments 2 x.pgm"), 2,
              "tribors: --search-segments: expected a count in 3..1024, got '2'");
   ExpectExit(Tribors("eval --model m.trbm --camera " + cam + " --search-segments 1025 x.pgm"), 2,
