@@ -855,15 +855,15 @@ bool Parser::CrossChecks(const Section& root, CellConfig* c) {
         return FailAt(
             recording_.Get(out.key), recording_.Key(out.key),
             out.named + " is " + what + "; writing it would truncate what the cell reads");
-    if (const std::string reads = file_source ? camera::SourceReadsFile(source, out.path) : "";
-        !reads.empty())
-      return FailAt(
-          recording_.Get(out.key), recording_.Key(out.key),
-          out.named + (reads.rfind("among", 0) == 0
-                           ? " lies " + reads + " (camera.uri): it would be read as a frame"
-                           : " is " + reads +
-                                 " (camera.uri); writing it would truncate what the "
-                                 "cell reads"));
+    if (const camera::SourceFileUse use =
+            file_source ? camera::SourceReadsFile(source, out.path) : camera::SourceFileUse{})
+      return FailAt(recording_.Get(out.key), recording_.Key(out.key),
+                    out.named + (use.kind == camera::SourceFileUse::kAmongIts
+                                     ? " lies among " + use.what +
+                                           " (camera.uri): it would be read as a frame"
+                                     : " is " + use.what +
+                                           " (camera.uri); writing it would truncate what the "
+                                           "cell reads"));
   }
   for (std::size_t k = 0; k < outputs.size(); ++k)
     for (std::size_t j = 0; j < k; ++j)

@@ -84,7 +84,7 @@ std::string BadValue(std::string_view uri, const std::string& key, const std::st
 
 }  // namespace
 
-std::string SourceReadsFile(const SourceUri& uri, const std::string& path) {
+SourceFileUse SourceReadsFile(const SourceUri& uri, const std::string& path) {
   namespace fs = std::filesystem;
   if (path.empty() || (uri.scheme != "replay" && uri.scheme != "images")) return {};
   auto resolved = [](const fs::path& p) {
@@ -97,7 +97,9 @@ std::string SourceReadsFile(const SourceUri& uri, const std::string& path) {
     return (fs::equivalent(a, b, ec) && !ec) || resolved(a) == resolved(b);
   };
   if (uri.scheme == "replay")
-    return same(path, uri.target) ? "the replay camera's recording" : std::string();
+    return same(path, uri.target)
+               ? SourceFileUse{SourceFileUse::kReads, "the replay camera's recording"}
+               : SourceFileUse{};
   std::error_code ec;
   fs::path dir;
   std::string ext;
@@ -108,11 +110,13 @@ std::string SourceReadsFile(const SourceUri& uri, const std::string& path) {
     dir = fs::path(uri.target).parent_path();
     ext = fs::path(uri.target).extension().string();
   } else {
-    return same(path, uri.target) ? "the images camera's image" : std::string();
+    return same(path, uri.target)
+               ? SourceFileUse{SourceFileUse::kReads, "the images camera's image"}
+               : SourceFileUse{};
   }
   const fs::path p(path);
   if (p.extension() == ext && resolved(p.parent_path()) == resolved(dir))
-    return "among the images camera's " + ext + " files";
+    return {SourceFileUse::kAmongIts, "the images camera's " + ext + " files"};
   return {};
 }
 

@@ -35,13 +35,22 @@ struct SourceUri {
 /// quotes the URI and says what was expected.
 int ParseSourceUri(std::string_view text, SourceUri* out, std::string* error);
 
-/// Whether the `replay:` or `images:` source `uri` reads the file `path`: its recording or its
-/// image (the same file, also through a link, or the same resolved path), or, for an images:
-/// directory or %d pattern, a file with its extension (.pgm for a directory) in its directory:
-/// written there, it would be read as a frame. False for the other schemes. `path` need not
-/// exist. Empty when it does not; else what the source reads, for a message
-/// ("the replay camera's recording", "the images camera's .pgm files").
-std::string SourceReadsFile(const SourceUri& uri, const std::string& path);
+/// Whether the `replay:` or `images:` source `uri` reads the file `path`, and how.
+struct SourceFileUse {
+  enum Kind {
+    kNone,      ///< it does not (and always for the other schemes)
+    kReads,     ///< its recording or its image: the same file, also through a link, or the same
+                ///< resolved path (writing it truncates what the source reads)
+    kAmongIts,  ///< for an images: directory or %d pattern, a file with its extension (.pgm for a
+                ///< directory) in its directory (written there, it would be read as a frame)
+  };
+  Kind kind = kNone;
+  std::string what;  ///< for a message: "the replay camera's recording", "the images camera's
+                     ///< .pgm files"; empty for kNone
+  explicit operator bool() const { return kind != kNone; }
+};
+/// `path` need not exist.
+SourceFileUse SourceReadsFile(const SourceUri& uri, const std::string& path);
 
 /// Creates the source named by `uri` (not yet opened; call open()). Null with a one-line message
 /// in `error` for a malformed URI, an unknown scheme, an unknown option or a bad option value.

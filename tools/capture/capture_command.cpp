@@ -79,10 +79,11 @@ void RunCapture(const CaptureOptions& o) {
   // directory was overwritten, then read back as a bad frame).
   camera::SourceUri uri;
   if (camera::ParseSourceUri(o.camera, &uri, &error) == 0)
-    if (const std::string reads = camera::SourceReadsFile(uri, o.output); !reads.empty())
+    if (const camera::SourceFileUse use = camera::SourceReadsFile(uri, o.output))
       throw InputError(Where("-o", 0,
-                             "'" + o.output + "': the camera reads it (" + reads + ", " +
-                                 uri.target + "); expected another file"));
+                             "'" + o.output + "': the camera reads it (" +
+                                 (use.kind == camera::SourceFileUse::kAmongIts ? "among " : "") +
+                                 use.what + ", " + uri.target + "); expected another file"));
   // A FIFO would block the open until a reader comes; a directory or a device is no recording.
   if (const std::string why = OutputFileProblem(o.output); !why.empty())
     throw InputError(Where("-o", 0, "'" + o.output + "': " + why));

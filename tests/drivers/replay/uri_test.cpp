@@ -110,15 +110,20 @@ TEST(SourceUri, ControlCharactersAreRefusedAndShownEscaped) {
 TEST(SourceUri, SourceReadsFileNamesTheRecordingTheImageAndTheSequencesFiles) {
   const std::string dir = tribors::test::TempDir() + "/reads";
   std::filesystem::create_directories(dir + "/seq");
+  // "among ..." for a file the images: camera would read as a frame, "is ..." for its own file.
   auto reads = [](const std::string& uri, const std::string& path) {
     SourceUri u;
     std::string error;
     EXPECT_EQ(ParseSourceUri(uri, &u, &error), 0) << error;
-    return SourceReadsFile(u, path);
+    const SourceFileUse use = SourceReadsFile(u, path);
+    EXPECT_EQ(static_cast<bool>(use), !use.what.empty());
+    return use.kind == SourceFileUse::kNone    ? std::string()
+           : use.kind == SourceFileUse::kReads ? "is " + use.what
+                                               : "among " + use.what;
   };
-  EXPECT_EQ(reads("replay:/d/run.trrec", "/d/x/../run.trrec"), "the replay camera's recording");
+  EXPECT_EQ(reads("replay:/d/run.trrec", "/d/x/../run.trrec"), "is the replay camera's recording");
   EXPECT_EQ(reads("replay:/d/run.trrec", "/d/other.trrec"), "");
-  EXPECT_EQ(reads("images:/d/a.pgm", "/d/a.pgm"), "the images camera's image");
+  EXPECT_EQ(reads("images:/d/a.pgm", "/d/a.pgm"), "is the images camera's image");
   EXPECT_EQ(reads("images:" + dir + "/seq", dir + "/seq/new.pgm"),
             "among the images camera's .pgm files");
   EXPECT_EQ(reads("images:" + dir + "/seq", dir + "/seq/run.trrec"), "");
