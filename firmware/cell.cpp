@@ -31,7 +31,7 @@
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/refine/feature_log.hpp"
@@ -89,10 +89,11 @@ RecognizerOptions OptionsOf(const RecognitionSettings& s) {
   return o;
 }
 
-/// One job: a mapped model and its recognizer. Held by pointer: the recognizer keeps a reference
+/// One job: its model (read into memory: a new file copied over it before a reload changes
+/// nothing until the reload) and its recognizer. Held by pointer: the recognizer keeps a reference
 /// to the view, which must not move when jobs are moved around.
 struct Job {
-  std::unique_ptr<tools::MappedFile> file;
+  std::unique_ptr<tools::LoadedFile> file;
   std::unique_ptr<model::ModelView> view = std::make_unique<model::ModelView>();
   std::unique_ptr<Recognizer> recognizer;
 };
@@ -123,7 +124,7 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
   for (const std::string& path : c.model_files) {
     Job job;
     try {
-      job.file = std::make_unique<tools::MappedFile>(path);
+      job.file = std::make_unique<tools::LoadedFile>(path);
     } catch (const tools::InputError& e) {
       *error = c.path + ": model.files: " + e.what();
       return kExitData;

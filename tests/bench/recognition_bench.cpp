@@ -35,7 +35,7 @@
 #include "tests/support/cube_model.hpp"
 #include "tests/support/test_paths.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/render/view_sampling.hpp"
@@ -92,7 +92,7 @@ int main(int argc, char** argv) {
   cv::setNumThreads(1);  // one thread each, as the cell runs recognition
 
   model::SerializedModel trained;
-  std::unique_ptr<tools::MappedFile> file;
+  std::unique_ptr<tools::LoadedFile> file;
   std::span<const unsigned char> bytes;
   if (model_path.empty()) {
     const tools::TrainOptions defaults;
@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
     trained = std::move(m.bytes);
     bytes = {trained.data(), trained.size_bytes};
   } else {
-    file = std::make_unique<tools::MappedFile>(model_path);
+    file = std::make_unique<tools::LoadedFile>(model_path);
     bytes = file->bytes();
   }
   model::ModelView model;

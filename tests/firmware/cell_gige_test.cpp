@@ -18,7 +18,7 @@
 #include "tests/support/cell_handshake.hpp"
 #include "tests/support/fake_gige.hpp"
 #include "tools/common/calibration.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/steady_clock.hpp"
 
 namespace tribors::cell {
@@ -63,7 +63,7 @@ TEST(CellGige, FakeCameraToModbusResults) {
 
   // The expected results: the recognizer on the images the camera sends.
   const Camera camera = tools::LoadCalibration(c.calibration_file);
-  const tools::MappedFile file(c.model_files[0]);
+  const tools::LoadedFile file(c.model_files[0]);
   model::ModelView view;
   ASSERT_TRUE(view.Open(file.bytes(), &error));
   RecognizerLimits limits;

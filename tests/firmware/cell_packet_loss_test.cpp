@@ -25,7 +25,7 @@
 #include "tests/support/cell_handshake.hpp"
 #include "tests/support/fake_gige.hpp"
 #include "tools/common/calibration.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/steady_clock.hpp"
 
 namespace tribors::cell {
@@ -38,7 +38,7 @@ using test::Percentile;
 /// The recognizer the cell builds, for comparing results (no time budget: deterministic).
 struct DirectRecognizer {
   Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
-  tools::MappedFile file{test::CachedCubeModel()};
+  tools::LoadedFile file{test::CachedCubeModel()};
   model::ModelView view;
   tools::SteadyClock clock;
   std::unique_ptr<Recognizer> recognizer;

@@ -27,7 +27,7 @@
 #include "tests/support/stderr_capture.hpp"
 #include "tools/common/calibration.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/refine/feature_log.hpp"
 
@@ -110,7 +110,7 @@ TEST(Cell, FreeRunResultsEqualTheRecognizerOnTheSameFrames) {
 
   // The same model and options, straight through the recognizer.
   const Camera camera = tools::LoadCalibration(test::DataPath("visp-cube/camera.yaml"));
-  const tools::MappedFile file(test::CachedCubeModel());
+  const tools::LoadedFile file(test::CachedCubeModel());
   model::ModelView view;
   ASSERT_TRUE(view.Open(file.bytes(), &error)) << error;
   RecognizerLimits limits;
@@ -813,7 +813,7 @@ TEST(Cell, BinsTheFramesOfACameraTwiceTheModelsSize) {
   c.calibration_file = test::WriteTextFile("camera_1280x960.yaml", yaml);
   c.record_features = test::TempDir() + "/binned_features.trfl";
 
-  const tools::MappedFile file(test::CachedCubeModel());
+  const tools::LoadedFile file(test::CachedCubeModel());
   model::ModelView view;
   std::string error;
   ASSERT_TRUE(view.Open(file.bytes(), &error)) << error;
@@ -869,7 +869,7 @@ TEST(Cell, WritesAFeatureLogRecordForEveryMatch) {
   }  // Shutdown() closes the log
   ASSERT_GE(matched.size(), 5u);
   const tools::FeatureLog log = tools::LoadFeatureLog(c.record_features, false);
-  const tools::MappedFile model_file(test::CachedCubeModel());
+  const tools::LoadedFile model_file(test::CachedCubeModel());
   EXPECT_EQ(log.info.model_crc, Crc32(model_file.bytes().data(), model_file.bytes().size()));
   EXPECT_EQ(log.info.image_width, 640);
   ASSERT_EQ(log.frames.size(), matched.size());

@@ -17,7 +17,7 @@
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/pose_eval.hpp"
@@ -66,8 +66,7 @@ void RunDetect(const DetectArgs& a) {
     BadOption("--min-explained", a.min_explained, "a share in [0, 1]");
   if (!is_default(a.max_residual) && !(a.max_residual > 0 && a.max_residual <= 1000))
     BadOption("--max-residual", a.max_residual, "pixels in (0, 1000]");
-  // Nothing is written over an input (the feature log's open truncates its file; the model is
-  // memory-mapped).
+  // Nothing is written over an input (the feature log's open truncates its file).
   std::vector<std::string> inputs = a.images;
   inputs.insert(inputs.end(), {a.model, a.camera, a.verify_from});
   if (const std::string* in = SameFileAsAny(a.features, inputs))
@@ -106,7 +105,7 @@ void RunDetect(const DetectArgs& a) {
       BadOption("images", *again, "each image once with --features (it is given twice)");
   const Camera camera = LoadCalibration(a.camera);
   RecognizerOptions options = WithSearchArgs(RecognizerOptions{}, a.search, camera);
-  const MappedFile file(a.model);
+  const LoadedFile file(a.model);
   model::ModelView model;
   std::string error;
   if (!model.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));

@@ -24,7 +24,7 @@
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/overlay.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/edge_contrast.hpp"
@@ -131,7 +131,7 @@ struct GradedModel {
       std::fprintf(stderr, "tribors: warning: %s: %s (%s)\n", path.c_str(),
                    rec->camera_warning().c_str(), a.camera.c_str());
   }
-  MappedFile file;
+  LoadedFile file;
   model::ModelView model;
   Symmetry symmetry = Symmetry::kNone;
   std::vector<Eigen::Matrix3d> rotations;

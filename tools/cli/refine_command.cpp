@@ -16,7 +16,7 @@
 #include "tools/cli/result_json.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/refine/feature_log.hpp"
 #include "tools/refine/refine.hpp"
 #include "tools/render/view_options.hpp"
@@ -48,7 +48,7 @@ void RunRefine(const RefineArgs& a) {
   if (const std::string* log = RepeatedFile(a.logs))
     BadOption("--features", *log, "each log once (its frames would count twice)");
 
-  const MappedFile file(a.model);
+  const LoadedFile file(a.model);
   model::ModelView view;
   std::string error;
   if (!view.Open(file.bytes(), &error)) throw InputError(Where(a.model, 0, error));

@@ -25,7 +25,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/render/view_options.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"
@@ -166,7 +166,7 @@ void RunTrain(const TrainArgs& a) {
 }
 
 void RunModelInfo(const std::string& path, bool json, int top) {
-  const MappedFile file(path);
+  const LoadedFile file(path);
   model::ModelView v;
   std::string error;
   if (!v.Open(file.bytes(), &error)) throw InputError(Where(path, 0, error));

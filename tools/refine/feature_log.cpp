@@ -13,7 +13,7 @@
 
 #include "core/util/crc32.hpp"
 #include "tools/common/error.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -309,7 +309,8 @@ void FeatureLogWriter::Append(const FeatureFrame& frame) {
 
 FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail,
                           std::vector<std::string>* notes) {
-  const MappedFile file(path);
+  // A long run of the cell logs a few hundred bytes a frame: 8 GiB is millions of frames.
+  const LoadedFile file(path, std::uint64_t{8} << 30);
   const std::span<const std::uint8_t> bytes = file.bytes();
   const std::uint64_t size = bytes.size();
   auto fail = [&](const std::string& message) { throw InputError(Where(path, 0, message)); };

@@ -19,7 +19,7 @@
 #include "tests/support/cell_fixture.hpp"
 #include "tests/support/run_command.hpp"
 #include "tests/support/test_paths.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 
 namespace {
 
@@ -819,7 +819,7 @@ TEST(Cli, EvalStopsAtABadTruthFileOrImage) {
 // tribors reads no JSON file; the only JSON it parses is the metadata block inside a model (under
 // the model's CRC). A block that is not JSON is shown as {} by `model info`.
 TEST(Cli, ModelMetadataThatIsNotJsonIsShownEmpty) {
-  const tribors::tools::MappedFile file(tribors::test::CachedCubeModel());
+  const tribors::tools::LoadedFile file(tribors::test::CachedCubeModel());
   tribors::model::ModelView view;
   std::string error;
   ASSERT_TRUE(view.Open(file.bytes(), &error)) << error;

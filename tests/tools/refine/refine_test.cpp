@@ -22,7 +22,7 @@
 #include "tests/support/cube_model.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/image_io.hpp"
-#include "tools/common/mapped_file.hpp"
+#include "tools/common/loaded_file.hpp"
 #include "tools/common/steady_clock.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/refine/refine.hpp"
@@ -234,7 +234,7 @@ std::unique_ptr<Opened> Open(const model::ModelData& d) {
 TEST_F(Refine, ToModelDataReproducesATrainedModelFile) {
   const std::string path = test::TempDir() + "/synthetic.trbm";
   WriteModelFile(path, model::ToModelData(fx().view));
-  const MappedFile file(path);
+  const LoadedFile file(path);
   ASSERT_EQ(file.bytes().size(), fx().m.bytes.size_bytes);
   EXPECT_EQ(std::memcmp(file.bytes().data(), fx().m.bytes.data(), file.bytes().size()), 0);
   std::uint32_t crc = 0;
