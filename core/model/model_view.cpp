@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 #include "core/util/crc32.hpp"
 #include "core/util/printable.hpp"
@@ -56,6 +57,30 @@ bool Fail(std::string* error, const std::string& what) {
 
 std::string Rec(const char* section, std::size_t i) {
   return std::string(section) + "[" + std::to_string(i) + "]";
+}
+
+/// The depth in the camera of the middle of `vertices`' bounding box, seen from the class
+/// centre's pose (camera_from_model, rvec as OpenCV's).
+double DepthOfCentre(const ViewClassRecord& vc, std::span<const VertexRecord> vertices) {
+  double lo[3] = {vertices[0].x, vertices[0].y, vertices[0].z}, hi[3] = {lo[0], lo[1], lo[2]};
+  for (const VertexRecord& p : vertices) {
+    const double x[3] = {p.x, p.y, p.z};
+    for (int k = 0; k < 3; ++k)
+      lo[k] = std::min(lo[k], x[k]), hi[k] = std::max(hi[k], x[k]);
+  }
+  const double c[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+  // Row z of Rodrigues' rotation: R = cos I + (1 - cos) u u^T + sin [u]x.
+  const double th =
+      std::sqrt(vc.rvec[0] * vc.rvec[0] + vc.rvec[1] * vc.rvec[1] + vc.rvec[2] * vc.rvec[2]);
+  double row[3] = {0, 0, 1};
+  if (th > 0) {
+    const double u[3] = {vc.rvec[0] / th, vc.rvec[1] / th, vc.rvec[2] / th};
+    const double co = std::cos(th), si = std::sin(th);
+    row[0] = (1 - co) * u[2] * u[0] - si * u[1];
+    row[1] = (1 - co) * u[2] * u[1] + si * u[0];
+    row[2] = co + (1 - co) * u[2] * u[2];
+  }
+  return row[0] * c[0] + row[1] * c[1] + row[2] * c[2] + vc.t[2];
 }
 
 bool Finite(double v) {
@@ -136,6 +161,10 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
   }
   for (std::uint32_t k = 1; k <= kNumKinds; ++k)
     if (!found[k]) return Fail(error, std::string("section ") + KindName(k) + " is missing");
+  // The writer pads each section to 8 bytes and nothing follows the last one.
+  if (size - previous_end >= 8)
+    return Fail(error, std::to_string(size - previous_end) +
+                           " bytes after the last section (expected none)");
 
   auto span_of = [&](SectionKind k, auto* tag) {
     using T = std::remove_pointer_t<decltype(tag)>;
@@ -159,6 +188,9 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
   const SectionEntry* meta = found[static_cast<std::uint32_t>(SectionKind::kMetadata)];
   v.metadata_ =
       std::string_view(reinterpret_cast<const char*>(bytes.data() + meta->offset), meta->count);
+  // The tools write it as JSON text; bytes that are not UTF-8 made every JSON writer that copies
+  // it (refine, model info --json) fail after the work.
+  if (!IsValidUtf8(v.metadata_)) return Fail(error, "section metadata: not UTF-8 text");
 
   // Camera.
   const CameraRecord& c = *v.camera_;
@@ -216,6 +248,9 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
     const VertexRecord& p = v.vertices_[i];
     if (!Finite(p.x) || !Finite(p.y) || !Finite(p.z))
       return Fail(error, Rec("vertices", i) + ": not finite");
+    // Metres by convention: a part beyond 1e6 (the distance range's bound) is no part.
+    if (!(std::abs(p.x) <= 1e6 && std::abs(p.y) <= 1e6 && std::abs(p.z) <= 1e6))
+      return Fail(error, Rec("vertices", i) + ": coordinate beyond 1e6");
   }
   std::uint64_t face_vertex_cursor = 0, triplet_cursor = 0, stat_cursor = 0;
   for (std::size_t oi = 0; oi < v.objects_.size(); ++oi) {
@@ -225,6 +260,10 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
       const std::string r = Rec("edges", o.edge_begin + k);
       if (e.a >= o.vertex_count || e.b >= o.vertex_count || e.a == e.b)
         return Fail(error, r + ": vertex index out of range or repeated");
+      const VertexRecord& va = v.vertices_[o.vertex_begin + e.a];
+      const VertexRecord& vb = v.vertices_[o.vertex_begin + e.b];
+      if (va.x == vb.x && va.y == vb.y && va.z == vb.z)
+        return Fail(error, r + ": zero length (its vertices coincide)");
       for (std::int32_t f : {e.face0, e.face1})
         if (f < -1 || f >= static_cast<std::int64_t>(o.face_count))
           return Fail(error, r + ": face index out of range");
@@ -256,6 +295,17 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
         return Fail(error, r + ": prior must be in [0, 1] and spread >= 0");
       for (double x : {vc.rvec[0], vc.rvec[1], vc.rvec[2], vc.t[0], vc.t[1], vc.t[2]})
         if (!Finite(x)) return Fail(error, r + ": pose not finite");
+      // The writer stores rotations of at most pi, and the class centre's view puts the part
+      // in front of the camera (1e300 as an angle gave a NaN rotation, a negative depth a class
+      // no frame could match: every frame a reject, without a word).
+      const double angle =
+          std::sqrt(vc.rvec[0] * vc.rvec[0] + vc.rvec[1] * vc.rvec[1] + vc.rvec[2] * vc.rvec[2]);
+      if (!(angle <= 4 * std::numbers::pi) || !(std::abs(vc.t[0]) <= 1e6) ||
+          !(std::abs(vc.t[1]) <= 1e6) || !(std::abs(vc.t[2]) <= 1e6))
+        return Fail(error, r + ": pose out of range (rotation above 4 pi or translation "
+                               "beyond 1e6)");
+      if (!(DepthOfCentre(vc, v.vertices_.subspan(o.vertex_begin, o.vertex_count)) > 0))
+        return Fail(error, r + ": the part lies behind the camera in the class's view");
       // Thresholds a verifier can meet: a negative residual limit or an explained share above
       // 1 made the class accept nothing, without a word.
       if (!(vc.accept_min_matched >= 0 && vc.accept_min_matched <= 10000) ||
@@ -280,8 +330,9 @@ bool ModelView::Open(std::span<const std::uint8_t> bytes, std::string* error) {
         if (t.edge[0] == t.edge[1] || t.edge[0] == t.edge[2] || t.edge[1] == t.edge[2])
           return Fail(error, tr + ": repeated edge");
         for (int p = 0; p < 8; ++p)
-          if (!std::isfinite(t.mu[p]) || !std::isfinite(t.sigma[p]) || !(t.sigma[p] > 0.0f))
-            return Fail(error, tr + ": mu must be finite and sigma > 0");
+          if (!std::isfinite(t.mu[p]) || !std::isfinite(t.sigma[p]) || !(t.sigma[p] >= 1e-4f))
+            return Fail(error, tr + ": mu must be finite and sigma >= 1e-4 (training floors "
+                                    "it at 0.01)");
         for (float a : t.mu_abs)
           if (!std::isfinite(a) || !(a >= 0.0f)) return Fail(error, tr + ": bad absolute means");
         if (!(t.p_t >= 0.0f && t.p_t <= 1.0f) || !std::isfinite(t.distinctiveness) ||

@@ -10,6 +10,7 @@
 #include "tools/cad/load_cad.hpp"
 #include "tools/cli/commands.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/json_text.hpp"
 
 namespace tribors::tools {
 namespace {
@@ -38,7 +39,7 @@ void RunCadInfo(const CadInfoArgs& args) {
     j["bounds_max_m"] = {hi.x(), hi.y(), hi.z()};
     j["diameter_m"] = w.Diameter();
     j["notes"] = notes;
-    std::printf("%s\n", j.dump().c_str());
+    std::printf("%s\n", JsonText(j).c_str());
     return;
   }
   for (const auto& n : notes)

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "tools/common/json_text.hpp"
+
 namespace tribors::tools {
 namespace {
 
@@ -12,7 +14,7 @@ double Round(double v, double q) {
 }  // namespace
 
 std::string JsonLine(const nlohmann::json& j) {
-  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  return JsonText(j);
 }
 
 nlohmann::json ResultJson(const std::string& image, const Result& r, std::string_view object) {

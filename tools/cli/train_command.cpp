@@ -25,6 +25,7 @@
 #include "tools/common/calibration.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/json_text.hpp"
 #include "tools/common/loaded_file.hpp"
 #include "tools/render/view_options.hpp"
 #include "tools/train/model_builder.hpp"
@@ -32,8 +33,6 @@
 
 namespace tribors::tools {
 namespace {
-
-constexpr auto kReplaceInvalidUtf8 = nlohmann::json::error_handler_t::replace;
 
 struct TrainArgs {
   std::string cad, out, camera, symmetry = "auto";
@@ -223,7 +222,7 @@ void RunModelInfo(const std::string& path, bool json, int top) {
     out["objects"].push_back(jo);
   }
   if (json) {
-    std::printf("%s\n", out.dump(-1, ' ', false, kReplaceInvalidUtf8).c_str());
+    std::printf("%s\n", JsonText(out).c_str());
     return;
   }
   std::printf("%s: tribors model v%u, %zu bytes, camera %ux%u fx=%.1f, distance %.3f..%.3f m\n",
@@ -235,8 +234,7 @@ void RunModelInfo(const std::string& path, bool json, int top) {
     if (!j.is_object()) return "?";
     const auto it = j.find(key);
     if (it == j.end()) return "?";
-    const std::string s =
-        it->is_string() ? it->get<std::string>() : it->dump(-1, ' ', false, kReplaceInvalidUtf8);
+    const std::string s = it->is_string() ? it->get<std::string>() : JsonText(*it);
     return EscapeControl(s);
   };
   if (meta.is_object() && meta.contains("tool")) {

@@ -1,6 +1,7 @@
 #include "tools/common/calibration.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -128,7 +129,15 @@ Matrix ReadMatrix(const StorageNode& root, const std::string& path, const char* 
       Fail(path, &item,
            k + ": data value " + std::to_string(i + 1) + " is " + Describe(item) +
                " (expected a number)");
-    m.v.push_back(AsStored(type[0], item.real));
+    // OpenCV would round and saturate it into the element type: fx 547.7 as `dt: u` became
+    // 255, silently (a far-off camera, every frame rejected).
+    const double stored = AsStored(type[0], item.real);
+    if (!(stored == item.real || (type[0] == 'f' && std::isfinite(stored) &&
+                                  std::abs(stored - item.real) <= 1e-6 * std::abs(item.real))))
+      Fail(path, &item,
+           k + ": data value " + std::to_string(i + 1) + " is " + Describe(item) + ", which dt " +
+               std::string(1, type[0]) + " cannot hold (expected dt d for a calibration)");
+    m.v.push_back(stored);
   }
   return m;
 }
@@ -207,11 +216,18 @@ Camera ReadCalibration(const std::string& path, const std::string& text) {
              "distortion_coefficients: value " + std::to_string(i + 1) +
                  " is not zero (only k1 k2 p1 p2 k3 are supported)");
   }
-  // A misspelt key (`distortion_coeffs`) left the lens without distortion, silently.
+  // A misspelt key (`distortion_coeffs`, `dist_coeffs`, `Distortion_Coefficients`) left the lens
+  // without distortion, silently. Other keys (calibration dates, reprojection errors, ROS's
+  // rectification and projection matrices) are left alone.
+  auto looks_like_ours = [](std::string key) {
+    for (char& c : key)
+      c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return key.rfind("dist", 0) == 0 || key.find("distort") != std::string::npos ||
+           key.rfind("camera_mat", 0) == 0 || key.rfind("cameramat", 0) == 0;
+  };
   for (const StorageNode& e : root.children)
     if (e.key != "distortion_coefficients" && e.key != "distortion_model" &&
-        e.key != "camera_matrix" &&
-        (e.key.rfind("distortion", 0) == 0 || e.key.rfind("camera_mat", 0) == 0))
+        e.key != "camera_matrix" && looks_like_ours(e.key))
       Fail(path, &e,
            "unknown key '" + EscapeControl(e.key) +
                "' (expected distortion_coefficients, distortion_model or camera_matrix)");

@@ -12,6 +12,7 @@
 #include "core/model/model_wireframe.hpp"
 #include "core/util/crc32.hpp"
 #include "tools/common/error.hpp"
+#include "tools/common/json_text.hpp"
 #include "tools/eval/pose_eval.hpp"
 #include "tools/train/model_builder.hpp"
 #include "tools/train/trainer.hpp"
@@ -434,7 +435,7 @@ model::ModelData RefineModel(const model::ModelView& synthetic, const std::vecto
   if (!options.command_line.empty()) refined["command_line"] = options.command_line;
   if (meta.contains("refined")) refined["previous"] = meta["refined"];  // a refined model refined
   meta["refined"] = refined;
-  out.metadata = meta.dump();
+  out.metadata = JsonText(meta);
 
   if (report_out) *report_out = std::move(report);
   return out;

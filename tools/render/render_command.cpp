@@ -46,6 +46,7 @@
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
 #include "tools/common/image_io.hpp"
+#include "tools/common/json_text.hpp"
 #include "tools/common/step_contrast.hpp"
 #include "tools/render/random.hpp"
 #include "tools/render/renderer.hpp"
@@ -244,7 +245,7 @@ void RunRender(const RenderOptions& o) {
         const auto gt = GroundTruth(image, static_cast<int>(i), scene.seed, poses[i], camera,
                                     renderer.OccludedEdges(poses[i], o.min_edge_px), scene_grey);
         const std::string json_path = o.out + "/" + name + ".json";
-        std::ofstream(json_path) << gt.dump() << '\n';
+        std::ofstream(json_path) << JsonText(gt) << '\n';
         if (!std::ifstream(json_path)) throw InputError(Where(json_path, 0, "cannot write"));
       }
     } catch (...) {

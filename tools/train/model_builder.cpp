@@ -11,6 +11,7 @@
 #include "core/util/crc32.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/file_checks.hpp"
+#include "tools/common/json_text.hpp"
 
 namespace tribors::tools {
 
@@ -136,7 +137,7 @@ model::ModelData BuildModelData(const Wireframe& w, const Camera& camera, const 
   meta["max_image_segments"] = o.max_image_segments;
   meta["up"] = {vr.up.x(), vr.up.y(), vr.up.z()};
   meta["centre"] = {vr.centre.x(), vr.centre.y(), vr.centre.z()};
-  d.metadata = meta.dump();
+  d.metadata = JsonText(meta);
   return d;
 }
 

@@ -169,6 +169,24 @@ TEST(ModelFile, EverySingleByteChangeIsRejectedOrHarmless) {
   EXPECT_GT(rejected, 0);
 }
 
+// Bytes after the last section, counted in file_size and sealed by the CRC: the writer never
+// leaves any (it pads each section to 8 bytes).
+TEST(ModelFile, BytesAfterTheLastSectionAreRejected) {
+  for (std::size_t extra : {8u, 8000u}) {
+    std::vector<std::uint8_t> bytes = Bytes(Serialize(SmallModel()));
+    bytes.resize(bytes.size() + extra, 0xAB);
+    reinterpret_cast<FileHeader*>(bytes.data())->file_size = bytes.size();
+    Reseal(&bytes);
+    std::vector<std::uint64_t> storage;
+    ModelView v;
+    std::string error;
+    EXPECT_FALSE(OpenCopy(bytes, &storage, &v, &error)) << extra;
+    EXPECT_NE(error.find(std::to_string(extra) + " bytes after the last section"),
+              std::string::npos)
+        << error;
+  }
+}
+
 TEST(ModelFile, EveryTruncationIsRejected) {
   const std::vector<std::uint8_t> good = Bytes(Serialize(SmallModel()));
   std::vector<std::uint64_t> storage;
@@ -237,6 +255,23 @@ TEST(ModelFile, HostileButCorrectlySealedFilesAreRejectedWithAReason) {
        "view_classes[1]"},
       {"view member elevation", [](ModelData* d) { d->view_members[0].elevation_deg = 91; },
        "view_members[0]"},
+      // Finite, sealed and accepted until stop 43; then `detect` rejected every frame.
+      {"metadata not UTF-8", [](ModelData* d) { d->metadata = "\xff\xfe not json"; },
+       "section metadata: not UTF-8 text"},
+      {"class rotation 1e300",
+       [](ModelData* d) {
+         d->view_classes[1].rvec[0] = 1e300;
+         d->view_classes[1].rvec[1] = 1e300;
+       },
+       "view_classes[1]: pose out of range"},
+      {"class translation 1e7", [](ModelData* d) { d->view_classes[0].t[1] = 1e7; },
+       "view_classes[0]: pose out of range"},
+      {"part behind the camera", [](ModelData* d) { d->view_classes[1].t[2] = -5; },
+       "view_classes[1]: the part lies behind the camera"},
+      {"vertex 1e300", [](ModelData* d) { d->vertices[2].z = 1e300; },
+       "vertices[2]: coordinate beyond 1e6"},
+      {"vertices coincide", [](ModelData* d) { d->vertices[1] = d->vertices[0]; }, "zero length"},
+      {"sigma 1e-45", [](ModelData* d) { d->triplets[0].sigma[1] = 1e-45f; }, "sigma >= 1e-4"},
   };
   for (const Case& c : cases) {
     ModelData d = SmallModel();

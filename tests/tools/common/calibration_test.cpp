@@ -224,6 +224,20 @@ TEST(Calibration, ImplausibleValuesAndMisspeltKeysAreRefused) {
        "distortion_coefficients: a coefficient = 1e+300: expected at most 1000 in size"},
       {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + typo, 9,
        "unknown key 'distortion_coeffs' (expected distortion_coefficients"},
+      // Other spellings the prefix test let through (the lens then read as undistorted).
+      {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + "dist_coeffs: 1\n", 9,
+       "unknown key 'dist_coeffs'"},
+      {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + "Distortion_Coefficients: 1\n",
+       9, "unknown key 'Distortion_Coefficients'"},
+      {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + "CameraMatrix: 1\n", 9,
+       "unknown key 'CameraMatrix'"},
+      // OpenCV rounds and saturates into the element type: fx 547.7 as u8 became 255.
+      {head + "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: u\n"
+              "   data: [ 547.7, 0., 320., 0., 547.7, 240., 0., 0., 1. ]\n",
+       8, "camera_matrix: data value 1 is 547.7, which dt u cannot hold"},
+      {head + "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: i\n"
+              "   data: [ 500.5, 0., 320., 0., 500., 240., 0., 0., 1. ]\n",
+       8, "data value 1 is 500.5, which dt i cannot hold"},
   };
   for (const BadText& c : cases) {
     const std::string path = WriteFile("implausible.yaml", c.text);
@@ -468,7 +482,7 @@ std::vector<std::uint8_t> RandomDocumentBytes(std::mt19937& rng) {
 // purpose: OpenCV reads one of them, tribors refuses the file.
 TEST(Calibration, AgreesWithOpenCvsReaderOnGeneratedDocuments) {
   std::mt19937 rng(36);
-  int accepted = 0, refused = 0, twice = 0;
+  int accepted = 0, refused = 0, twice = 0, unstorable = 0;
   for (int i = 0; i < 4000; ++i) {
     const std::vector<std::uint8_t> bytes = RandomDocumentBytes(rng);
     const std::string text = fuzz::calibration::Generate(bytes.data(), bytes.size());
@@ -485,6 +499,11 @@ TEST(Calibration, AgreesWithOpenCvsReaderOnGeneratedDocuments) {
       ++twice;
       continue;
     }
+    // OpenCV rounds and saturates a value into an integer element type; tribors refuses it.
+    if (why.find("cannot hold") != std::string::npos) {
+      ++unstorable;
+      continue;
+    }
     ASSERT_EQ(ours.has_value(), opencv.has_value()) << text << "\n-> " << why;
     if (ours) {
       ExpectSameCamera(*ours, *opencv, text);
@@ -493,11 +512,14 @@ TEST(Calibration, AgreesWithOpenCvsReaderOnGeneratedDocuments) {
       ++refused;
     }
   }
-  std::printf("generated documents: %d accepted, %d refused by both; %d with a key twice\n",
-              accepted, refused, twice);
+  std::printf(
+      "generated documents: %d accepted, %d refused by both; %d with a key twice, %d with a value "
+      "its dt cannot hold\n",
+      accepted, refused, twice, unstorable);
   // Both kinds well represented (987 / 2,653 with seed 36 since implausible cameras, random
-  // matrix values among them, are refused by both).
-  EXPECT_GT(accepted, 800);
+  // matrix values among them, are refused by both; 690 / 2,324 since stop 43, when a value that
+  // an integer dt cannot hold, 626 of them, is refused).
+  EXPECT_GT(accepted, 600);
   EXPECT_GT(refused, 1000);
 }
 
