@@ -94,6 +94,17 @@ TEST(Cli, CadErrorsNameFileAndLine) {
   ExpectOneLineError(Tribors("cad info " + tribors::test::SourceDir() + "/README.md"), "README.md");
 }
 
+// A CAD file named in another encoding ("cub\xe9.cao", Latin-1) ended `cad info --json` (and
+// `train`, after the whole training) in json type_error 316; the name now shows with U+FFFD.
+TEST(Cli, FileNamesThatAreNotUtf8ReachTheJsonOutput) {
+  const std::string part = tribors::test::TempDir() + "/cub\xe9.cao";
+  std::filesystem::copy_file(tribors::test::VispPath("mbt/cube.cao"), part,
+                             std::filesystem::copy_options::overwrite_existing);
+  const CliRun r = Tribors("cad info --json '" + part + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("cub\xef\xbf\xbd.cao"), std::string::npos) << r.out;
+}
+
 TEST(Cli, RenderValidatesOptions) {
   const std::string part = tribors::test::SourceDir() + "/config/parts/bracket.cao";
   const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
