@@ -136,6 +136,13 @@ int BuildBrain(const CellConfig& c, Clock& clock, Brain* out, std::string* error
     }
     job.recognizer = std::make_unique<Recognizer>(*job.view, out->camera, LimitsOf(c.recognition),
                                                   OptionsOf(c.recognition), clock);
+    if (!job.recognizer->ok() && job.recognizer->error().rfind("region:", 0) == 0) {
+      // The region fits the frame but not once the model's binning shrinks it: the config's
+      // region is at fault, not the model (as `tribors detect --region`).
+      *error = c.path + ": recognition." + job.recognizer->error() + " (model " + path +
+               ", calibration " + c.calibration_file + ")";
+      return kExitConfig;
+    }
     if (!job.recognizer->ok()) {
       *error = c.path + ": model.files: " +
                tools::Where(path, 0,

@@ -61,9 +61,9 @@ import json, sys
 d = json.load(sys.stdin)
 v = d["verify_truth"]
 g0 = v["by_faint_edges"][0]
+f = lambda x: "n/a" if x is None else "%.2f" % x  # null: no correct match to take it of
 print(d["correct"], d["graded"], v["verified"], v["misses_search"], v["misses_verifier"],
-      g0["correct"], g0["graded"],
-      "%.2f" % d["rotation_deg_median"], "%.2f" % d["translation_pct_median"])')
+      g0["correct"], g0["graded"], f(d["rotation_deg_median"]), f(d["translation_pct_median"]))')
   read -r c g vt ms mv c0 g0 rot tr <<<"$row"
   printf '| %s | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s / %s | %s deg | %s %% |\n' "$name" \
     "$seed" "$views" "$([ "$occ" = 1 ] && echo yes || echo no)" "$kind" "$c" "$g" "$vt" "$ms" "$mv" \

@@ -370,6 +370,20 @@ TEST(CellPlc, CheckModeAndStartFailuresExitWithTheirCodes) {
     const ShellRun c = Shell(std::string(TRIBORS_CELL) + " --config " + bad + " --check");
     EXPECT_EQ(c.exit_code, kExitData) << c.out;
     EXPECT_THAT(c.out, HasSubstr("negative_focal.yaml"));
+    // A region inside the 1280x960 frame but too small once the model's binning by 2 halves it:
+    // the config's region (exit 2), not the model (it was exit 3 on model.files).
+    const std::string cal2 = test::WriteTextFile(
+        "camera_1280x960_check.yaml",
+        "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 960\n"
+        "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+        "   data: [ 1095.473515, 0., 677.9073988, 0., 1084.1488116, 469.516669, 0., 0., 1. ]\n");
+    text = Config("v4l2:/dev/video99", 1, model, "");
+    text.replace(text.find(cal), cal.size(), cal2);
+    text.replace(text.find("[recognition]\n"), 14, "[recognition]\nregion = [1250, 930, 30, 30]\n");
+    const std::string small = test::WriteTextFile("check_region.toml", text);
+    const ShellRun s = Shell(std::string(TRIBORS_CELL) + " --config " + small + " --check");
+    EXPECT_EQ(s.exit_code, kExitConfig) << s.out;
+    EXPECT_THAT(s.out, HasSubstr(small + ": recognition.region: [1250, 930, 30, 30]")) << s.out;
   }
   {
     // The Modbus port is taken: a runtime failure (exit 1) naming the address.

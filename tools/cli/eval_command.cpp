@@ -141,6 +141,20 @@ struct GradedModel {
   std::unique_ptr<Recognizer> rec;
 };
 
+/// A percentile for the JSON: null when nothing was measured (no correct match, no match at
+/// all), where 0 read as a perfect pose.
+nlohmann::json JsonPercentile(const std::vector<double>& v, double pct) {
+  return v.empty() ? nlohmann::json() : nlohmann::json(Percentile(v, pct));
+}
+
+/// The same for the table: "n/a" when nothing was measured.
+std::string Pct(const std::vector<double>& v, double pct, const char* format) {
+  if (v.empty()) return "n/a";
+  char text[32];
+  std::snprintf(text, sizeof text, format, Percentile(v, pct));
+  return text;
+}
+
 /// The grading options, checked the same way in both modes: --max-error-px and --faint-grey.
 void CheckGradingArgs(const EvalArgs& a) {
   // inf graded every match correct.
@@ -325,21 +339,21 @@ void RunEval(const EvalArgs& a) {
   out["false_accepts"] = false_accepts;
   out["symmetry"] = sym == Symmetry::kCube ? "cube" : "none";
   out["max_error_px"] = a.max_reprojection_px;
-  out["rotation_deg_median"] = Percentile(rot, 50);
-  out["translation_pct_median"] = Percentile(trans, 50);
-  out["reprojection_px_median"] = Percentile(reproj, 50);
+  out["rotation_deg_median"] = JsonPercentile(rot, 50);
+  out["translation_pct_median"] = JsonPercentile(trans, 50);
+  out["reprojection_px_median"] = JsonPercentile(reproj, 50);
   // How the matches' vertex_sigma_px compares with their actual error (a calibration check).
-  out["vertex_sigma_px"] = {{"p50", Percentile(sigma, 50)}, {"p90", Percentile(sigma, 90)}};
-  out["error_over_sigma"] = {{"p50", Percentile(error_over_sigma, 50)},
-                             {"p90", Percentile(error_over_sigma, 90)}};
+  out["vertex_sigma_px"] = {{"p50", JsonPercentile(sigma, 50)}, {"p90", JsonPercentile(sigma, 90)}};
+  out["error_over_sigma"] = {{"p50", JsonPercentile(error_over_sigma, 50)},
+                             {"p90", JsonPercentile(error_over_sigma, 90)}};
   // The matches' edge_contrast: how much the lighting leaves to spare on these frames.
-  out["edge_contrast"] = {{"min", Percentile(contrast, 0)},
-                          {"p10", Percentile(contrast, 10)},
-                          {"p50", Percentile(contrast, 50)}};
-  out["latency_ms"] = {{"p50", Percentile(times, 50)},
-                       {"p90", Percentile(times, 90)},
-                       {"p99", Percentile(times, 99)},
-                       {"max", Percentile(times, 100)}};
+  out["edge_contrast"] = {{"min", JsonPercentile(contrast, 0)},
+                          {"p10", JsonPercentile(contrast, 10)},
+                          {"p50", JsonPercentile(contrast, 50)}};
+  out["latency_ms"] = {{"p50", JsonPercentile(times, 50)},
+                       {"p90", JsonPercentile(times, 90)},
+                       {"p99", JsonPercentile(times, 99)},
+                       {"max", JsonPercentile(times, 100)}};
   // What the search did and, for a match, its pose and what the verifier measured (the object
   // `tribors detect` prints).
   const auto search_json = [&](const FrameOutcome& f) {
@@ -435,24 +449,25 @@ void RunEval(const EvalArgs& a) {
     return;
   }
   std::printf(
-      "model %s, %zu frames (%d graded), symmetry %s, correct = max vertex error <= %.1f px\n",
+      "model %s, %zu frames (%d graded), symmetry %s, correct = max vertex error <= %g px\n",
       model_path.c_str(), pos.size(), graded, out["symmetry"].get<std::string>().c_str(),
       a.max_reprojection_px);
   std::printf("  correct          %d / %d (%.1f%%)   matched %d\n", correct, graded,
               graded > 0 ? 100.0 * correct / graded : 0.0, matched);
   std::printf(
-      "  pose error       rotation median %.3f deg, translation median %.3f %%, vertex median %.2f "
-      "px\n",
-      Percentile(rot, 50), Percentile(trans, 50), Percentile(reproj, 50));
+      "  pose error       rotation median %s deg, translation median %s %%, vertex median %s px\n",
+      Pct(rot, 50, "%.3f").c_str(), Pct(trans, 50, "%.3f").c_str(),
+      Pct(reproj, 50, "%.2f").c_str());
   std::printf(
-      "  pose sigma       p50 %.2f px, p90 %.2f px; vertex error / sigma p50 %.2f, p90 %.2f "
-      "(correct matches)\n",
-      Percentile(sigma, 50), Percentile(sigma, 90), Percentile(error_over_sigma, 50),
-      Percentile(error_over_sigma, 90));
+      "  pose sigma       p50 %s px, p90 %s px; vertex error / sigma p50 %s, p90 %s (correct "
+      "matches)\n",
+      Pct(sigma, 50, "%.2f").c_str(), Pct(sigma, 90, "%.2f").c_str(),
+      Pct(error_over_sigma, 50, "%.2f").c_str(), Pct(error_over_sigma, 90, "%.2f").c_str());
   std::printf(
-      "  edge contrast    min %.1f, p10 %.1f, p50 %.1f grey levels (the weakest visible edge of "
-      "each match)\n",
-      Percentile(contrast, 0), Percentile(contrast, 10), Percentile(contrast, 50));
+      "  edge contrast    min %s, p10 %s, p50 %s grey levels (the weakest visible edge of each "
+      "match)\n",
+      Pct(contrast, 0, "%.1f").c_str(), Pct(contrast, 10, "%.1f").c_str(),
+      Pct(contrast, 50, "%.1f").c_str());
   std::printf("  negatives        %zu, false accepts %d\n", neg.size(), false_accepts);
   for (const auto& f : neg)
     if (f.result.status == Status::kMatch)
@@ -461,8 +476,9 @@ void RunEval(const EvalArgs& a) {
           "verified\n",
           f.image.c_str(), f.result.evidence, f.result.continuation, f.result.lines_matched,
           f.result.hypotheses);
-  std::printf("  latency [ms]     p50 %.2f  p90 %.2f  p99 %.2f  max %.2f\n", Percentile(times, 50),
-              Percentile(times, 90), Percentile(times, 99), Percentile(times, 100));
+  std::printf("  latency [ms]     p50 %s  p90 %s  p99 %s  max %s\n", Pct(times, 50, "%.2f").c_str(),
+              Pct(times, 90, "%.2f").c_str(), Pct(times, 99, "%.2f").c_str(),
+              Pct(times, 100, "%.2f").c_str());
   if (a.verify_truth)
     std::printf(
         "  at true pose     %d / %d verified correct; misses: %d search (the true pose verifies), "

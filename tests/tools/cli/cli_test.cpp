@@ -827,6 +827,32 @@ TEST(Cli, EvalStopsAtABadTruthFileOrImage) {
              2, "tribors: --symmetry: expected auto, none or cube, got 'sphere'");
 }
 
+// With no correct match the pose-error medians are null (JSON) and n/a (table): they were 0.0,
+// which reads as a perfect pose.
+TEST(Cli, EvalWithNoCorrectMatchHasNoPoseErrorMedians) {
+  const std::string args = "eval --model " + tribors::test::CachedCubeModel() + " --camera " +
+                           tribors::test::DataPath("visp-cube/camera.yaml") + " --truth " +
+                           tribors::test::DataPath("visp-cube/reference_poses.txt") + " " +
+                           tribors::test::VispPath("mbt/cube/image0000.pgm") +
+                           " --max-error-px 0.001";
+  const CliRun j = Tribors(args + " --json");
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const nlohmann::json d = nlohmann::json::parse(j.out);
+  EXPECT_EQ(d["matched"], 1);
+  EXPECT_EQ(d["correct"], 0);
+  for (const char* key :
+       {"rotation_deg_median", "translation_pct_median", "reprojection_px_median"})
+    EXPECT_TRUE(d[key].is_null()) << key << ": " << d[key];
+  EXPECT_TRUE(d["vertex_sigma_px"]["p50"].is_null());
+  EXPECT_GT(d["latency_ms"]["p50"].get<double>(), 0.0);
+  const CliRun t = Tribors(args);
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("correct = max vertex error <= 0.001 px"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("rotation median n/a deg, translation median n/a %, vertex median n/a px"),
+            std::string::npos)
+      << t.out;
+}
+
 // tribors reads no JSON file; the only JSON it parses is the metadata block inside a model (under
 // the model's CRC). A block that is not JSON is shown as {} by `model info`.
 TEST(Cli, ModelMetadataThatIsNotJsonIsShownEmpty) {
