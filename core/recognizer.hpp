@@ -39,7 +39,9 @@ enum class RejectReason : std::uint8_t {
   kNotVerified,      ///< hypotheses were tried; none passed verification
   kTimeout,          ///< the time budget ended the search before a match
   kImageSize,        ///< the frame's size differs from the calibration
-  kTooManySegments,  ///< the extractor's capacity was exceeded (frame still searched)
+  kTooManySegments,  ///< more segments than limits.max_segments, and no match among those kept
+                     ///< (the extractor keeps the first found: the lower part of the frame was
+                     ///< not searched)
   kBadImage,         ///< empty or unusable frame
 };
 

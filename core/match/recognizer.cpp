@@ -187,6 +187,10 @@ struct Recognizer::Impl {
   std::vector<std::uint8_t> cached_count;
   std::vector<TripletMatch> cached;  // per triplet: matches_per_triplet slots
   std::uint64_t frame_number = 0;
+  /// The last frame had more segments than limits.max_segments: those found last (lowest in the
+  /// frame) were not searched. A reject of such a frame says so rather than timeout or
+  /// not_verified, which blamed the part.
+  bool segments_overflowed = false;
   CostOptions cost;
   SearchRegion frame_region;         // options.region as given, in frame pixels
   std::vector<std::uint8_t> binned;  // the binned frame (camera's size) when binning > 1
@@ -919,6 +923,7 @@ struct Recognizer::Impl {
   /// r.reason set) when the frame cannot be searched.
   bool PrepareFrame(const ImageView& frame, Result& r, std::int64_t t0) {
     ++frame_number;
+    segments_overflowed = false;
     if (!ok) {
       r.status = Status::kFault;
       r.reason = RejectReason::kBadImage;
@@ -962,6 +967,7 @@ struct Recognizer::Impl {
     }
     r.segments_ns = clock.NowNs() - t0;
     r.segments = static_cast<int>(segments.size());
+    segments_overflowed = ds == DetectStatus::kTooManySegments;
     if (ds == DetectStatus::kEmptyImage || ds == DetectStatus::kImageTooLarge) {
       r.reason = RejectReason::kBadImage;
       return false;
@@ -1259,9 +1265,10 @@ struct Recognizer::Impl {
     }
     num_pieces = 0;
     num_last_matches = 0;
-    r.reason = timed_out         ? RejectReason::kTimeout
-               : !any_hypothesis ? RejectReason::kNoHypothesis
-                                 : RejectReason::kNotVerified;
+    r.reason = segments_overflowed ? RejectReason::kTooManySegments
+               : timed_out         ? RejectReason::kTimeout
+               : !any_hypothesis   ? RejectReason::kNoHypothesis
+                                   : RejectReason::kNotVerified;
     return finish(r);
   }
 

@@ -237,6 +237,26 @@ TEST_F(RecognizeCube, LimitsOutOfRangeAreRefusedNotAllocated) {
   }
 }
 
+// A frame with more segments than max_segments is searched in what the extractor kept (the first
+// found, top of the frame first); when that holds no match the reject says too_many_segments,
+// not not_verified (which blamed the part) or timeout. The next frame that fits says otherwise.
+TEST_F(RecognizeCube, AFrameOverTheSegmentCapacityIsRejectedAsTooManySegments) {
+  RecognizerLimits limits;
+  limits.max_segments = 4;
+  limits.search_segments = 4;
+  Recognizer few(view_, model_->camera, limits, RecognizerOptions{}, clock_);
+  ASSERT_TRUE(few.ok()) << few.error();
+  const Result over = few.Recognize(View(Frame(0)));
+  EXPECT_EQ(over.status, Status::kReject);
+  EXPECT_EQ(over.reason, RejectReason::kTooManySegments);
+  EXPECT_EQ(over.segments, 4);
+  EXPECT_STREQ(ToString(over.reason), "too_many_segments");
+  const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(128));  // no segment at all
+  EXPECT_EQ(few.Recognize(View(grey)).reason, RejectReason::kNoSegments);
+  // With the default capacity the same frame is a match.
+  EXPECT_EQ(MakeRecognizer()->Recognize(View(Frame(0))).status, Status::kMatch);
+}
+
 // A residual limit given in the options applies as given: below the model's floor of 1.5 px it
 // rejects poses that fit worse (it was floored at 1.5 px: --max-residual 0.01 accepted 0.79).
 TEST_F(RecognizeCube, AnExplicitResidualLimitAppliesBelowTheModelsFloor) {
