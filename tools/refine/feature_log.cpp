@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "core/util/crc32.hpp"
+#include "core/util/printable.hpp"
 #include "tools/common/error.hpp"
 #include "tools/common/loaded_file.hpp"
 
@@ -342,6 +343,10 @@ FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail,
          std::to_string(sizeof(FeatureRecordHeader)) + ")");
   if (!ReadField(h.model_name, sizeof(h.model_name), &log.info.model_name))
     fail("header: model name is not NUL-terminated");
+  // The writer copies the model's object name, which the model loader keeps printable UTF-8; a
+  // name with an escape sequence or a newline reached the terminal raw (`features info`).
+  if (!IsValidUtf8(log.info.model_name) || FirstControl(log.info.model_name) != std::string::npos)
+    fail("header: model name is not printable UTF-8 text");
   if (h.image_width == 0 || h.image_height == 0 || h.image_width > 65535 || h.image_height > 65535)
     fail("header: image size " + std::to_string(h.image_width) + "x" +
          std::to_string(h.image_height) + " out of range 1..65535");

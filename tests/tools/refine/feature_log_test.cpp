@@ -380,6 +380,18 @@ TEST(FeatureLog, InconsistentContentsAreRejectedWithValidCrcs) {
     WriteBytes(bad, b, b.size());
     EXPECT_THAT(LoadError(bad), HasSubstr(bad + ": header: reserved")) << at;
   }
+  // A model name with an escape sequence or a newline (it reached the terminal raw), or not
+  // UTF-8.
+  for (const char* name : {"evil\x1b[31mRED", "two\nlines", "bad\xff"}) {
+    b = bytes;
+    std::memset(b.data() + offsetof(FeatureLogHeader, model_name), 0,
+                sizeof(FeatureLogHeader::model_name));
+    std::memcpy(b.data() + offsetof(FeatureLogHeader, model_name), name, std::strlen(name));
+    ResignHeader(b);
+    WriteBytes(bad, b, b.size());
+    EXPECT_THAT(LoadError(bad), HasSubstr(bad + ": header: model name is not printable UTF-8"))
+        << name;
+  }
 
   // A segment count that does not fit the record size.
   b = bytes;
