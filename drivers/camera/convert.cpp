@@ -42,6 +42,17 @@ void YuyvToGrey8(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, 
   }
 }
 
+void Grey8Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height, int bits,
+              std::uint8_t* dst, std::ptrdiff_t dst_stride) {
+  const int shift = 8 - std::clamp(bits, 1, 8);
+  for (int y = 0; y < height; ++y) {
+    const std::uint8_t* s = src + y * src_stride;
+    std::uint8_t* d = dst + y * dst_stride;
+    for (int x = 0; x < width; ++x)
+      d[x] = static_cast<std::uint8_t>(std::min(255, s[x] << shift));
+  }
+}
+
 void Grey8ToGrey16(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                    std::uint8_t* dst, std::ptrdiff_t dst_stride) {
   for (int y = 0; y < height; ++y) {

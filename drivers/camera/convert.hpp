@@ -10,6 +10,11 @@ namespace tribors::camera {
 /// Copies 8-bit rows (GREY / Mono8).
 void CopyGrey8(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height,
                std::uint8_t* dst, std::ptrdiff_t dst_stride);
+/// 8-bit samples of `bits` < 8 significant bits (a PGM of maxval 15 or 100) moved to the top of
+/// the byte, as Grey16ToGrey8 keeps the top 8 of 10..16: (v << (8 - bits)), at most 255 (a sample
+/// above maxval saturates).
+void Grey8Msb(const std::uint8_t* src, std::ptrdiff_t src_stride, int width, int height, int bits,
+              std::uint8_t* dst, std::ptrdiff_t dst_stride);
 
 /// 16-bit little-endian containers holding `significant_bits` (8..16) LSB-aligned values
 /// (V4L2 Y10/Y12/Y16 when the data is LSB-aligned, GigE Mono10/Mono12/Mono16) -> 8 bits by

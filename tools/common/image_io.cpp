@@ -85,6 +85,15 @@ cv::Mat ReadGrey(const std::string& path) {
   if (img.depth() == CV_16U) {
     const int maxval = PgmMaxval(path);
     img = Grey16ToGrey8(img, maxval > 0 ? std::bit_width(static_cast<unsigned>(maxval)) : 16);
+  } else if (img.type() == CV_8UC1) {
+    // An 8-bit PGM of maxval below 255 (15: 4 bits) keeps its samples at the top of the byte, as
+    // the cell's images: camera reads it (drivers/camera/convert.hpp Grey8Msb); OpenCV gives
+    // them as stored, 0..15, and `lines` found 33 segments instead of 139.
+    const int maxval = PgmMaxval(path);
+    if (maxval > 0 && maxval < 128) {
+      const int shift = 8 - std::bit_width(static_cast<unsigned>(maxval));
+      img.convertTo(img, CV_8U, static_cast<double>(1 << shift));  // saturating
+    }
   }
   if (img.type() != CV_8UC1)
     throw InputError(Where(path, 0, "unsupported pixel format (expected 8/16-bit grey or colour)"));

@@ -209,6 +209,34 @@ TEST(Images, SixteenBitFilesAreScaledOrDeliveredAsGrey16) {
   }
 }
 
+// An 8-bit PGM of maxval 15 (4 bits) came out as 0..15 of 255 (17 times too dark); its samples
+// go to the top of the byte as those of a 12-bit PGM do (maxval 100: 7 bits, one place up). A
+// sample above maxval saturates.
+TEST(Images, EightBitFilesOfASmallMaxvalAreScaledLikeDeepOnes) {
+  const std::string path = tribors::test::TempDir() + "/shallow.pgm";
+  WriteFile(path, std::string("P5\n4 1\n15\n") + std::string("\x00\x01\x0f\x14", 4));
+  {  // (grey16 is adjusted to grey8 for 8-bit images)
+    ImagesSource source(path, {});
+    ASSERT_EQ(source.open(), 0) << source.reason();
+    ASSERT_EQ(source.start(), 0);
+    OwnedFrame frame(4);
+    ASSERT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
+    EXPECT_EQ(frame.slot().data[0], 0);
+    EXPECT_EQ(frame.slot().data[1], 16);
+    EXPECT_EQ(frame.slot().data[2], 240);
+    EXPECT_EQ(frame.slot().data[3], 255);  // 20 > maxval 15
+  }
+  const std::string seven = tribors::test::TempDir() + "/seven.pgm";
+  WriteFile(seven, std::string("P5\n2 1\n100\n") + std::string("\x32\x64", 2));
+  ImagesSource source(seven, {});
+  ASSERT_EQ(source.open(), 0);
+  ASSERT_EQ(source.start(), 0);
+  OwnedFrame frame(2);
+  ASSERT_EQ(source.grab(frame.slot(), 100), 0);
+  EXPECT_EQ(frame.slot().data[0], 100);
+  EXPECT_EQ(frame.slot().data[1], 200);
+}
+
 TEST(Images, RatePacesTheSequence) {
   const std::string dir = tribors::test::TempDir() + "/rate";
   fs::create_directories(dir);

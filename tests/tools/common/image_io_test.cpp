@@ -57,5 +57,22 @@ TEST(ImageIo, SixteenBitPgmsAreScaledByTheirMaxval) {
   EXPECT_EQ(cv::norm(ReadGrey(png), ramp, cv::NORM_INF), 0.0);
 }
 
+// An 8-bit PGM of maxval 15 came out of OpenCV as 0..15 (`lines` found 33 segments instead of
+// 139); it now reads as the cell's images: camera reads it: the samples at the top of the byte.
+TEST(ImageIo, EightBitPgmsOfASmallMaxvalAreScaledAsTheCellScalesThem) {
+  const std::string path = test::TempDir() + "/shallow.pgm";
+  std::ofstream(path, std::ios::binary) << "P5\n# four bits\n4 1\n15\n"
+                                        << std::string("\x00\x01\x0f\x14", 4);
+  const cv::Mat got = ReadGrey(path);
+  ASSERT_EQ(got.type(), CV_8UC1);
+  EXPECT_EQ(got.at<std::uint8_t>(0, 0), 0);
+  EXPECT_EQ(got.at<std::uint8_t>(0, 1), 16);
+  EXPECT_EQ(got.at<std::uint8_t>(0, 2), 240);
+  EXPECT_EQ(got.at<std::uint8_t>(0, 3), 255);
+  const std::string full = test::TempDir() + "/full.pgm";
+  std::ofstream(full, std::ios::binary) << "P5\n2 1\n200\n" << std::string("\x01\xc8", 2);
+  EXPECT_EQ(ReadGrey(full).at<std::uint8_t>(0, 1), 200);  // 8 significant bits: as stored
+}
+
 }  // namespace
 }  // namespace tribors::tools
