@@ -7,8 +7,9 @@
 #   3. starts tribors-cell with config/demo.toml (Modbus TCP on 127.0.0.1:1502, overlays on);
 #   4. a PLC stand-in (tools/plc/tribors_plc.py, python3-pymodbus) runs the trigger handshake for
 #      every frame and prints each result; the cell is stopped with SIGTERM at the end.
-# Also renders the bundled sample part (config/parts/bracket.cao) and extracts its lines (the
-# README picture). Everything is written to out/demo/.
+# Also renders the bundled sample part (config/parts/bracket.cao) and extracts its lines
+# (overlay*.png; the README's picture is a detect overlay of that part, not made here). Everything
+# is written to out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup-debian.sh

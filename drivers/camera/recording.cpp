@@ -245,7 +245,9 @@ int RecordingReader::open(const std::string& path) {
     return Fail(-e, "cannot stat: " + Errno(e));
   }
   if (!S_ISREG(st.st_mode))
-    return Fail(-EINVAL, "not a regular file (a FIFO, device or directory)");
+    return Fail(-EINVAL, S_ISFIFO(st.st_mode)  ? "is a FIFO (named pipe), expected a regular file"
+                         : S_ISDIR(st.st_mode) ? "is a directory, expected a file"
+                                               : "is a device, expected a regular file");
   const auto size = static_cast<std::uint64_t>(st.st_size);
   if (size < sizeof(RecordingHeader))
     return Fail(-EINVAL, "not a tribors recording (" + std::to_string(size) +

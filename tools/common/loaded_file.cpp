@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "tools/common/error.hpp"
+#include "tools/common/file_checks.hpp"
 
 namespace tribors::tools {
 
@@ -30,8 +31,10 @@ LoadedFile::LoadedFile(const std::string& path, std::uint64_t max_bytes) : path_
   if (f.fd < 0)
     throw InputError(Where(path, 0, std::string("cannot open: ") + std::strerror(errno)));
   struct stat st {};
-  if (::fstat(f.fd, &st) != 0 || !S_ISREG(st.st_mode))
-    throw InputError(Where(path, 0, "not a regular file"));
+  if (::fstat(f.fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    const std::string why = NotARegularFile(path);  // the same words as every other input's
+    throw InputError(Where(path, 0, why.empty() ? "not a regular file" : why));
+  }
   const auto size = static_cast<std::uint64_t>(st.st_size);
   if (size > max_bytes)
     throw InputError(Where(path, 0,

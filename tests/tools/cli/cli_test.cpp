@@ -284,6 +284,12 @@ TEST(Cli, InputsThatAreNotRegularFilesAreRefusedNotWaitedOn) {
         tribors::test::RunCommand("timeout 20 " + std::string(TRIBORS_CLI) + " " + args);
     EXPECT_EQ(r.exit_code, 3) << r.err;
     ExpectOneLineError(r, dir);
+    // In the same words for every input (model info, features info and recording info said
+    // "not a regular file").
+    if (args != "cad info " + dir) {
+      EXPECT_NE(r.err.find("is a FIFO (named pipe), expected a regular file"), std::string::npos)
+          << r.err;
+    }
   }
 }
 
