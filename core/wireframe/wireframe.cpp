@@ -212,6 +212,10 @@ bool Wireframe::Finalize(std::string* error, double planarity_tol) {
   }
   for (std::size_t i = 0; i < nv; ++i) {
     if (!vertices[i].allFinite()) return fail("vertex " + std::to_string(i) + ": not finite");
+    // Metres by convention (the model format's bound): beyond it the diameter overflows and
+    // every edge reads as of zero length.
+    if (!(vertices[i].cwiseAbs().maxCoeff() <= 1e6))
+      return fail("vertex " + std::to_string(i) + ": a coordinate beyond 1e6 (expected metres)");
   }
   if (!(planarity_tol >= 0)) return fail("planarity tolerance must be >= 0");
   const double diameter = Diameter();

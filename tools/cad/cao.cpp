@@ -242,6 +242,10 @@ void CaoParser::Load(File& f, const Statement& st, const Pose& parent_from_file,
            std::string("load(): bad ") + key + "...], expected three numbers" +
                (angles ? " (radians, or suffixed deg)" : ""));
     }
+    // 1e300 as an angle made every vertex of the loaded file NaN, blamed on that file's lines.
+    if (!(target->cwiseAbs().maxCoeff() <= (angles ? 1e3 : 1e6)))
+      Fail(f, st.line,
+           std::string("load(): ") + key + "...] beyond " + (angles ? "1e3 radians" : "1e6 m"));
   }
   std::filesystem::path sub_path(sub);
   if (sub_path.is_relative()) sub_path = std::filesystem::path(f.path).parent_path() / sub_path;

@@ -275,8 +275,11 @@ TriangleMesh PlyReader::Read(std::vector<std::string>* notes) {
   pos_ = body_;
   std::vector<std::uint32_t> loop;
   for (const Element& e : elements_) {
-    const bool is_vertex = e.name == "vertex" && !have_vertices;
-    const bool is_face = e.name == "face" && !have_faces;
+    // A second vertex or face element was skipped as an unknown one: its part went missing.
+    if ((e.name == "vertex" && have_vertices) || (e.name == "face" && have_faces))
+      FailLine(e.line, "a second element '" + e.name + "' (expected one)");
+    const bool is_vertex = e.name == "vertex";
+    const bool is_face = e.name == "face";
     int xyz[3] = {-1, -1, -1};
     int index_list = -1;
     for (std::size_t i = 0; i < e.properties.size(); ++i) {

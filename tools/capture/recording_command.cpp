@@ -44,18 +44,28 @@ void RunInfo(const std::string& path) {
     std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&t));
     std::printf("created:     %s\n", when);
   }
-  std::printf("settings:    exposure %s us, gain %s dB, nominal %.3f Hz\n",
-              h.exposure_us >= 0 ? std::to_string(h.exposure_us).c_str() : "?",
-              h.gain_db >= 0 ? std::to_string(h.gain_db).c_str() : "?", h.frame_rate_hz);
+  char exposure[32] = "?", gain[32] = "?";
+  if (h.exposure_us >= 0) std::snprintf(exposure, sizeof exposure, "%g", h.exposure_us);
+  if (h.gain_db >= 0) std::snprintf(gain, sizeof gain, "%g", h.gain_db);
+  std::printf("settings:    exposure %s us, gain %s dB, nominal %.3f Hz\n", exposure, gain,
+              h.frame_rate_hz);
   std::uint64_t good = 0;
   std::int64_t first_ts = 0, last_ts = 0;
+  // Timestamps that do not go forward and frame ids that repeat or go back (a camera reset, a
+  // recording spliced from two, a crafted file): the replay treats them as clock jumps, and a
+  // duration over them means nothing.
+  std::uint64_t not_later = 0, ids_back = 0, first_not_later = 0, first_id_back = 0;
+  std::uint64_t previous_id = 0;
   std::string bad;
   std::uint64_t bad_count = 0;
   for (std::uint64_t i = 0; i < reader.frame_count(); ++i) {
     const auto f = reader.frame(i);
     if (f.status == FrameStatus::kOk) {
+      if (good > 0 && f.timestamp_ns <= last_ts && not_later++ == 0) first_not_later = i;
+      if (good > 0 && f.frame_id <= previous_id && ids_back++ == 0) first_id_back = i;
       if (good == 0) first_ts = f.timestamp_ns;
       last_ts = f.timestamp_ns;
+      previous_id = f.frame_id;
       ++good;
     } else {
       ++bad_count;
@@ -67,12 +77,20 @@ void RunInfo(const std::string& path) {
       reader.frame_count(), static_cast<std::uint64_t>(h.frame_count), reader.complete_records(),
       reader.count_stale() ? "; count stale: writer was interrupted" : "");
   std::printf("good:        %" PRIu64 "\n", good);
-  if (good > 1) {
+  if (good > 1 && not_later == 0) {
     // In double: two timestamps far apart (a crafted or a camera-reset clock) overflow int64.
     const double seconds = (static_cast<double>(last_ts) - static_cast<double>(first_ts)) * 1e-9;
     std::printf("duration:    %.3f s, %.2f fps\n", seconds,
-                seconds > 0 ? static_cast<double>(good - 1) / seconds : 0.0);
+                static_cast<double>(good - 1) / seconds);
   }
+  if (not_later > 0)
+    std::printf("clock:       %" PRIu64
+                " timestamp(s) not after the frame before, the first at frame %" PRIu64
+                " (no duration)\n",
+                not_later, first_not_later);
+  if (ids_back > 0)
+    std::printf("frame ids:   %" PRIu64 " repeated or going back, the first at frame %" PRIu64 "\n",
+                ids_back, first_id_back);
   std::printf("bad:         %" PRIu64 "\n%s", bad_count, bad.c_str());
   if (bad_count > 0) SetExitCode(kExitFailure);
 }

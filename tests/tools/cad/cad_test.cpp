@@ -502,6 +502,25 @@ TEST(CadTest, MalformedInputFromTheTest) {
                   .faces.size(),
               1u)
         << v;
+  // A second vertex element (its vertices were dropped without a word), coordinates beyond
+  // 1e6 (the diameter overflowed: "edge: zero length"), a load() turned by 1e300 radians (every
+  // vertex NaN, blamed on the loaded file).
+  EXPECT_NE(LoadError(Write("twovert.ply",
+                            "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                            "property float y\nproperty float z\nelement vertex 1\n"
+                            "property float x\nproperty float y\nproperty float z\n"
+                            "element face 1\nproperty list uchar int vertex_indices\n"
+                            "end_header\n0 0 0\n1 0 0\n0 1 0\n5 5 5\n3 0 1 2\n"))
+                .find("twovert.ply:7: a second element 'vertex'"),
+            std::string::npos);
+  EXPECT_NE(LoadError(Write("huge.cao", "V1\n3\n0 0 0\n1e200 0 0\n0 1 0\n0\n0\n1\n3 0 1 2\n"))
+                .find("a coordinate beyond 1e6"),
+            std::string::npos);
+  Write("inner.cao", "V1\n3\n0 0 0\n1 0 0\n0 1 0\n0\n0\n1\n3 0 1 2\n");
+  EXPECT_NE(
+      LoadError(Write("turned.cao", "V1\nload(\"inner.cao\", tu=[1e300; 1e300; 0])\n0\n0\n0\n0\n"))
+          .find("turned.cao:2: load(): tu=[...] beyond 1e3 radians"),
+      std::string::npos);
   try {
     LoadCad(Write("ok.obj", Obj(cube, false)), {-1.0, 20.0});
     ADD_FAILURE() << "negative scale accepted";

@@ -456,6 +456,28 @@ TEST(Cli, ModelAndDetectInputErrors) {
 
 namespace {
 
+// Timestamps that go back and frame ids that repeat are named (their duration was printed as
+// -2.000 s, 0.00 fps).
+TEST(Cli, RecordingInfoNamesAClockThatGoesBackAndRepeatedFrameIds) {
+  const std::string rec = tribors::test::TempDir() + "/backwards.trrec";
+  tribors::camera::RecordingWriter w;
+  ASSERT_EQ(w.open(rec, 4, 2, tribors::camera::PixelFormat::kGrey8, {}), 0) << w.reason();
+  const std::uint8_t pixels[8] = {};
+  for (int i = 0; i < 3; ++i)
+    ASSERT_EQ(w.write(pixels, 4, 7, 3000000000LL - i * 1000000000LL), 0) << w.reason();
+  ASSERT_EQ(w.close(), 0);
+  const CliRun r = Tribors("recording info " + rec);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("clock:       2 timestamp(s) not after the frame before, the first at "
+                       "frame 1 (no duration)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("frame ids:   2 repeated or going back, the first at frame 1"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("duration:"), std::string::npos) << r.out;
+}
+
 TEST(Cli, CaptureRecordingInfoAndExport) {
   const std::string rec = tribors::test::TempDir() + "/run.trrec";
   const std::string uri = "images:" + tribors::test::VispPath("mbt/cube/image%04d.pgm");
