@@ -454,8 +454,11 @@ struct SegmentDetector::State {
             (mu[x] & sel) | (m[x - 1] & static_cast<std::uint16_t>(~sel)));
         const std::uint16_t b = static_cast<std::uint16_t>(
             (md[x] & sel) | (m[x + 1] & static_cast<std::uint16_t>(~sel)));
+        // A step that falls between two pixels gives them equal magnitudes: the first of the
+        // two (a tie on its b side) is the anchor, so that a sharp edge on the pixel grid has
+        // one (it had none: no segment on a noise-free rendered or synthetic edge).
         mk[x] = static_cast<std::uint8_t>((v >= t16) & (v >= static_cast<std::uint16_t>(a + g16)) &
-                                          (v >= static_cast<std::uint16_t>(b + g16)));
+                                          ((v >= static_cast<std::uint16_t>(b + g16)) | (v == b)));
       }
       mk[0] = mk[1] = 0;
       mk[W - 2] = mk[W - 1] = 0;

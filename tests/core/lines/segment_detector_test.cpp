@@ -454,5 +454,45 @@ TEST(SegmentDetector, SmoothingChoicesAllFindCleanEdges) {
   }
 }
 
+// A sharp step that falls between two pixels gives both the same gradient magnitude; neither was
+// an anchor, so a noise-free straight edge on the pixel grid gave no segment (a rendered or
+// synthetic part). The first of the tied two is the anchor now: one segment per edge, whichever
+// side is bright, with every smoothing.
+TEST(SegmentDetector, StepsOnThePixelGridAreFound) {
+  struct Step {
+    bool vertical, bright_first;
+  };
+  for (const Step step :
+       {Step{true, true}, Step{true, false}, Step{false, true}, Step{false, false}}) {
+    TestImage img;
+    img.width = 200, img.height = 160, img.stride = 200;
+    img.pixels.resize(200 * 160);
+    for (int y = 0; y < 160; ++y)
+      for (int x = 0; x < 200; ++x) {
+        const bool first = step.vertical ? x < 100 : y < 80;  // the step at x = 99.5 / y = 79.5
+        img.pixels[static_cast<std::size_t>(y * 200 + x)] = first == step.bright_first ? 200 : 70;
+      }
+    for (int smoothing : {-1, 0, 1, 2}) {
+      SegmentDetectorOptions o = Options(200, 160);
+      o.smoothing = smoothing;
+      SegmentDetector detector(o);
+      FixedVector<Segment> segs(o.max_segments);
+      ASSERT_EQ(detector.Detect(img.view(), segs), DetectStatus::kOk);
+      ASSERT_EQ(segs.size(), 1u) << step.vertical << step.bright_first << " smoothing "
+                                 << smoothing;
+      const Segment& s = segs[0];
+      if (step.vertical) {
+        EXPECT_NEAR(s.x1, 99.5f, 0.05f);
+        EXPECT_NEAR(s.x2, 99.5f, 0.05f);
+        EXPECT_GT(std::abs(s.y2 - s.y1), 150.0f);
+      } else {
+        EXPECT_NEAR(s.y1, 79.5f, 0.05f);
+        EXPECT_NEAR(s.y2, 79.5f, 0.05f);
+        EXPECT_GT(std::abs(s.x2 - s.x1), 190.0f);
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tribors
