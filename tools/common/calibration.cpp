@@ -248,7 +248,7 @@ std::string CameraImplausibility(const Camera& cam) {
   // of a larger sensor keeps its own), distortion coefficients over 1000.
   const double fx = cam.fx(), fy = cam.fy(), cx = cam.cx(), cy = cam.cy();
   const double w = cam.width(), h = cam.height(), side = std::max(w, h);
-  char text[200];
+  char text[300];
   auto say = [&](const char* what, double value, const char* expected) {
     std::snprintf(text, sizeof text, "%s = %g: expected %s", what, value, expected);
     return std::string(text);
@@ -266,6 +266,26 @@ std::string CameraImplausibility(const Camera& cam) {
   for (const double k : {d.k1, d.k2, d.p1, d.p2, d.k3})
     if (std::abs(k) > 1000)
       return say("distortion_coefficients: a coefficient", k, "at most 1000 in size");
+  // The radial part must map each ray to one radius out to the frame's corners: r (1 + k1 r^2 +
+  // k2 r^4 + k3 r^6) growing with r. k1 = -5 turned back 94 px from the centre, and the
+  // undistortion sent corner pixels to the other side of the image: every frame a reject.
+  double corner = 0;  // the largest distorted radius in the frame, normalized
+  for (const double x : {0.0, w - 1})
+    for (const double y : {0.0, h - 1})
+      corner = std::max(corner, std::hypot((x - cx) / fx, (y - cy) / fy));
+  for (double r = 0; r <= 10; r += 1e-3) {
+    const double r2 = r * r;
+    const double radius = r * (1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3)));
+    if (radius >= corner) break;
+    if (1 + r2 * (3 * d.k1 + r2 * (5 * d.k2 + r2 * 7 * d.k3)) <= 0) {
+      std::snprintf(text, sizeof text,
+                    "distortion_coefficients: k1 = %g, k2 = %g, k3 = %g fold the image over %.0f "
+                    "px from the principal point, inside the frame (its corners lie %.0f px "
+                    "out): expected a lens that maps each ray once",
+                    d.k1, d.k2, d.k3, radius * fx, corner * fx);
+      return text;
+    }
+  }
   return {};
 }
 

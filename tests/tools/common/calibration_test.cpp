@@ -222,6 +222,13 @@ TEST(Calibration, ImplausibleValuesAndMisspeltKeysAreRefused) {
        "camera_matrix: cy = -1e+09"},
       {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + dist_k1, 9,
        "distortion_coefficients: a coefficient = 1e+300: expected at most 1000 in size"},
+      // A lens model that turns back inside the frame (each frame was rejected without a word).
+      {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") +
+           "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n"
+           "   dt: d\n   data: [ -5., 0., 0., 0., 0. ]\n",
+       9,
+       "distortion_coefficients: k1 = -5, k2 = 0, k3 = 0 fold the image over 86 px from the "
+       "principal point, inside the frame (its corners lie 400 px out)"},
       {head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") + typo, 9,
        "unknown key 'distortion_coeffs' (expected distortion_coefficients"},
       // Other spellings the prefix test let through (the lens then read as undistorted).
@@ -246,6 +253,13 @@ TEST(Calibration, ImplausibleValuesAndMisspeltKeysAreRefused) {
         << c.text << "\n-> " << msg;
     EXPECT_NE(msg.find(c.what), std::string::npos) << c.text << "\n-> " << msg;
   }
+  // Strong barrel distortion that stays one-to-one out to the corners is kept (k1 = -0.3 with a
+  // compensating k2, as a wide-angle lens's fit gives).
+  const std::string barrel = WriteFile(
+      "barrel.yaml", head + matrix("500., 0., 320., 0., 500., 240., 0., 0., 1.") +
+                         "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n"
+                         "   dt: d\n   data: [ -0.3, 0.1, 0., 0., 0. ]\n");
+  EXPECT_EQ(ErrorOf(barrel), "");
   // A region of a larger sensor keeps the sensor's principal point, off its own centre.
   const std::string roi =
       WriteFile("roi.yaml", head + matrix("2400., 0., 1224., 0., 2400., 1024., 0., 0., 1."));
