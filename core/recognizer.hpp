@@ -43,6 +43,8 @@ enum class RejectReason : std::uint8_t {
                      ///< (the extractor keeps the first found: the lower part of the frame was
                      ///< not searched)
   kBadImage,         ///< empty or unusable frame
+  kRepeatedPattern,  ///< the best pose's segments repeat shifted elsewhere in the frame (a grid
+                     ///< of squares, a tiled floor): which copy is the part cannot be told
 };
 
 const char* ToString(Status s);
@@ -249,6 +251,13 @@ struct RecognizerOptions {
   /// fixed: 137 -> 153 correct, 24 -> 8 wrong poses; p50 4.2 -> 8.1 ms). The cube has none
   /// (its 24 rotations are exact), so nothing changes for it.
   bool near_symmetries = true;
+  /// A pose is rejected (kRepeatedPattern) when all but one of its matched segments, and at least
+  /// 3, reappear in the frame shifted by one offset: parallel, of the same length (within 20% and
+  /// 2 px) and within repeat_tolerance_px of the shifted position. A grid of square tiles shows a
+  /// face-on cube in every tile; the search accepted one of them, with a sliver in the gap. A
+  /// single part has no such copy (none among the real frames and the renders, stop 43).
+  bool reject_repeated = true;
+  double repeat_tolerance_px = 3.0;
   /// Each hypothesis starts from the best of its view class's centre view and
   /// `start_tilt_rings` rings of 8 views tilted from it (ring k by k / rings x the class's
   /// spread, the RMS angle of its training views to the centre): the one on which the

@@ -50,6 +50,8 @@ const char* ToString(RejectReason r) {
       return "too_many_segments";
     case RejectReason::kBadImage:
       return "bad_image";
+    case RejectReason::kRepeatedPattern:
+      return "repeated_pattern";
   }
   return "?";
 }
@@ -191,6 +193,8 @@ struct Recognizer::Impl {
   /// frame) were not searched. A reject of such a frame says so rather than timeout or
   /// not_verified, which blamed the part.
   bool segments_overflowed = false;
+  /// An accepted pose of this frame was a pattern repeated in it (AcceptedOnce()).
+  bool repeated_seen = false;
   CostOptions cost;
   SearchRegion frame_region;         // options.region as given, in frame pixels
   std::vector<std::uint8_t> binned;  // the binned frame (camera's size) when binning > 1
@@ -924,6 +928,7 @@ struct Recognizer::Impl {
   bool PrepareFrame(const ImageView& frame, Result& r, std::int64_t t0) {
     ++frame_number;
     segments_overflowed = false;
+    repeated_seen = false;
     if (!ok) {
       r.status = Status::kFault;
       r.reason = RejectReason::kBadImage;
@@ -1179,14 +1184,16 @@ struct Recognizer::Impl {
     // the batch runs as usual and reuses its verification.
     Hypothesis first_h;
     Verified first_v;
-    bool have_first = false;
+    bool have_first = false, first_repeated = false;
     num_starts = 0;
     if (options.first_hypothesis_first && limits.max_hypotheses > 0 &&
         FirstHypothesis(B, t0, budget_ns, &first_h)) {
       const ClassData& cd = classes[first_h.cls];
       first_v = TryHypothesis(cd, first_h);
       have_first = true;
-      if (Accepted(cd, first_v)) {
+      const bool first_accepted = AcceptedOnce(cd, first_v);
+      first_repeated = !first_accepted && Accepted(cd, first_v);
+      if (first_accepted) {
         if (Confident(first_v)) {
           r.hypotheses = 1;
           std::uint32_t ci = first_h.cls;
@@ -1241,7 +1248,9 @@ struct Recognizer::Impl {
         ++r.hypotheses;
         const Verified v = same ? first_v : Verify(cd, start);
         const double score = Score(v);  // what accepted hypotheses compete on
-        if (Accepted(cd, v) && score > best_score) {
+        // (the first hypothesis' matches are gone: it was tested when it was verified)
+        if (score > best_score &&
+            (same ? Accepted(cd, v) && !first_repeated : AcceptedOnce(cd, v))) {
           best_score = score;
           best_v = v;
           best_class = batch[h].cls;
@@ -1266,6 +1275,7 @@ struct Recognizer::Impl {
     num_pieces = 0;
     num_last_matches = 0;
     r.reason = segments_overflowed ? RejectReason::kTooManySegments
+               : repeated_seen     ? RejectReason::kRepeatedPattern
                : timed_out         ? RejectReason::kTimeout
                : !any_hypothesis   ? RejectReason::kNoHypothesis
                                    : RejectReason::kNotVerified;
@@ -1291,7 +1301,7 @@ struct Recognizer::Impl {
       const std::uint32_t ca = NearestClass(object, start);
       const Verified turned = Verify(classes[ca], start, best);
       ++r.hypotheses;
-      if (Accepted(classes[ca], turned) && Score(turned) > best) {
+      if (Score(turned) > best && AcceptedOnce(classes[ca], turned)) {
         best = Score(turned);
         *v = turned;
         *ci = ca;
@@ -1375,6 +1385,70 @@ struct Recognizer::Impl {
     num_last_matches = MatchAt(cd.object, v.pose, options.round_tolerance_px[3],
                                options.round_angle_deg[3], &explained);
     r.edge_contrast = static_cast<float>(WeakestEdgeContrast());
+  }
+
+  /// Accepted(), and not a pattern that repeats in the frame (RecognizerOptions::reject_repeated;
+  /// `v` must be the last Verify()'s, whose matches are still in `matches`). A repeated one is
+  /// noted in repeated_seen: a frame with no other accepted pose is a kRepeatedPattern reject.
+  bool AcceptedOnce(const ClassData& cd, const Verified& v) {
+    if (!Accepted(cd, v)) return false;
+    if (!options.reject_repeated || !Repeated(v.matched)) return true;
+    repeated_seen = true;
+    return false;
+  }
+
+  /// Whether the segments of the last MatchAt() (its first `n` matches) repeat shifted elsewhere
+  /// in the frame (RecognizerOptions::reject_repeated). Offsets are taken from the segments
+  /// parallel to the longest matched one and of its length; each is tested on every matched
+  /// segment. Allocates nothing.
+  bool Repeated(int n) const {
+    if (n < 3) return false;
+    const std::size_t ns = segments.size();
+    const double tol = options.repeat_tolerance_px;
+    auto length = [](const Line2& l) { return std::hypot(l.x2 - l.x1, l.y2 - l.y1); };
+    auto parallel = [](const Line2& a, const Line2& b) {
+      const double ax = a.x2 - a.x1, ay = a.y2 - a.y1, bx = b.x2 - b.x1, by = b.y2 - b.y1;
+      const double na = std::hypot(ax, ay), nb = std::hypot(bx, by);
+      return na > 0 && nb > 0 &&
+             std::abs(ax * by - ay * bx) <= std::sin(3.0 * std::numbers::pi / 180) * na * nb;
+    };
+    auto similar = [&](const Line2& a, const Line2& b) {
+      const double la = length(a), lb = length(b);
+      return parallel(a, b) && std::abs(la - lb) <= 0.2 * la + 2.0;
+    };
+    auto mid = [](const Line2& l) {
+      return Eigen::Vector2d(0.5 * (l.x1 + l.x2), 0.5 * (l.y1 + l.y2));
+    };
+    auto is_matched = [&](std::size_t s) {
+      for (int i = 0; i < n; ++i)
+        if (matches[static_cast<std::size_t>(i)].segment == s) return true;
+      return false;
+    };
+    int longest = 0;
+    for (int i = 1; i < n; ++i)
+      if (length(all_lines[matches[static_cast<std::size_t>(i)].segment]) >
+          length(all_lines[matches[static_cast<std::size_t>(longest)].segment]))
+        longest = i;
+    const Line2& base = all_lines[matches[static_cast<std::size_t>(longest)].segment];
+    const double min_shift = 0.5 * length(base);
+    for (std::size_t t = 0; t < ns; ++t) {
+      if (is_matched(t) || !similar(base, all_lines[t])) continue;
+      const Eigen::Vector2d d = mid(all_lines[t]) - mid(base);
+      if (d.norm() < min_shift) continue;  // a piece of the same edge, or a sliver's twin
+      const int needed = std::max(3, n - 1);
+      int found = 0;
+      for (int i = 0; i < n && found + (n - i) >= needed; ++i) {
+        const Line2& l = all_lines[matches[static_cast<std::size_t>(i)].segment];
+        const Eigen::Vector2d at = mid(l) + d;
+        for (std::size_t s = 0; s < ns; ++s)
+          if ((mid(all_lines[s]) - at).squaredNorm() <= tol * tol && similar(l, all_lines[s])) {
+            ++found;
+            break;
+          }
+      }
+      if (found >= needed) return true;
+    }
+    return false;
   }
 
   /// Result::edge_contrast at the pose of the last MatchAt(): over its visible, not coincident

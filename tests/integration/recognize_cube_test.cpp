@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -255,6 +256,40 @@ TEST_F(RecognizeCube, AFrameOverTheSegmentCapacityIsRejectedAsTooManySegments) {
   EXPECT_EQ(few.Recognize(View(grey)).reason, RejectReason::kNoSegments);
   // With the default capacity the same frame is a match.
   EXPECT_EQ(MakeRecognizer()->Recognize(View(Frame(0))).status, Status::kMatch);
+}
+
+// A grid of square tiles shows a face-on cube in every tile; the search accepted one (with a
+// sliver in the gap between tiles, 4-5 lines, score 0.75-0.92). Its segments repeat shifted by
+// the grid's pitch: the pose is not accepted, and the frame is a repeated_pattern reject. Without
+// the check the same frames were matches.
+TEST_F(RecognizeCube, AGridOfSquaresIsARepeatedPatternNotACube) {
+  RecognizerOptions without;
+  without.reject_repeated = false;
+  auto with_rec = MakeRecognizer();
+  auto without_rec = MakeRecognizer(RecognizerLimits{}.max_hypotheses, without);
+  std::mt19937 rng(43);
+  std::normal_distribution<double> noise(0.0, 2.8);
+  int rejected = 0, matched_without = 0;
+  for (const auto& [tile, pitch] : {std::pair{66, 80}, std::pair{30, 40}}) {
+    cv::Mat grid(480, 640, CV_8UC1);
+    for (int y = 0; y < 480; ++y)
+      for (int x = 0; x < 640; ++x) {
+        const bool in = (x % pitch) < tile && (y % pitch) < tile;
+        grid.at<std::uint8_t>(y, x) =
+            cv::saturate_cast<std::uint8_t>((in ? 220.0 : 40.0) + noise(rng));
+      }
+    const Result r = with_rec->Recognize(View(grid));
+    EXPECT_EQ(r.status, Status::kReject) << tile;
+    rejected += r.reason == RejectReason::kRepeatedPattern;
+    matched_without += without_rec->Recognize(View(grid)).status == Status::kMatch;
+  }
+  EXPECT_EQ(rejected, 2);
+  EXPECT_EQ(matched_without, 2);  // what the check is for
+  EXPECT_STREQ(ToString(RejectReason::kRepeatedPattern), "repeated_pattern");
+  // A single part is no pattern: the real frames keep their matches (the whole sequence and the
+  // renders are measured in README "Recognition").
+  for (int f : {0, 60, 120, 184})
+    EXPECT_EQ(with_rec->Recognize(View(Frame(f))).status, Status::kMatch) << f;
 }
 
 // A residual limit given in the options applies as given: below the model's floor of 1.5 px it

@@ -28,7 +28,8 @@ ST_READY, ST_TRIGGER_ACK, ST_BUSY, ST_RESULT_VALID = 1, 2, 4, 8
 ST_PASS, ST_REJECT, ST_ERROR, ST_ONLINE = 16, 32, 64, 128
 RESULT_CODES = {0: "none", 1: "match", 2: "reject", 3: "fault"}
 REJECT_REASONS = {0: "none", 1: "no_segments", 2: "no_hypothesis", 3: "not_verified",
-                  4: "timeout", 5: "image_size", 6: "too_many_segments", 7: "bad_image"}
+                  4: "timeout", 5: "image_size", 6: "too_many_segments", 7: "bad_image",
+                  8: "repeated_pattern"}
 ERROR_CODES = {0: "none", 1: "camera_timeout", 2: "camera_lost", 3: "camera_config",
                4: "bad_frame", 5: "trigger_overrun", 6: "reload_failed", 7: "source_ended",
                8: "internal", 9: "recording_failed", 10: "gpio_failed"}
