@@ -29,7 +29,8 @@ void RunFeaturesInfo(const FeaturesInfoArgs& a) {
   if (const std::string* again = RepeatedFile(a.logs))  // its frames were counted twice
     BadOption("LOG", *again, "each log once (it is given twice)");
   std::vector<std::string> notes;
-  const std::vector<FeatureLog> logs = LoadFeatureLogs(a.logs, !a.strict, &notes);
+  std::vector<FeatureLog> logs = LoadFeatureLogs(a.logs, !a.strict, &notes);
+  DropRepeatedFrames(&logs, a.logs, &notes);
   for (const std::string& n : notes)
     std::fprintf(stderr, "tribors: note: %s\n", n.c_str());
 

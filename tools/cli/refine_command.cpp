@@ -70,6 +70,8 @@ void RunRefine(const RefineArgs& a) {
   std::vector<std::string> notes;
   for (const std::string& path : a.logs)
     logs.push_back(LoadFeatureLog(path, true, &notes));
+  // One image in two logs (detect --features run twice over it) counted 2 frames.
+  DropRepeatedFrames(&logs, a.logs, &notes);
   for (const std::string& n : notes)
     std::fprintf(stderr, "tribors: note: %s\n", n.c_str());
 

@@ -9,7 +9,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <limits>
+#include <unordered_map>
+#include <utility>
 
 #include "core/util/crc32.hpp"
 #include "core/util/printable.hpp"
@@ -448,6 +451,81 @@ FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail,
          std::to_string(index) + " (the writer stopped before updating the count)");
   }
   return log;
+}
+
+namespace {
+
+bool SameFrame(const FeatureFrame& a, const FeatureFrame& b) {
+  auto same_line = [](const Line2& p, const Line2& q) {
+    return p.x1 == q.x1 && p.y1 == q.y1 && p.x2 == q.x2 && p.y2 == q.y2;
+  };
+  if (a.image != b.image || a.object != b.object || a.view_class != b.view_class ||
+      a.camera_from_model.R != b.camera_from_model.R ||
+      a.camera_from_model.t != b.camera_from_model.t || a.segments.size() != b.segments.size() ||
+      a.matches.size() != b.matches.size())
+    return false;
+  for (std::size_t i = 0; i < a.segments.size(); ++i)
+    if (!same_line(a.segments[i], b.segments[i])) return false;
+  for (std::size_t i = 0; i < a.matches.size(); ++i)
+    if (a.matches[i].edge != b.matches[i].edge || a.matches[i].segment != b.matches[i].segment)
+      return false;
+  return true;
+}
+
+std::uint64_t FrameKey(const FeatureFrame& f) {
+  std::uint64_t h = std::hash<std::string>{}(f.image);
+  auto mix = [&h](double v) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    h = (h ^ bits) * 0x100000001b3ull;
+  };
+  mix(f.camera_from_model.t.x());
+  mix(f.camera_from_model.t.y());
+  mix(f.camera_from_model.t.z());
+  mix(static_cast<double>(f.segments.size()));
+  return h;
+}
+
+}  // namespace
+
+std::size_t DropRepeatedFrames(std::vector<FeatureLog>* logs, const std::vector<std::string>& paths,
+                               std::vector<std::string>* notes) {
+  std::unordered_multimap<std::uint64_t, std::pair<std::size_t, std::size_t>> seen;  // log, frame
+  std::size_t dropped = 0;
+  for (std::size_t li = 0; li < logs->size(); ++li) {
+    std::vector<FeatureFrame>& frames = (*logs)[li].frames;
+    std::vector<FeatureFrame> kept;
+    kept.reserve(frames.size());
+    std::size_t lost = 0;
+    std::string first;
+    for (FeatureFrame& f : frames) {
+      const std::uint64_t key = FrameKey(f);
+      const FeatureFrame* earlier = nullptr;
+      std::pair<std::size_t, std::size_t> where{};
+      for (auto [it, end] = seen.equal_range(key); it != end && earlier == nullptr; ++it) {
+        const auto [lj, fj] = it->second;
+        const FeatureFrame& g = lj == li ? kept[fj] : (*logs)[lj].frames[fj];
+        if (SameFrame(f, g)) earlier = &g, where = it->second;
+      }
+      if (earlier != nullptr) {
+        if (lost++ == 0)
+          first = "frame " + std::to_string(f.frame_id) + " (" + f.image + ") repeats frame " +
+                  std::to_string(earlier->frame_id) + " of " + paths[where.first];
+        continue;
+      }
+      seen.emplace(key, std::pair{li, kept.size()});
+      kept.push_back(std::move(f));
+    }
+    frames = std::move(kept);
+    if (lost > 0 && notes != nullptr)
+      notes->push_back(Where(paths[li], 0,
+                             std::to_string(lost) +
+                                 " frame(s) repeat earlier ones record for "
+                                 "record and count once; the first: " +
+                                 first));
+    dropped += lost;
+  }
+  return dropped;
 }
 
 std::vector<FeatureLog> LoadFeatureLogs(const std::vector<std::string>& paths,

@@ -196,6 +196,15 @@ struct FeatureLog {
 FeatureLog LoadFeatureLog(const std::string& path, bool allow_truncated_tail = true,
                           std::vector<std::string>* notes = nullptr);
 
+/// Drops every frame that repeats an earlier one of `logs` record for record (the same image
+/// name, pose, segments and matches: one image run through `detect --features` twice, into two
+/// logs, or a log that repeats a record), so that `refine` counts each frame once; adds one note
+/// per log that lost frames (`paths[i]`, the first repeat and the one it repeats). Returns how
+/// many were dropped. Frames of different images, or cell frames of the same id from two runs,
+/// differ in their segments and are all kept.
+std::size_t DropRepeatedFrames(std::vector<FeatureLog>* logs, const std::vector<std::string>& paths,
+                               std::vector<std::string>* notes);
+
 /// Reads several logs (LoadFeatureLog each) that must have been made with the same model (CRC
 /// and size) and image size; otherwise throws InputError naming both files and both models.
 std::vector<FeatureLog> LoadFeatureLogs(const std::vector<std::string>& paths,

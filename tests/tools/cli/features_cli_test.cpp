@@ -197,6 +197,42 @@ TEST(FeaturesCli, RefineRefusesACopyOfALogGivenBesideIt) {
   EXPECT_THAT(r.err, HasSubstr("it holds the same bytes as " + a));
 }
 
+// One image in two logs (detect --features run over it twice) is one frame: refine counted 15
+// frames from logs of 5 and 10 images, 5 of them the same; features info too.
+TEST(FeaturesCli, AFrameInTwoLogsCountsOnce) {
+  const std::string cam = tribors::test::DataPath("visp-cube/camera.yaml");
+  const std::string dir = tribors::test::TempDir();
+  std::string few, many;
+  for (int i = 0; i < 6; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "mbt/cube/image%04d.pgm", i);
+    (i < 3 ? few : many) += ' ';
+    (i < 3 ? few : many) += tribors::test::VispPath(name);
+  }
+  many = few + many;  // images 0-2 in both logs
+  ASSERT_EQ(Tribors("detect --model " + CubeModel() + " --camera " + cam + " --features " + dir +
+                    "/few.trfl" + few)
+                .exit_code,
+            0);
+  ASSERT_EQ(Tribors("detect --model " + CubeModel() + " --camera " + cam + " --features " + dir +
+                    "/many.trfl" + many)
+                .exit_code,
+            0);
+  const std::string logs = dir + "/few.trfl " + dir + "/many.trfl";
+  const std::size_t a = tribors::tools::LoadFeatureLog(dir + "/few.trfl").frames.size();
+  const std::size_t b = tribors::tools::LoadFeatureLog(dir + "/many.trfl").frames.size();
+  ASSERT_GE(a, 2u);
+  const CliRun info = Tribors("features info --json " + logs);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_EQ(nlohmann::json::parse(info.out)["frames"], b) << info.out;
+  EXPECT_THAT(info.err, HasSubstr("many.trfl: " + std::to_string(a) +
+                                  " frame(s) repeat earlier ones record for record"));
+  const CliRun r = Tribors("refine --model " + CubeModel() + " --features " + logs + " -o " + dir +
+                           "/twice.trbm --min-frames 1 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["frames"], b) << r.out;
+}
+
 // Logs without a frame refine nothing: exit 1 and no model (one identical to the input was
 // written, exit 0).
 TEST(FeaturesCli, RefineOfLogsWithoutFramesFailsAndWritesNothing) {
