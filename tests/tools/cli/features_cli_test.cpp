@@ -147,8 +147,9 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   EXPECT_GT(j["mean_matches"].get<double>(), 3.0);
   EXPECT_GE(j["mean_segments"].get<double>(), j["mean_matches"].get<double>());
 
-  // Two logs of the same model combine; the text form names the model. (One log given twice
-  // is refused: its frames were counted twice.)
+  // Two logs of the same model combine; the text form names the model. One log given twice is
+  // refused, and a copy of it adds no frame: its frames were counted twice (each repeats a
+  // frame of the first, record for record; AFrameInTwoLogsCountsOnce).
   const std::string copy = tribors::test::TempDir() + "/run-copy.trfl";
   std::filesystem::copy_file(log, copy, std::filesystem::copy_options::overwrite_existing);
   const CliRun twice = Tribors("features info " + log + " " + log);
@@ -156,7 +157,8 @@ TEST(FeaturesCli, DetectLogsEveryMatchAndKeepsStdout) {
   EXPECT_THAT(twice.err, HasSubstr("each log once"));
   const CliRun two = Tribors("features info " + log + " " + copy);
   ASSERT_EQ(two.exit_code, 0) << two.err;
-  EXPECT_THAT(two.out, HasSubstr("frames:   " + std::to_string(2 * matches)));
+  EXPECT_THAT(two.out, HasSubstr("frames:   " + std::to_string(matches)));
+  EXPECT_THAT(two.err, HasSubstr(copy + ": " + std::to_string(matches) + " frame(s) repeat"));
   EXPECT_THAT(two.out, HasSubstr("cube.trbm"));
 
   // A cut-off log: a note by default, an error with --strict.
