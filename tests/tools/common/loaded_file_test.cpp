@@ -50,7 +50,7 @@ TEST(LoadedFile, TooLargeEmptyAndNotAFile) {
   }
   EXPECT_EQ(LoadedFile(path, 5000).bytes().size(), 5000u);
   EXPECT_TRUE(LoadedFile(Write("loaded_empty.bin", {})).bytes().empty());
-  EXPECT_THROW(LoadedFile(test::TempDir()), InputError);
+  EXPECT_THROW(LoadedFile{test::TempDir()}, InputError);  // (braces: not a declaration)
   const std::string fifo = test::TempDir() + "/loaded.fifo";
   ::unlink(fifo.c_str());
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
