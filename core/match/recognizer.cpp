@@ -1184,16 +1184,17 @@ struct Recognizer::Impl {
     // the batch runs as usual and reuses its verification.
     Hypothesis first_h;
     Verified first_v;
-    bool have_first = false, first_repeated = false;
+    bool have_first = false;
     num_starts = 0;
     if (options.first_hypothesis_first && limits.max_hypotheses > 0 &&
         FirstHypothesis(B, t0, budget_ns, &first_h)) {
       const ClassData& cd = classes[first_h.cls];
       first_v = TryHypothesis(cd, first_h);
       have_first = true;
-      const bool first_accepted = AcceptedOnce(cd, first_v);
-      first_repeated = !first_accepted && Accepted(cd, first_v);
-      if (first_accepted) {
+      // Not accepted here (a repeated pattern among them) is not accepted when the batch meets
+      // this hypothesis again either: its matches are gone by then.
+      if (!AcceptedOnce(cd, first_v)) first_v.valid = false;
+      if (first_v.valid) {
         if (Confident(first_v)) {
           r.hypotheses = 1;
           std::uint32_t ci = first_h.cls;
@@ -1248,9 +1249,8 @@ struct Recognizer::Impl {
         ++r.hypotheses;
         const Verified v = same ? first_v : Verify(cd, start);
         const double score = Score(v);  // what accepted hypotheses compete on
-        // (the first hypothesis' matches are gone: it was tested when it was verified)
-        if (score > best_score &&
-            (same ? Accepted(cd, v) && !first_repeated : AcceptedOnce(cd, v))) {
+        // (the first hypothesis was tested for a repeated pattern when it was verified)
+        if (score > best_score && (same ? Accepted(cd, v) : AcceptedOnce(cd, v))) {
           best_score = score;
           best_v = v;
           best_class = batch[h].cls;

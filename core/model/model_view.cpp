@@ -5,6 +5,7 @@
 #include <cstring>
 #include <numbers>
 
+#include "core/geometry/pose.hpp"
 #include "core/util/crc32.hpp"
 #include "core/util/printable.hpp"
 
@@ -62,25 +63,14 @@ std::string Rec(const char* section, std::size_t i) {
 /// The depth in the camera of the middle of `vertices`' bounding box, seen from the class
 /// centre's pose (camera_from_model, rvec as OpenCV's).
 double DepthOfCentre(const ViewClassRecord& vc, std::span<const VertexRecord> vertices) {
-  double lo[3] = {vertices[0].x, vertices[0].y, vertices[0].z}, hi[3] = {lo[0], lo[1], lo[2]};
+  Eigen::Vector3d lo(vertices[0].x, vertices[0].y, vertices[0].z), hi = lo;
   for (const VertexRecord& p : vertices) {
-    const double x[3] = {p.x, p.y, p.z};
-    for (int k = 0; k < 3; ++k)
-      lo[k] = std::min(lo[k], x[k]), hi[k] = std::max(hi[k], x[k]);
+    lo = lo.cwiseMin(Eigen::Vector3d(p.x, p.y, p.z));
+    hi = hi.cwiseMax(Eigen::Vector3d(p.x, p.y, p.z));
   }
-  const double c[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
-  // Row z of Rodrigues' rotation: R = cos I + (1 - cos) u u^T + sin [u]x.
-  const double th =
-      std::sqrt(vc.rvec[0] * vc.rvec[0] + vc.rvec[1] * vc.rvec[1] + vc.rvec[2] * vc.rvec[2]);
-  double row[3] = {0, 0, 1};
-  if (th > 0) {
-    const double u[3] = {vc.rvec[0] / th, vc.rvec[1] / th, vc.rvec[2] / th};
-    const double co = std::cos(th), si = std::sin(th);
-    row[0] = (1 - co) * u[2] * u[0] - si * u[1];
-    row[1] = (1 - co) * u[2] * u[1] + si * u[0];
-    row[2] = co + (1 - co) * u[2] * u[2];
-  }
-  return row[0] * c[0] + row[1] * c[1] + row[2] * c[2] + vc.t[2];
+  const Pose pose =
+      Pose::FromRvecT({vc.rvec[0], vc.rvec[1], vc.rvec[2]}, {vc.t[0], vc.t[1], vc.t[2]});
+  return pose.apply(0.5 * (lo + hi)).z();
 }
 
 bool Finite(double v) {

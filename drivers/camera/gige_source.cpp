@@ -556,8 +556,9 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
       return Fail(-ETIMEDOUT, "gige:%s: no complete frame within %d ms", id_.c_str(), timeout_ms);
     }
     GigeBufferInfo info;
-    info.complete = arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SUCCESS;
-    info.larger_than_buffer = arv_buffer_get_status(buffer) == ARV_BUFFER_STATUS_SIZE_MISMATCH;
+    const ArvBufferStatus status = arv_buffer_get_status(buffer);
+    info.complete = status == ARV_BUFFER_STATUS_SUCCESS;
+    info.larger_than_buffer = status == ARV_BUFFER_STATUS_SIZE_MISMATCH;
     info.buffer_size = impl_->payload;
     info.payload_type = static_cast<int>(arv_buffer_get_payload_type(buffer));
     std::size_t size = 0;
@@ -574,7 +575,7 @@ int GigeSource::grab(FrameSlot& slot, int timeout_ms) {
       info.has_data = data != nullptr;
     }
     const GigeExpectedFrame expected{config_.width, config_.height, arv_format_,
-                                     significant_bits_ > 8 ? 2 : 1};
+                                     CameraBytesPerPixel()};
     std::ptrdiff_t stride = 0;
     const GigeFrameVerdict verdict = CheckGigeFrame(info, expected, &stride);
     if (verdict == GigeFrameVerdict::kIncomplete) {

@@ -89,10 +89,12 @@ class GigeSource final : public FrameSource {
   int packet_size_ = 0;
   std::uint32_t arv_format_ = 0;
   int significant_bits_ = 8;
-  /// [bytes] one frame of the configured size as the camera sends it (1 or 2 bytes a pixel).
+  /// [bytes] a pixel as the camera sends it: 1, or 2 for Mono10..16.
+  [[nodiscard]] int CameraBytesPerPixel() const { return significant_bits_ > 8 ? 2 : 1; }
+  /// [bytes] one frame of the configured size as the camera sends it.
   [[nodiscard]] std::size_t CameraFrameBytes() const {
     return static_cast<std::size_t>(config_.width) * static_cast<std::size_t>(config_.height) *
-           (significant_bits_ > 8 ? 2 : 1);
+           static_cast<std::size_t>(CameraBytesPerPixel());
   }
   std::uint64_t sequence_ = 0;
   bool want_running_ = false;  // a reconnect restarts streaming

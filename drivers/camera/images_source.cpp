@@ -274,23 +274,20 @@ int ImagesSource::grab(FrameSlot& slot, int timeout_ms) {
   }
   const std::uint8_t* src = file_buffer_.get() + pi.data_offset;
   const int w = pi.width, h = pi.height;
+  const int bits = std::bit_width(static_cast<unsigned>(pi.maxval));
   if (pi.bytes_per_sample() == 1) {
-    const int bits = std::bit_width(static_cast<unsigned>(pi.maxval));
-    if (config_.pixel_format == PixelFormat::kGrey8 && bits == 8) {
-      CopyGrey8(src, w, w, h, slot.data, slot.stride);
-    } else if (config_.pixel_format == PixelFormat::kGrey8) {
-      // A PGM of maxval 15 read as 0..15 of 255 looked 17 times too dark.
-      Grey8Msb(src, w, w, h, bits, slot.data, slot.stride);
-    } else {
-      if (bits < 8) {  // in place in our buffer, then widened
-        std::uint8_t* p = file_buffer_.get() + pi.data_offset;
-        Grey8Msb(p, w, w, h, bits, p, w);
-      }
-      Grey8ToGrey16(src, w, w, h, slot.data, slot.stride);
+    // A PGM of maxval 15 read as 0..15 of 255 looked 17 times too dark: fewer than 8 bits go to
+    // the top of the byte, in place in our buffer.
+    if (bits < 8) {
+      std::uint8_t* p = file_buffer_.get() + pi.data_offset;
+      Grey8Msb(p, w, w, h, bits, p, w);
     }
+    if (config_.pixel_format == PixelFormat::kGrey8)
+      CopyGrey8(src, w, w, h, slot.data, slot.stride);
+    else
+      Grey8ToGrey16(src, w, w, h, slot.data, slot.stride);
   } else {
     // Big-endian samples with maxval's bit depth: swap in place (our buffer) to little-endian.
-    const int bits = std::bit_width(static_cast<unsigned>(pi.maxval));
     std::uint8_t* p = file_buffer_.get() + pi.data_offset;
     const std::size_t n = pi.data_bytes();
     for (std::size_t i = 0; i + 1 < n; i += 2)
