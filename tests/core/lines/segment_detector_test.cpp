@@ -158,6 +158,16 @@ SegmentDetectorOptions Options(int w, int h) {
   return o;
 }
 
+/// The segments of `img` with Options() and the given smoothing (the detector must report kOk).
+FixedVector<Segment> DetectWithSmoothing(const TestImage& img, int smoothing) {
+  SegmentDetectorOptions o = Options(img.width, img.height);
+  o.smoothing = smoothing;
+  SegmentDetector detector(o);
+  FixedVector<Segment> segs(o.max_segments);
+  EXPECT_EQ(detector.Detect(img.view(), segs), DetectStatus::kOk) << "smoothing " << smoothing;
+  return segs;
+}
+
 TEST(SegmentDetector, CleanRectanglesAreSubPixelAccurate) {
   constexpr int kW = 320, kH = 240;
   SegmentDetector detector(Options(kW, kH));
@@ -439,11 +449,7 @@ TEST(SegmentDetector, SmoothingChoicesAllFindCleanEdges) {
   const auto rect = Rectangle(100, 80, 90, 70, 0.7);
   const TestImage img = Render(200, 160, {{rect, 200.0}}, 70.0);
   for (int smoothing : {-1, 0, 1, 2}) {
-    SegmentDetectorOptions o = Options(200, 160);
-    o.smoothing = smoothing;
-    SegmentDetector detector(o);
-    FixedVector<Segment> segs(o.max_segments);
-    ASSERT_EQ(detector.Detect(img.view(), segs), DetectStatus::kOk);
+    const FixedVector<Segment> segs = DetectWithSmoothing(img, smoothing);
     EXPECT_EQ(segs.size(), 4u) << "smoothing " << smoothing;
     for (int e = 0; e < 4; ++e) {
       const Match m = FindEdge(segs, rect[e], rect[(e + 1) % 4]);
@@ -473,11 +479,7 @@ TEST(SegmentDetector, StepsOnThePixelGridAreFound) {
         img.pixels[static_cast<std::size_t>(y * 200 + x)] = first == step.bright_first ? 200 : 70;
       }
     for (int smoothing : {-1, 0, 1, 2}) {
-      SegmentDetectorOptions o = Options(200, 160);
-      o.smoothing = smoothing;
-      SegmentDetector detector(o);
-      FixedVector<Segment> segs(o.max_segments);
-      ASSERT_EQ(detector.Detect(img.view(), segs), DetectStatus::kOk);
+      const FixedVector<Segment> segs = DetectWithSmoothing(img, smoothing);
       ASSERT_EQ(segs.size(), 1u) << step.vertical << step.bright_first << " smoothing "
                                  << smoothing;
       const Segment& s = segs[0];

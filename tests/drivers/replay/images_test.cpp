@@ -177,20 +177,21 @@ TEST(Images, DirectoryIsSortedSkipsOtherFilesAndReportsBadImages) {
   EXPECT_EQ(source->stats().bad, 4u);
 }
 
+/// The first frame of the images: camera on `path`, 8-bit, `bytes` long (the image's size).
+std::vector<std::uint8_t> FirstGrey8Frame(const std::string& path, std::size_t bytes) {
+  ImagesSource source(path, {});
+  EXPECT_EQ(source.open(), 0) << source.reason();
+  EXPECT_EQ(source.start(), 0) << source.reason();
+  OwnedFrame frame(bytes);
+  EXPECT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
+  return {frame.slot().data, frame.slot().data + bytes};
+}
+
 TEST(Images, SixteenBitFilesAreScaledOrDeliveredAsGrey16) {
   const std::string path = tribors::test::TempDir() + "/deep.pgm";
   // maxval 4095 (12 bits), big-endian samples 0, 16, 4095.
   WriteFile(path, std::string("P5\n3 1\n4095\n") + std::string("\x00\x00\x00\x10\x0f\xff", 6));
-  {
-    ImagesSource source(path, {});
-    ASSERT_EQ(source.open(), 0) << source.reason();
-    ASSERT_EQ(source.start(), 0);
-    OwnedFrame frame(3);
-    ASSERT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
-    EXPECT_EQ(frame.slot().data[0], 0);
-    EXPECT_EQ(frame.slot().data[1], 1);  // 16 >> 4
-    EXPECT_EQ(frame.slot().data[2], 255);
-  }
+  EXPECT_EQ(FirstGrey8Frame(path, 3), (std::vector<std::uint8_t>{0, 1, 255}));  // 16 >> 4 = 1
   {
     ImagesSource source(path, {});
     ASSERT_EQ(source.open(), 0);
@@ -215,26 +216,11 @@ TEST(Images, SixteenBitFilesAreScaledOrDeliveredAsGrey16) {
 TEST(Images, EightBitFilesOfASmallMaxvalAreScaledLikeDeepOnes) {
   const std::string path = tribors::test::TempDir() + "/shallow.pgm";
   WriteFile(path, std::string("P5\n4 1\n15\n") + std::string("\x00\x01\x0f\x14", 4));
-  {  // (grey16 is adjusted to grey8 for 8-bit images)
-    ImagesSource source(path, {});
-    ASSERT_EQ(source.open(), 0) << source.reason();
-    ASSERT_EQ(source.start(), 0);
-    OwnedFrame frame(4);
-    ASSERT_EQ(source.grab(frame.slot(), 100), 0) << source.reason();
-    EXPECT_EQ(frame.slot().data[0], 0);
-    EXPECT_EQ(frame.slot().data[1], 16);
-    EXPECT_EQ(frame.slot().data[2], 240);
-    EXPECT_EQ(frame.slot().data[3], 255);  // 20 > maxval 15
-  }
+  // 20 > maxval 15 saturates.
+  EXPECT_EQ(FirstGrey8Frame(path, 4), (std::vector<std::uint8_t>{0, 16, 240, 255}));
   const std::string seven = tribors::test::TempDir() + "/seven.pgm";
   WriteFile(seven, std::string("P5\n2 1\n100\n") + std::string("\x32\x64", 2));
-  ImagesSource source(seven, {});
-  ASSERT_EQ(source.open(), 0);
-  ASSERT_EQ(source.start(), 0);
-  OwnedFrame frame(2);
-  ASSERT_EQ(source.grab(frame.slot(), 100), 0);
-  EXPECT_EQ(frame.slot().data[0], 100);
-  EXPECT_EQ(frame.slot().data[1], 200);
+  EXPECT_EQ(FirstGrey8Frame(seven, 2), (std::vector<std::uint8_t>{100, 200}));
 }
 
 TEST(Images, RatePacesTheSequence) {
